@@ -1,0 +1,46 @@
+"""Exceptions of geodesic-transfer: one base class, one per stage.
+
+Every message says what was wrong, what is allowed, and how to fix it.
+"""
+
+from __future__ import annotations
+
+
+class GeodesicTransferError(Exception):
+    """Base class of every error raised on purpose by geodesic-transfer."""
+
+
+class RobotModelError(GeodesicTransferError):
+    """A robot model could not be built: unknown name, bad URDF, bad link or joint name."""
+
+
+class ConfigurationError(GeodesicTransferError, ValueError):
+    """A joint configuration (tensor) has the wrong shape, dtype or non-finite values."""
+
+
+class MetricError(GeodesicTransferError):
+    """A Riemannian metric was built or evaluated with invalid parameters."""
+
+
+class CollisionModelError(GeodesicTransferError):
+    """Collision geometry or an obstacle is invalid, or the collision data file is malformed."""
+
+
+class SolverError(GeodesicTransferError):
+    """A geodesic solve got invalid input or broke down (NaN/inf, infeasible end points)."""
+
+
+class MotionError(GeodesicTransferError):
+    """A human motion file could not be loaded or is inconsistent."""
+
+
+class RetargetingError(GeodesicTransferError):
+    """Key-pose mapping or inverse kinematics got invalid input."""
+
+
+class ConfigFileError(GeodesicTransferError):
+    """An experiment YAML file has an unknown key, a wrong type or an impossible value."""
+
+
+class RecordingError(GeodesicTransferError):
+    """A Rerun recording is missing, not a Rerun file, or from an incompatible version."""
