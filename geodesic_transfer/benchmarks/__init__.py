@@ -1,0 +1,1 @@
+"""Timing suites; each prints JSON. Medians of repeated runs, wall time on this machine."""

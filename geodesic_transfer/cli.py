@@ -1,0 +1,60 @@
+"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from geodesic_transfer.errors import GeodesicTransferError
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    import torch
+
+    from geodesic_transfer.robot import available_robots, load_robot
+
+    report = {}
+    for name, arms in available_robots().items():
+        for arm_name in arms:
+            arm = load_robot(name, arm_name)
+            q = ((arm.lower + arm.upper) / 2)[None]
+            report[f"{name}/{arm_name}"] = {
+                "dof": arm.dof,
+                "joints": list(arm.joint_names),
+                "lower": [round(v, 4) for v in arm.lower.tolist()],
+                "upper": [round(v, 4) for v in arm.upper.tolist()],
+                "arm_length_m": round(arm.arm_length(), 4),
+                "mass_matrix_diag_at_mid_range": [
+                    round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()
+                ],
+            }
+    print(json.dumps(report, indent=2))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="geodesic-transfer",
+        description="Human motion to humanoid robot motion as collision-safe geodesics.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
+    robots.set_defaults(func=_cmd_robots)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except GeodesicTransferError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

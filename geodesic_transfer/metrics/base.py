@@ -1,0 +1,152 @@
+"""Riemannian metrics on joint space: a metric supplies G(q); everything else derives from it.
+
+For a metric G(q) (B, d, d), symmetric positive definite:
+
+* inner product  <u, v>_q = u^T G(q) v,  norm |v|_q = sqrt(<v, v>_q);
+* curve energy   E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k  and length L = sum_k |qd_k|_q w_k
+  for samples q_k, velocities qd_k and quadrature weights w_k;
+* Christoffel symbols of the second kind
+      Gamma^i_jk = 1/2 G^il (d_k G_lj + d_j G_lk - d_l G_jk);
+* geodesic acceleration  qdd = -Gamma(q)[qd, qd]
+      = -G^-1 ( (dG[qd]) qd - 1/2 grad_q (qd^T G qd) ),
+  computed with one forward-mode and one reverse-mode pass instead of all of dG.
+
+Metrics add: ``M + G_joint + G_obst`` is a :class:`SumMetric`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import torch
+from torch.func import jvp
+
+from geodesic_transfer.errors import ConfigurationError, MetricError
+
+
+class Metric(ABC):
+    """A Riemannian metric on R^d. Subclasses implement :meth:`metric_tensor` only."""
+
+    dof: int
+
+    @abstractmethod
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        """G(q): (B, d) -> (B, d, d)."""
+
+    def __call__(self, q: torch.Tensor) -> torch.Tensor:
+        return self.metric_tensor(q)
+
+    def __add__(self, other: Metric) -> SumMetric:
+        if not isinstance(other, Metric):
+            return NotImplemented
+        return SumMetric([self, other])
+
+    # --- derived quantities -------------------------------------------------------------------
+    def _check(self, q: torch.Tensor, name: str = "q") -> None:
+        if q.dim() != 2 or q.shape[-1] != self.dof:
+            raise ConfigurationError(
+                f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof})."
+            )
+
+    def inner(self, q: torch.Tensor, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """<u, v>_q = u^T G(q) v, (B,)."""
+        return torch.einsum("bi,bij,bj->b", u, self.metric_tensor(q), v)
+
+    def norm(self, q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+        """|v|_q = sqrt(v^T G(q) v), (B,)."""
+        return torch.sqrt(torch.clamp(self.inner(q, v, v), min=0.0))
+
+    def curve_energy(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,)."""
+        B, N, d = q.shape
+        G = self.metric_tensor(q.reshape(B * N, d)).reshape(B, N, d, d)
+        return 0.5 * torch.einsum("bni,bnij,bnj,n->b", qd, G, qd, weights)
+
+    def curve_length(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """L = sum_k |qd_k|_{q_k} w_k for q, qd (B, N, d), weights (N,) -> (B,)."""
+        B, N, d = q.shape
+        speed = self.norm(q.reshape(B * N, d), qd.reshape(B * N, d)).reshape(B, N)
+        return (speed * weights).sum(-1)
+
+    def metric_derivative(self, q: torch.Tensor) -> torch.Tensor:
+        """dG[b, i, j, k] = d G_ij / d q_k, (B, d, d, d), by forward-mode autograd."""
+        self._check(q)
+        eye = torch.eye(self.dof, dtype=q.dtype, device=q.device)
+        cols = [jvp(self.metric_tensor, (q,), (eye[k].expand_as(q),))[1] for k in range(self.dof)]
+        return torch.stack(cols, dim=-1)
+
+    def christoffel(self, q: torch.Tensor) -> torch.Tensor:
+        """Gamma[b, i, j, k] = Gamma^i_jk(q), (B, d, d, d)."""
+        G = self.metric_tensor(q)
+        dG = self.metric_derivative(q)  # [b, l, j, k] = d_k G_lj
+        first_kind = 0.5 * (dG + dG.transpose(-1, -2) - dG.permute(0, 3, 1, 2).transpose(-1, -2))
+        # first_kind[b, l, j, k] = 1/2 (d_k G_lj + d_j G_lk - d_l G_jk)
+        return torch.einsum("bil,bljk->bijk", torch.linalg.inv(G), first_kind)
+
+    def geodesic_acceleration(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+        """qdd = -Gamma(q)[qd, qd], (B, d): the geodesic equation's right-hand side."""
+        self._check(q)
+        self._check(qd, "qd")
+        with torch.enable_grad():
+            q_ = q.detach().requires_grad_(True)
+            G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))
+            quadratic = torch.einsum("bi,bij,bj->b", qd, G, qd).sum()
+            (grad,) = torch.autograd.grad(quadratic, q_)
+        rhs = torch.einsum("bij,bj->bi", dG_qd.detach(), qd) - 0.5 * grad
+        return -torch.linalg.solve(G.detach(), rhs)
+
+
+class SumMetric(Metric):
+    """G(q) = sum_i G_i(q)."""
+
+    def __init__(self, terms: list[Metric]):
+        flat: list[Metric] = []
+        for term in terms:
+            flat.extend(term.terms if isinstance(term, SumMetric) else [term])
+        dofs = {t.dof for t in flat}
+        if len(dofs) != 1:
+            raise MetricError(f"cannot add metrics of different dimensions {sorted(dofs)}.")
+        self.terms = tuple(flat)
+        self.dof = flat[0].dof
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        G = self.terms[0].metric_tensor(q)
+        for term in self.terms[1:]:
+            G = G + term.metric_tensor(q)
+        return G
+
+    def __repr__(self) -> str:
+        return " + ".join(repr(t) for t in self.terms)
+
+
+class EuclideanMetric(Metric):
+    """G(q) = s I (the flat metric used in the paper's figures with M = I)."""
+
+    def __init__(self, dof: int, scale: float = 1.0):
+        if scale <= 0:
+            raise MetricError(f"EuclideanMetric scale must be > 0, got {scale}.")
+        self.dof = dof
+        self.scale = scale
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        eye = torch.eye(self.dof, dtype=q.dtype, device=q.device)
+        return (self.scale * eye).expand(q.shape[0], self.dof, self.dof) + 0.0 * q[:, :1, None]
+
+    def __repr__(self) -> str:
+        return f"EuclideanMetric(dof={self.dof}, scale={self.scale})"
+
+
+class FunctionMetric(Metric):
+    """A metric given by a callable ``q (B, d) -> G (B, d, d)``."""
+
+    def __init__(self, dof: int, function: Callable[[torch.Tensor], torch.Tensor], name: str = "G"):
+        self.dof = dof
+        self.function = function
+        self.name = name
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        return self.function(q)
+
+    def __repr__(self) -> str:
+        return f"FunctionMetric({self.name})"

@@ -1,0 +1,170 @@
+"""Robots that ship with Python packages, and :func:`load_robot`.
+
+ARMAR-6 comes from the PyPI package ``armar`` (CC BY-NC 4.0; never copied into this
+repository). Its file has a stray comma in the ``rpy`` of ``arm_t34_joint_r0/r1``, repaired
+by :func:`~geodesic_transfer.robot.urdf.sanitize_urdf_text`. ``*_r1`` is the RIGHT arm and
+``*_r0`` the LEFT (r1 is r0 rotated 180 deg about the torso z axis, not mirrored).
+
+Continuous joints t23, t45, t67 have no limits in the file. The real ARMAR-6 arm joints
+2, 4 and 6 rotate endlessly (Asfour et al., "ARMAR-6", IEEE RAM 2019), so any bound is a
+modelling choice. We give them one revolution, [-pi, pi]: the widest interval on which an
+angle is a single chart of the joint (beyond it two joint values mean the same pose, and
+the cables of the real robot would wind up). Override with ``limits=`` or, in experiment
+YAML, ``robot.limits``.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from geodesic_transfer.errors import RobotModelError
+from geodesic_transfer.robot.model import RobotArm
+from geodesic_transfer.robot.urdf import load_urdf
+
+CONTINUOUS_JOINT_LIMIT = math.pi
+ARMAR6_TORSO_RANGE = (-0.365, 0.0)
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    base_link: str
+    end_link: str
+    shoulder_link: str
+    default_limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    name: str
+    description: str
+    arms: Mapping[str, ArmSpec]
+
+    def urdf_path(self) -> Path:
+        return _URDF_LOCATORS[self.name]()
+
+
+def _armar6_urdf() -> Path:
+    try:
+        import armar
+    except ImportError as error:  # pragma: no cover - armar is a dependency
+        raise RobotModelError("ARMAR-6 needs the package 'armar': pip install armar==1.1.0") from error
+    return Path(armar.get_path_to_urdf_file("armar6"))
+
+
+def _package_file(distribution: str, suffix: str) -> Path:
+    try:
+        files = importlib.metadata.distribution(distribution).files or []
+    except importlib.metadata.PackageNotFoundError as error:
+        raise RobotModelError(
+            f"this robot needs the package '{distribution}': pip install {distribution}"
+        ) from error
+    for f in files:
+        if str(f).endswith(suffix):
+            return Path(importlib.metadata.distribution(distribution).locate_file(f))
+    raise RobotModelError(f"'{suffix}' not found in the installed package '{distribution}'.")
+
+
+def _armar6_arm(side: str) -> ArmSpec:
+    r = {"left": "r0", "right": "r1"}[side]
+    continuous = {
+        f"arm_{j}_joint_{r}": (-CONTINUOUS_JOINT_LIMIT, CONTINUOUS_JOINT_LIMIT)
+        for j in ("t23", "t45", "t67")
+    }
+    return ArmSpec("torso", f"hand_fixed_{r}", f"arm_t12_{r}", continuous)
+
+
+_URDF_LOCATORS = {
+    "armar6": _armar6_urdf,
+    "panda": lambda: _package_file("example-robot-data", "panda_description/urdf/panda.urdf"),
+}
+
+ROBOTS: dict[str, RobotSpec] = {
+    "armar6": RobotSpec(
+        "armar6",
+        "KIT ARMAR-6 humanoid (package 'armar'), 8-DoF arms, base 'torso'",
+        {"right": _armar6_arm("right"), "left": _armar6_arm("left")},
+    ),
+    "panda": RobotSpec(
+        "panda",
+        "Franka Emika Panda (package 'example-robot-data'), 7-DoF, fingers frozen",
+        {"arm": ArmSpec("panda_link0", "panda_hand", "panda_link1")},
+    ),
+}
+
+
+def available_robots() -> dict[str, tuple[str, ...]]:
+    """Robot names and their arms."""
+    return {name: tuple(spec.arms) for name, spec in ROBOTS.items()}
+
+
+def load_robot(
+    name: str | Path = "armar6",
+    arm: str | None = None,
+    *,
+    base_link: str | None = None,
+    end_link: str | None = None,
+    limits: Mapping[str, tuple[float, float]] | None = None,
+    frozen_joints: Mapping[str, float] | None = None,
+    torso_height: float = 0.0,
+) -> RobotArm:
+    """Load one arm of a known robot, or of any URDF file.
+
+    Args:
+        name: "armar6", "panda", or a path to a ``.urdf`` file (then ``base_link`` and
+            ``end_link`` are required).
+        arm: "right" or "left" for ARMAR-6 (default "right"); "arm" for the Panda.
+        limits: joint limits overriding the file's (and the defaults for continuous joints).
+        frozen_joints: values of movable joints outside the arm (default 0, within limits).
+        torso_height: ARMAR-6 prismatic ``torso_joint`` value in [-0.365, 0] m.
+    """
+    frozen = dict(frozen_joints or {})
+    path = Path(str(name))
+    if str(name) not in ROBOTS:
+        if path.suffix.lower() == ".urdf" or path.exists():
+            if not path.is_file():
+                raise RobotModelError(f"URDF file '{path}' does not exist.")
+            if base_link is None or end_link is None:
+                raise RobotModelError(
+                    f"loading the URDF '{path}' needs base_link= and end_link= to pick the arm."
+                )
+            urdf = load_urdf(path)
+            return RobotArm(
+                urdf, base_link, end_link, robot=path.stem, arm=arm or "arm",
+                frozen_joints=frozen, limits=limits,
+            )
+        raise RobotModelError(
+            f"unknown robot '{name}'; known robots are: "
+            + "; ".join(f"{n} (arms: {', '.join(s.arms)})" for n, s in ROBOTS.items())
+            + "; or pass the path of a .urdf file."
+        )
+    spec = ROBOTS[str(name)]
+    arm = arm or next(iter(spec.arms))
+    if arm not in spec.arms:
+        raise RobotModelError(
+            f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}"
+        )
+    arm_spec = spec.arms[arm]
+    if spec.name == "armar6":
+        lo, hi = ARMAR6_TORSO_RANGE
+        if not lo <= torso_height <= hi:
+            raise RobotModelError(
+                f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}]."
+            )
+        frozen.setdefault("torso_joint", torso_height)
+    merged_limits = dict(arm_spec.default_limits)
+    merged_limits.update(limits or {})
+    urdf = load_urdf(spec.urdf_path())
+    return RobotArm(
+        urdf,
+        base_link or arm_spec.base_link,
+        end_link or arm_spec.end_link,
+        robot=spec.name,
+        arm=arm,
+        shoulder_link=arm_spec.shoulder_link,
+        frozen_joints=frozen,
+        limits=merged_limits,
+    )

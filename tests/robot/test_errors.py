@@ -1,0 +1,80 @@
+"""Bad input gets a clear error that says what is allowed."""
+
+import pytest
+import torch
+
+from geodesic_transfer.errors import ConfigurationError, RobotModelError
+from geodesic_transfer.robot import load_robot, parse_urdf
+
+GOOD = """<robot name="two">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1"/></inertial></link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="1" effort="1"/>
+  </joint>
+</robot>"""
+
+
+def test_unknown_robot_and_arm_list_valid_names():
+    with pytest.raises(RobotModelError, match=r"unknown robot 'atlas'.*armar6 \(arms: right, left\).*panda"):
+        load_robot("atlas")
+    with pytest.raises(RobotModelError, match=r"no arm 'middle'; valid arms are: right, left"):
+        load_robot("armar6", "middle")
+
+
+def test_missing_and_malformed_urdf(tmp_path):
+    with pytest.raises(RobotModelError, match="does not exist"):
+        load_robot(tmp_path / "nope.urdf", base_link="base", end_link="l1")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(GOOD.replace('xyz="0 0 0.1"', 'xyz="0 0"'))
+    with pytest.raises(RobotModelError, match=r"<origin> at line 6: xyz='0 0' is not 3 finite numbers"):
+        load_robot(bad, base_link="base", end_link="l1")
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(GOOD.replace("</robot>", "</robo>"))
+    with pytest.raises(RobotModelError, match="not well-formed XML.*line 9"):
+        load_robot(broken, base_link="base", end_link="l1")
+    with pytest.raises(RobotModelError, match=r"joint 'j1' <child> names link 'l2'"):
+        parse_urdf(GOOD.replace('child link="l1"', 'child link="l2"'))
+    with pytest.raises(RobotModelError, match=r"revolute joint 'j1' has no <limit>"):
+        parse_urdf(GOOD.replace('<limit lower="-1" upper="1" velocity="1" effort="1"/>', ""))
+
+
+def test_generic_urdf_and_bad_links(tmp_path):
+    path = tmp_path / "two.urdf"
+    path.write_text(GOOD)
+    arm = load_robot(path, base_link="base", end_link="l1")
+    assert arm.dof == 1 and arm.joint_names == ("j1",)
+    assert arm.mass_matrix(torch.zeros(1, 1, dtype=torch.float64))[0, 0, 0] == pytest.approx(0.1)
+    with pytest.raises(RobotModelError, match=r"end_link 'hand' is not a link.*links are: base, l1"):
+        load_robot(path, base_link="base", end_link="hand")
+    with pytest.raises(RobotModelError, match="base_link= and end_link="):
+        load_robot(path)
+    with pytest.raises(RobotModelError, match=r"base_link 'palm' is not a link"):
+        load_robot("armar6", "right", base_link="palm")
+
+
+def test_continuous_joint_needs_limits(tmp_path):
+    path = tmp_path / "c.urdf"
+    path.write_text(GOOD.replace('type="revolute"', 'type="continuous"'))
+    with pytest.raises(RobotModelError, match=r"'continuous' and has no limits.*limits=\{'j1'"):
+        load_robot(path, base_link="base", end_link="l1")
+    arm = load_robot(path, base_link="base", end_link="l1", limits={"j1": (-3.0, 3.0)})
+    assert float(arm.upper[0]) == 3.0
+
+
+def test_bad_configurations():
+    arm = load_robot("armar6", "right")
+    with pytest.raises(ConfigurationError, match=r"shape \(2, 7\); armar6/right expects \(B, 8\)"):
+        arm.mass_matrix(torch.zeros(2, 7, dtype=torch.float64))
+    with pytest.raises(ConfigurationError, match="dtype torch.int64; use a floating dtype"):
+        arm.forward_kinematics(torch.zeros(2, 8, dtype=torch.long))
+    q = torch.zeros(3, 8, dtype=torch.float64)
+    q[1, 4] = float("nan")
+    with pytest.raises(ConfigurationError, match=r"NaN or inf \(first at batch 1, joint 'arm_t56_joint_r1'\)"):
+        arm.mass_matrix(q)
+    with pytest.raises(ConfigurationError, match="must be a torch.Tensor"):
+        arm.mass_matrix([0.0] * 8)
+    with pytest.raises(RobotModelError, match=r"torso_height 0.5 m is outside"):
+        load_robot("armar6", "right", torso_height=0.5)
