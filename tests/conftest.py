@@ -1,0 +1,42 @@
+"""Shared pytest fixtures.
+
+``shared_data``: the real-data directory (``../shared/data`` next to the repository root, or
+``$GEODESIC_TRANSFER_DATA``). Tests that use it are skipped when it is absent, except under
+``CI=true``, where a missing data directory is a failure.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DATA_ENV = "GEODESIC_TRANSFER_DATA"
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() in {"true", "1", "yes"}
+
+
+def shared_data_dir() -> Path:
+    """The real-data directory; skips the calling test when absent (fails when ``CI=true``)."""
+    override = os.environ.get(DATA_ENV)
+    path = Path(override).expanduser() if override else REPO_ROOT / ".." / "shared" / "data"
+    path = path.resolve()
+    if not (path / "kit").is_dir():
+        msg = (
+            f"real data not found: expected a 'kit' folder in {path} "
+            f"(set {DATA_ENV} to the directory holding kit/ and mmm/)"
+        )
+        if _in_ci():
+            pytest.fail(f"{msg}; CI=true requires the real-data tests to run.", pytrace=False)
+        pytest.skip(msg)
+    return path
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """Path of the shared real-data directory (see :func:`shared_data_dir`)."""
+    return shared_data_dir()
