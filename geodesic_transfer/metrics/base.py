@@ -51,7 +51,7 @@ class Metric(ABC):
 
     def inner(self, q: torch.Tensor, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """<u, v>_q = u^T G(q) v, (B,)."""
-        return torch.einsum("bi,bij,bj->b", u, self.metric_tensor(q), v)
+        return (u * (self.metric_tensor(q) @ v[..., None])[..., 0]).sum(-1)
 
     def norm(self, q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """|v|_q = sqrt(v^T G(q) v), (B,)."""
@@ -61,7 +61,8 @@ class Metric(ABC):
         """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,)."""
         B, N, d = q.shape
         G = self.metric_tensor(q.reshape(B * N, d)).reshape(B, N, d, d)
-        return 0.5 * torch.einsum("bni,bnij,bnj,n->b", qd, G, qd, weights)
+        quadratic = (qd * (G @ qd[..., None])[..., 0]).sum(-1)  # (B, N)
+        return 0.5 * (quadratic * weights).sum(-1)
 
     def curve_length(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """L = sum_k |qd_k|_{q_k} w_k for q, qd (B, N, d), weights (N,) -> (B,)."""

@@ -326,17 +326,17 @@ class KinematicChain:
         p = torch.zeros(B, 3, dtype=q.dtype, device=q.device)
         rotations, origins, axes = [], [], []
         for j, revolute in enumerate(self._revolute):
-            p = p + torch.einsum("bij,j->bi", R, c["_p_fix"][j])
+            p = p + R @ c["_p_fix"][j]
             if revolute:
                 local = (
                     c["_R_fix"][j]
                     + s[:, j, None, None] * c["_RK"][j]
                     + one_minus_c[:, j, None, None] * c["_RKK"][j]
                 )
-                axes.append(torch.einsum("bij,j->bi", R, c["_R_fix_axis"][j]))
+                axes.append(R @ c["_R_fix_axis"][j])
                 R = R @ local
             else:
-                axis_base = torch.einsum("bij,j->bi", R, c["_R_fix_axis"][j])
+                axis_base = R @ c["_R_fix_axis"][j]
                 axes.append(axis_base)
                 p = p + axis_base * q[:, j, None]
                 R = R @ c["_R_fix"][j]

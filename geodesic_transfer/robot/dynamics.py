@@ -83,14 +83,17 @@ class MassMatrix:
         frames = frames or self.chain.joint_frames(q2)
         mass, com, inertia, revolute, lower = self._constants(q2.dtype, q2.device)
         R, o, z = frames.rotation, frames.origin, frames.axis  # (B,d,3,3), (B,d,3), (B,d,3)
-        c = torch.einsum("bjxy,jy->bjx", R, com) + o  # CoM of body j in base frame
+        B, d = q2.shape
+        c = (R @ com[None, :, :, None])[..., 0] + o  # CoM of body j in the base frame
         lever = c[:, :, None, :] - o[:, None, :, :]  # (B, j, k, 3)
         zk = z[:, None, :, :].expand_as(lever)
         Jv = torch.where(revolute[None, None, :, None] > 0, torch.linalg.cross(zk, lever), zk)
-        Jv = Jv * lower[None, :, :, None]
+        Jv = Jv * (lower * mass.sqrt()[:, None])[None, :, :, None]
         Jw = zk * (lower[:, :, None] * revolute[None, :, None])[None]
         Iw = R @ inertia[None] @ R.transpose(-1, -2)  # (B, j, 3, 3)
-        M = torch.einsum("bjkx,bjlx,j->bkl", Jv, Jv, mass)
-        M = M + torch.einsum("bjkx,bjxy,bjly->bkl", Jw, Iw, Jw)
+        IJw = Jw @ Iw  # (B, j, k, 3); Iw symmetric
+        # sum over bodies j and axes x as one (d x 3d) @ (3d x d) product per configuration
+        flat = lambda T: T.permute(0, 2, 1, 3).reshape(B, d, 3 * d)  # noqa: E731
+        M = flat(Jv) @ flat(Jv).transpose(-1, -2) + flat(IJw) @ flat(Jw).transpose(-1, -2)
         M = 0.5 * (M + M.transpose(-1, -2))
         return M if q.dim() == 2 else M[0]

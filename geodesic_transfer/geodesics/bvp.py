@@ -1,0 +1,351 @@
+"""Boundary-value geodesics: cubic splines minimising the discretised curve energy (Sec. V).
+
+For start q_i, goal q_f and K free control points c, the spline zeta(t; c) (not-a-knot,
+fixed ends) minimises
+
+    E(c) = sum_k 1/2 zeta'(t_k)^T G(zeta(t_k)) zeta'(t_k) / N,   t_k = (k + 1/2) / N,
+
+by a batched L-BFGS with one history and one backtracking (Armijo) line search per problem,
+so B independent problems solve in one call exactly as they would alone. Energies and
+gradients come from torch autograd in float64.
+
+A solution is ``success`` only when the optimiser converged AND a dense check of the final
+path (``dense_factor`` x N samples, default 10x) finds every region of the metric's own
+barrier terms at positive distance: the barrier extension inside regions and the sparse
+energy samples can never make a colliding path look successful.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import torch
+
+from geodesic_transfer.errors import SolverError
+from geodesic_transfer.geodesics.constraints import Constraints, constraints_from_metric
+from geodesic_transfer.geodesics.spline import CubicSpline, spline_basis
+from geodesic_transfer.metrics.base import Metric
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Discretisation and optimiser settings of :func:`solve_geodesic`."""
+
+    num_control_points: int = 6  # K
+    num_samples: int = 32  # N energy samples
+    max_iterations: int = 150
+    energy_tolerance: float = 1e-7  # stop when |dE| <= tol * max(1, E)
+    gradient_tolerance: float = 1e-8  # or when max |dE/dc| <= tol
+    history: int = 8  # L-BFGS memory
+    max_line_search: int = 25
+    dense_factor: int = 10  # certification samples = dense_factor * num_samples
+    initial_perturbation: float = 1e-3  # breaks the symmetry of a path through a region centre
+    refinements: int = 2  # times N is doubled when the dense check finds a violation
+
+    def __post_init__(self):
+        for name in ("num_control_points", "num_samples", "max_iterations", "history",
+                     "max_line_search", "dense_factor", "refinements"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < (0 if name == "refinements" else 1):
+                raise SolverError(f"SolverSettings.{name} must be a positive integer, got {value!r}.")
+        if self.dense_factor < 10:
+            raise SolverError(
+                f"SolverSettings.dense_factor={self.dense_factor}: certification needs at least 10x "
+                "the optimisation samples."
+            )
+
+    @property
+    def sample_times(self) -> torch.Tensor:
+        return (torch.arange(self.num_samples, dtype=torch.float64) + 0.5) / self.num_samples
+
+
+@dataclass(frozen=True)
+class GeodesicSolution:
+    """Result of a batched solve; every per-problem field has a leading batch axis B."""
+
+    spline: CubicSpline
+    energy: torch.Tensor  # (B,) final discretised energy
+    initial_energy: torch.Tensor  # (B,) energy of the initial guess
+    energy_history: torch.Tensor  # (I + 1, B) energy per iteration (nan once stopped)
+    iterations: torch.Tensor  # (B,) iterations used
+    converged: torch.Tensor  # (B,) optimiser converged
+    certified: torch.Tensor  # (B,) dense check found all regions at positive distance
+    min_clearance: dict  # kind -> (B,) smallest exact distance on the dense check
+    reasons: tuple[str, ...]  # per problem: why it stopped / why it failed
+    settings: SolverSettings
+    seconds: float
+
+    @property
+    def success(self) -> torch.Tensor:
+        return self.converged & self.certified
+
+    def positions(self, t: torch.Tensor) -> torch.Tensor:
+        return self.spline.positions(t)
+
+    def dense_times(self) -> torch.Tensor:
+        n = self.settings.dense_factor * self.settings.num_samples + 1
+        return torch.linspace(0.0, 1.0, n, dtype=torch.float64)
+
+
+def _validate_endpoints(metric: Metric, q_i: torch.Tensor, q_f: torch.Tensor, constraints: Constraints):
+    for name, q in (("start", q_i), ("goal", q_f)):
+        if q.dim() != 2 or q.shape[-1] != metric.dof:
+            raise SolverError(f"{name} has shape {tuple(q.shape)}; expected (B, {metric.dof}).")
+        if not bool(torch.isfinite(q).all()):
+            raise SolverError(f"{name} contains NaN or inf; pass finite joint values.")
+    if q_i.shape != q_f.shape:
+        raise SolverError(f"start {tuple(q_i.shape)} and goal {tuple(q_f.shape)} differ in shape.")
+    for name, q in (("start", q_i), ("goal", q_f)):
+        for kind, clearance in constraints.clearances(q).items():
+            bad = torch.nonzero(clearance <= 0).flatten().tolist()
+            if bad:
+                raise SolverError(
+                    f"the {name} configuration of problem(s) {bad} is inside a '{kind}' region "
+                    f"(distance {clearance[bad[0]].item():.4g} <= 0); a geodesic under a barrier "
+                    "metric cannot start or end there. Move it out (e.g. clip to the joint "
+                    "limits or re-solve the IK with a margin)."
+                )
+
+
+def _initial_control_points(q_i, q_f, K, perturbation):
+    """Straight line, bent by ``perturbation`` x |q_f - q_i| along a fixed generic direction
+    orthogonal to it (deterministic per problem, so a batch equals a loop)."""
+    c = CubicSpline.from_endpoints(q_i, q_f, K).control_points.clone()
+    if perturbation > 0:
+        d = q_i.shape[-1]
+        delta = q_f - q_i
+        perp = torch.cos(torch.arange(d, dtype=q_i.dtype) * 2.0 + 0.5).expand_as(delta)
+        unit = delta / torch.linalg.norm(delta, dim=-1, keepdim=True).clamp(min=1e-12)
+        perp = perp - (perp * unit).sum(-1, keepdim=True) * unit
+        perp = perp / torch.linalg.norm(perp, dim=-1, keepdim=True).clamp(min=1e-12)
+        tk = torch.arange(1, K + 1, dtype=q_i.dtype) / (K + 1)
+        scale = perturbation * torch.linalg.norm(delta, dim=-1)  # (B,)
+        c = c + scale[:, None, None] * torch.sin(math.pi * tk)[None, :, None] * perp[:, None, :]
+    return c
+
+
+@dataclass
+class _LbfgsResult:
+    x: torch.Tensor
+    f: torch.Tensor
+    iterations: torch.Tensor
+    converged: torch.Tensor
+    reasons: list
+    history: list
+
+
+def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int) -> _LbfgsResult:
+    """Batched L-BFGS: independent histories and Armijo backtracking per problem."""
+    B, n = x.shape
+    f, g = energy(x)
+    if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
+        bad = torch.nonzero(~torch.isfinite(f) | ~torch.isfinite(g).all(-1)).flatten().tolist()
+        raise SolverError(
+            f"the initial guess of problem(s) {bad} has a non-finite energy or gradient "
+            f"(energy {f[bad[0]].item()}); check the metric parameters (barrier floor, sigma) "
+            "and the end points."
+        )
+    m = settings.history
+    S = torch.zeros(B, m, n, dtype=x.dtype)
+    Y = torch.zeros_like(S)
+    rho = torch.zeros(B, m, dtype=x.dtype)
+    active = torch.ones(B, dtype=torch.bool)
+    converged = torch.zeros(B, dtype=torch.bool)
+    iterations = torch.zeros(B, dtype=torch.long)
+    reasons = ["max_iterations"] * B
+    history = [f.clone()]
+    slot = 0
+    for it in range(settings.max_iterations):
+        # two-loop recursion, vectorised over problems; empty slots have rho = 0
+        q = g.clone()
+        order = [(slot - 1 - j) % m for j in range(m)]
+        alphas = []
+        for j in order:
+            a = rho[:, j] * (S[:, j] * q).sum(-1)
+            q = q - a[:, None] * Y[:, j]
+            alphas.append(a)
+        newest = order[0]
+        sy = (S[:, newest] * Y[:, newest]).sum(-1)
+        yy = (Y[:, newest] * Y[:, newest]).sum(-1)
+        first = torch.clamp(1.0 / g.norm(dim=-1).clamp(min=1e-12), max=1.0)
+        gamma = torch.where(rho[:, newest] > 0, sy / yy.clamp(min=1e-300), first)
+        r = gamma[:, None] * q
+        for j, a in zip(reversed(order), reversed(alphas), strict=True):
+            b = rho[:, j] * (Y[:, j] * r).sum(-1)
+            r = r + S[:, j] * (a - b)[:, None]
+        p = -r
+        slope = (p * g).sum(-1)
+        not_descent = slope >= 0
+        p = torch.where(not_descent[:, None], -g, p)
+        slope = torch.where(not_descent, -(g * g).sum(-1), slope)
+        step = torch.ones(B, dtype=x.dtype)
+        pending = active.clone()
+        x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
+        for _ in range(settings.max_line_search):
+            if not bool(pending.any()):
+                break
+            trial = x + step[:, None] * p
+            f_t, g_t = energy(trial)
+            nan = pending & (torch.isnan(f_t) | torch.isnan(g_t).any(-1))
+            if bool(nan.any()):
+                raise SolverError(
+                    f"NaN energy or gradient at iteration {iteration_offset + it} for problem(s) "
+                    f"{torch.nonzero(nan).flatten().tolist()}; the metric produced NaN (check the "
+                    "barrier parameters and the distance provider)."
+                )
+            ok = pending & torch.isfinite(f_t) & (f_t <= f + 1e-4 * step * slope)
+            x_new = torch.where(ok[:, None], trial, x_new)
+            f_new = torch.where(ok, f_t, f_new)
+            g_new = torch.where(ok[:, None], g_t, g_new)
+            pending = pending & ~ok
+            step = torch.where(pending, step * 0.5, step)
+        failed = pending  # no acceptable step: at the precision limit
+        moved = active & ~failed
+        s_vec, y_vec = x_new - x, g_new - g
+        sy_new = (s_vec * y_vec).sum(-1)
+        good = moved & (sy_new > 1e-12 * (s_vec.norm(dim=-1) * y_vec.norm(dim=-1)).clamp(min=1e-300))
+        S[:, slot] = torch.where(good[:, None], s_vec, S[:, slot])
+        Y[:, slot] = torch.where(good[:, None], y_vec, Y[:, slot])
+        rho[:, slot] = torch.where(good, 1.0 / sy_new.clamp(min=1e-300), rho[:, slot])
+        slot = (slot + 1) % m
+        change = (f - f_new).abs()
+        x, f, g = x_new, f_new, g_new
+        iterations += active.long()
+        small_change = moved & (change <= settings.energy_tolerance * f.abs().clamp(min=1.0))
+        small_grad = active & (g.abs().max(-1).values <= settings.gradient_tolerance)
+        done = active & (small_change | small_grad | failed)
+        for b in torch.nonzero(done).flatten().tolist():
+            converged[b] = True
+            reasons[b] = "converged" if not failed[b] else "converged (no further descent step)"
+        history.append(torch.where(active, f, torch.nan))
+        active &= ~done
+        if callback is not None:
+            callback(iteration_offset + it, f.clone())
+        if not bool(active.any()):
+            break
+    return _LbfgsResult(x, f, iterations, converged, reasons, history)
+
+
+def solve_geodesic(
+    metric: Metric,
+    q_start: torch.Tensor,
+    q_goal: torch.Tensor,
+    settings: SolverSettings | None = None,
+    *,
+    initial_control_points: torch.Tensor | None = None,
+    callback=None,
+) -> GeodesicSolution:
+    """Solve B boundary-value geodesic problems at once.
+
+    When the dense check finds a violation, the number of energy samples N is doubled (up to
+    ``settings.refinements`` times) and the optimisation continues from the current curve:
+    a spline can tunnel through a region between sparse samples, not between dense ones.
+
+    Args:
+        metric: any :class:`Metric` (e.g. M + G_joint + G_obst).
+        q_start, q_goal: (B, d) (or (d,)) end points; they must lie outside every region of
+            the metric's barrier terms (else SolverError).
+        initial_control_points: (B, K, d) initial guess (default: the straight line).
+        callback: called as ``callback(iteration, energy (B,))`` after each iteration.
+    """
+    settings = settings or SolverSettings()
+    started = time.perf_counter()
+    q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
+    q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
+    constraints = constraints_from_metric(metric)
+    _validate_endpoints(metric, q_i, q_f, constraints)
+    B, d = q_i.shape
+    K = settings.num_control_points
+
+    if initial_control_points is None:
+        x = _initial_control_points(q_i, q_f, K, settings.initial_perturbation).reshape(B, K * d)
+    else:
+        if initial_control_points.shape != (B, K, d):
+            raise SolverError(
+                f"initial_control_points has shape {tuple(initial_control_points.shape)}; "
+                f"expected (B, K, d) = ({B}, {K}, {d})."
+            )
+        x = initial_control_points.to(torch.float64).reshape(B, K * d).clone()
+
+    def make_energy(N: int):
+        times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
+        A0, A1, _ = spline_basis(K, times)
+        weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
+
+        def energy(c: torch.Tensor):
+            c = c.detach().requires_grad_(True)
+            with torch.enable_grad():
+                knots = torch.cat([q_i[:, None], c.reshape(B, K, d), q_f[:, None]], 1)
+                E = metric.curve_energy(A0 @ knots, A1 @ knots, weights)
+                (g,) = torch.autograd.grad(E.sum(), c)
+            return E.detach(), g
+
+        return energy
+
+    N = settings.num_samples
+    energy = make_energy(N)
+    initial_energy = energy(x)[0]
+    history: list[torch.Tensor] = []
+    iterations = torch.zeros(B, dtype=torch.long)
+    todo = torch.ones(B, dtype=torch.bool)
+    converged = torch.zeros(B, dtype=torch.bool)
+    reasons = [""] * B
+    final_energy = initial_energy.clone()
+    dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
+    for refinement in range(settings.refinements + 1):
+        run = _minimise(energy, x, settings, callback, int(iterations.max()))
+        x = torch.where(todo[:, None], run.x, x)
+        final_energy = torch.where(todo, run.f, final_energy)
+        iterations += torch.where(todo, run.iterations, 0)
+        converged = torch.where(todo, run.converged, converged)
+        for b in torch.nonzero(todo).flatten().tolist():
+            reasons[b] = run.reasons[b] + (f" (N = {N})" if refinement else "")
+        history += [torch.where(todo, h, torch.nan) for h in (run.history if not history else run.history[1:])]
+        spline = CubicSpline(q_i, q_f, x.reshape(B, K, d))
+        clearances = _dense_clearances(spline, constraints, dense_t, B, d)
+        violated = torch.zeros(B, dtype=torch.bool)
+        for value in clearances.values():
+            violated |= value <= 0
+        todo = violated
+        if not bool(todo.any()) or refinement == settings.refinements:
+            break
+        N *= 2
+        energy = make_energy(N)
+    certified = torch.ones(B, dtype=torch.bool)
+    for kind, value in clearances.items():
+        violated = value <= 0
+        certified &= ~violated
+        for b in torch.nonzero(violated).flatten().tolist():
+            reasons[b] += (
+                f"; path violates a '{kind}' region on the dense check "
+                f"(min distance {value[b].item():.4g})"
+            )
+    for b in range(B):
+        if not converged[b]:
+            reasons[b] = reasons[b].replace(
+                "max_iterations", f"not converged after {settings.max_iterations} iterations"
+            )
+    return GeodesicSolution(
+        spline=CubicSpline(q_i, q_f, x.reshape(B, K, d).detach()),
+        energy=final_energy,
+        initial_energy=initial_energy,
+        energy_history=torch.stack(history),
+        iterations=iterations,
+        converged=converged,
+        certified=certified,
+        min_clearance=clearances,
+        reasons=tuple(reasons),
+        settings=settings,
+        seconds=time.perf_counter() - started,
+    )
+
+
+def _dense_clearances(spline: CubicSpline, constraints: Constraints, t, B: int, d: int) -> dict:
+    with torch.no_grad():
+        dense_q = spline.positions(t).reshape(-1, d)
+        return {
+            kind: value.reshape(B, -1).min(-1).values
+            for kind, value in constraints.clearances(dense_q).items()
+        }

@@ -1,0 +1,88 @@
+"""Time parameterisation of a solved path.
+
+A geodesic has constant metric speed |qd|_G. The spline minimiser of the discretised energy
+is close to that; ``reparameterize="arclength"`` makes it exact on a dense grid: with
+s(tau) the normalised metric arc length, the path is traversed as q(tau) with
+tau = s^-1(t / T), so |dq/dt|_G = L / T. Velocities and accelerations follow from the
+spline derivatives by the chain rule (finite differences of tau).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from geodesic_transfer.errors import SolverError
+from geodesic_transfer.geodesics.spline import CubicSpline
+from geodesic_transfer.metrics.base import Metric
+
+
+@dataclass(frozen=True)
+class TimedTrajectory:
+    """Trajectory sampled at a fixed rate: times (T,), q / qd / qdd (B, T, d)."""
+
+    times: torch.Tensor
+    positions: torch.Tensor
+    velocities: torch.Tensor
+    accelerations: torch.Tensor
+
+    def velocity_limit_ratio(self, velocity_limits: torch.Tensor) -> torch.Tensor:
+        """max_t,i |qd_i(t)| / vmax_i per path (B,); > 1 means a URDF limit is exceeded."""
+        vmax = torch.as_tensor(velocity_limits, dtype=self.velocities.dtype)
+        return (self.velocities.abs() / vmax).flatten(1).max(-1).values
+
+
+def time_parameterize(spline: CubicSpline, duration: float, rate: float,
+                      metric: Metric | None = None, reparameterize: str = "spline",
+                      grid: int = 2001) -> TimedTrajectory:
+    """Sample the path at ``rate`` Hz over ``duration`` s (end point included).
+
+    ``reparameterize``: "spline" keeps the spline's own parameter (t = tau T);
+    "arclength" makes the metric speed constant (needs ``metric``).
+    """
+    if not duration > 0 or not rate > 0:
+        raise SolverError(f"duration ({duration}) and rate ({rate}) must be > 0.")
+    if reparameterize not in ("spline", "arclength"):
+        raise SolverError(f"reparameterize must be 'spline' or 'arclength', got '{reparameterize}'.")
+    count = int(round(duration * rate)) + 1
+    times = torch.linspace(0.0, duration, count, dtype=torch.float64)
+    s = times / duration
+    if reparameterize == "spline":
+        tau = s
+        dtau = torch.full_like(s, 1.0 / duration)
+        ddtau = torch.zeros_like(s)
+        q, v, a = spline.evaluate(tau)
+        B = q.shape[0]
+        qd = v * dtau[None, :, None]
+        qdd = a * dtau[None, :, None] ** 2 + v * ddtau[None, :, None]
+        return TimedTrajectory(times, q, qd, qdd)
+    if metric is None:
+        raise SolverError("reparameterize='arclength' needs the metric of the path.")
+    B = spline.batch_size
+    fine = torch.linspace(0.0, 1.0, grid, dtype=torch.float64)
+    with torch.no_grad():
+        qf, vf, _ = spline.evaluate(fine)
+        speed = metric.norm(qf.reshape(-1, spline.dim), vf.reshape(-1, spline.dim)).reshape(B, grid)
+    seg = 0.5 * (speed[:, 1:] + speed[:, :-1]) * (fine[1] - fine[0])
+    arc = torch.cat([torch.zeros(B, 1, dtype=torch.float64), seg.cumsum(-1)], -1)
+    arc = arc / arc[:, -1:].clamp(min=1e-300)
+    taus = torch.stack([_interp(s, arc[b], fine) for b in range(B)])  # (B, T)
+    positions, velocities, accelerations = [], [], []
+    for b in range(B):
+        one = CubicSpline(spline.q_i[b : b + 1], spline.q_f[b : b + 1], spline.control_points[b : b + 1])
+        q, v, a = one.evaluate(taus[b].clamp(0.0, 1.0))
+        dtau = torch.gradient(taus[b], spacing=(times,))[0]
+        ddtau = torch.gradient(dtau, spacing=(times,))[0]
+        positions.append(q[0])
+        velocities.append(v[0] * dtau[:, None])
+        accelerations.append(a[0] * dtau[:, None] ** 2 + v[0] * ddtau[:, None])
+    return TimedTrajectory(times, torch.stack(positions), torch.stack(velocities), torch.stack(accelerations))
+
+
+def _interp(x: torch.Tensor, xp: torch.Tensor, fp: torch.Tensor) -> torch.Tensor:
+    """Piecewise-linear interpolation (numpy.interp) for increasing xp."""
+    idx = torch.searchsorted(xp, x.clamp(float(xp[0]), float(xp[-1]))).clamp(1, len(xp) - 1)
+    x0, x1 = xp[idx - 1], xp[idx]
+    w = (x - x0) / (x1 - x0).clamp(min=1e-300)
+    return fp[idx - 1] + w * (fp[idx] - fp[idx - 1])

@@ -1,0 +1,47 @@
+"""Joint-limit avoiding metric: one barrier per joint and side (paper Eq. 13, G_j).
+
+    G_joint(q) = diag_i( b(q_i - lower_i) + b(upper_i - q_i) )
+
+This is the rank-one region metric b(|v|) u u^T of each limit, whose direction u = e_i is a
+coordinate axis, so the basis change is the identity and the sum is diagonal.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from geodesic_transfer.errors import MetricError
+from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.base import Metric
+
+
+class JointLimitMetric(Metric):
+    """Diagonal barrier metric keeping q inside [lower, upper] (rad or m).
+
+    ``floor``: distance below which strict barriers use their finite Taylor extension
+    (see :mod:`geodesic_transfer.metrics.barriers`), so solvers can start beyond a limit.
+    """
+
+    def __init__(self, lower: torch.Tensor, upper: torch.Tensor, barrier: Barrier,
+                 floor: float | None = None):
+        lower = torch.as_tensor(lower, dtype=torch.float64).flatten()
+        upper = torch.as_tensor(upper, dtype=torch.float64).flatten()
+        if lower.shape != upper.shape or not bool((lower < upper).all()):
+            raise MetricError("joint limits need lower < upper for every joint, same lengths.")
+        self.lower, self.upper = lower, upper
+        self.dof = lower.numel()
+        self.barrier = barrier
+        self.floor = floor
+
+    def margins(self, q: torch.Tensor) -> torch.Tensor:
+        """Distances to the limits (B, d, 2): (q - lower, upper - q); negative beyond a limit."""
+        lo = self.lower.to(q)
+        hi = self.upper.to(q)
+        return torch.stack([q - lo, hi - q], dim=-1)
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        b = self.barrier.evaluate_clamped(self.margins(q), self.floor).sum(-1)
+        return torch.diag_embed(b)
+
+    def __repr__(self) -> str:
+        return f"JointLimitMetric({self.barrier})"

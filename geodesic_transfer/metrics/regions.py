@@ -1,0 +1,135 @@
+"""Region-avoiding metric terms built from a barrier of the distance to each region.
+
+For regions r with distance d_r(q) > 0 and a joint-space direction w_r(q) pointing away
+from (or towards: the sign does not matter) region r, the forms are
+
+* ``rank_one`` (default, the paper's basis change, Sec. IV-C):
+      G_a = sum_r b(d_r) u_r u_r^T,   u_r = w_r / |w_r|
+  = B diag(b, 0, ..., 0) B^T with B an orthonormal basis whose first vector is u_r. For a
+  flat region it accelerates only along u_r, in proportion to (u_r . qd)^2;
+* ``isotropic`` (ablation, Eq. 11 as printed, "no basis change"):  G_a = sum_r b(d_r) I;
+* ``pullback`` (ablation, Fig. 4a, task-space regions only):  G_a = sum_r b(d_r) J_r^T J_r.
+
+Strict barriers are evaluated with their finite extension below ``floor`` so that a solver
+can start inside a region; the metric is a Riemannian metric only where every d_r > 0.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from dataclasses import dataclass
+
+import torch
+
+from geodesic_transfer.errors import MetricError
+from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.base import Metric
+
+FORMS = ("rank_one", "isotropic", "pullback")
+
+
+@dataclass(frozen=True)
+class RegionGeometry:
+    """Per configuration and region: distance (B, R), joint-space direction (B, R, d) and,
+    for task-space regions, the positional Jacobian of the closest point (B, R, 3, d)."""
+
+    distance: torch.Tensor
+    direction: torch.Tensor
+    jacobian: torch.Tensor | None = None
+
+
+def safe_normalize(v: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
+    """v / |v| along the last axis, with a gradient that stays finite at v = 0."""
+    norm_sq = (v * v).sum(-1, keepdim=True)
+    return v * torch.rsqrt(norm_sq + eps * eps)
+
+
+class RegionAvoidingMetric(Metric):
+    """Base class: subclasses return :class:`RegionGeometry` from :meth:`region_geometry`."""
+
+    kind = "region"
+
+    def __init__(self, dof: int, barrier: Barrier, form: str = "rank_one", floor: float | None = None):
+        if form not in FORMS:
+            raise MetricError(f"unknown metric form '{form}'; valid forms are: {', '.join(FORMS)}")
+        self.dof = dof
+        self.barrier = barrier
+        self.form = form
+        self.floor = floor
+
+    @abstractmethod
+    def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        """Distances and directions of every region at q (B, d)."""
+
+    def barrier_values(self, q: torch.Tensor) -> torch.Tensor:
+        """b(d_r(q)) with the solver extension, (B, R)."""
+        return self.barrier.evaluate_clamped(self.region_geometry(q).distance, self.floor)
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        geometry = self.region_geometry(q)
+        b = self.barrier.evaluate_clamped(geometry.distance, self.floor)  # (B, R)
+        if self.form == "rank_one":
+            u = safe_normalize(geometry.direction)
+            return torch.einsum("br,bri,brj->bij", b, u, u)
+        if self.form == "isotropic":
+            eye = torch.eye(self.dof, dtype=q.dtype, device=q.device)
+            return b.sum(-1)[:, None, None] * eye
+        if geometry.jacobian is None:
+            raise MetricError("the 'pullback' form needs a task-space region with Jacobians.")
+        J = geometry.jacobian
+        return torch.einsum("br,brxi,brxj->bij", b, J, J)
+
+
+class ConfigurationSpaceBall(RegionAvoidingMetric):
+    """Balls in joint space, |q - c_r| < radius_r (the paper's Fig. 5b disc).
+
+    d_r = |q - c_r| - radius_r,  direction u_r = (q - c_r) / |q - c_r|.
+    """
+
+    kind = "configuration"
+
+    def __init__(self, centers: torch.Tensor, radii: torch.Tensor, barrier: Barrier,
+                 form: str = "rank_one", floor: float | None = None):
+        centers = torch.as_tensor(centers, dtype=torch.float64)
+        centers = centers[None] if centers.dim() == 1 else centers
+        radii = torch.as_tensor(radii, dtype=torch.float64).reshape(-1)
+        if radii.numel() != centers.shape[0] or bool((radii <= 0).any()):
+            raise MetricError("ConfigurationSpaceBall needs one positive radius per center.")
+        if form == "pullback":
+            raise MetricError("the 'pullback' form applies to task-space regions only.")
+        super().__init__(centers.shape[1], barrier, form, floor)
+        self.centers, self.radii = centers, radii
+
+    def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        offset = q[:, None, :] - self.centers.to(q)[None]  # (B, R, d)
+        distance = torch.sqrt((offset * offset).sum(-1) + 1e-24) - self.radii.to(q)
+        return RegionGeometry(distance, offset)
+
+    def __repr__(self) -> str:
+        return f"ConfigurationSpaceBall(R={len(self.radii)}, {self.barrier}, {self.form})"
+
+
+class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
+    """A flat region in joint space, {q : n . q <= offset} (the paper's Fig. 3 setting).
+
+    d = n . q - offset,  direction u = n (unit).
+    """
+
+    kind = "configuration"
+
+    def __init__(self, normal: torch.Tensor, offset: float, barrier: Barrier,
+                 form: str = "rank_one", floor: float | None = None):
+        normal = torch.as_tensor(normal, dtype=torch.float64).flatten()
+        norm = torch.linalg.norm(normal)
+        if norm <= 0:
+            raise MetricError("ConfigurationSpaceHalfSpace needs a non-zero normal.")
+        if form == "pullback":
+            raise MetricError("the 'pullback' form applies to task-space regions only.")
+        super().__init__(normal.numel(), barrier, form, floor)
+        self.normal = normal / norm
+        self.offset = float(offset)
+
+    def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        n = self.normal.to(q)
+        distance = (q @ n - self.offset)[:, None]
+        return RegionGeometry(distance, n.expand(q.shape[0], 1, -1))

@@ -1,0 +1,164 @@
+"""Task-space regions (self-collision, obstacles) pulled back to joint space (Sec. IV-D).
+
+A distance provider gives, per configuration and region r, the signed distance d_r, the
+closest point on the robot (link a_r, point in that link's frame) and the unit normal n_r
+from the robot point towards the region; a region point that moves with the robot (the
+other link of a self-collision pair) is given as (link b_r, local point) as well, with
+link -1 for points fixed in the base frame. With J_r = J_a - J_b the Jacobian of the
+relative position, the joint-space direction is
+
+* ``pinv`` (paper Eq. 12):  w_r = J_r^+ n_r   (damped: J^T (J J^T + mu^2 I)^-1 n);
+* ``gradient``:             w_r = J_r^T n_r   = -grad_q d_r, the exact first-order change of
+  the distance, d' = -(J_r^T n_r) . qd.
+
+Either way the metric term is b(d_r) u_r u_r^T (rank one, unit u_r) unless another form is
+chosen. The barrier is evaluated at the task-space distance d_r itself (the paper writes
+b(|v|) with v = J^+ v_x; |v| is not a distance and changes with the posture, while d_r is
+what must stay positive; both vanish together).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import torch
+
+from geodesic_transfer.errors import MetricError
+from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.regions import RegionAvoidingMetric, RegionGeometry
+
+DIRECTIONS = ("pinv", "gradient")
+
+
+@dataclass(frozen=True)
+class RegionDistances:
+    """What a distance provider returns for q (B, d) and R regions.
+
+    distance (B, R) m, signed (negative inside); normal (B, R, 3) unit, from the robot point
+    towards the region, in the base frame; link_a (R,) link indices of the robot points with
+    point_a (B, R, 3) in those link frames; link_b (R,) (-1: base-fixed) and point_b (B, R, 3)
+    for the region side.
+    """
+
+    distance: torch.Tensor
+    normal: torch.Tensor
+    link_a: torch.Tensor
+    point_a: torch.Tensor
+    link_b: torch.Tensor
+    point_b: torch.Tensor
+
+
+class DistanceProvider(Protocol):
+    """Computes :class:`RegionDistances` for a batch of configurations of one arm."""
+
+    kind: str  # "self", "obstacle", ...
+    num_regions: int
+
+    def distances(self, q: torch.Tensor) -> RegionDistances: ...
+
+
+def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=None) -> torch.Tensor:
+    """J_a - J_b (B, R, 3, d) of the closest robot point relative to the region point."""
+    frames = frames or arm.joint_frames(q)
+    _, J_a = arm.point_jacobians(q, result.link_a, result.point_a, frames)
+    moving_b = result.link_b >= 0
+    if not bool(moving_b.any()):
+        return J_a
+    link_b = torch.where(moving_b, result.link_b, torch.zeros_like(result.link_b))
+    _, J_b = arm.point_jacobians(q, link_b, result.point_b, frames)
+    return J_a - J_b * moving_b[None, :, None, None].to(J_b.dtype)
+
+
+class TaskSpaceRegionMetric(RegionAvoidingMetric):
+    """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
+
+    def __init__(self, arm, provider: DistanceProvider, barrier: Barrier, *,
+                 direction: str = "pinv", form: str = "rank_one", floor: float | None = None,
+                 damping: float = 1e-4):
+        if direction not in DIRECTIONS:
+            raise MetricError(
+                f"unknown pullback direction '{direction}'; valid are: {', '.join(DIRECTIONS)}"
+            )
+        super().__init__(arm.dof, barrier, form, floor)
+        self.arm = arm
+        self.provider = provider
+        self.direction = direction
+        self.damping = damping
+        self.kind = provider.kind
+
+    def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        result = self.provider.distances(q)
+        J = relative_jacobians(self.arm, q, result)  # (B, R, 3, d)
+        n = result.normal
+        if self.direction == "gradient":
+            w = torch.einsum("brxi,brx->bri", J, n)
+        else:
+            JJt = J @ J.transpose(-1, -2)
+            eye = torch.eye(3, dtype=q.dtype, device=q.device)
+            y = torch.linalg.solve(JJt + self.damping**2 * eye, n[..., None])[..., 0]
+            w = torch.einsum("brxi,brx->bri", J, y)
+        return RegionGeometry(result.distance, w, J)
+
+    def __repr__(self) -> str:
+        return (f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, "
+                f"{self.direction})")
+
+
+class PointSphereProvider:
+    """Simple provider: spheres around points fixed on robot links, against world spheres.
+
+    Region r: robot sphere (link_r, point_r, radius_r) against an obstacle sphere
+    (center_r in the base frame, obstacle_radius_r); d = |x - c| - radius - obstacle_radius.
+    Used to build and test the metric before real collision geometry exists.
+    """
+
+    kind = "obstacle"
+
+    def __init__(self, arm, links, points, radii, centers, obstacle_radii):
+        self.arm = arm
+        self.links = torch.as_tensor([arm.link_index(n) if isinstance(n, str) else n for n in links])
+        self.points = torch.as_tensor(points, dtype=torch.float64).reshape(-1, 3)
+        self.radii = torch.as_tensor(radii, dtype=torch.float64).reshape(-1)
+        self.centers = torch.as_tensor(centers, dtype=torch.float64).reshape(-1, 3)
+        self.obstacle_radii = torch.as_tensor(obstacle_radii, dtype=torch.float64).reshape(-1)
+        self.num_regions = len(self.links)
+
+    def distances(self, q: torch.Tensor) -> RegionDistances:
+        x = self.arm.point_positions(q, self.links, self.points.to(q))  # (B, R, 3)
+        offset = self.centers.to(q)[None] - x
+        dist_c = torch.sqrt((offset * offset).sum(-1) + 1e-24)
+        distance = dist_c - self.radii.to(q) - self.obstacle_radii.to(q)
+        B = q.shape[0]
+        return RegionDistances(
+            distance, offset / dist_c[..., None], self.links,
+            self.points.to(q).expand(B, -1, -1), torch.full_like(self.links, -1),
+            self.centers.to(q).expand(B, -1, -1),
+        )
+
+
+class PointHalfSpaceProvider:
+    """Simple provider: a sphere around a link point against the half-space n.x <= offset."""
+
+    kind = "obstacle"
+
+    def __init__(self, arm, link, point, radius, normal, offset):
+        self.arm = arm
+        self.links = torch.as_tensor([arm.link_index(link) if isinstance(link, str) else link])
+        self.point = torch.as_tensor(point, dtype=torch.float64).reshape(1, 3)
+        self.radius = float(radius)
+        n = torch.as_tensor(normal, dtype=torch.float64).reshape(3)
+        self.normal = n / torch.linalg.norm(n)
+        self.offset = float(offset)
+        self.num_regions = 1
+
+    def distances(self, q: torch.Tensor) -> RegionDistances:
+        x = self.arm.point_positions(q, self.links, self.point.to(q))  # (B, 1, 3)
+        n = self.normal.to(q)
+        distance = x @ n - self.offset - self.radius
+        B = q.shape[0]
+        foot = x - (x @ n - self.offset)[..., None] * n
+        return RegionDistances(
+            distance, (-n).expand(B, 1, 3), self.links, self.point.to(q).expand(B, 1, 3),
+            torch.full_like(self.links, -1), foot,
+        )

@@ -1,0 +1,150 @@
+"""Boundary-value geodesics: strict avoidance, Fig. 5a agreement, energy, batching, errors."""
+
+import pytest
+import torch
+
+from geodesic_transfer.errors import SolverError
+from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
+from geodesic_transfer.geodesics.ivp import integrate_adaptive, integrate_rk4
+from geodesic_transfer.metrics import JointLimitMetric, KineticEnergyMetric, make_barrier
+from geodesic_transfer.metrics.regions import ConfigurationSpaceBall
+from geodesic_transfer.robot.planar import planar_arm
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return planar_arm()
+
+
+def _disc_problems(n: int, seed: int):
+    """Start/goal pairs with a disc centred on the straight line between them (Fig. 5b)."""
+    g = torch.Generator().manual_seed(seed)
+    q_start = (2 * torch.rand(n, 2, generator=g, dtype=torch.float64) - 1) * 2.0
+    q_goal = (2 * torch.rand(n, 2, generator=g, dtype=torch.float64) - 1) * 2.0
+    t = 0.4 + 0.2 * torch.rand(n, 1, generator=g, dtype=torch.float64)
+    centers = q_start + t * (q_goal - q_start)
+    radii = 0.5 * torch.linalg.norm(q_goal - q_start, dim=-1) * torch.minimum(t, 1 - t)[:, 0]
+    return q_start, q_goal, centers, radii
+
+
+def _crosses(positions, center, radius):
+    return bool((torch.linalg.norm(positions - center, dim=-1) - radius <= 0).any())
+
+
+@pytest.mark.slow
+def test_inverse_barrier_geodesics_strictly_avoid_a_disc(planar):
+    n = 100
+    q_start, q_goal, centers, radii = _disc_problems(n, seed=0)
+    M = KineticEnergyMetric(planar)
+    settings = SolverSettings(num_control_points=6, num_samples=32)
+    dense = torch.linspace(0, 1, 10 * 32 + 1, dtype=torch.float64)
+    m_only = solve_geodesic(M, q_start, q_goal, settings)
+    m_crossings = sum(_crosses(m_only.positions(dense)[i], centers[i], radii[i]) for i in range(n))
+    inv_violations = exp_violations = 0
+    for i in range(n):
+        floor = 1e-3 * float(radii[i])
+        for kind, params in (("inv", dict(sigma=0.1)), ("exp", dict(sigma=1.0, lam=float(radii[i])))):
+            ball = ConfigurationSpaceBall(centers[i], radii[i : i + 1], make_barrier(kind, **params), floor=floor)
+            sol = solve_geodesic(M + ball, q_start[i], q_goal[i], settings)
+            crossed = _crosses(sol.positions(dense)[0], centers[i], radii[i])
+            if kind == "inv":
+                inv_violations += crossed
+                assert bool(sol.success[0]), sol.reasons[0]
+                assert sol.certified[0] == (not crossed)
+            else:
+                exp_violations += crossed
+                assert bool(sol.certified[0]) == (not crossed)  # never certified when crossing
+    print(f"\nM-only crossings {m_crossings}/{n}, inv violations {inv_violations}/{n}, "
+          f"exp violations {exp_violations}/{n}")
+    assert inv_violations == 0
+    assert m_crossings > n // 2
+
+
+def test_spline_geodesic_agrees_with_shooting(planar):
+    """Fig. 5a: without regions the spline and the ODE geodesic with its initial velocity agree.
+
+    Shooting amplifies the error of the spline's initial velocity; measured max deviations
+    (rad) for (K, N) = (4, 32): 0.15, (8, 64): 0.033, (12, 128): 0.0082, (16, 256): 0.0032.
+    """
+    M = KineticEnergyMetric(planar)
+    q_start = torch.tensor([[0.3, -1.2], [-1.0, 0.5]], dtype=torch.float64)
+    q_goal = torch.tensor([[1.4, 0.9], [0.8, 1.9]], dtype=torch.float64)
+    settings = SolverSettings(num_control_points=12, num_samples=128, energy_tolerance=1e-13,
+                              gradient_tolerance=1e-11, max_iterations=1000)
+    sol = solve_geodesic(M, q_start, q_goal, settings)
+    assert bool(sol.converged.all())
+    qd0 = sol.spline.velocities(torch.tensor([0.0], dtype=torch.float64))[:, 0]
+    shot = integrate_rk4(M, q_start, qd0, duration=1.0, steps=200)
+    spline_q = sol.positions(shot.times)
+    deviation = (shot.positions - spline_q).abs().max()
+    print(f"\nmax joint-space deviation spline vs RK4 shooting: {float(deviation):.2e} rad")
+    assert deviation < 1.5e-2
+    adaptive = integrate_adaptive(M, q_start, qd0, duration=1.0)
+    assert (adaptive.positions[:, -1] - shot.positions[:, -1]).abs().max() < 1e-6
+    # geodesics have constant metric speed
+    speed = M.norm(shot.positions.reshape(-1, 2), shot.velocities.reshape(-1, 2)).reshape(2, -1)
+    assert ((speed.max(-1).values - speed.min(-1).values) / speed.mean(-1)).max() < 1e-6
+
+
+def test_energy_end_points_and_batch_equals_loop(planar):
+    M = KineticEnergyMetric(planar)
+    limits = JointLimitMetric(planar.lower, planar.upper, make_barrier("inv", sigma=0.05), floor=1e-3)
+    q_start = torch.tensor([[0.2, 0.3], [-2.5, 1.0], [1.0, -2.9]], dtype=torch.float64)
+    q_goal = torch.tensor([[2.9, -0.4], [2.5, -1.0], [-1.0, 2.9]], dtype=torch.float64)
+    settings = SolverSettings()
+    batch = solve_geodesic(M + limits, q_start, q_goal, settings)
+    assert bool((batch.energy <= batch.initial_energy).all())
+    ends = batch.positions(torch.tensor([0.0, 1.0], dtype=torch.float64))
+    assert torch.equal(ends[:, 0], q_start) and torch.equal(ends[:, 1], q_goal)
+    for i in range(3):
+        single = solve_geodesic(M + limits, q_start[i], q_goal[i], settings)
+        assert torch.allclose(single.spline.control_points[0], batch.spline.control_points[i], atol=1e-9)
+        assert single.iterations[0] == batch.iterations[i]
+    assert bool(batch.success.all())
+
+
+def test_joint_limit_barrier_keeps_a_limit_crossing_path_inside(planar):
+    """Joints limited to [-1, 1]: the M-geodesic between these end points overshoots joint 2's
+    upper limit; the joint-limit barrier path stays inside."""
+    narrow = planar_arm(limit=1.0)
+    M = KineticEnergyMetric(narrow)
+    q_start = torch.tensor([[-0.95, 0.9]], dtype=torch.float64)
+    q_goal = torch.tensor([[0.95, 0.9]], dtype=torch.float64)
+    dense = torch.linspace(0, 1, 321, dtype=torch.float64)
+    m_only = solve_geodesic(M, q_start, q_goal)
+    overshoot = float(m_only.positions(dense)[0, :, 1].max())
+    G = M + JointLimitMetric(narrow.lower, narrow.upper, make_barrier("inv", sigma=0.05), floor=1e-3)
+    sol = solve_geodesic(G, q_start, q_goal)
+    inside = sol.positions(dense)[0]
+    print(f"\nM-only max q2 {overshoot:.3f} (limit 1.0); barrier max q2 {float(inside[:, 1].max()):.3f}")
+    assert overshoot > 1.0
+    assert bool(sol.success[0]) and float(inside.abs().max()) < 1.0
+
+
+def test_bad_input_and_non_convergence(planar):
+    M = KineticEnergyMetric(planar)
+    G = M + JointLimitMetric(planar.lower, planar.upper, make_barrier("inv", sigma=0.1))
+    ok = torch.tensor([0.0, 0.0], dtype=torch.float64)
+    with pytest.raises(SolverError, match=r"start configuration of problem\(s\) \[0\] is inside a 'joint_limits' region"):
+        solve_geodesic(G, torch.tensor([3.5, 0.0], dtype=torch.float64), ok)
+    ball = ConfigurationSpaceBall(torch.tensor([1.0, 1.0]), torch.tensor([0.5]), make_barrier("inv", sigma=0.1))
+    with pytest.raises(SolverError, match="goal configuration .* inside a 'configuration' region"):
+        solve_geodesic(M + ball, ok, torch.tensor([1.1, 0.9], dtype=torch.float64))
+    with pytest.raises(SolverError, match="contains NaN"):
+        solve_geodesic(M, ok, torch.tensor([float("nan"), 0.0], dtype=torch.float64))
+    with pytest.raises(SolverError, match=r"expected \(B, 2\)"):
+        solve_geodesic(M, torch.zeros(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64))
+
+    class NaNMetric(type(M)):
+        def metric_tensor(self, q):
+            G = super().metric_tensor(q)
+            return torch.where(q[:, :1, None] > 0.5, torch.full_like(G, float("nan")), G)
+
+    with pytest.raises(SolverError, match="NaN energy or gradient at iteration|non-finite energy"):
+        solve_geodesic(NaNMetric(planar), ok, torch.tensor([1.0, 0.0], dtype=torch.float64))
+    few = solve_geodesic(M, ok, torch.tensor([2.0, -1.0], dtype=torch.float64),
+                         SolverSettings(max_iterations=2))
+    assert not bool(few.converged[0]) and not bool(few.success[0])
+    assert few.reasons[0].startswith("not converged after 2 iterations")
+    with pytest.raises(SolverError, match="dense_factor=5: certification needs at least 10x"):
+        SolverSettings(dense_factor=5)
