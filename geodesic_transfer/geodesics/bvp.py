@@ -9,6 +9,12 @@ by a batched L-BFGS with one history and one backtracking (Armijo) line search p
 so B independent problems solve in one call exactly as they would alone. Energies and
 gradients come from torch autograd in float64.
 
+Infeasible initial guesses (the straight line through a table) are first restored: a rank-one
+barrier metric only penalises velocity TOWARDS a region, so a path lying inside a region and
+moving along it would cost little. Phase 1 minimises sum relu(margin - d)^2 over the samples
+until every sample clears every region, then phase 2 minimises the barrier energy, which
+keeps a feasible path feasible (the barrier grows without bound at the boundary).
+
 A solution is ``success`` only when the optimiser converged AND a dense check of the final
 path (``dense_factor`` x N samples, default 10x) finds every region of the metric's own
 barrier terms at positive distance: the barrier extension inside regions and the sparse
@@ -43,6 +49,8 @@ class SolverSettings:
     dense_factor: int = 10  # certification samples = dense_factor * num_samples
     initial_perturbation: float = 1e-3  # breaks the symmetry of a path through a region centre
     refinements: int = 2  # times N is doubled when the dense check finds a violation
+    restoration_margin: float = 0.01  # phase-1 target clearance of every sample (m or rad)
+    guard_margin: float = 0.002  # phase-2 steps may not bring a sample closer than this
 
     def __post_init__(self):
         for name in ("num_control_points", "num_samples", "max_iterations", "history",
@@ -139,7 +147,8 @@ class _LbfgsResult:
 def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int) -> _LbfgsResult:
     """Batched L-BFGS: independent histories and Armijo backtracking per problem."""
     B, n = x.shape
-    f, g = energy(x)
+    everyone = torch.arange(B)
+    f, g = energy(x, everyone)
     if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
         bad = torch.nonzero(~torch.isfinite(f) | ~torch.isfinite(g).all(-1)).flatten().tolist()
         raise SolverError(
@@ -187,7 +196,9 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
             if not bool(pending.any()):
                 break
             trial = x + step[:, None] * p
-            f_t, g_t = energy(trial)
+            idx = torch.nonzero(pending).flatten()  # evaluate only the problems still searching
+            f_t, g_t = torch.full_like(f, torch.inf), torch.zeros_like(g)
+            f_t[idx], g_t[idx] = energy(trial[idx], idx)
             nan = pending & (torch.isnan(f_t) | torch.isnan(g_t).any(-1))
             if bool(nan.any()):
                 raise SolverError(
@@ -274,35 +285,91 @@ def solve_geodesic(
         A0, A1, _ = spline_basis(K, times)
         weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
 
-        def energy(c: torch.Tensor):
+        def energy(c: torch.Tensor, idx: torch.Tensor):
             c = c.detach().requires_grad_(True)
             with torch.enable_grad():
-                knots = torch.cat([q_i[:, None], c.reshape(B, K, d), q_f[:, None]], 1)
-                E = metric.curve_energy(A0 @ knots, A1 @ knots, weights)
+                n = len(idx)
+                knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
+                q = A0 @ knots
+                E = metric.curve_energy(q, A1 @ knots, weights)
                 (g,) = torch.autograd.grad(E.sum(), c)
-            return E.detach(), g
+            E = E.detach()
+            if constraints.checks:
+                # interior line search: a feasible path may not step into a region
+                with torch.no_grad():
+                    clear = constraints.clearance(q.detach().reshape(-1, d)).reshape(n, N).min(-1).values
+                E = torch.where(feasible[idx] & (clear <= settings.guard_margin), torch.inf, E)
+            return E, g
 
         return energy
 
+    def make_restoration(N: int):
+        """Phase 1: sum_k sum_r relu(margin - d_r(zeta(t_k)))^2 plus a small Euclidean
+        curve energy that keeps the spline smooth; zero once every sample has margin."""
+        times = torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64)
+        A0, A1, _ = spline_basis(K, times)
+
+        def penalty(c: torch.Tensor, idx: torch.Tensor):
+            c = c.detach().requires_grad_(True)
+            with torch.enable_grad():
+                n = len(idx)
+                knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
+                q = (A0 @ knots).reshape(-1, d)
+                P = sum(
+                    torch.relu(settings.restoration_margin - check.distances(q)).pow(2).sum(-1)
+                    for check in constraints.checks
+                ).reshape(n, -1).sum(-1)
+                P = P + 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
+                (g,) = torch.autograd.grad(P.sum(), c)
+            return P.detach(), g
+
+        return penalty
+
+    def violating(x_all: torch.Tensor, N: int, margin: float = 0.0) -> torch.Tensor:
+        t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
+        spline = CubicSpline(q_i, q_f, x_all.reshape(B, K, d))
+        bad = torch.zeros(B, dtype=torch.bool)
+        for value in _dense_clearances(spline, constraints, t, B, d).values():
+            bad |= value <= margin
+        return bad
+
+    def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> torch.Tensor:
+        sub = torch.nonzero(which).flatten()
+        if len(sub) == 0 or not constraints.checks:
+            return x_all
+        penalty = make_restoration(N)
+        run = _minimise(lambda c, idx: penalty(c, sub[idx]), x_all[sub], settings, None, 0)
+        x_all = x_all.clone()
+        x_all[sub] = run.x
+        return x_all
+
     N = settings.num_samples
+    feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
     energy = make_energy(N)
-    initial_energy = energy(x)[0]
+    initial_energy = energy(x, torch.arange(B))[0]
+    x = restore(x, violating(x, N), N)
+    feasible = ~violating(x, N, settings.guard_margin)
     history: list[torch.Tensor] = []
     iterations = torch.zeros(B, dtype=torch.long)
     todo = torch.ones(B, dtype=torch.bool)
     converged = torch.zeros(B, dtype=torch.bool)
     reasons = [""] * B
     final_energy = initial_energy.clone()
-    dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
     for refinement in range(settings.refinements + 1):
-        run = _minimise(energy, x, settings, callback, int(iterations.max()))
-        x = torch.where(todo[:, None], run.x, x)
-        final_energy = torch.where(todo, run.f, final_energy)
-        iterations += torch.where(todo, run.iterations, 0)
-        converged = torch.where(todo, run.converged, converged)
-        for b in torch.nonzero(todo).flatten().tolist():
-            reasons[b] = run.reasons[b] + (f" (N = {N})" if refinement else "")
-        history += [torch.where(todo, h, torch.nan) for h in (run.history if not history else run.history[1:])]
+        dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
+        sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
+        run = _minimise(lambda c, idx, e=energy: e(c, sub[idx]), x[sub], settings, callback,
+                        int(iterations.max()))
+        x[sub] = run.x
+        final_energy[sub] = run.f
+        iterations[sub] += run.iterations
+        converged[sub] = run.converged
+        for local, b in enumerate(sub.tolist()):
+            reasons[b] = run.reasons[local] + (f" (N = {N})" if refinement else "")
+        for h in run.history if not history else run.history[1:]:
+            row = torch.full((B,), torch.nan, dtype=torch.float64)
+            row[sub] = h
+            history.append(row)
         spline = CubicSpline(q_i, q_f, x.reshape(B, K, d))
         clearances = _dense_clearances(spline, constraints, dense_t, B, d)
         violated = torch.zeros(B, dtype=torch.bool)
@@ -313,6 +380,8 @@ def solve_geodesic(
             break
         N *= 2
         energy = make_energy(N)
+        x = restore(x, todo, N)
+        feasible = ~violating(x, N, settings.guard_margin)
     certified = torch.ones(B, dtype=torch.bool)
     for kind, value in clearances.items():
         violated = value <= 0

@@ -23,6 +23,7 @@ import torch
 from torch.func import jvp
 
 from geodesic_transfer.errors import ConfigurationError, MetricError
+from geodesic_transfer.robot.chain import shared_kinematics
 
 
 class Metric(ABC):
@@ -112,9 +113,10 @@ class SumMetric(Metric):
         self.dof = flat[0].dof
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
-        G = self.terms[0].metric_tensor(q)
-        for term in self.terms[1:]:
-            G = G + term.metric_tensor(q)
+        with shared_kinematics():  # the terms share one forward-kinematics pass
+            G = self.terms[0].metric_tensor(q)
+            for term in self.terms[1:]:
+                G = G + term.metric_tensor(q)
         return G
 
     def __repr__(self) -> str:

@@ -27,6 +27,7 @@ import torch
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
 from geodesic_transfer.metrics.regions import RegionAvoidingMetric, RegionGeometry
+from geodesic_transfer.robot.chain import shared_kinematics
 
 DIRECTIONS = ("pinv", "gradient")
 
@@ -88,8 +89,9 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         self.kind = provider.kind
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
-        result = self.provider.distances(q)
-        J = relative_jacobians(self.arm, q, result)  # (B, R, 3, d)
+        with shared_kinematics():
+            result = self.provider.distances(q)
+            J = relative_jacobians(self.arm, q, result)  # (B, R, 3, d)
         n = result.normal
         if self.direction == "gradient":
             w = torch.einsum("brxi,brx->bri", J, n)

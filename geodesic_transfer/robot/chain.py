@@ -14,6 +14,7 @@ and second derivatives (pytorch-kinematics' default backward returns zero Hessia
 from __future__ import annotations
 
 from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +51,24 @@ class LinkPoses(Mapping):
 
     def __len__(self) -> int:
         return len(self.names)
+
+
+_SHARING: list[list] = []
+
+
+@contextmanager
+def shared_kinematics():
+    """Within this block, chains reuse joint frames computed for the same q tensor object.
+
+    Used by summed metrics: M(q), joint-limit and collision terms evaluate FK once. The
+    memo is dropped on exit, so in-place changes of q outside the block are always seen.
+    """
+    _SHARING.append([])
+    try:
+        yield
+    finally:
+        for chain in _SHARING.pop():
+            chain._frames_cache = None
 
 
 def homogeneous(R: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
@@ -224,6 +243,11 @@ class KinematicChain:
         self._axis = torch.tensor(axes, dtype=dt)
         self._R_fix_axis = torch.tensor(np.einsum("jab,jb->ja", R_fix, axes), dtype=dt)
         self._revolute = tuple(j.type in ("revolute", "continuous") for j in self.joints)
+        self._prismatic = torch.tensor([[0.0 if r else 1.0] for r in self._revolute], dtype=dt)
+        revolute_mask = torch.tensor(self._revolute, dtype=dt)[:, None, None]
+        self._RK = self._RK * revolute_mask
+        self._RKK = self._RKK * revolute_mask
+        self._frames_cache = None
         self._link_index = {n: i for i, n in enumerate(self.link_names)}
         self._cache: dict[tuple, dict[str, torch.Tensor]] = {}
 
@@ -242,7 +266,8 @@ class KinematicChain:
     def _constants(self, dtype: torch.dtype, device: torch.device) -> dict[str, torch.Tensor]:
         key = (dtype, device)
         if key not in self._cache:
-            names = ("_T_link", "_R_fix", "_RK", "_RKK", "_p_fix", "_axis", "_R_fix_axis")
+            names = ("_T_link", "_R_fix", "_RK", "_RKK", "_p_fix", "_axis", "_R_fix_axis",
+                     "_prismatic")
             self._cache[key] = {n: getattr(self, n).to(dtype=dtype, device=device) for n in names}
         return self._cache[key]
 
@@ -317,37 +342,39 @@ class KinematicChain:
 
     # --- kinematics -------------------------------------------------------------------------
     def joint_frames(self, q: torch.Tensor) -> JointFrames:
-        """Frames of the arm joints after motion, in the base frame."""
-        q = self.check_configuration(q)
-        c = self._constants(q.dtype, q.device)
-        B = q.shape[0]
-        s, one_minus_c = torch.sin(q), 1.0 - torch.cos(q)
-        R = torch.eye(3, dtype=q.dtype, device=q.device).expand(B, 3, 3)
-        p = torch.zeros(B, 3, dtype=q.dtype, device=q.device)
-        rotations, origins, axes = [], [], []
-        for j, revolute in enumerate(self._revolute):
-            p = p + R @ c["_p_fix"][j]
-            if revolute:
-                local = (
-                    c["_R_fix"][j]
-                    + s[:, j, None, None] * c["_RK"][j]
-                    + one_minus_c[:, j, None, None] * c["_RKK"][j]
-                )
-                axes.append(R @ c["_R_fix_axis"][j])
-                R = R @ local
-            else:
-                axis_base = R @ c["_R_fix_axis"][j]
-                axes.append(axis_base)
-                p = p + axis_base * q[:, j, None]
-                R = R @ c["_R_fix"][j]
-            rotations.append(R)
-            origins.append(p)
-        return JointFrames(torch.stack(rotations, 1), torch.stack(origins, 1), torch.stack(axes, 1))
+        """Frames of the arm joints after motion, in the base frame.
+
+        All local transforms T_fix_j Motion_j(q_j) are built at once, then chained with d
+        matmuls of 4x4 matrices; joint axes follow as z_j = R_j a_j (a rotation about a_j
+        leaves a_j fixed). Inside :func:`shared_kinematics` the result is memoised for the
+        same input tensor, so the terms of a summed metric share one FK pass.
+        """
+        cached = self._frames_cache
+        if cached is not None and cached[0] is q and cached[1] == q._version:
+            return cached[2]
+        q2 = self.check_configuration(q)
+        c = self._constants(q2.dtype, q2.device)
+        s, one_minus_c = torch.sin(q2)[..., None, None], (1.0 - torch.cos(q2))[..., None, None]
+        R_local = c["_R_fix"] + s * c["_RK"] + one_minus_c * c["_RKK"]  # (B, d, 3, 3)
+        p_local = c["_p_fix"] + q2[..., None] * c["_R_fix_axis"] * c["_prismatic"]  # (B, d, 3)
+        T_local = homogeneous(R_local, p_local)
+        T = T_local[:, 0]
+        chained = [T]
+        for j in range(1, self.dof):
+            T = T @ T_local[:, j]
+            chained.append(T)
+        T_all = torch.stack(chained, 1)
+        R, p = T_all[..., :3, :3], T_all[..., :3, 3]
+        frames = JointFrames(R, p, (R @ c["_axis"][..., None])[..., 0])
+        if _SHARING:
+            self._frames_cache = (q, q._version, frames)
+            _SHARING[-1].append(self)
+        return frames
 
     def link_transforms(self, q: torch.Tensor, frames: JointFrames | None = None) -> torch.Tensor:
         """``T_base_link`` for all links, (B, L, 4, 4)."""
         q2 = self.check_configuration(q)
-        frames = frames or self.joint_frames(q2)
+        frames = frames or self.joint_frames(q)
         c = self._constants(q2.dtype, q2.device)
         anchor = self._anchor.to(q2.device)
         idx = anchor.clamp(min=0)
@@ -393,7 +420,7 @@ class KinematicChain:
         """
         q2 = self.check_configuration(q)
         links = self._as_link_indices(links)
-        frames = self.joint_frames(q2)
+        frames = self.joint_frames(q)
         x, _ = self._points(frames, links, points.to(q2.dtype), q2.dtype, q2.device)
         return x
 
@@ -407,7 +434,7 @@ class KinematicChain:
         """
         q2 = self.check_configuration(q)
         links = self._as_link_indices(links)
-        frames = frames or self.joint_frames(q2)
+        frames = frames or self.joint_frames(q)
         x, anchor = self._points(frames, links, points.to(q2.dtype), q2.dtype, q2.device)
         return x, self._jacobian_at(frames, x, anchor)
 

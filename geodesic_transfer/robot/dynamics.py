@@ -80,7 +80,7 @@ class MassMatrix:
 
     def __call__(self, q: torch.Tensor, frames: JointFrames | None = None) -> torch.Tensor:
         q2 = self.chain.check_configuration(q)
-        frames = frames or self.chain.joint_frames(q2)
+        frames = frames or self.chain.joint_frames(q)
         mass, com, inertia, revolute, lower = self._constants(q2.dtype, q2.device)
         R, o, z = frames.rotation, frames.origin, frames.axis  # (B,d,3,3), (B,d,3), (B,d,3)
         B, d = q2.shape
