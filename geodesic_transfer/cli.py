@@ -35,6 +35,22 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from geodesic_transfer.demo import DEFAULT_CONFIG, run_demo
+
+    out = Path(args.out)
+    if out.exists() and any(out.iterdir()) and not args.overwrite:
+        print(f"error: output directory '{out}' is not empty; pass --overwrite or choose another --out.",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    report = run_demo(Path(args.config) if args.config else DEFAULT_CONFIG, out)
+    print(json.dumps(report, indent=2))
+    failed = [name for name, s in report["variants"].items() if name == "inv" and not s["certified"]]
+    return EXIT_SOLVER_FAILURE if failed else EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="geodesic-transfer",
@@ -43,6 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
+    demo = sub.add_parser("demo", help="solve one ARMAR-6 geodesic around an obstacle under three metrics")
+    demo.add_argument("--config", help="scene YAML (default: configs/demo.yaml)")
+    demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")
+    demo.add_argument("--overwrite", action="store_true", help="allow a non-empty output directory")
+    demo.set_defaults(func=_cmd_demo)
     return parser
 
 

@@ -144,8 +144,14 @@ class _LbfgsResult:
     history: list
 
 
-def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int) -> _LbfgsResult:
-    """Batched L-BFGS: independent histories and Armijo backtracking per problem."""
+def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int,
+              precondition=None) -> _LbfgsResult:
+    """Batched L-BFGS: independent histories and Armijo backtracking per problem.
+
+    ``precondition(v)`` applies the initial inverse-Hessian H0 (default: identity), scaled
+    each iteration by s.y / (y.H0 y).
+    """
+    precondition = precondition or (lambda v: v)
     B, n = x.shape
     everyone = torch.arange(B)
     f, g = energy(x, everyone)
@@ -177,10 +183,9 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
             alphas.append(a)
         newest = order[0]
         sy = (S[:, newest] * Y[:, newest]).sum(-1)
-        yy = (Y[:, newest] * Y[:, newest]).sum(-1)
-        first = torch.clamp(1.0 / g.norm(dim=-1).clamp(min=1e-12), max=1.0)
-        gamma = torch.where(rho[:, newest] > 0, sy / yy.clamp(min=1e-300), first)
-        r = gamma[:, None] * q
+        yHy = (Y[:, newest] * precondition(Y[:, newest])).sum(-1)
+        gamma = torch.where(rho[:, newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
+        r = gamma[:, None] * precondition(q)
         for j, a in zip(reversed(order), reversed(alphas), strict=True):
             b = rho[:, j] * (Y[:, j] * r).sum(-1)
             r = r + S[:, j] * (a - b)[:, None]
@@ -266,6 +271,7 @@ def solve_geodesic(
     q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
     q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
     constraints = constraints_from_metric(metric)
+    strict = constraints_from_metric(metric, strict_only=True)  # restored and guarded
     _validate_endpoints(metric, q_i, q_f, constraints)
     B, d = q_i.shape
     K = settings.num_control_points
@@ -294,10 +300,10 @@ def solve_geodesic(
                 E = metric.curve_energy(q, A1 @ knots, weights)
                 (g,) = torch.autograd.grad(E.sum(), c)
             E = E.detach()
-            if constraints.checks:
-                # interior line search: a feasible path may not step into a region
+            if strict.checks:
+                # interior line search: a feasible path may not step into a strict region
                 with torch.no_grad():
-                    clear = constraints.clearance(q.detach().reshape(-1, d)).reshape(n, N).min(-1).values
+                    clear = strict.clearance(q.detach().reshape(-1, d)).reshape(n, N).min(-1).values
                 E = torch.where(feasible[idx] & (clear <= settings.guard_margin), torch.inf, E)
             return E, g
 
@@ -317,7 +323,7 @@ def solve_geodesic(
                 q = (A0 @ knots).reshape(-1, d)
                 P = sum(
                     torch.relu(settings.restoration_margin - check.distances(q)).pow(2).sum(-1)
-                    for check in constraints.checks
+                    for check in strict.checks
                 ).reshape(n, -1).sum(-1)
                 P = P + 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
                 (g,) = torch.autograd.grad(P.sum(), c)
@@ -326,16 +332,17 @@ def solve_geodesic(
         return penalty
 
     def violating(x_all: torch.Tensor, N: int, margin: float = 0.0) -> torch.Tensor:
+        """Problems whose path comes within ``margin`` of a strict region (dense check)."""
         t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         spline = CubicSpline(q_i, q_f, x_all.reshape(B, K, d))
         bad = torch.zeros(B, dtype=torch.bool)
-        for value in _dense_clearances(spline, constraints, t, B, d).values():
+        for value in _dense_clearances(spline, strict, t, B, d).values():
             bad |= value <= margin
         return bad
 
     def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> torch.Tensor:
         sub = torch.nonzero(which).flatten()
-        if len(sub) == 0 or not constraints.checks:
+        if len(sub) == 0 or not strict.checks:
             return x_all
         penalty = make_restoration(N)
         run = _minimise(lambda c, idx: penalty(c, sub[idx]), x_all[sub], settings, None, 0)
@@ -344,6 +351,7 @@ def solve_geodesic(
         return x_all
 
     N = settings.num_samples
+    precondition = _preconditioner(metric, q_i, q_f, K, N)
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
     energy = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
@@ -359,7 +367,7 @@ def solve_geodesic(
         dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
         run = _minimise(lambda c, idx, e=energy: e(c, sub[idx]), x[sub], settings, callback,
-                        int(iterations.max()))
+                        int(iterations.max()), precondition=_subset(precondition, sub))
         x[sub] = run.x
         final_energy[sub] = run.f
         iterations[sub] += run.iterations
@@ -372,10 +380,9 @@ def solve_geodesic(
             history.append(row)
         spline = CubicSpline(q_i, q_f, x.reshape(B, K, d))
         clearances = _dense_clearances(spline, constraints, dense_t, B, d)
-        violated = torch.zeros(B, dtype=torch.bool)
-        for value in clearances.values():
-            violated |= value <= 0
-        todo = violated
+        todo = torch.zeros(B, dtype=torch.bool)  # refine only where a strict region is violated
+        for kind in strict.kinds:
+            todo |= clearances[kind] <= 0
         if not bool(todo.any()) or refinement == settings.refinements:
             break
         N *= 2
@@ -409,6 +416,40 @@ def solve_geodesic(
         settings=settings,
         seconds=time.perf_counter() - started,
     )
+
+
+def _preconditioner(metric: Metric, q_i, q_f, K: int, N: int):
+    """Inverse energy Hessian of a CONSTANT metric G0 = G(midpoint of the straight line):
+    E = 1/2 sum_k w zeta'^T G0 zeta' is quadratic in the control points with Hessian
+    L (x) G0, L the interior block of A1^T W A1; H0 = L^-1 (x) G0^-1 per problem."""
+    times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
+    _, A1, _ = spline_basis(K, times)
+    L = (A1.T @ A1 / N)[1:-1, 1:-1]
+    L_inv = torch.linalg.inv(L)
+    with torch.no_grad():
+        G0 = metric.metric_tensor(0.5 * (q_i + q_f))
+    G0_inv = torch.linalg.inv(G0 + 1e-9 * torch.eye(G0.shape[-1], dtype=G0.dtype))
+    B, d = q_i.shape
+
+    def apply(v: torch.Tensor) -> torch.Tensor:
+        V = v.reshape(v.shape[0], K, d)
+        return (L_inv @ V @ G0_inv.transpose(-1, -2)).reshape(v.shape)
+
+    apply.G_inv = G0_inv
+    apply.L_inv = L_inv
+    return apply
+
+
+def _subset(precondition, sub: torch.Tensor):
+    """The preconditioner of problems ``sub`` (indices into the batch)."""
+    G_inv, L_inv = precondition.G_inv[sub], precondition.L_inv
+    K = L_inv.shape[0]
+
+    def apply(v: torch.Tensor) -> torch.Tensor:
+        V = v.reshape(v.shape[0], K, -1)
+        return (L_inv @ V @ G_inv.transpose(-1, -2)).reshape(v.shape)
+
+    return apply
 
 
 def _dense_clearances(spline: CubicSpline, constraints: Constraints, t, B: int, d: int) -> dict:

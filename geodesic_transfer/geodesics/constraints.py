@@ -62,11 +62,18 @@ class Constraints:
         return torch.stack(values, 0).min(0).values
 
 
-def constraints_from_metric(metric: Metric) -> Constraints:
-    """The regions that a metric's own barrier terms avoid, as exact checks."""
+def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constraints:
+    """The regions that a metric's own barrier terms avoid, as exact checks.
+
+    ``strict_only``: keep only terms whose barrier tends to infinity at the boundary (the
+    ones that promise avoidance); soft (exponential) terms are then left out.
+    """
     terms = metric.terms if isinstance(metric, SumMetric) else (metric,)
     checks = []
     for term in terms:
+        barrier = getattr(term, "barrier", None)
+        if strict_only and not getattr(barrier, "is_strict", False):
+            continue
         if isinstance(term, JointLimitMetric):
             checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2)))
         elif isinstance(term, RegionAvoidingMetric):
