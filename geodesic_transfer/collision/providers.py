@@ -83,7 +83,8 @@ class ArmCapsules:
     """Capsules of some moving links of an arm, posed from the arm's joint frames.
 
     Each capsule's end points are stored in its link's *anchor* joint frame (the last arm
-    joint moving the link), so ``x = R_anchor(q) p + o_anchor(q)`` is one batched product.
+    joint moving the link), so ``x = R_anchor(q) p + o_anchor(q)`` is one batched product
+    over the needed anchor frames only.
     """
 
     def __init__(self, arm, model, links):
@@ -92,7 +93,7 @@ class ArmCapsules:
         q0 = torch.zeros(1, arm.dof, dtype=F64)
         frames = arm.joint_frames(q0)
         T0 = arm.link_transforms(q0, frames)[0]
-        anchors, ends, T_link_anchor, radii = [], [], [], []
+        anchors, ends, T_al, radii = [], [], [], []
         for link in self.links:
             i = arm.link_index(link)
             anchor = arm.link_anchor[i]
@@ -102,37 +103,43 @@ class ArmCapsules:
             if not isinstance(body, CapsuleShape):
                 raise CollisionModelError(
                     f"link '{link}' moves with {arm.name} but its body is a {body.kind}; "
-                    "moving links must be capsules (bodies.{link}.type)."
+                    f"moving links must be capsules (bodies.{link}.type)."
                 )
             T_anchor = homogeneous(frames.rotation[0, anchor], frames.origin[0, anchor])
-            T_al = torch.linalg.solve(T_anchor, T0[i])  # link pose in the anchor frame
+            T = torch.linalg.solve(T_anchor, T0[i])  # link pose in the anchor frame
             pts = torch.as_tensor(np.stack([body.a, body.b]), dtype=F64)
-            ends.append(pts @ T_al[:3, :3].T + T_al[:3, 3])
-            T_link_anchor.append(torch.linalg.inv(T_al))
+            ends.append(pts @ T[:3, :3].T + T[:3, 3])
+            T_al.append(T)
             anchors.append(anchor)
             radii.append(body.radius)
         self.anchor = torch.tensor(anchors, dtype=torch.long)
-        self.ends = torch.stack(ends)  # (K, 2, 3) in anchor frames
-        self.T_link_anchor = torch.stack(T_link_anchor)  # (K, 4, 4)
+        self.ends = torch.stack(ends)  # (K, 2, 3) in the anchor frames
+        T_al = torch.stack(T_al)
+        self.R_al, self.p_al = T_al[:, :3, :3], T_al[:, :3, 3]  # link in anchor frame
         self.radius = torch.tensor(radii, dtype=F64)  # (K,)
-        self.link_index = torch.tensor([arm.link_index(n) for n in self.links], dtype=torch.long)
+        self.len2 = (self.ends[:, 1] - self.ends[:, 0]).pow(2).sum(-1)  # (K,) constant
 
-    def endpoints(self, frames) -> torch.Tensor:
-        """(B, K, 2, 3) capsule end points in the base frame."""
+    def pose(self, frames) -> dict[str, torch.Tensor]:
+        """Region-major capsule geometry: end point ``A`` and axis ``D`` (3, K, B) in the base
+        frame, link rotations ``R`` (3, 3, K, B) and origins ``o`` (3, K, B)."""
         R = frames.rotation[:, self.anchor]  # (B, K, 3, 3)
         o = frames.origin[:, self.anchor]  # (B, K, 3)
-        ends = self.ends.to(R)
-        return torch.einsum("bkij,knj->bkni", R, ends) + o[:, :, None, :]
+        X = torch.einsum("bkij,knj->bkni", R, self.ends.to(R)) + o[:, :, None, :]
+        R_link = R @ self.R_al.to(R)
+        o_link = torch.einsum("bkij,kj->bki", R, self.p_al.to(R)) + o
+        return {
+            "A": X[:, :, 0].permute(2, 1, 0).contiguous(),
+            "D": (X[:, :, 1] - X[:, :, 0]).permute(2, 1, 0).contiguous(),
+            "R": R_link.permute(2, 3, 1, 0).contiguous(),
+            "o": o_link.permute(2, 1, 0).contiguous(),
+        }
 
-    def to_link(self, frames, k: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        """Base-frame points x (3, B, R) on capsules k (R,) -> their links' frames (3, B, R)."""
-        anchor = self.anchor[k]
-        R = frames.rotation[:, anchor].permute(2, 3, 0, 1)  # (3 i, 3 j, B, R): R_ij
-        o = frames.origin[:, anchor].permute(2, 0, 1)  # (3, B, R)
-        y = (R * (x - o)[:, None]).sum(0)  # R^T (x - o)
-        T = self.T_link_anchor[k].to(x)
-        Rl = T[:, :3, :3].permute(1, 2, 0)[:, :, None, :]  # (3, 3, 1, R)
-        return (Rl * y[None]).sum(1) + T[:, :3, 3].T[:, None, :]
+    @staticmethod
+    def to_link(pose, k: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """Base-frame points x (3, R, B) on the links of capsules k (R,) -> link frames."""
+        R = pose["R"].index_select(2, k)  # (3, 3, R, B)
+        w = x - pose["o"].index_select(1, k)
+        return (R * w[:, None]).sum(0)  # R^T w
 
 
 # --------------------------------------------------------------------------- lean kernels
@@ -140,11 +147,13 @@ class ArmCapsules:
 # The pair kernels below evaluate the same closed forms as
 # geodesic_transfer.collision.primitives (Ericson's segment-segment parameters, the exact
 # convex piecewise-quadratic segment-box minimisation, the capsule-sphere projection) in a
-# component-first layout: vectors are (3, B, R) tensors, so every vector operation is one
-# torch call on contiguous memory and a dot product is (u * v).sum(0). The rare degenerate
-# cases (intersecting axes, a capsule axis inside a box, a sphere centre on an axis) are
-# delegated to the public primitives on just those elements. Tests check these kernels
-# against the primitives (which are checked against coal).
+# region-major, component-first layout: vectors are (3, R, B) tensors and scalars (R, B)
+# (R regions, B configurations; region constants are (R, 1) / (3, R, 1)), so every vector
+# operation is one torch call on contiguous memory, a dot product is (u * v).sum(0), and
+# gathering the regions' capsules copies whole rows. The rare degenerate cases
+# (intersecting axes, a capsule axis inside a box, a sphere centre on an axis) are handed
+# to the public primitives on just those elements. Tests check these kernels against the
+# primitives (which are checked against coal).
 
 _TINY_SQ = 1e-24
 _PARALLEL_SIN2 = 1e-14
@@ -155,12 +164,12 @@ def _dot(u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 
 
 def _rows(t: torch.Tensor) -> torch.Tensor:
-    """(3, B, R) -> (B, R, 3)."""
+    """(3, R, B) -> (R, B, 3)."""
     return t.permute(1, 2, 0)
 
 
 def _patch(base: torch.Tensor, mask: torch.Tensor, values: torch.Tensor) -> torch.Tensor:
-    """Replace the (B, R) entries of ``mask`` in ``base`` ((B, R) or (3, B, R)) by ``values``."""
+    """Replace the (R, B) entries of ``mask`` in ``base`` ((R, B) or (3, R, B)) by ``values``."""
     idx = torch.nonzero(mask, as_tuple=True)
     if base.dim() == 2:
         return base.index_put(idx, values)
@@ -168,8 +177,8 @@ def _patch(base: torch.Tensor, mask: torch.Tensor, values: torch.Tensor) -> torc
 
 
 def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
-    """Capsules (a1, d1 = b1 - a1, r1) vs (a2, d2, r2): (3, B, R) vectors, (R,) constants
-    with aa = |d1|^2 > 0 and ee = |d2|^2 > 0 (rigid segments have constant lengths)."""
+    """Capsules (a1, d1 = b1 - a1, r1) vs (a2, d2, r2), with aa = |d1|^2 > 0 and
+    ee = |d2|^2 > 0 given (rigid segments have constant lengths)."""
     r = a1 - a2
     b, c, f = _dot(d1, d2), _dot(d1, r), _dot(d2, r)
     denom = aa * ee - b * b
@@ -178,8 +187,8 @@ def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
     t = (b * s + f) / ee
     s = torch.where(t < 0, (-c / aa).clamp(0, 1), torch.where(t > 1, ((b - c) / aa).clamp(0, 1), s))
     t = t.clamp(0, 1)
-    p = a1 + s * d1
-    q = a2 + t * d2
+    p = torch.addcmul(a1, s, d1)
+    q = torch.addcmul(a2, t, d2)
     v = q - p
     sq = _dot(v, v)
     ok = sq > _TINY_SQ
@@ -187,17 +196,19 @@ def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
     if not bool(ok.all()):  # intersecting axes: the primitive's fallback normal
         bad = ~ok
         ref = capsule_capsule(
-            Capsule(_rows(a1)[bad], _rows(a1 + d1)[bad], r1.expand_as(sq)[bad]),
-            Capsule(_rows(a2)[bad], _rows(a2 + d2)[bad], r2.expand_as(sq)[bad]),
+            Capsule(_rows(a1.expand_as(v))[bad], _rows((a1 + d1).expand_as(v))[bad],
+                    r1.expand_as(sq)[bad]),
+            Capsule(_rows(a2.expand_as(v))[bad], _rows((a2 + d2).expand_as(v))[bad],
+                    r2.expand_as(sq)[bad]),
         )
         n = _patch(n, bad, ref.normal)
     gap = _dot(v, n)
-    return gap - r1 - r2, p + r1 * n, q - r2 * n, n
+    return gap - r1 - r2, torch.addcmul(p, r1, n), torch.addcmul(q, -r2, n), n
 
 
 def _capsule_sphere_lean(a, d, r, aa, m, rs):
     t = (_dot(m - a, d) / aa).clamp(0, 1)
-    p = a + t * d
+    p = torch.addcmul(a, t, d)
     v = m - p
     sq = _dot(v, v)
     ok = sq > _TINY_SQ
@@ -210,15 +221,16 @@ def _capsule_sphere_lean(a, d, r, aa, m, rs):
         )
         n = _patch(n, bad, ref.normal)
     gap = _dot(v, n)
-    return gap - r - rs, p + r * n, m - rs * n, n
+    return gap - r - rs, torch.addcmul(p, r, n), torch.addcmul(m, -rs, n), n
 
 
 def _capsule_box_lean(a, d, r, center, rot, half):
-    """Capsule (a, d = b - a, r) vs static boxes: center (3, 1, R), rot (R, 3, 3) (box ->
-    base), half (3, 1, R). Segment outside the box: exact minimiser of the convex, piecewise
-    quadratic f(t) = |p(t) - clamp(p(t))|^2 (the root of its piecewise linear derivative,
-    bracketed by the break points); axis intersecting the box: the primitive."""
-    rt = rot.permute(2, 1, 0)[:, :, None, :]  # (3 i, 3 j, 1, R): R_ji
+    """Capsule (a, d = b - a, r) vs static boxes: center (3, R, 1), rot (R, 3, 3) (box ->
+    base), half (3, R, 1). Segment outside the box: the exact minimiser of the convex,
+    piecewise quadratic f(t) = |p(t) - clamp(p(t))|^2, i.e. the root of its piecewise linear,
+    non-decreasing derivative, bracketed by the break points t = (+-h_i - a_i) / d_i; axis
+    meeting the box: the primitive (exact penetration depth)."""
+    rt = rot.permute(2, 1, 0)[..., None]  # (3 i, 3 j, R, 1): R_ji
     al = (rt * (a - center)[None]).sum(1)  # box frame: R^T (a - c)
     dl = (rt * d[None]).sum(1)
     valid = dl.abs() > 1e-15
@@ -226,43 +238,40 @@ def _capsule_box_lean(a, d, r, center, rot, half):
     t_hi = torch.where(valid, ((half - al) / ds).clamp(0, 1), 0.0)
     t_lo = torch.where(valid, ((-half - al) / ds).clamp(0, 1), 0.0)
     zero = torch.zeros_like(t_hi[:1])
-    T = torch.cat([zero, zero + 1.0, t_hi, t_lo], dim=0)  # (8, B, R) candidates
-    u = al[:, None] + T[None] * dl[:, None]  # (3, 8, B, R)
+    T = torch.cat([zero, zero + 1.0, t_hi, t_lo], dim=0)  # (8, R, B) candidates
+    u = al[:, None] + T[None] * dl[:, None]  # (3, 8, R, B)
     h4 = half[:, None]
     e = u - torch.minimum(torch.maximum(u, -h4), h4)
-    fp = (dl[:, None] * e).sum(0)  # f'(t)/2 at the candidates, non-decreasing in t
+    fp = (dl[:, None] * e).sum(0)  # f'(t) / 2 at the candidates
     neg = fp < 0
-    big = torch.full_like(T, 2.0)
-    t_l, k_l = torch.where(neg, T, -big).max(0)
-    t_h, k_h = torch.where(neg, big, T).min(0)
+    t_l, k_l = torch.where(neg, T, -2.0).max(0)  # last candidate with f' < 0
+    t_h, k_h = torch.where(neg, 2.0, T).min(0)  # first with f' >= 0
     fp_l = fp.gather(0, k_l[None])[0]
     fp_h = fp.gather(0, k_h[None])[0]
     slope = fp_h - fp_l
-    has_l = t_l >= 0
-    has_h = t_h <= 1
+    has_l = t_l >= 0  # else f'(0) >= 0: t = 0
+    has_h = t_h <= 1  # else f'(1) < 0: t = 1
     interp = t_l - fp_l * (t_h - t_l) / torch.where(slope > 0, slope, 1.0)
-    t_star = torch.where(has_l & has_h, interp, torch.where(has_l, t_l, t_h))
-    t_star = torch.where(has_l, t_star, T[0])  # f'(0) >= 0: t = 0
-    s = al + t_star * dl
+    t_star = torch.where(has_l, torch.where(has_h, interp, t_l), T[0])
+    s = torch.addcmul(al, t_star, dl)
     x = torch.minimum(torch.maximum(s, -half), half)
     w = x - s
     sq = _dot(w, w)
     outside = sq > _TINY_SQ
     n_l = w / torch.sqrt(torch.where(outside, sq, 1.0))
     gap = _dot(w, n_l)
-    rot_b = rot.permute(1, 2, 0)[:, :, None, :]  # (3 i, 3 j, 1, R): R_ij
-    to_base = lambda v: (rot_b * v[None]).sum(1)  # noqa: E731
-    n = to_base(n_l)
-    pa = to_base(s + r * n_l) + center
-    pb = to_base(x) + center
+    rb = rot.permute(1, 2, 0)[..., None]  # (3 i, 3 j, R, 1): R_ij
+    n = (rb * n_l[None]).sum(1)
+    pa = (rb * torch.addcmul(s, r, n_l)[None]).sum(1) + center
+    pb = (rb * x[None]).sum(1) + center
     dist = gap - r
     if not bool(outside.all()):  # the capsule axis meets the box: penetration depth
         bad = ~outside
-        B = sq.shape[0]
+        Bn = sq.shape[1]
         ref = capsule_box(
             Capsule(_rows(a)[bad], _rows(a + d)[bad], r.expand_as(sq)[bad]),
-            Box(_rows(center.expand(3, B, -1))[bad], rot.expand(B, -1, -1, -1)[bad],
-                _rows(half.expand(3, B, -1))[bad]),
+            Box(_rows(center.expand(3, -1, Bn))[bad], rot[:, None].expand(-1, Bn, 3, 3)[bad],
+                _rows(half.expand(3, -1, Bn))[bad]),
         )
         dist = _patch(dist, bad, ref.distance)
         n = _patch(n, bad, ref.normal)
@@ -272,106 +281,103 @@ def _capsule_box_lean(a, d, r, center, rot, half):
 
 
 class _PairEvaluator:
-    """Evaluates regions (robot capsule k_a, other body) grouped by primitive type.
+    """Evaluates regions (robot capsule k_a, other body), grouped by primitive type.
 
     Other bodies: ``("moving", k)`` another capsule of the same ArmCapsules, or a static
-    base-frame primitive ``("capsule"|"box"|"sphere", primitive)``.
+    base-frame primitive ``("capsule"|"box"|"sphere", primitive)``. Outputs come in the
+    group order ``order`` (indices into ``regions``): moving capsules, static capsules,
+    boxes, spheres.
     """
+
+    GROUPS = ("moving", "capsule", "box", "sphere")
 
     def __init__(self, capsules: ArmCapsules, regions):
         self.capsules = capsules
-        self.R = len(regions)
-        K = len(capsules.links)
-        groups = {"cc": [], "box": [], "sphere": []}
-        cc_b, static_caps, boxes, spheres = [], [], [], []
+        groups = {g: [] for g in self.GROUPS}
         for r, (ka, (kind, other)) in enumerate(regions):
-            if kind == "moving":
-                groups["cc"].append((r, ka))
-                cc_b.append(other)
-            elif kind == "capsule":
-                groups["cc"].append((r, ka))
-                cc_b.append(K + len(static_caps))
-                static_caps.append(other)
-            elif kind == "box":
-                groups["box"].append((r, ka))
-                boxes.append(other)
-            elif kind == "sphere":
-                groups["sphere"].append((r, ka))
-                spheres.append(other)
-            else:  # pragma: no cover - internal
+            if kind not in groups:  # pragma: no cover - internal
                 raise CollisionModelError(f"unknown body kind {kind}")
+            groups[kind].append((r, ka, other))
+        self.order = [r for g in self.GROUPS for r, _, _ in groups[g]]
+        self.counts = {g: len(groups[g]) for g in self.GROUPS}
         lt = lambda v: torch.tensor(v, dtype=torch.long)  # noqa: E731
-        self.cc_a = lt([ka for _, ka in groups["cc"]])
-        self.box_a = lt([ka for _, ka in groups["box"]])
-        self.sph_a = lt([ka for _, ka in groups["sphere"]])
-        self.cc_b = lt(cc_b)
-        # static capsules: end point a and axis d = b - a, (3, 1, S)
-        if static_caps:
-            sa = torch.stack([c.a.to(F64).reshape(3) for c in static_caps], 1)
-            sb = torch.stack([c.b.to(F64).reshape(3) for c in static_caps], 1)
-            srad = torch.stack([c.radius.to(F64).reshape(()) for c in static_caps])
-        else:
-            sa = sb = torch.zeros(3, 0, dtype=F64)
-            srad = torch.zeros(0, dtype=F64)
-        self.static_a, self.static_d = sa[:, None], (sb - sa)[:, None]
-        rob_len2 = (capsules.ends[:, 1] - capsules.ends[:, 0]).pow(2).sum(-1)  # (K,)
-        self.all_radius = torch.cat([capsules.radius, srad])
-        self.all_len2 = torch.cat([rob_len2, (sb - sa).pow(2).sum(0)])
-        if bool((self.all_len2 <= 1e-20).any()):
-            raise CollisionModelError(
-                "a capsule of the collision model or an obstacle capsule has zero length; "
-                "model it as a sphere (SphereObstacle) or give it a length > 1e-10 m."
-            )
+        col = lambda v: torch.as_tensor(v, dtype=F64).reshape(-1, 1)  # noqa: E731
+        self.k_a = lt([regions[r][0] for r in self.order])
+        self.idx = {g: lt([ka for _, ka, _ in groups[g]]) for g in self.GROUPS}
+        rad, len2 = capsules.radius, capsules.len2
+        self.r_a = {g: col(rad[self.idx[g]]) for g in self.GROUPS}
+        self.len2_a = {g: col(len2[self.idx[g]]) for g in self.GROUPS}
+        mv = lt([other for _, _, other in groups["moving"]])
+        self.k_b_moving = mv
+        self.r_b_moving, self.len2_b_moving = col(rad[mv]), col(len2[mv])
+        caps = [other for _, _, other in groups["capsule"]]
+        if caps:
+            sa = torch.stack([c.a.to(F64).reshape(3) for c in caps], 1)
+            sb = torch.stack([c.b.to(F64).reshape(3) for c in caps], 1)
+            self.cap_a, self.cap_d = sa[..., None], (sb - sa)[..., None]  # (3, S, 1)
+            self.cap_r = col(torch.stack([c.radius.to(F64).reshape(()) for c in caps]))
+            self.cap_len2 = col((sb - sa).pow(2).sum(0))
+            if bool((self.cap_len2 <= 1e-20).any()):
+                raise CollisionModelError(
+                    "a static or obstacle capsule has zero length; model it as a sphere "
+                    "(SphereObstacle) or give it a length > 1e-10 m."
+                )
+        if bool((len2 <= 1e-20).any()):
+            raise CollisionModelError("a robot capsule of the collision model has zero length.")
+        boxes = [other for _, _, other in groups["box"]]
         if boxes:
-            self.box_center = torch.stack([b.center.to(F64) for b in boxes], 1)[:, None]
-            self.box_rot = torch.stack([b.rotation.to(F64) for b in boxes])
-            self.box_half = torch.stack([b.half_size.to(F64).expand(3) for b in boxes], 1)[:, None]
+            self.box_center = torch.stack([b.center.to(F64).reshape(3) for b in boxes], 1)[..., None]
+            self.box_rot = torch.stack([b.rotation.to(F64).reshape(3, 3) for b in boxes])
+            self.box_half = torch.stack(
+                [b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None]
+        spheres = [other for _, _, other in groups["sphere"]]
         if spheres:
-            self.sph_center = torch.stack([s.center.to(F64) for s in spheres], 1)[:, None]
-            self.sph_radius = torch.stack([s.radius.to(F64).reshape(()) for s in spheres])
-        order = [r for g in ("cc", "box", "sphere") for r, _ in groups[g]]
-        self.inverse = torch.empty(self.R, dtype=torch.long)
-        self.inverse[lt(order)] = torch.arange(self.R)
-        self.k_a = lt([ka for ka, _ in regions])
-        self.k_b = lt([other if kind == "moving" else 0 for _, (kind, other) in regions])
-        self.b_moves = torch.tensor([kind == "moving" for _, (kind, _) in regions])
-        self.any_b_moves = bool(self.b_moves.any())
+            self.sph_center = torch.stack([s.center.to(F64).reshape(3) for s in spheres], 1)[..., None]
+            self.sph_radius = col(torch.stack([s.radius.to(F64).reshape(()) for s in spheres]))
 
     def evaluate(self, frames):
+        """(distance (B, R), normal (B, R, 3), point_a (B, R, 3) in link_a frames,
+        point_b (B, R, 3): link_b frame for moving bodies, else base frame)."""
         caps = self.capsules
-        X = caps.endpoints(frames)  # (B, K, 2, 3)
-        A = X[:, :, 0].permute(2, 0, 1)  # (3, B, K)
-        D = (X[:, :, 1] - X[:, :, 0]).permute(2, 0, 1)
-        B = X.shape[0]
-        r_rob, len2 = caps.radius.to(X), self.all_len2.to(X)
+        pose = caps.pose(frames)
+        A, D = pose["A"], pose["D"]
+        X = A
         parts = []
-        if len(self.cc_a):
-            A_all = torch.cat([A, self.static_a.to(X).expand(3, B, -1)], dim=2)
-            D_all = torch.cat([D, self.static_d.to(X).expand(3, B, -1)], dim=2)
-            ia, ib = self.cc_a, self.cc_b
+        if self.counts["moving"]:
+            ia, ib = self.idx["moving"], self.k_b_moving
+            dist, pa, pb, n = _capsule_capsule_lean(
+                A.index_select(1, ia), D.index_select(1, ia), self.r_a["moving"].to(X),
+                self.len2_a["moving"].to(X), A.index_select(1, ib), D.index_select(1, ib),
+                self.r_b_moving.to(X), self.len2_b_moving.to(X),
+            )
+            pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
+            parts.append((dist, pa, pb, n))
+        if self.counts["capsule"]:
+            ia = self.idx["capsule"]
             parts.append(_capsule_capsule_lean(
-                A[:, :, ia], D[:, :, ia], r_rob[ia], len2[ia],
-                A_all[:, :, ib], D_all[:, :, ib], self.all_radius.to(X)[ib], len2[ib],
+                A.index_select(1, ia), D.index_select(1, ia), self.r_a["capsule"].to(X),
+                self.len2_a["capsule"].to(X), self.cap_a.to(X), self.cap_d.to(X),
+                self.cap_r.to(X), self.cap_len2.to(X),
             ))
-        if len(self.box_a):
-            ia = self.box_a
-            parts.append(_capsule_box_lean(A[:, :, ia], D[:, :, ia], r_rob[ia],
-                                           self.box_center.to(X), self.box_rot.to(X),
-                                           self.box_half.to(X)))
-        if len(self.sph_a):
-            ia = self.sph_a
-            parts.append(_capsule_sphere_lean(A[:, :, ia], D[:, :, ia], r_rob[ia], len2[ia],
-                                              self.sph_center.to(X), self.sph_radius.to(X)))
-        inv = self.inverse
-        distance = torch.cat([p[0] for p in parts], dim=1)[:, inv]
-        point_a = torch.cat([p[1] for p in parts], dim=2)[:, :, inv]
-        point_b = torch.cat([p[2] for p in parts], dim=2)[:, :, inv]
-        normal = torch.cat([p[3] for p in parts], dim=2)[:, :, inv]
-        local_a = caps.to_link(frames, self.k_a, point_a)
-        if self.any_b_moves:
-            local_b = caps.to_link(frames, self.k_b, point_b)
-            point_b = torch.where(self.b_moves[None, None], local_b, point_b)
-        return distance, _rows(normal), _rows(local_a), _rows(point_b)
+        if self.counts["box"]:
+            ia = self.idx["box"]
+            parts.append(_capsule_box_lean(
+                A.index_select(1, ia), D.index_select(1, ia), self.r_a["box"].to(X),
+                self.box_center.to(X), self.box_rot.to(X), self.box_half.to(X),
+            ))
+        if self.counts["sphere"]:
+            ia = self.idx["sphere"]
+            parts.append(_capsule_sphere_lean(
+                A.index_select(1, ia), D.index_select(1, ia), self.r_a["sphere"].to(X),
+                self.len2_a["sphere"].to(X), self.sph_center.to(X), self.sph_radius.to(X),
+            ))
+        if len(parts) == 1:
+            dist, pa, pb, n = parts[0]
+        else:
+            dist = torch.cat([p[0] for p in parts], 0)
+            pa, pb, n = (torch.cat([p[i] for p in parts], 1) for i in (1, 2, 3))
+        pa = caps.to_link(pose, self.k_a, pa)
+        return dist.T, n.permute(2, 1, 0), pa.permute(2, 1, 0), pb.permute(2, 1, 0)
 
 
 def _static_primitive(shape, T: torch.Tensor):
