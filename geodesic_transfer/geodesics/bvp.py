@@ -331,14 +331,14 @@ def solve_geodesic(
 
         return penalty
 
-    def violating(x_all: torch.Tensor, N: int, margin: float = 0.0) -> torch.Tensor:
-        """Problems whose path comes within ``margin`` of a strict region (dense check)."""
+    def strict_clearance(x_all: torch.Tensor, N: int) -> torch.Tensor:
+        """Smallest distance to a strict region on the dense check, (B,) (+inf without)."""
         t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         spline = CubicSpline(q_i, q_f, x_all.reshape(B, K, d))
-        bad = torch.zeros(B, dtype=torch.bool)
+        clear = torch.full((B,), torch.inf, dtype=torch.float64)
         for value in _dense_clearances(spline, strict, t, B, d).values():
-            bad |= value <= margin
-        return bad
+            clear = torch.minimum(clear, value)
+        return clear
 
     def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> torch.Tensor:
         sub = torch.nonzero(which).flatten()
@@ -355,8 +355,11 @@ def solve_geodesic(
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
     energy = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
-    x = restore(x, violating(x, N), N)
-    feasible = ~violating(x, N, settings.guard_margin)
+    clear = strict_clearance(x, N)
+    if bool((clear <= 0).any()):
+        x = restore(x, clear <= 0, N)
+        clear = strict_clearance(x, N)
+    feasible = clear > settings.guard_margin
     history: list[torch.Tensor] = []
     iterations = torch.zeros(B, dtype=torch.long)
     todo = torch.ones(B, dtype=torch.bool)
@@ -388,7 +391,7 @@ def solve_geodesic(
         N *= 2
         energy = make_energy(N)
         x = restore(x, todo, N)
-        feasible = ~violating(x, N, settings.guard_margin)
+        feasible = strict_clearance(x, N) > settings.guard_margin
     certified = torch.ones(B, dtype=torch.bool)
     for kind, value in clearances.items():
         violated = value <= 0

@@ -77,5 +77,5 @@ def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constr
         if isinstance(term, JointLimitMetric):
             checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2)))
         elif isinstance(term, RegionAvoidingMetric):
-            checks.append(Check(term.kind, lambda q, t=term: t.region_geometry(q).distance))
+            checks.append(Check(term.kind, lambda q, t=term: t.region_distances(q)))
     return Constraints(tuple(checks))

@@ -61,6 +61,10 @@ class RegionAvoidingMetric(Metric):
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         """Distances and directions of every region at q (B, d)."""
 
+    def region_distances(self, q: torch.Tensor) -> torch.Tensor:
+        """Exact signed distances d_r(q) (B, R), without directions (cheaper)."""
+        return self.region_geometry(q).distance
+
     def barrier_values(self, q: torch.Tensor) -> torch.Tensor:
         """b(d_r(q)) with the solver extension, (B, R)."""
         return self.barrier.evaluate_clamped(self.region_geometry(q).distance, self.floor)

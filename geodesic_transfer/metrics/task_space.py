@@ -88,6 +88,9 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         self.damping = damping
         self.kind = provider.kind
 
+    def region_distances(self, q: torch.Tensor) -> torch.Tensor:
+        return self.provider.distances(q).distance
+
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             result = self.provider.distances(q)
