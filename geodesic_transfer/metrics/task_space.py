@@ -71,6 +71,19 @@ def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=Non
     return J_a - J_b * moving_b[None, :, None, None].to(J_b.dtype)
 
 
+def _solve_spd3(A: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x = A^-1 b for batches of symmetric 3x3 A (..., 3, 3) by the adjugate (fast in autograd)."""
+    a, b_, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
+    d, e, f = A[..., 1, 1], A[..., 1, 2], A[..., 2, 2]
+    c00, c01, c02 = d * f - e * e, c * e - b_ * f, b_ * e - c * d
+    c11, c12, c22 = a * f - c * c, b_ * c - a * e, a * d - b_ * b_
+    det = a * c00 + b_ * c01 + c * c02
+    x0 = c00 * b[..., 0] + c01 * b[..., 1] + c02 * b[..., 2]
+    x1 = c01 * b[..., 0] + c11 * b[..., 1] + c12 * b[..., 2]
+    x2 = c02 * b[..., 0] + c12 * b[..., 1] + c22 * b[..., 2]
+    return torch.stack([x0, x1, x2], -1) / det[..., None]
+
+
 class TaskSpaceRegionMetric(RegionAvoidingMetric):
     """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
 
@@ -99,10 +112,9 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         if self.direction == "gradient":
             w = torch.einsum("brxi,brx->bri", J, n)
         else:
-            JJt = J @ J.transpose(-1, -2)
-            eye = torch.eye(3, dtype=q.dtype, device=q.device)
-            y = torch.linalg.solve(JJt + self.damping**2 * eye, n[..., None])[..., 0]
-            w = torch.einsum("brxi,brx->bri", J, y)
+            A = J @ J.transpose(-1, -2) + self.damping**2 * torch.eye(3, dtype=q.dtype, device=q.device)
+            y = _solve_spd3(A, n)
+            w = (J * y[..., None]).sum(-2)
         return RegionGeometry(result.distance, w, J)
 
     def __repr__(self) -> str:

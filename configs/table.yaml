@@ -1,0 +1,19 @@
+# Table (paper Table II, Fig. 7): the right hand starts below a table in front of ARMAR-6 and
+# ends above it, one geodesic. Joint vectors: arm_t12 ... arm_t8 of the right arm (rad),
+# found by IK for the hand at world (0.65, -0.30, 0.62) m and (0.62, -0.25, 1.02) m.
+name: table
+robot: {name: armar6, arm: right}
+scene:
+  start: {joints: [0.642, 0.286, -0.085, 0.157, 0.095, -0.617, 0.542, -1.295]}
+  goal: {joints: [1.296, 1.529, -0.14, -0.353, 1.873, -0.12, 0.333, 0.836]}
+  duration: 2.0
+  obstacles:
+    - {type: box, center: [0.7, -0.1, 0.8], size: [0.3, 0.8, 0.04]}
+variants:
+  kinetic: {metric: kinetic}
+  exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
+  inv: {metric: barrier, barrier: inv, sigma: 1.0}
+  collision_ik: {metric: collision_ik}
+paper:
+  obstacle_collision_pct: {kinetic: 64, exp: 50, inv: 0, collision_ik: 0}
+  length_kinetic: {kinetic: 1.20, exp: 1.40, inv: 3.01, collision_ik: 6.14}

@@ -1,0 +1,1 @@
+"""Baselines the geodesic transfer is compared against."""

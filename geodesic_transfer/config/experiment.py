@@ -1,0 +1,244 @@
+"""The experiment configuration: robot, scene, variants, solver, evaluation (plain YAML).
+
+A scene is either one geodesic between ``start`` and ``goal`` (each a joint vector or a hand
+position solved by IK) or a ``motion`` file transferred segment by segment. Obstacles are
+given in the robot's WORLD frame (URDF root link 'world'; ARMAR-6 faces +x).
+
+Example (``configs/table.yaml``)::
+
+    name: table
+    robot: {name: armar6, arm: right}
+    scene:
+      start: {joints: [...]}
+      goal: {hand: [0.55, -0.25, 1.05]}
+      obstacles: [{type: box, center: [0.6, -0.2, 0.85], size: [0.6, 0.8, 0.04]}]
+    variants:
+      kinetic: {metric: kinetic}
+      exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
+      inv: {metric: barrier, barrier: inv, sigma: 1.0}
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from geodesic_transfer.config.strict import load_yaml, parse_dataclass
+from geodesic_transfer.errors import ConfigFileError
+
+DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+
+
+def _require(condition: bool, path: str, message: str) -> None:
+    if not condition:
+        raise ConfigFileError(f"{path}: {message}")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    name: str = "armar6"
+    arm: Literal["right", "left", "both", "arm"] = "right"
+    torso_height: float = 0.0
+    limits: dict[str, list[float]] = field(default_factory=dict)
+    other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
+
+    def validate(self, path: str) -> None:
+        for joint, pair in self.limits.items():
+            _require(len(pair) == 2 and pair[0] < pair[1], f"{path}.limits.{joint}",
+                     "must be [lower, upper] with lower < upper.")
+
+
+@dataclass(frozen=True)
+class EndPoint:
+    joints: list[float] | None = None  # rad, in the arm's joint order
+    hand: list[float] | None = None  # m, world frame, solved by IK
+
+    def validate(self, path: str) -> None:
+        _require((self.joints is None) != (self.hand is None), path,
+                 "give exactly one of 'joints' (rad) or 'hand' (world position, m).")
+        if self.hand is not None:
+            _require(len(self.hand) == 3, f"{path}.hand", "must be 3 numbers [x, y, z] in m.")
+
+
+@dataclass(frozen=True)
+class ObstacleConfig:
+    type: Literal["box", "sphere", "capsule"]
+    center: list[float] | None = None
+    size: list[float] | None = None
+    radius: float | None = None
+    a: list[float] | None = None
+    b: list[float] | None = None
+    rpy: list[float] | None = None  # box orientation (roll, pitch, yaw) in the world, rad
+    name: str | None = None
+
+    def validate(self, path: str) -> None:
+        if self.type == "box":
+            _require(self.center is not None and len(self.center) == 3, f"{path}.center",
+                     "a box needs center: [x, y, z] (m).")
+            _require(self.size is not None and len(self.size) == 3 and min(self.size) > 0,
+                     f"{path}.size", "must be 3 positive numbers [sx, sy, sz] (m).")
+        elif self.type == "sphere":
+            _require(self.center is not None and len(self.center) == 3, f"{path}.center",
+                     "a sphere needs center: [x, y, z] (m).")
+            _require(self.radius is not None and self.radius > 0, f"{path}.radius",
+                     "must be a positive number (m).")
+        else:
+            for key in ("a", "b"):
+                value = getattr(self, key)
+                _require(value is not None and len(value) == 3, f"{path}.{key}",
+                         "a capsule needs a: [x, y, z] and b: [x, y, z] (m).")
+            _require(self.radius is not None and self.radius > 0, f"{path}.radius",
+                     "must be a positive number (m).")
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    file: str  # relative to data_dir (or absolute)
+    arm: Literal["right", "left", "both"] = "right"
+    tolerance: float = 0.15  # segmentation tolerance
+    distance: Literal["joint", "riemannian"] = "joint"
+    method: Literal["riemannian", "euclidean"] = "riemannian"
+    start_frame: int = 0
+    end_frame: int | None = None
+
+    def validate(self, path: str) -> None:
+        _require(self.tolerance > 0, f"{path}.tolerance", "must be > 0.")
+        _require(self.start_frame >= 0, f"{path}.start_frame", "must be >= 0.")
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    start: EndPoint | None = None
+    goal: EndPoint | None = None
+    motion: MotionConfig | None = None
+    duration: float = 2.0  # s, of a single geodesic scene
+    obstacles: list[ObstacleConfig] = field(default_factory=list)
+
+    def validate(self, path: str) -> None:
+        single = self.start is not None or self.goal is not None
+        _require(single != (self.motion is not None), path,
+                 "give either 'start' and 'goal' (one geodesic) or 'motion' (a transfer).")
+        if single:
+            _require(self.start is not None and self.goal is not None, path,
+                     "a single-geodesic scene needs both 'start' and 'goal'.")
+        _require(self.duration > 0, f"{path}.duration", "must be > 0 s.")
+
+
+@dataclass(frozen=True)
+class TermConfig:
+    """Barrier parameters of one region kind, overriding the variant's."""
+
+    sigma: float | None = None
+    lam: float | None = None
+    n: int | None = None
+    d0: float | None = None
+    enabled: bool = True
+
+
+BARRIER_PARAMS = {"exp": ("sigma", "lam"), "log": ("sigma",), "inv": ("sigma",),
+                  "inv_pow": ("sigma", "n"), "compact": ("sigma", "d0", "n")}
+
+
+@dataclass(frozen=True)
+class VariantConfig:
+    metric: Literal["kinetic", "barrier", "collision_ik"] = "barrier"
+    barrier: Literal["exp", "log", "inv", "inv_pow", "compact"] | None = None
+    sigma: float = 1.0
+    lam: float | None = None
+    n: int | None = None
+    d0: float | None = None
+    form: Literal["rank_one", "isotropic", "pullback"] = "rank_one"
+    direction: Literal["pinv", "gradient"] = "pinv"
+    joint_limits: TermConfig = field(default_factory=TermConfig)
+    self_collision: TermConfig = field(default_factory=TermConfig)
+    obstacles: TermConfig = field(default_factory=TermConfig)
+
+    def validate(self, path: str) -> None:
+        if self.metric != "barrier":
+            return
+        _require(self.barrier is not None, f"{path}.barrier",
+                 "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.")
+        _require(self.sigma > 0, f"{path}.sigma", "must be > 0.")
+        if self.barrier == "exp":
+            _require(self.lam is not None and self.lam > 0, f"{path}.lam", "the exp barrier needs lam > 0.")
+        if self.barrier == "compact":
+            _require(self.d0 is not None and self.d0 > 0, f"{path}.d0", "the compact barrier needs d0 > 0.")
+
+    def barrier_params(self, term: str) -> dict:
+        override = getattr(self, term)
+        params = {}
+        for key in BARRIER_PARAMS[self.barrier]:
+            value = getattr(override, key) if getattr(override, key) is not None else getattr(self, key)
+            if value is not None:
+                params[key] = value
+        return params
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    num_control_points: int = 6
+    num_samples: int = 32
+    max_iterations: int = 150
+    refinements: int = 2
+
+    def validate(self, path: str) -> None:
+        for key in ("num_control_points", "num_samples", "max_iterations"):
+            _require(getattr(self, key) >= 1, f"{path}.{key}", "must be >= 1.")
+        _require(self.refinements >= 0, f"{path}.refinements", "must be >= 0.")
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    mesh_check: bool = True
+    mesh_check_stride: int = 5  # check every n-th sample on the meshes (coal is slow)
+
+    def validate(self, path: str) -> None:
+        _require(self.mesh_check_stride >= 1, f"{path}.mesh_check_stride", "must be >= 1.")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    name: str
+    scene: SceneConfig
+    variants: dict[str, VariantConfig]
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    data_dir: str | None = None
+    paper: dict[str, dict[str, float | None]] = field(default_factory=dict)  # published numbers
+
+    def validate(self, path: str) -> None:
+        _require(bool(self.variants), "variants", "give at least one variant.")
+        for name in self.variants:
+            _require(name.replace("_", "").isalnum(), f"variants.{name}",
+                     "variant names use letters, digits and '_' only.")
+
+    def resolve_data_dir(self, override: str | Path | None = None) -> Path:
+        return Path(override or self.data_dir or DEFAULT_DATA_DIR).resolve()
+
+    def motion_path(self, override_data_dir=None) -> Path:
+        assert self.scene.motion is not None
+        file = Path(self.scene.motion.file)
+        if file.is_absolute():
+            path = file
+        else:
+            data_dir = self.resolve_data_dir(override_data_dir)
+            path = data_dir / file
+        if not path.is_file():
+            raise ConfigFileError(
+                f"scene.motion.file: '{self.scene.motion.file}' not found (searched {path}; data "
+                f"directory {self.resolve_data_dir(override_data_dir)}). Set data_dir in the config "
+                "or pass --data-dir pointing at your KIT download."
+            )
+        return path
+
+
+def load_experiment(source: str | Path | dict) -> ExperimentConfig:
+    """Load and validate an experiment from a YAML file or a mapping."""
+    data = load_yaml(source) if not isinstance(source, dict) else source
+    config = parse_dataclass(ExperimentConfig, data)
+    for i, value in enumerate(config.robot.other_arm or []):
+        _require(math.isfinite(value), f"robot.other_arm[{i}]", "must be finite.")
+    return config

@@ -1,0 +1,141 @@
+"""Strict YAML -> frozen dataclass parsing: unknown keys, wrong types and impossible values
+are refused before any work starts, each error naming the YAML path of the field.
+
+Supported field types: bool, int, float, str, ``Literal[...]``, ``list[float]``,
+``tuple[float, ...]``, ``dict[str, X]``, ``X | None`` and nested dataclasses. Validation
+beyond types lives in each dataclass's ``validate(path)`` method.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
+
+import yaml
+
+from geodesic_transfer.errors import ConfigFileError
+
+
+def _type_name(tp) -> str:
+    origin = get_origin(tp)
+    if origin is Literal:
+        return " | ".join(repr(a) for a in get_args(tp))
+    if origin in (Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in get_args(tp))
+    if origin in (list, tuple):
+        return f"a list of {_type_name(get_args(tp)[0])}"
+    if origin is dict:
+        return f"a mapping of {_type_name(get_args(tp)[1])}"
+    if dataclasses.is_dataclass(tp):
+        return f"a mapping ({tp.__name__})"
+    return getattr(tp, "__name__", str(tp))
+
+
+def parse(tp, value: Any, path: str):
+    """Convert ``value`` (from yaml.safe_load) to type ``tp``; raise with ``path`` on error."""
+    origin = get_origin(tp)
+    if tp is Any:
+        return value
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return parse(arg, value, path)
+            except ConfigFileError as error:
+                errors.append(str(error))
+        raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ConfigFileError(f"{path}: {value!r} is not allowed; choose one of {_type_name(tp)}.")
+        return value
+    if dataclasses.is_dataclass(tp):
+        return parse_dataclass(tp, value, path)
+    if origin in (list, tuple):
+        if not isinstance(value, list):
+            raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
+        item = get_args(tp)[0]
+        items = [parse(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
+        key_t, val_t = get_args(tp)
+        return {str(k): parse(val_t, v, f"{path}.{k}") for k, v in value.items()}
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigFileError(f"{path}: expected true or false, got {value!r}.")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigFileError(f"{path}: expected an integer, got {value!r}.")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigFileError(f"{path}: expected a number, got {value!r}.")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigFileError(f"{path}: expected a string, got {value!r}.")
+        return value
+    raise TypeError(f"unsupported config type {tp!r} at {path}")
+
+
+def parse_dataclass(cls, data: Any, path: str = ""):
+    """Build dataclass ``cls`` from a mapping; every key must be a field of ``cls``."""
+    where = path or "<top level>"
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigFileError(f"{where}: expected a mapping ({cls.__name__}), got {data!r}.")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ConfigFileError(
+            f"{where}: unknown key(s) {', '.join(map(str, unknown))}; allowed keys are: "
+            f"{', '.join(fields)}."
+        )
+    kwargs = {}
+    for name, field in fields.items():
+        sub = f"{path}.{name}" if path else name
+        if name in data:
+            kwargs[name] = parse(hints[name], data[name], sub)
+        elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+            raise ConfigFileError(f"{where}: missing required key '{name}' ({_type_name(hints[name])}).")
+    obj = cls(**kwargs)
+    validate = getattr(obj, "validate", None)
+    if validate is not None:
+        validate(path)
+    return obj
+
+
+def load_yaml(path: str | Path) -> Any:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigFileError(f"config file '{path}' does not exist.")
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigFileError(f"{path} is not valid YAML: {error}") from None
+
+
+def to_plain(obj: Any) -> Any:
+    """Dataclasses -> plain dicts/lists (for writing the resolved config)."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {k: to_plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_plain(v) for v in obj]
+    return obj
+
+
+__all__ = ["load_yaml", "parse", "parse_dataclass", "to_plain", "typing"]

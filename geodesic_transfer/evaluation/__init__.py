@@ -1,0 +1,1 @@
+"""Evaluation: scores of executed trajectories (paper Tables I and II) and plots."""

@@ -1,0 +1,120 @@
+"""Figures of a run (matplotlib, Agg): joint trajectories with limits (paper Fig. 6) and hand
+paths in task space with the obstacles (Figs. 7a, 8a)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+STYLE = {
+    "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
+    "exp": dict(color="#4682b4", linestyle="--", label="G, b_exp"),
+    "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv"),
+    "collision_ik": dict(color="#f39c12", linestyle="-", label="CollisionIK"),
+}
+
+
+def _style(name: str, i: int) -> dict:
+    return STYLE.get(name, dict(color=f"C{i}", linestyle="-", label=name))
+
+
+def _save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories: dict, title: str = "") -> None:
+    """One panel per joint: q_i(t) of every variant (``{name: (times (T,), q (T, d))}``) and the
+    joint limits as black lines."""
+    d = len(joint_names)
+    cols = 2
+    rows = (d + 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True)
+    axes = np.atleast_1d(axes).ravel()
+    for j in range(d):
+        ax = axes[j]
+        for i, (name, (t, q)) in enumerate(trajectories.items()):
+            ax.plot(t, q[:, j], linewidth=1.4, **_style(name, i))
+        for limit in (lower[j], upper[j]):
+            ax.axhline(float(limit), color="black", linewidth=1.0)
+        ax.set_ylabel(joint_names[j].replace("_joint", ""), fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes[d:]:
+        ax.axis("off")
+    for ax in axes[-cols:]:
+        ax.set_xlabel("time [s]")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8)
+    fig.suptitle(title, y=1.02)
+    _save(fig, path)
+
+
+def _box_edges(center, size, R=np.eye(3)):
+    c = np.asarray(center)
+    h = np.asarray(size) / 2
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    corners = corners @ np.asarray(R).T + c
+    edges = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
+    return [(corners[a], corners[b]) for a, b in edges]
+
+
+def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "") -> None:
+    """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D and top view, with obstacles
+    (config dicts) and the scaled human hand path as reference."""
+    fig = plt.figure(figsize=(11, 4.8))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    if reference is not None:
+        ax3.plot(*np.asarray(reference).T, color="gray", linewidth=1.0, label="human (scaled)")
+        ax2.plot(reference[:, 0], reference[:, 2], color="gray", linewidth=1.0)
+    for i, (name, xyz) in enumerate(hand_paths.items()):
+        xyz = np.asarray(xyz)
+        style = _style(name, i)
+        ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], linewidth=1.6, **style)
+        ax2.plot(xyz[:, 0], xyz[:, 2], linewidth=1.6, color=style["color"], linestyle=style["linestyle"])
+    if keyposes is not None:
+        k = np.asarray(keyposes)
+        ax3.scatter(k[:, 0], k[:, 1], k[:, 2], color="black", s=12, label="key poses")
+        ax2.scatter(k[:, 0], k[:, 2], color="black", s=12)
+    for ob in obstacles:
+        if ob["type"] == "box":
+            for a, b in _box_edges(ob["center"], ob["size"]):
+                ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
+            c, s = np.asarray(ob["center"]), np.asarray(ob["size"])
+            ax2.add_patch(plt.Rectangle((c[0] - s[0] / 2, c[2] - s[2] / 2), s[0], s[2], color="0.6", alpha=0.6))
+        elif ob["type"] == "sphere":
+            c = np.asarray(ob["center"])
+            u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]
+            r = ob["radius"]
+            ax3.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
+                               c[2] + r * np.cos(v), color="0.5", linewidth=0.4)
+            ax2.add_patch(plt.Circle((c[0], c[2]), r, color="0.6", alpha=0.6))
+        elif ob["type"] == "capsule":
+            a, b = np.asarray(ob["a"]), np.asarray(ob["b"])
+            ax3.plot(*np.stack([a, b]).T, color="0.5", linewidth=4)
+            ax2.plot([a[0], b[0]], [a[2], b[2]], color="0.6", linewidth=6, alpha=0.6)
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    ax3.legend(fontsize=7, loc="upper left")
+    ax2.set_xlabel("x (forward) [m]")
+    ax2.set_ylabel("z (up) [m]")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.set_title("side view", fontsize=9)
+    fig.suptitle(title)
+    _save(fig, path)

@@ -1,0 +1,108 @@
+"""Scores of an executed trajectory, sampled at the motion's rate (paper Sec. VI).
+
+For samples q_t (T, d) at times t (T,):
+
+* ``joint_limit_violation_pct``: % of samples with any joint beyond its limit;
+* ``self_collision_pct`` / ``obstacle_collision_pct``: % with any capsule distance < 0;
+* ``mesh_collision_pct``: % of the checked samples colliding on the original meshes;
+* ``length_kinetic``: l_M = sum_t sqrt(qd_t^T M(q_t) qd_t) dt (M alone, whatever the variant);
+* ``min_distance_m``: smallest self or obstacle capsule distance;
+* ``velocity_limit_ratio``: max_t,i |qd_i| / vmax_i (URDF limits);
+* ``keypose_error_m``: max hand position error at the key poses;
+* ``hand_path_deviation_m``: mean distance of the robot hand path to the scaled human path;
+* ``geodesics``, ``certified``, ``solve_seconds``: from the solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+SCORE_KEYS = (
+    "joint_limit_violation_pct",
+    "self_collision_pct",
+    "obstacle_collision_pct",
+    "length_kinetic",
+    "mesh_collision_pct",
+    "min_distance_m",
+    "velocity_limit_ratio",
+    "keypose_error_m",
+    "hand_path_deviation_m",
+    "geodesics",
+    "certified",
+    "solve_seconds",
+)
+
+
+def _pct(mask: torch.Tensor) -> float:
+    return round(100.0 * float(mask.double().mean()), 2) if mask.numel() else 0.0
+
+
+def score_trajectory(
+    arm,
+    times: torch.Tensor,
+    q: torch.Tensor,
+    qd: torch.Tensor,
+    *,
+    self_provider=None,
+    obstacle_provider=None,
+    mesh_checker=None,
+    mesh_stride: int = 5,
+    keypose_indices=None,
+    keypose_targets: torch.Tensor | None = None,
+    hand_reference: torch.Tensor | None = None,
+    geodesics: int = 1,
+    certified: bool = False,
+    solve_seconds: float = 0.0,
+) -> tuple[dict, dict]:
+    """Scores (dict of SCORE_KEYS) and per-sample series (for plots and logging)."""
+    with torch.no_grad():
+        lower, upper = arm.lower.to(q), arm.upper.to(q)
+        margins = torch.minimum(q - lower, upper - q)  # (T, d)
+        beyond = (margins < 0).any(-1)
+        series = {"joint_margin": margins}
+        d_self = self_provider.distances(q).distance if self_provider is not None else q.new_zeros(len(q), 0)
+        d_obst = obstacle_provider.distances(q).distance if obstacle_provider is not None and obstacle_provider.num_regions else q.new_zeros(len(q), 0)
+        min_self = d_self.min(-1).values if d_self.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
+        min_obst = d_obst.min(-1).values if d_obst.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
+        series["min_self_distance"] = min_self
+        series["min_obstacle_distance"] = min_obst
+        M = arm.mass_matrix(q)
+        speed = torch.sqrt(torch.clamp(torch.einsum("ti,tij,tj->t", qd, M, qd), min=0.0))
+        dt = torch.diff(times)
+        length = float((0.5 * (speed[1:] + speed[:-1]) * dt).sum())
+        ratio = float((qd.abs() / arm.velocity_limits.to(q)).max())
+        hand = arm.link_pose(q)[:, :3, 3]
+        series["hand"] = hand
+        keypose_error = float("nan")
+        if keypose_indices is not None and keypose_targets is not None:
+            keypose_error = float(torch.linalg.norm(hand[list(keypose_indices)] - keypose_targets, dim=-1).max())
+        deviation = float("nan")
+        if hand_reference is not None:
+            n = min(len(hand_reference), len(hand))
+            deviation = float(torch.linalg.norm(hand[:n] - hand_reference[:n], dim=-1).mean())
+    mesh_pct = float("nan")
+    if mesh_checker is not None:
+        sub = q[::mesh_stride]
+        result = mesh_checker.check(sub, distances=False)
+        mesh_pct = round(100.0 * result.collision_fraction, 2)
+    min_distance = float(torch.minimum(min_self, min_obst).min())
+    scores = {
+        "joint_limit_violation_pct": _pct(beyond),
+        "self_collision_pct": _pct(min_self < 0),
+        "obstacle_collision_pct": _pct(min_obst < 0),
+        "length_kinetic": round(length, 4),
+        "mesh_collision_pct": mesh_pct,
+        "min_distance_m": round(min_distance, 5) if math.isfinite(min_distance) else None,
+        "velocity_limit_ratio": round(ratio, 4),
+        "keypose_error_m": round(keypose_error, 5) if math.isfinite(keypose_error) else None,
+        "hand_path_deviation_m": round(deviation, 5) if math.isfinite(deviation) else None,
+        "geodesics": int(geodesics),
+        "certified": bool(certified),
+        "solve_seconds": round(float(solve_seconds), 3),
+    }
+    if not math.isfinite(mesh_pct):
+        scores["mesh_collision_pct"] = None
+    return scores, series

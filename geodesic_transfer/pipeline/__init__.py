@@ -1,0 +1,2 @@
+"""The staged pipeline: scene or motion -> key configurations -> geodesics per variant ->
+executed trajectories -> scores, plots and recordings."""

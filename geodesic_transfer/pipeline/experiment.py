@@ -1,0 +1,268 @@
+"""Run one experiment: key configurations -> one batched geodesic solve per variant ->
+executed trajectory at the motion's rate -> scores.
+
+Independent geodesics (all segments of a motion) are solved in ONE batched call per
+variant. The trajectory of a segment g is its geodesic traversed over the human segment's
+duration, sampled at the motion's rate; segments are concatenated without repeating the
+shared boundary samples.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+
+from geodesic_transfer.config.experiment import ExperimentConfig
+from geodesic_transfer.config.strict import to_plain
+from geodesic_transfer.errors import ConfigFileError, SolverError
+from geodesic_transfer.evaluation.scores import score_trajectory
+from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
+from geodesic_transfer.geodesics.constraints import constraints_from_metric
+from geodesic_transfer.geodesics.timing import time_parameterize
+from geodesic_transfer.pipeline.variants import build_metric
+from geodesic_transfer.robot import load_robot
+
+RATE_SINGLE = 100.0  # Hz, sampling of single-geodesic scenes
+
+
+@dataclass(frozen=True)
+class KeyConfigurations:
+    """Robot configurations at the key poses (G+1, d), their times (G+1,) s, the hand targets
+    (G+1, 3) in the base frame (None for joint-space targets), and the sampling rate."""
+
+    q: torch.Tensor
+    times: torch.Tensor
+    hand_targets: torch.Tensor | None
+    rate: float
+    hand_reference: torch.Tensor | None = None  # (T, 3) scaled human hand path, base frame
+    reference_times: torch.Tensor | None = None
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class VariantResult:
+    name: str
+    times: torch.Tensor  # (T,)
+    q: torch.Tensor  # (T, d)
+    qd: torch.Tensor  # (T, d)
+    scores: dict
+    series: dict
+    energy_history: torch.Tensor | None  # (I, G) solver energy per iteration
+    reasons: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    config: ExperimentConfig
+    arm: object
+    keys: KeyConfigurations
+    variants: dict[str, VariantResult]
+    obstacles: list[dict]
+    T_world_base: torch.Tensor
+    seconds: float
+
+
+def _arm_side(config: ExperimentConfig) -> str:
+    side = config.scene.motion.arm if config.scene.motion is not None else config.robot.arm
+    if side == "both":
+        raise ConfigFileError(
+            "robot.arm / scene.motion.arm: 'both' is not supported yet; transfer each arm in "
+            "its own experiment (arm: right, arm: left)."
+        )
+    return side
+
+
+def build_arm(config: ExperimentConfig):
+    limits = {k: (v[0], v[1]) for k, v in config.robot.limits.items()}
+    kwargs = {"torso_height": config.robot.torso_height} if config.robot.name == "armar6" else {}
+    return load_robot(config.robot.name, _arm_side(config), limits=limits, **kwargs)
+
+
+def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
+    if arm.robot != "armar6":
+        return None, None, None
+    from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
+    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
+    from geodesic_transfer.collision.robot_geometry import load_collision_model
+
+    model = load_collision_model()
+    other = config.robot.other_arm
+    self_provider = SelfCollisionProvider(arm, model, other_arm_q=other)
+    obstacle_provider = ObstacleProvider(arm, model, obstacles=obstacles) if obstacles else None
+    mesh = None
+    if config.evaluation.mesh_check:
+        mesh = MeshCollisionChecker(arm, model, obstacles=obstacles, other_arm_q=other)
+    return self_provider, obstacle_provider, mesh
+
+
+def _world_to_base(arm) -> tuple[torch.Tensor, torch.Tensor]:
+    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[0, arm.link_index(arm.urdf.root_link)]
+    return T_base_world, torch.linalg.inv(T_base_world)
+
+
+def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
+    T_base_world, _ = _world_to_base(arm)
+    qs, hands = [], []
+    q_prev = None
+    for name in ("start", "goal"):
+        end = getattr(config.scene, name)
+        if end.joints is not None:
+            if len(end.joints) != arm.dof:
+                raise ConfigFileError(
+                    f"scene.{name}.joints: {len(end.joints)} values given; {arm.name} has "
+                    f"{arm.dof} joints ({', '.join(arm.joint_names)})."
+                )
+            q = torch.tensor(end.joints, dtype=torch.float64)
+            hands.append(arm.link_pose(q)[:3, 3])
+        else:
+            from geodesic_transfer.retarget.ik import solve_ik
+
+            target = (T_base_world[:3, :3] @ torch.tensor(end.hand, dtype=torch.float64)) + T_base_world[:3, 3]
+            q = solve_ik(arm, target[None], q_prev=q_prev).q[0]
+            hands.append(target)
+        qs.append(q)
+        q_prev = q
+    times = torch.tensor([0.0, config.scene.duration], dtype=torch.float64)
+    return KeyConfigurations(torch.stack(qs), times, torch.stack(hands), RATE_SINGLE)
+
+
+def motion_keys(arm, config: ExperimentConfig, data_dir=None) -> KeyConfigurations:
+    from geodesic_transfer.motion import load_motion
+    from geodesic_transfer.retarget import retarget_motion
+
+    mc = config.scene.motion
+    motion = load_motion(config.motion_path(data_dir))
+    end = mc.end_frame if mc.end_frame is not None else motion.num_frames
+    motion = motion.slice_frames(mc.start_frame, end)
+    result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance,
+                             method=mc.method)
+    segmentation, keyposes, robot_keys = result[:3]
+    reference = getattr(result, "hand_reference", None) if not isinstance(result, tuple) else None
+    times = torch.as_tensor(robot_keys.times, dtype=torch.float64)
+    times = times - times[0]
+    return KeyConfigurations(
+        torch.as_tensor(robot_keys.q, dtype=torch.float64), times,
+        torch.as_tensor(keyposes.positions_robot, dtype=torch.float64), float(motion.frame_rate),
+        hand_reference=reference,
+        info={"motion": motion, "segmentation": segmentation, "keyposes": keyposes,
+              "robot_keys": robot_keys},
+    )
+
+
+def _concatenate(timed_segments, offsets):
+    times, q, qd = [], [], []
+    for g, timed in enumerate(timed_segments):
+        start = 0 if g == 0 else 1  # the boundary sample is the previous segment's last
+        times.append(timed.times[start:] + offsets[g])
+        q.append(timed.positions[0, start:])
+        qd.append(timed.velocities[0, start:])
+    return torch.cat(times), torch.cat(q), torch.cat(qd)
+
+
+def run_variant(name, variant, arm, keys: KeyConfigurations, settings: SolverSettings,
+                self_provider, obstacle_provider, mesh_checker, mesh_stride: int) -> VariantResult:
+    started = time.perf_counter()
+    G = len(keys.q) - 1
+    energy_history = None
+    reasons: tuple[str, ...] = ()
+    if variant.metric == "collision_ik":
+        from geodesic_transfer.baselines.collision_ik import solve_collision_ik
+
+        times = torch.arange(0.0, float(keys.times[-1]) + 0.5 / keys.rate, 1.0 / keys.rate, dtype=torch.float64)
+        targets = _interpolate_hand(keys, times, arm)
+        q = solve_collision_ik(arm, keys.q[0], targets, providers=(self_provider, obstacle_provider))
+        qd = torch.gradient(q, spacing=(times,), dim=0)[0]
+        certified, geodesics = False, 0
+    else:
+        metric = build_metric(arm, variant, self_provider, obstacle_provider)
+        strict = constraints_from_metric(metric, strict_only=True)
+        q_start, q_goal = keys.q[:-1], keys.q[1:]
+        if strict.checks:
+            for label, qs in (("start", q_start), ("goal", q_goal)):
+                clearance = strict.clearance(qs)
+                if bool((clearance <= 0).any()):
+                    bad = torch.nonzero(clearance <= 0).flatten().tolist()
+                    raise SolverError(
+                        f"variant '{name}': key configuration(s) {bad} ({label} of a segment) lie "
+                        "inside a region the barriers avoid (joint limits, self-collision or an "
+                        "obstacle); move the key pose or the obstacle."
+                    )
+        solution = solve_geodesic(metric, q_start, q_goal, settings)
+        durations = torch.diff(keys.times)
+        timed = [
+            time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate)
+            for g in range(G)
+        ]
+        times, q, qd = _concatenate(timed, keys.times[:-1])
+        certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
+        geodesics = G
+        energy_history = solution.energy_history
+        reasons = solution.reasons
+    seconds = time.perf_counter() - started
+    key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
+    reference = _reference_on(times, keys)
+    scores, series = score_trajectory(
+        arm, times, q, qd, self_provider=self_provider, obstacle_provider=obstacle_provider,
+        mesh_checker=mesh_checker, mesh_stride=mesh_stride, keypose_indices=key_idx,
+        keypose_targets=keys.hand_targets, hand_reference=reference, geodesics=geodesics,
+        certified=certified, solve_seconds=seconds,
+    )
+    return VariantResult(name, times, q, qd, scores, series, energy_history, reasons)
+
+
+def _one(spline, g):
+    from geodesic_transfer.geodesics.spline import CubicSpline
+
+    return CubicSpline(spline.q_i[g : g + 1], spline.q_f[g : g + 1], spline.control_points[g : g + 1])
+
+
+def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
+    if keys.hand_reference is not None and keys.reference_times is not None:
+        from geodesic_transfer.geodesics.timing import _interp
+
+        return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
+    targets = keys.hand_targets if keys.hand_targets is not None else arm.link_pose(keys.q)[:, :3, 3]
+    from geodesic_transfer.geodesics.timing import _interp
+
+    return torch.stack([_interp(times, keys.times, targets[:, i]) for i in range(3)], -1)
+
+
+def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
+    if keys.hand_reference is None or keys.reference_times is None:
+        return None
+    from geodesic_transfer.geodesics.timing import _interp
+
+    return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
+
+
+def run_experiment(config: ExperimentConfig, *, data_dir=None,
+                   log: Callable[[str], None] = print) -> ExperimentResult:
+    """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
+    started = time.perf_counter()
+    arm = build_arm(config)
+    obstacles = [{k: v for k, v in to_plain(o).items() if v is not None} for o in config.scene.obstacles]
+    self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
+    if config.scene.motion is not None:
+        log(f"[{config.name}] retargeting {config.scene.motion.file} ({config.scene.motion.arm} arm)")
+        keys = motion_keys(arm, config, data_dir)
+    else:
+        keys = single_scene_keys(arm, config)
+    log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
+    s = config.solver
+    settings = SolverSettings(num_control_points=s.num_control_points, num_samples=s.num_samples,
+                              max_iterations=s.max_iterations, refinements=s.refinements)
+    results = {}
+    for name, variant in config.variants.items():
+        result = run_variant(name, variant, arm, keys, settings, self_provider, obstacle_provider,
+                             mesh_checker, config.evaluation.mesh_check_stride)
+        sc = result.scores
+        log(f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
+            f"{sc['self_collision_pct']}%, obstacle {sc['obstacle_collision_pct']}%, l_M "
+            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)")
+        results[name] = result
+    T_base_world, T_world_base = _world_to_base(arm)
+    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base,
+                            time.perf_counter() - started)

@@ -1,0 +1,90 @@
+"""Write a run's files: resolved ``config.yaml``, ``scores.json``, one ``.npz`` and ``.csv``
+trajectory per variant and the plots. Every file is written to a temporary name in the
+output directory and renamed into place, so an interrupted run leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from geodesic_transfer.config.strict import to_plain
+from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
+
+
+def prepare_output_dir(out_dir: Path, overwrite: bool) -> Path:
+    """Create ``out_dir``; refuse a non-empty one unless ``overwrite``."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigFileError(f"--out '{out_dir}' exists and is not a directory.")
+    if out_dir.exists() and any(out_dir.iterdir()) and not overwrite:
+        raise ConfigFileError(
+            f"output directory '{out_dir}' exists and is not empty; pass --overwrite to replace "
+            "its files or choose another --out."
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return out_dir
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _world(points: torch.Tensor, T_world_base: torch.Tensor) -> np.ndarray:
+    return (points @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+
+
+def write_outputs(result, out_dir: Path) -> dict:
+    """Write every file of ``result`` (an ExperimentResult) into ``out_dir``; returns the scores."""
+    out_dir = Path(out_dir)
+    arm = result.arm
+    write_atomic(out_dir / "config.yaml", yaml.safe_dump(to_plain(result.config), sort_keys=False))
+    scores = {
+        "experiment": result.config.name,
+        "robot": arm.name,
+        "joint_names": list(arm.joint_names),
+        "variants": {name: v.scores for name, v in result.variants.items()},
+    }
+    write_atomic(out_dir / "scores.json", json.dumps(scores, indent=2))
+    for name, v in result.variants.items():
+        buffer = io.BytesIO()
+        np.savez(buffer, times=v.times.numpy(), q=v.q.numpy(), qd=v.qd.numpy(),
+                 joint_names=np.array(arm.joint_names))
+        write_atomic(out_dir / f"trajectory_{name}.npz", buffer.getvalue())
+        text = io.StringIO()
+        writer = csv.writer(text)
+        writer.writerow(["time_s", *arm.joint_names])
+        for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
+            writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
+        write_atomic(out_dir / f"trajectory_{name}.csv", text.getvalue())
+    title = f"{result.config.name} ({arm.name})"
+    plot_joint_trajectories(
+        out_dir / "joints.png", arm.joint_names, arm.lower.numpy(), arm.upper.numpy(),
+        {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()}, title=title,
+    )
+    T = result.T_world_base
+    hands = {n: _world(v.series["hand"], T) for n, v in result.variants.items()}
+    reference = None
+    if result.keys.hand_reference is not None:
+        reference = _world(result.keys.hand_reference, T)
+    keyposes = _world(result.keys.hand_targets, T) if result.keys.hand_targets is not None else None
+    plot_hand_paths(out_dir / "hand_paths.png", hands, result.obstacles, reference, keyposes, title=title)
+    return scores

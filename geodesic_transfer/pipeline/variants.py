@@ -1,0 +1,33 @@
+"""Metric variants of an experiment: M only, or M + barrier terms for joint limits,
+self-collision and obstacles (paper Eq. 13), each term's barrier from the configuration."""
+
+from __future__ import annotations
+
+from geodesic_transfer.config.experiment import VariantConfig
+from geodesic_transfer.metrics import (
+    JointLimitMetric,
+    KineticEnergyMetric,
+    Metric,
+    TaskSpaceRegionMetric,
+    make_barrier,
+)
+
+FLOOR = 1e-3  # barrier extension floor (m or rad) used by the solver inside regions
+
+
+def build_metric(arm, variant: VariantConfig, self_provider=None, obstacle_provider=None) -> Metric:
+    """G = M + G_joint + G_self + G_obst for a barrier variant; M for 'kinetic'."""
+    metric: Metric = KineticEnergyMetric(arm)
+    if variant.metric == "kinetic":
+        return metric
+    if variant.joint_limits.enabled:
+        barrier = make_barrier(variant.barrier, **variant.barrier_params("joint_limits"))
+        metric = metric + JointLimitMetric(arm.lower, arm.upper, barrier, floor=FLOOR)
+    for term, provider in (("self_collision", self_provider), ("obstacles", obstacle_provider)):
+        if provider is None or not provider.num_regions or not getattr(variant, term).enabled:
+            continue
+        barrier = make_barrier(variant.barrier, **variant.barrier_params(term))
+        metric = metric + TaskSpaceRegionMetric(
+            arm, provider, barrier, direction=variant.direction, form=variant.form, floor=FLOOR
+        )
+    return metric

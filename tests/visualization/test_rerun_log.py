@@ -1,0 +1,257 @@
+"""RunRecorder writes a valid .rrd whose entities, timelines and row counts read back right;
+mesh loading/decimation; the matplotlib renderer."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from geodesic_transfer.errors import RecordingError
+from geodesic_transfer.visualization.replay import read_recording
+from geodesic_transfer.visualization.rerun_log import (
+    ENTITY_PATHS,
+    ITERATION,
+    MOTION_TIME,
+    RunRecorder,
+    decimate_mesh,
+    entity_path,
+    load_link_meshes,
+    rotation_to_quaternion,
+    scores_markdown,
+)
+from tests.visualization import (
+    JOINTS,
+    LINKS,
+    N_ITER,
+    T_STEPS,
+    VARIANTS,
+    link_transforms,
+    tiny_meshes,
+    write_synthetic_recording,
+)
+
+RERUN_BIN = Path(sys.executable).parent / "rerun"
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory) -> Path:
+    return write_synthetic_recording(tmp_path_factory.mktemp("run"))
+
+
+def _chunks(path: Path):
+    from rerun.chunk import RrdReader
+
+    return list(RrdReader(path).stream())
+
+
+def test_file_is_saved_atomically(recording):
+    assert recording.name == "recording.rrd" and recording.stat().st_size > 0
+    assert [p.name for p in recording.parent.iterdir()] == ["recording.rrd"]  # no temp left
+
+
+@pytest.mark.skipif(not RERUN_BIN.exists(), reason="rerun binary not in the venv")
+def test_rrd_verify_accepts_the_file(recording):
+    result = subprocess.run(
+        [str(RERUN_BIN), "rrd", "verify", str(recording)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "verified without error" in result.stdout + result.stderr
+
+
+def test_expected_entities_exist(recording):
+    entities = read_recording(recording).entities
+    expected = {
+        ENTITY_PATHS["human_skeleton"],
+        ENTITY_PATHS["human_hand_path"],
+        ENTITY_PATHS["human_segment_boundaries"],
+        ENTITY_PATHS["human_keyposes"],
+        ENTITY_PATHS["mapping_keyposes_robot"],
+        entity_path("mapping_ik", i=0),
+        ENTITY_PATHS["obstacle_boxes"],
+        ENTITY_PATHS["obstacle_spheres"],
+        ENTITY_PATHS["obstacle_capsules"],
+        ENTITY_PATHS["scores"],
+        ENTITY_PATHS["status"],
+    }
+    for v in VARIANTS:
+        expected |= {entity_path("robot_link", variant=v, link=link) for link in LINKS}
+        expected |= {
+            entity_path("robot_capsules", variant=v),
+            entity_path("robot_link_capsules", variant=v, link="forearm"),
+            entity_path("robot_hand_path", variant=v),
+            entity_path("min_self_distance", variant=v),
+            entity_path("min_obstacle_distance", variant=v),
+            entity_path("barrier", variant=v, term="self"),
+            entity_path("solver_energy", variant=v),
+        }
+        expected |= {entity_path("joint_margin", variant=v, joint=j) for j in JOINTS}
+    missing = expected - set(entities)
+    assert not missing, f"missing entities: {sorted(missing)}"
+
+
+def test_timelines_and_row_counts(recording):
+    summary = read_recording(recording)
+    assert set(summary.timelines) == {MOTION_TIME, ITERATION}
+    motion = summary.timelines[MOTION_TIME]
+    assert motion.kind == "duration" and motion.num_steps == T_STEPS
+    assert motion.start == 0.0 and motion.end == pytest.approx((T_STEPS - 1) * 0.1)
+    assert summary.timelines[ITERATION].kind == "sequence"
+    for v in VARIANTS:
+        for link in LINKS:
+            info = summary.entities[entity_path("robot_link", variant=v, link=link)]
+            assert info.component_rows("Transform3D:translation", MOTION_TIME) == T_STEPS
+            assert info.component_rows("Transform3D:quaternion", MOTION_TIME) == T_STEPS
+            assert info.component_rows("Mesh3D:vertex_positions") == 1  # static, once
+        energy = summary.entities[entity_path("solver_energy", variant=v)]
+        assert energy.rows == {ITERATION: N_ITER} and energy.frames == {ITERATION: N_ITER}
+        d = summary.entities[entity_path("min_self_distance", variant=v)]
+        assert d.component_rows("Scalars:scalars", MOTION_TIME) == T_STEPS
+        caps = summary.entities[entity_path("robot_capsules", variant=v)]
+        assert caps.frames[MOTION_TIME] == T_STEPS
+    skeleton = summary.entities[ENTITY_PATHS["human_skeleton"]]
+    assert skeleton.frames[MOTION_TIME] == T_STEPS
+    assert skeleton.component_rows("LineStrips3D:strips", MOTION_TIME) == T_STEPS
+    assert skeleton.component_rows("Points3D:positions", MOTION_TIME) == T_STEPS
+    assert summary.variants == list(VARIANTS)
+
+
+def test_transforms_read_back_through_the_sdk(recording):
+    """The logged link poses come back (translation and quaternion) at the right times."""
+    import pyarrow as pa
+
+    path = "/" + entity_path("robot_link", variant="ours", link="forearm")
+    chunks = [c for c in _chunks(recording) if c.entity_path == path and not c.is_static]
+    batch = pa.Table.from_batches([c.to_record_batch() for c in chunks]).combine_chunks()
+    times = batch.column(MOTION_TIME).to_numpy().astype("int64") / 1e9
+    order = np.argsort(times)
+    expected = link_transforms(np.arange(T_STEPS) * 0.1, phase=1)["forearm"]
+    translation = np.stack(batch.column("Transform3D:translation").to_pylist())[order, 0]
+    quaternion = np.stack(batch.column("Transform3D:quaternion").to_pylist())[order, 0]
+    np.testing.assert_allclose(times[order], np.arange(T_STEPS) * 0.1, atol=1e-9)
+    np.testing.assert_allclose(translation, expected[:, :3, 3], atol=1e-6)
+    np.testing.assert_allclose(quaternion, rotation_to_quaternion(expected[:, :3, :3]), atol=1e-6)
+
+
+def test_scores_and_status_documents(recording):
+    chunks = {c.entity_path: c for c in _chunks(recording) if c.is_static}
+    text = chunks["/scores"].to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+    assert "| variant | energy | collisions |" in text and "| ours | 1.2 | 0 |" in text
+    status = chunks["/run/status"].to_record_batch().column("TextDocument:text").to_pylist()
+    assert "complete" in status[0][0]
+
+
+def test_aborted_run_still_saves_a_valid_recording(tmp_path):
+    with pytest.raises(ValueError, match="boom"), RunRecorder(tmp_path) as rec:
+        rec.log_solver_energy("ours", [3.0, 2.0, 1.0])
+        raise ValueError("boom")
+    summary = read_recording(tmp_path)
+    assert summary.entities["solver/ours/energy"].rows == {ITERATION: 3}
+    assert [p.name for p in tmp_path.iterdir()] == ["recording.rrd"]
+
+
+def test_disabled_recorder_writes_nothing(tmp_path):
+    rec = RunRecorder(tmp_path, enabled=False)
+    rec.log_robot_trajectory("ours", [0.0], {"a": np.eye(4)[None]})
+    assert rec.close() is None and not any(tmp_path.iterdir())
+    assert RunRecorder(None).close() is None
+
+
+def test_bad_input_raises_clear_errors(tmp_path):
+    with RunRecorder(tmp_path) as rec:
+        with pytest.raises(RecordingError, match=r"trailing shape \(4, 4\)"):
+            rec.log_robot_trajectory("v", np.arange(3.0), {"a": np.zeros((3, 3, 3))})
+        with pytest.raises(
+            RecordingError, match="times has 2 entries but the data has 3 time steps"
+        ):
+            rec.log_robot_trajectory("v", [0.0, 1.0], {"a": np.tile(np.eye(4), (3, 1, 1))})
+        with pytest.raises(RecordingError, match="NaN"):
+            rec.log_min_self_distance("v", [0.0, 1.0], [0.1, np.nan])
+        with pytest.raises(RecordingError, match="unknown entity-path key"):
+            entity_path("nope")
+    with pytest.raises(RecordingError, match="already closed"):
+        rec.log_solver_energy("v", [1.0])
+
+
+def test_rotation_to_quaternion_matches_known_rotations():
+    half = np.sqrt(0.5)
+    Rz90 = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    Rx180 = np.diag([1.0, -1.0, -1.0])
+    q = rotation_to_quaternion(np.stack([np.eye(3), Rz90, Rx180]))
+    np.testing.assert_allclose(q[0], [0, 0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(q[1], [0, 0, half, half], atol=1e-12)
+    np.testing.assert_allclose(np.abs(q[2]), [1, 0, 0, 0], atol=1e-12)
+
+
+def test_decimate_mesh_respects_the_face_budget():
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=4)  # 5120 faces
+    v, f, _ = decimate_mesh(sphere.vertices, sphere.faces, 500)
+    assert 250 <= len(f) <= 500 and f.max() < len(v)
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0, atol=0.1)  # still a unit sphere
+
+
+def test_load_link_meshes_from_files(tmp_path, monkeypatch):
+    import trimesh
+
+    monkeypatch.setenv("GEODESIC_TRANSFER_CACHE", str(tmp_path / "cache"))
+    path = tmp_path / "ball.stl"
+    trimesh.creation.icosphere(subdivisions=3).export(path)  # 1280 faces, radius 1
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.0, 1.0)
+    meshes = load_link_meshes(
+        [
+            ("hand", str(path), (0.1, 0.1, 0.1), T, (1.0, 0.0, 0.0, 1.0)),
+            ("hand", ("box", (0.1, 0.1, 0.1)), (1, 1, 1), np.eye(4), (0.0, 0.0, 1.0, 1.0)),
+        ],
+        max_faces_per_link=400,
+    )
+    mesh = meshes["hand"]
+    assert mesh.num_faces <= 400 + 12
+    assert mesh.color.shape == (len(mesh.vertices), 4)  # two colours -> per vertex
+    assert mesh.vertices[:, 2].max() == pytest.approx(1.1, abs=0.01)
+    assert any((tmp_path / "cache").glob("*.npz"))
+    with pytest.raises(RecordingError, match="does not exist"):
+        load_link_meshes([("a", str(tmp_path / "nope.stl"), (1, 1, 1), np.eye(4), None)])
+
+
+def test_scores_markdown_table():
+    md = scores_markdown({"a": {"x": 1.23456, "ok": True}, "b": {"x": 2, "y": "-"}})
+    assert "| variant | x | ok | y |" in md
+    assert "| a | 1.235 | yes |  |" in md and "| b | 2 |  | - |" in md
+
+
+def test_render_robot_png(tmp_path):
+    from PIL import Image
+
+    from geodesic_transfer.visualization.render import render_robot_png
+
+    times = np.linspace(0, 1, 5)
+    tfs = link_transforms(times)
+    configs = [{k: v[0] for k, v in tfs.items()}, {k: v[-1] for k, v in tfs.items()}]
+    out = render_robot_png(
+        tmp_path / "robot.png",
+        tiny_meshes(),
+        configs,
+        capsules={"forearm": [((0, 0, 0), (0, 0, 0.2), 0.04)]},
+        hand_paths={"robot": tfs["forearm"][:, :3, 3]},
+        obstacles={
+            "boxes": [((0.6, 0.0, 0.8), (0.1, 0.1, 0.02), None)],
+            "spheres": [((0.4, 0.3, 1.1), 0.05)],
+        },
+        title="test",
+        panel_titles=["A", "B"],
+        size=(640, 360),
+    )
+    assert out.stat().st_size > 5000
+    with Image.open(out) as image:
+        assert image.size == (640, 360)
+        pixels = np.asarray(image.convert("RGB"))
+    assert pixels.std() > 5  # something was drawn on the white background
