@@ -1,14 +1,27 @@
-"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only."""
+"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only.
+
+Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a barrier
+variant that should be certified is not), 1 unexpected error.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
+from pathlib import Path
 
-from geodesic_transfer.errors import GeodesicTransferError
+from geodesic_transfer.errors import GeodesicTransferError, SolverError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
+
+
+def _log(args):
+    if args.quiet:
+        return lambda message: None
+    return lambda message: print(message, file=sys.stderr, flush=True)
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
@@ -35,20 +48,108 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _run_config(config, out: Path, args) -> int:
+    from geodesic_transfer.pipeline.experiment import run_experiment
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
+    from geodesic_transfer.pipeline.recording import record_experiment
 
+    out = prepare_output_dir(out, args.overwrite)
+    if config.scene.motion is not None:
+        config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
+    result = run_experiment(config, data_dir=args.data_dir, log=_log(args))
+    scores = write_outputs(result, out)
+    if not args.no_record:
+        record_experiment(result, out)
+    if not args.quiet:
+        print(json.dumps(scores["variants"], indent=2))
+    failed = [n for n, v in result.variants.items()
+              if config.variants[n].metric == "barrier" and config.variants[n].barrier != "exp"
+              and not v.scores["certified"]]
+    if failed:
+        print(f"solver failure: variant(s) {', '.join(failed)} not certified; see scores.json",
+              file=sys.stderr)
+        return EXIT_SOLVER_FAILURE
+    return EXIT_OK
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from geodesic_transfer.config.experiment import load_experiment
+
+    config = load_experiment(args.config)
+    return _run_config(config, Path(args.out), args)
+
+
+def _cmd_transfer(args: argparse.Namespace) -> int:
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.strict import load_yaml
+
+    base = load_yaml(args.config) if args.config else load_yaml(CONFIG_DIR / "transfer.yaml")
+    motion = Path(args.motion)
+    if not motion.is_file():
+        print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    base.setdefault("scene", {})
+    base["scene"]["motion"] = dict(base["scene"].get("motion") or {}, file=str(motion.resolve()), arm=args.arm)
+    if args.tolerance is not None:
+        base["scene"]["motion"]["tolerance"] = args.tolerance
+    base["name"] = base.get("name") or motion.stem
+    if args.variants:
+        wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
+        known = base.get("variants", {})
+        unknown = [v for v in wanted if v not in known]
+        if unknown:
+            print(f"error: --variants: unknown {unknown}; the config defines {sorted(known)}.", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        base["variants"] = {v: known[v] for v in wanted}
+    base.setdefault("robot", {})["arm"] = args.arm
+    return _run_config(load_experiment(base), Path(args.out), args)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from geodesic_transfer.pipeline.reproduce import reproduce
+
+    return reproduce(Path(args.out), data_dir=args.data_dir, overwrite=args.overwrite,
+                     only=args.only, log=_log(args), record=not args.no_record)
+
+
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    from geodesic_transfer.benchmarks.suite import run_suite
+
+    report = run_suite(data_dir=args.data_dir, log=_log(args))
+    text = json.dumps(report, indent=2)
+    if args.out:
+        from geodesic_transfer.pipeline.outputs import write_atomic
+
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(Path(args.out), text)
+    print(text)
+    return EXIT_OK
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from geodesic_transfer.visualization.replay import replay
+
+    return replay(Path(args.path), spawn_viewer=not args.summary)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
     from geodesic_transfer.demo import DEFAULT_CONFIG, run_demo
 
     out = Path(args.out)
     if out.exists() and any(out.iterdir()) and not args.overwrite:
-        print(f"error: output directory '{out}' is not empty; pass --overwrite or choose another --out.",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise GeodesicTransferError(
+            f"output directory '{out}' is not empty; pass --overwrite or choose another --out.")
     report = run_demo(Path(args.config) if args.config else DEFAULT_CONFIG, out)
     print(json.dumps(report, indent=2))
     failed = [name for name, s in report["variants"].items() if name == "inv" and not s["certified"]]
     return EXIT_SOLVER_FAILURE if failed else EXIT_OK
+
+
+def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
+    p.add_argument("--out", default=out_default, required=out_default is None, help="output directory")
+    p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty output directory")
+    p.add_argument("--data-dir", help="directory the motion paths resolve against (default ../shared/data)")
+    p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -56,22 +157,52 @@ def build_parser() -> argparse.ArgumentParser:
         prog="geodesic-transfer",
         description="Human motion to humanoid robot motion as collision-safe geodesics.",
     )
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
+    parser.add_argument("-v", "--verbose", action="store_true", help="print debug messages")
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
-    demo = sub.add_parser("demo", help="solve one ARMAR-6 geodesic around an obstacle under three metrics")
+    demo = sub.add_parser("demo", help="one ARMAR-6 geodesic around an obstacle under three metrics")
     demo.add_argument("--config", help="scene YAML (default: configs/demo.yaml)")
     demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")
     demo.add_argument("--overwrite", action="store_true", help="allow a non-empty output directory")
     demo.set_defaults(func=_cmd_demo)
+    experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
+    experiment.add_argument("config", help="experiment YAML (see configs/)")
+    _common(experiment)
+    experiment.set_defaults(func=_cmd_experiment)
+    transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
+    transfer.add_argument("motion", help="MMM XML motion file")
+    transfer.add_argument("--arm", choices=("right", "left"), default="right")
+    transfer.add_argument("--variants", help="comma-separated variant names (default: all of the config)")
+    transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
+    transfer.add_argument("--tolerance", type=float, help="segmentation tolerance (rad)")
+    _common(transfer)
+    transfer.set_defaults(func=_cmd_transfer)
+    reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
+    _common(reproduce)
+    reproduce.add_argument("--only", help="comma-separated experiment names")
+    reproduce.set_defaults(func=_cmd_reproduce)
+    bench = sub.add_parser("benchmark", help="timing suite, JSON")
+    bench.add_argument("--out", help="JSON file to write")
+    bench.add_argument("--data-dir")
+    bench.set_defaults(func=_cmd_benchmark)
+    replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
+    replay.add_argument("path", help="run directory or .rrd file")
+    replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")
+    replay.set_defaults(func=_cmd_replay)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING)
     try:
         return args.func(args)
+    except SolverError as error:
+        print(f"solver failure: {error}", file=sys.stderr)
+        return EXIT_SOLVER_FAILURE
     except GeodesicTransferError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,0 +1,72 @@
+"""Timing of all self-collision and obstacle distances of one arm (table obstacle).
+
+For batches of 64 and 1000 random configurations (uniform within the joint limits): the
+joint frames once, then ``SelfCollisionProvider.distances`` and
+``ObstacleProvider.distances`` on those frames (every kept self-collision pair and every
+(arm link, table) pair), forward only, float64. Medians of repeated runs (and min/max) in
+milliseconds, for each requested torch thread count. Targets: 5 ms (batch 64) and 30 ms
+(batch 1000) with 2 threads.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+
+import torch
+
+from geodesic_transfer.benchmarks.timing import time_call
+from geodesic_transfer.collision.obstacles import table
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
+from geodesic_transfer.collision.robot_geometry import load_collision_model
+from geodesic_transfer.robot import load_robot
+
+TARGETS_MS = {"batch_64": 5.0, "batch_1000": 30.0}
+
+
+def run(batches=(64, 1000), threads=(2,), robot: str = "armar6", arm: str = "right",
+        repeats: int = 30, model_path=None) -> dict:
+    model = load_collision_model(model_path)
+    chain = load_robot(robot, arm)
+    self_provider = SelfCollisionProvider(chain, model)
+    obstacle_provider = ObstacleProvider(chain, model, [table()])
+    g = torch.Generator().manual_seed(0)
+    previous = torch.get_num_threads()
+    results = {}
+    try:
+        for n_threads in threads:
+            torch.set_num_threads(n_threads)
+            per_batch = {}
+            for B in batches:
+                u = torch.rand(B, chain.dof, generator=g, dtype=torch.float64)
+                q = chain.lower + (chain.upper - chain.lower) * u
+
+                def all_distances(q=q):
+                    frames = chain.joint_frames(q)
+                    return (self_provider.distances(q, frames),
+                            obstacle_provider.distances(q, frames))
+
+                with torch.no_grad():
+                    timing = time_call(all_distances, repeats=repeats)
+                timing["target_ms"] = TARGETS_MS.get(f"batch_{B}")
+                per_batch[f"batch_{B}"] = timing
+            results[f"threads_{n_threads}"] = per_batch
+    finally:
+        torch.set_num_threads(previous)
+    return {
+        "benchmark": "collision_distances",
+        "robot": chain.name,
+        "regions": {"self": self_provider.num_regions, "obstacle": obstacle_provider.num_regions},
+        "obstacles": [ob.to_config() for ob in obstacle_provider.obstacles],
+        "dtype": "float64",
+        "cpu": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "targets_ms": TARGETS_MS,
+        "results": results,
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run(), indent=2))

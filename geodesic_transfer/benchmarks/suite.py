@@ -1,0 +1,62 @@
+"""The timing suite of ``geodesic-transfer benchmark``: per scene, geodesics solved, median
+wall time per geodesic and for the whole transfer, peak memory (resident set size)."""
+
+from __future__ import annotations
+
+import resource
+import statistics
+import time
+from pathlib import Path
+
+from geodesic_transfer.benchmarks import geodesic as geodesic_bench
+from geodesic_transfer.benchmarks import robot as robot_bench
+from geodesic_transfer.config.experiment import load_experiment
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+def _peak_mb() -> float:
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+
+
+def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool = False) -> dict:
+    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.pipeline.experiment import run_experiment
+
+    raw = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    raw.setdefault("evaluation", {})["mesh_check"] = mesh_check
+    config = load_experiment(raw)
+    totals, per_variant = [], {}
+    geodesics = 0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+        totals.append(time.perf_counter() - start)
+        for v, r in result.variants.items():
+            per_variant.setdefault(v, []).append(r.scores["solve_seconds"])
+            geodesics = max(geodesics, r.scores["geodesics"])
+    return {
+        "geodesics": geodesics,
+        "transfer_seconds_median": round(statistics.median(totals), 3),
+        "variant_seconds_median": {v: round(statistics.median(t), 3) for v, t in per_variant.items()},
+        "seconds_per_geodesic_median": {
+            v: round(statistics.median(t) / max(geodesics, 1), 4) for v, t in per_variant.items()
+        },
+        "peak_rss_mb": _peak_mb(),
+        "repeats": repeats,
+    }
+
+
+def run_suite(*, data_dir=None, log=print) -> dict:
+    report = {"robot": robot_bench.run(), "geodesic": geodesic_bench.run()}
+    log("benchmark: robot and geodesic done")
+    scenes = {}
+    for name in ("table", "arms_crossing", "reaching"):
+        try:
+            scenes[name] = time_scene(name, data_dir=data_dir)
+        except Exception as error:  # noqa: BLE001 - a missing data file must not stop the suite
+            scenes[name] = {"error": str(error)}
+        log(f"benchmark: {name} done")
+    report["scenes"] = scenes
+    report["targets"] = {"reaching_transfer_all_variants_s": 30, "table_per_variant_s": 1}
+    return report

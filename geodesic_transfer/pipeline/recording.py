@@ -1,0 +1,117 @@
+"""Log an experiment's stages to ``DIR/recording.rrd`` through the one Rerun module.
+
+Human skeleton and hand path (motions), key poses and IK solutions, ARMAR-6 visual meshes
+moving along every variant's trajectory with their collision capsules, obstacles, hand
+paths, per-step distances, joint-limit margins and barrier values, solver energies per
+iteration and the scores table.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from geodesic_transfer.visualization.rerun_log import RunRecorder, robot_link_meshes
+
+
+def _world(T_world_base: torch.Tensor, x: torch.Tensor) -> np.ndarray:
+    return (x @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+
+
+def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | None:
+    arm = result.arm
+    T_wb = result.T_world_base
+    with RunRecorder(out_dir, recording_name=result.config.name, enabled=enabled) as rec:
+        _log_human(rec, result)
+        keys = result.keys
+        if keys.hand_targets is not None:
+            rec.log_keyposes_robot(_world(T_wb, keys.hand_targets))
+            reached = arm.link_pose(keys.q)[:, :3, 3]
+            for i in range(len(keys.q)):
+                rec.log_ik(i, _world(T_wb, keys.hand_targets[i : i + 1])[0],
+                           _world(T_wb, reached[i : i + 1])[0])
+        _log_obstacles(rec, result.obstacles)
+        meshes = robot_link_meshes(arm) if arm.robot == "armar6" else {}
+        capsules = _capsules(arm)
+        for name, v in result.variants.items():
+            if meshes:
+                rec.log_robot_meshes(name, meshes)
+            if capsules:
+                rec.log_link_capsules(name, capsules)
+            with torch.no_grad():
+                T = arm.link_transforms(v.q)  # (T, L, 4, 4)
+            T_world = (T_wb @ T).numpy()
+            links = [n for n in arm.link_names if n in meshes or n in capsules]
+            rec.log_robot_trajectory(name, v.times.numpy(),
+                                     {n: T_world[:, arm.link_index(n)] for n in links})
+            rec.log_robot_hand_path(name, _world(T_wb, v.series["hand"]))
+            times = v.times.numpy()
+            rec.log_min_self_distance(name, times, _finite(v.series["min_self_distance"]))
+            rec.log_min_obstacle_distance(name, times, _finite(v.series["min_obstacle_distance"]))
+            margins = v.series["joint_margin"].numpy()
+            rec.log_joint_margins(name, times, {j: margins[:, i] for i, j in enumerate(arm.joint_names)})
+            if "barrier" in v.series:
+                rec.log_barriers(name, times, {k: x.numpy() for k, x in v.series["barrier"].items()})
+            if v.energy_history is not None:
+                energy = torch.nansum(v.energy_history, dim=-1).numpy()
+                rec.log_solver_energy(name, energy)
+        rec.log_scores({name: v.scores for name, v in result.variants.items()})
+    return Path(out_dir) / "recording.rrd" if enabled else None
+
+
+def _finite(x: torch.Tensor) -> np.ndarray:
+    x = x.numpy().copy()
+    x[~np.isfinite(x)] = np.nan
+    return x
+
+
+def _capsules(arm) -> dict:
+    if arm.robot != "armar6":
+        return {}
+    from geodesic_transfer.collision.robot_geometry import body_parts, load_collision_model
+
+    model = load_collision_model()
+    out = {}
+    for link, body in model.bodies.items():
+        parts = [(p.a, p.b, p.radius) for p in body_parts(body) if p.kind == "capsule"]
+        if parts and link in arm.link_names:
+            out[link] = parts
+    return out
+
+
+def _log_obstacles(rec, obstacles: list[dict]) -> None:
+    from geodesic_transfer.collision.obstacles import rpy_matrix
+
+    boxes, spheres, capsules = [], [], []
+    for ob in obstacles:
+        if ob["type"] == "box":
+            R = rpy_matrix(ob["rpy"]) if ob.get("rpy") else None
+            boxes.append((np.asarray(ob["center"]), np.asarray(ob["size"]) / 2, R))
+        elif ob["type"] == "sphere":
+            spheres.append((np.asarray(ob["center"]), ob["radius"]))
+        else:
+            capsules.append((np.asarray(ob["a"]), np.asarray(ob["b"]), ob["radius"]))
+    if boxes or spheres or capsules:
+        rec.log_obstacles(boxes=boxes or None, spheres=spheres or None, capsules=capsules or None)
+
+
+def _log_human(rec, result) -> None:
+    info = result.keys.info
+    motion = info.get("motion")
+    if motion is None:
+        return
+    from geodesic_transfer.human import world_arm_points
+
+    side = result.config.scene.motion.arm
+    points = world_arm_points(motion, side)
+    order = ("shoulder", "elbow", "wrist", "tcp")
+    skeleton = np.stack([np.asarray(points[k]) for k in order], 1)  # (T, 4, 3)
+    times = np.asarray(motion.timestamps) - float(motion.timestamps[0])
+    rec.log_human_skeleton(times, skeleton, labels=list(order))
+    rec.log_human_hand_path(np.asarray(points["tcp"]))
+    segmentation = info.get("segmentation")
+    if segmentation is not None:
+        frames = list(segmentation.boundaries)
+        rec.log_segment_boundaries(np.asarray(points["tcp"])[frames])

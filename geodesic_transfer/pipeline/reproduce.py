@@ -1,0 +1,135 @@
+"""Run every paper experiment and write ``report.md`` with our tables beside the paper's.
+
+Experiments (``configs/``): reaching, waving short, waving long (Trial_75 stands in for
+waving_neutral04), hand to mouth (stands in for throwing and pointing), arms crossing,
+table, waving long with an obstacle. Each runs into ``OUT/<name>/`` like ``experiment``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.errors import GeodesicTransferError
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+EXPERIMENTS = ("reaching", "waving_short", "waving_long", "hand_to_mouth", "arms_crossing",
+               "table", "waving_long_obstacle")
+PAPER_ONLY = {  # rows of the paper whose motions are not available here
+    "throwing": {"joint_limit_violation_pct": {"kinetic": 20.7, "exp": 20.3, "inv": 0},
+                 "self_collision_pct": {"kinetic": 2.9, "exp": 3.2, "inv": 0}},
+    "pointing": {"joint_limit_violation_pct": {"kinetic": 15.2, "exp": 15.8, "inv": 0},
+                 "self_collision_pct": {"kinetic": 0, "exp": 2.3, "inv": 0}},
+}
+TABLE_I = ("joint_limit_violation_pct", "self_collision_pct")
+TABLE_II = ("obstacle_collision_pct", "length_kinetic")
+EXTRA = ("certified", "mesh_collision_pct", "min_distance_m", "geodesics", "solve_seconds")
+VARIANTS = ("kinetic", "exp", "inv", "collision_ik")
+LABEL = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "C-IK"}
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.2f}" if abs(value) >= 0.01 or value == 0 else f"{value:.4f}"
+    return str(value)
+
+
+def _cell(ours, paper) -> str:
+    return f"{_fmt(ours)} ({_fmt(paper)})" if paper is not None else _fmt(ours)
+
+
+def report_markdown(results: dict, paper: dict, failures: dict) -> str:
+    lines = ["# Reproduction of Tables I and II", "",
+             "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
+             "rate; capsule geometry for the percentages, original meshes for `mesh %`.", ""]
+    for title, keys in (("Table I: % out of joint limits / % with self-collisions", TABLE_I),
+                        ("Table II: % with obstacle collision / Riemannian length l_M", TABLE_II)):
+        lines += [f"## {title}", ""]
+        for key in keys:
+            lines += [f"### `{key}`", "", "| experiment | " + " | ".join(LABEL[v] for v in VARIANTS) + " |",
+                      "|---|" + "---|" * len(VARIANTS)]
+            names = [n for n in results if key in paper.get(n, {}) or key in TABLE_I or n in ("table", "waving_long_obstacle")]
+            if key in TABLE_II:
+                names = [n for n in results if n in ("table", "waving_long_obstacle")]
+            for name in names:
+                row = [_cell(results[name].get(v, {}).get(key) if v in results[name] else None,
+                             paper.get(name, {}).get(key, {}).get(v)) for v in VARIANTS]
+                lines.append(f"| {name} | " + " | ".join(row) + " |")
+            if key in TABLE_I:
+                for name, numbers in PAPER_ONLY.items():
+                    row = [f"- ({_fmt(numbers[key].get(v))})" if v in numbers[key] else "-" for v in VARIANTS]
+                    lines.append(f"| {name} (paper only) | " + " | ".join(row) + " |")
+            lines.append("")
+    lines += ["## Certification and more", "", "| experiment | variant | " + " | ".join(EXTRA) + " |",
+              "|---|---|" + "---|" * len(EXTRA)]
+    for name, variants in results.items():
+        for v, scores in variants.items():
+            lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k)) for k in EXTRA) + " |")
+    if failures:
+        lines += ["", "## Experiments that did not run", ""]
+        lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]
+    lines += ["", "## Differences from the paper", "", DIFFERENCES, ""]
+    return "\n".join(lines)
+
+
+DIFFERENCES = """\
+- **Motions.** Only reaching (take_book_from_shelf_right_arm_01) and waving short (wave_left01)
+  are the paper's recordings. Waving long uses Trial_75 (two-handed waving, right arm
+  transferred) instead of waving_neutral04; hand to mouth stands in for throwing and pointing,
+  whose rows are shown from the paper only.
+- **Scenes.** Table and arms crossing are our own reconstructions (start/goal found by IK,
+  obstacle sizes chosen by us); the paper gives no coordinates, so percentages and lengths are
+  comparable in kind, not in value.
+- **Joint limits.** ARMAR-6's continuous joints t23/t45/t67 have no limits in the URDF; we use
+  [-pi, pi] (see `geodesic_transfer/robot/registry.py`). The paper's limits are unknown.
+- **Segmentation and key poses** follow our reading of Klein et al. 2022 (joint-space
+  tolerance, arm-length scaling); the number of geodesics differs from the paper's.
+- **Exponential barrier.** The paper tuned it per experiment; we use sigma = 1, lambda = 5 cm /
+  5 cm-rad for every scene.
+- **CollisionIK** is our torch re-implementation of its weighted-sum structure, not the
+  original code.
+"""
+
+
+def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print,
+              record: bool = True) -> int:
+    from geodesic_transfer.pipeline.experiment import run_experiment
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic, write_outputs
+    from geodesic_transfer.pipeline.recording import record_experiment
+
+    names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
+    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
+    out = prepare_output_dir(out, overwrite)
+    results, paper, failures = {}, {}, {}
+    started = time.perf_counter()
+    for i, (name, config) in enumerate(configs.items(), start=1):
+        log(f"[{i}/{len(configs)}] {name}")
+        paper[name] = config.paper
+        try:
+            if config.scene.motion is not None:
+                config.motion_path(data_dir)
+            result = run_experiment(config, data_dir=data_dir, log=log)
+        except GeodesicTransferError as error:
+            failures[name] = str(error)
+            log(f"[{i}/{len(configs)}] {name} skipped: {error}")
+            continue
+        run_dir = prepare_output_dir(out / name, True)
+        write_outputs(result, run_dir)
+        if record:
+            record_experiment(result, run_dir)
+        results[name] = {v: r.scores for v, r in result.variants.items()}
+    write_atomic(out / "report.md", report_markdown(results, paper, failures))
+    write_atomic(out / "scores.json", json.dumps({"experiments": results, "paper": paper,
+                                                  "failures": failures,
+                                                  "seconds": round(time.perf_counter() - started, 1)}, indent=2))
+    log(f"report: {out / 'report.md'}")
+    return 0 if not failures else 2
