@@ -152,6 +152,32 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None) -> KeyConfiguratio
     )
 
 
+def _check_end_points(arm, keys: KeyConfigurations, self_provider, obstacle_provider) -> None:
+    """Refuse a start or goal beyond a joint limit, in self-collision or inside an obstacle."""
+    with torch.no_grad():
+        for i, field_name in enumerate(("scene.start", "scene.goal")):
+            q = keys.q[i : i + 1]
+            margin = torch.minimum(q - arm.lower, arm.upper - q)[0]
+            if bool((margin <= 0).any()):
+                j = int(torch.argmin(margin))
+                raise ConfigFileError(
+                    f"{field_name}: joint '{arm.joint_names[j]}' = {float(q[0, j]):.4g} is outside "
+                    f"its limits [{float(arm.lower[j]):.4g}, {float(arm.upper[j]):.4g}]."
+                )
+            for kind, provider in (("self-collision", self_provider), ("an obstacle", obstacle_provider)):
+                if provider is None or not provider.num_regions:
+                    continue
+                d = provider.distances(q).distance[0]
+                if bool((d <= 0).any()):
+                    r = int(torch.argmin(d))
+                    names = getattr(provider, "region_names", None)
+                    what = f" ({names[r]})" if names else ""
+                    raise ConfigFileError(
+                        f"{field_name}: the configuration is in {kind}{what}, distance "
+                        f"{float(d[r]):.4g} m; move it or the obstacle (scene.obstacles)."
+                    )
+
+
 def _concatenate(timed_segments, offsets):
     times, q, qd = [], [], []
     for g, timed in enumerate(timed_segments):
@@ -250,6 +276,7 @@ def run_experiment(config: ExperimentConfig, *, data_dir=None,
         keys = motion_keys(arm, config, data_dir)
     else:
         keys = single_scene_keys(arm, config)
+        _check_end_points(arm, keys, self_provider, obstacle_provider)
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
     s = config.solver
     settings = SolverSettings(num_control_points=s.num_control_points, num_samples=s.num_samples,

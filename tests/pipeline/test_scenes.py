@@ -1,0 +1,64 @@
+"""End to end on the table and arms-crossing scenes (paper Tables I and II)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from geodesic_transfer.cli import main
+from geodesic_transfer.evaluation.scores import SCORE_KEYS
+
+
+@pytest.fixture(scope="module")
+def table_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("table")
+    code = main(["--quiet", "experiment", "configs/table.yaml", "--out", str(out), "--overwrite"])
+    return code, out
+
+
+@pytest.mark.slow
+def test_table_scene_scores_and_files(table_run):
+    code, out = table_run
+    assert code == 0
+    scores = json.loads((out / "scores.json").read_text())["variants"]
+    assert set(scores) == {"kinetic", "exp", "inv", "collision_ik"}
+    for variant in scores.values():
+        assert set(variant) == set(SCORE_KEYS)
+    inv, m = scores["inv"], scores["kinetic"]
+    assert inv["certified"] is True
+    assert inv["joint_limit_violation_pct"] == 0 and inv["self_collision_pct"] == 0
+    assert inv["obstacle_collision_pct"] == 0 and inv["min_distance_m"] > 0
+    assert m["obstacle_collision_pct"] > 10  # the M geodesic goes through the table
+    assert inv["length_kinetic"] > m["length_kinetic"]  # the detour costs kinetic length
+    for name in ("config.yaml", "joints.png", "hand_paths.png", "recording.rrd",
+                 "trajectory_inv.npz", "trajectory_inv.csv"):
+        assert (out / name).stat().st_size > 0, name
+    data = np.load(out / "trajectory_inv.npz")
+    assert data["q"].shape == (201, 8) and list(data["joint_names"])[0] == "arm_t12_joint_r1"
+    header = (out / "trajectory_inv.csv").read_text().splitlines()[0]
+    assert header.startswith("time_s,arm_t12_joint_r1")
+    assert not list(out.glob(".*.tmp")), "no half-written files are left"
+
+
+@pytest.mark.slow
+def test_arms_crossing_m_crosses_limits_and_collides(tmp_path):
+    code = main(["--quiet", "experiment", "configs/arms_crossing.yaml", "--out", str(tmp_path),
+                 "--no-record"])
+    assert code == 0
+    scores = json.loads((tmp_path / "scores.json").read_text())["variants"]
+    assert scores["kinetic"]["joint_limit_violation_pct"] > 0
+    assert scores["kinetic"]["self_collision_pct"] > 0
+    inv = scores["inv"]
+    assert inv["certified"] and inv["joint_limit_violation_pct"] == 0 and inv["self_collision_pct"] == 0
+
+
+def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("x")
+    assert main(["experiment", "configs/table.yaml", "--out", str(tmp_path)]) == 2
+    assert "exists and is not empty; pass --overwrite" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "x"
+    assert main(["experiment", "configs/nope.yaml", "--out", str(tmp_path / "new")]) == 2
+    assert "config file 'configs/nope.yaml' does not exist" in capsys.readouterr().err
+    assert main(["transfer", str(tmp_path / "missing.xml"), "--out", str(tmp_path / "t")]) == 2
+    assert "motion file" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "nothing")]) == 2
