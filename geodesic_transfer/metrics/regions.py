@@ -74,7 +74,7 @@ class RegionAvoidingMetric(Metric):
         b = self.barrier.evaluate_clamped(geometry.distance, self.floor)  # (B, R)
         if self.form == "rank_one":
             u = safe_normalize(geometry.direction)
-            return torch.einsum("br,bri,brj->bij", b, u, u)
+            return (u * b[..., None]).transpose(-1, -2) @ u
         if self.form == "isotropic":
             eye = torch.eye(self.dof, dtype=q.dtype, device=q.device)
             return b.sum(-1)[:, None, None] * eye

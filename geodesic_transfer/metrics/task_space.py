@@ -63,18 +63,19 @@ def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=Non
     """J_a - J_b (B, R, 3, d) of the closest robot point relative to the region point."""
     frames = frames or arm.joint_frames(q)
     _, J_a = arm.point_jacobians(q, result.link_a, result.point_a, frames)
-    moving_b = result.link_b >= 0
-    if not bool(moving_b.any()):
+    moving = torch.nonzero(result.link_b >= 0).flatten()
+    if len(moving) == 0:
         return J_a
-    link_b = torch.where(moving_b, result.link_b, torch.zeros_like(result.link_b))
-    _, J_b = arm.point_jacobians(q, link_b, result.point_b, frames)
-    return J_a - J_b * moving_b[None, :, None, None].to(J_b.dtype)
+    _, J_b = arm.point_jacobians(q, result.link_b[moving], result.point_b[:, moving], frames)
+    return J_a.index_add(1, moving, -J_b)
 
 
-def _solve_spd3(A: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """x = A^-1 b for batches of symmetric 3x3 A (..., 3, 3) by the adjugate (fast in autograd)."""
-    a, b_, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
-    d, e, f = A[..., 1, 1], A[..., 1, 2], A[..., 2, 2]
+def _solve_spd3(J: torch.Tensor, mu2: float, b: torch.Tensor) -> torch.Tensor:
+    """y = (J J^T + mu2 I)^-1 b for batches of J (..., 3, d), by the adjugate of the
+    symmetric 3x3 matrix (element-wise products: much faster than tiny batched matmuls)."""
+    r0, r1, r2 = J[..., 0, :], J[..., 1, :], J[..., 2, :]
+    a, b_, c = (r0 * r0).sum(-1) + mu2, (r0 * r1).sum(-1), (r0 * r2).sum(-1)
+    d, e, f = (r1 * r1).sum(-1) + mu2, (r1 * r2).sum(-1), (r2 * r2).sum(-1) + mu2
     c00, c01, c02 = d * f - e * e, c * e - b_ * f, b_ * e - c * d
     c11, c12, c22 = a * f - c * c, b_ * c - a * e, a * d - b_ * b_
     det = a * c00 + b_ * c01 + c * c02
@@ -112,8 +113,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         if self.direction == "gradient":
             w = torch.einsum("brxi,brx->bri", J, n)
         else:
-            A = J @ J.transpose(-1, -2) + self.damping**2 * torch.eye(3, dtype=q.dtype, device=q.device)
-            y = _solve_spd3(A, n)
+            y = _solve_spd3(J, self.damping**2, n)
             w = (J * y[..., None]).sum(-2)
         return RegionGeometry(result.distance, w, J)
 

@@ -439,13 +439,22 @@ class KinematicChain:
         return x, self._jacobian_at(frames, x, anchor)
 
     def _jacobian_at(self, frames: JointFrames, x: torch.Tensor, anchor: torch.Tensor):
-        z = frames.axis[:, None]  # (B, 1, d, 3)
-        lever = x[:, :, None, :] - frames.origin[:, None]  # (B, P, d, 3)
-        revolute = torch.tensor(self._revolute, device=x.device)
-        cols = torch.where(revolute[None, None, :, None], torch.linalg.cross(z, lever), z)
+        """Columns z_k x (x - o_k) = -[x]_x z_k - z_k x o_k (revolute) or z_k (prismatic),
+        as one (3 x 3) @ (3 x d) product per point; zero beyond the point's anchor joint."""
+        z, o = frames.axis, frames.origin  # (B, d, 3)
+        revolute = torch.tensor(self._revolute, dtype=x.dtype, device=x.device)
+        C = torch.linalg.cross(z, o) * revolute[:, None] - z * (1 - revolute[:, None])  # (B, d, 3)
+        zr = z * revolute[:, None]
+        x0, x1, x2 = (x[..., i, None] for i in range(3))  # (B, P, 1)
+        z0, z1, z2 = (zr[:, None, :, i] for i in range(3))  # (B, 1, d)
+        J = torch.stack([
+            x2 * z1 - x1 * z2 - C[:, None, :, 0],
+            x0 * z2 - x2 * z0 - C[:, None, :, 1],
+            x1 * z0 - x0 * z1 - C[:, None, :, 2],
+        ], -2)  # (B, P, 3, d)
         joints = torch.arange(self.dof, device=x.device)
         mask = (joints[None, :] <= anchor[:, None]).to(x.dtype)  # (P, d)
-        return (cols * mask[None, :, :, None]).transpose(-1, -2)
+        return J * mask[None, :, None, :]
 
     def jacobian(self, q: torch.Tensor, link: str | None = None, point=None) -> torch.Tensor:
         """Geometric Jacobian (B, 6, d): rows 0-2 linear velocity of ``point`` (link frame,
