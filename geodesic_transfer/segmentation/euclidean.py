@@ -1,0 +1,394 @@
+"""Segmentation into straight joint-space lines (the Euclidean baseline) and the shared machinery.
+
+A recorded joint trajectory q (T, d) is cut into consecutive segments [a, b] (frame indices,
+both ends shared with the neighbours). A segment is *within tolerance* when the recorded frames
+a..b stay close to the reference curve c_ab between q[a] and q[b]:
+
+    deviation(a, b) = max_{a <= k <= b}  dist( q[k], c_ab(s_k) ),
+
+with s_k in [0, 1] the frame's normalised parameter and ``dist`` one of
+
+* ``'joint'``:       |q[k] - c|_2 in rad (Euclidean norm over the d joints);
+* ``'riemannian'``:  sqrt((q[k] - c)^T M(q[k]) (q[k] - c)) with the human kinetic-energy metric
+  M (units sqrt(kg) m; with the KIT placeholder mass of 100 kg the values scale with sqrt(mass)).
+
+Parameters s_k (``parameter``):
+
+* ``'arclength'`` (default): the normalised arc length of the recorded path from q[a] to q[k]
+  compared with the normalised arc length along the reference curve, both measured with the
+  method's own metric (Euclidean for lines, M for geodesics). This compares path *shapes* and is
+  insensitive to how fast the subject moved along them (a geodesic has constant speed; a human
+  motion accelerates and decelerates).
+* ``'time'``: s_k = (k - a) / (b - a) against the curve's own parameter (a constant-speed curve).
+
+Search (:func:`grow_segments`): starting at a = 0, a segment grows while it stays within
+tolerance; its end b is the last evaluated candidate before the first evaluated failure, and
+the next segment starts at b. Candidates are evaluated in batches (one batched geodesic solve
+each): lengths min, 2 min, 4 min, ... (doubling, ``initial_candidates`` per batch, until one
+fails or the longest allowed length is reached), then up to ``refine_candidates`` evenly spaced
+ends inside the bracket (last success, first failure), repeated until the bracket is
+``resolution`` frames wide (default 1: the boundary is exact to the frame).
+Every chosen segment was itself evaluated, so its recorded ``max_deviation`` is exact (w.r.t. the
+reference curve), and it is <= tolerance unless the minimum length already fails (then the
+minimum-length segment is kept and its larger deviation is reported). The last segment is never
+shorter than the minimum: ends b leaving a remainder T - 1 - b in (0, min) are skipped.
+
+This module holds the :class:`Segmentation` result, the validation, the search and the
+Euclidean evaluator; :mod:`.riemannian` adds the geodesic evaluator.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import torch
+
+from geodesic_transfer.errors import MotionError, RetargetingError
+
+__all__ = [
+    "DISTANCES",
+    "PARAMETERS",
+    "Segmentation",
+    "SegmentationSearch",
+    "grow_segments",
+    "segment_euclidean",
+]
+
+DISTANCES = ("joint", "riemannian")
+PARAMETERS = ("arclength", "time")
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """Boundaries of a trajectory cut into geodesics (or lines) and how well each one fits.
+
+    ``boundaries``: frame indices b_0 = 0 < b_1 < ... < b_G = T - 1 (segment g runs from
+    b_g to b_{g+1}); ``max_deviation``: (G,) largest deviation of the recorded frames from the
+    segment's reference curve, in the units of ``distance`` (rad for 'joint');
+    ``tolerance``: the bound used; ``method``: 'riemannian' (human-metric geodesics) or
+    'euclidean' (straight joint-space lines); ``parameter``: 'arclength' or 'time';
+    ``evaluations``: number of candidate segments evaluated; ``seconds``: wall time.
+    """
+
+    boundaries: tuple[int, ...]
+    max_deviation: tuple[float, ...]
+    tolerance: float
+    distance: str
+    method: str
+    parameter: str = "arclength"
+    evaluations: int = field(default=0, compare=False)
+    seconds: float = field(default=0.0, compare=False)
+
+    @property
+    def num_segments(self) -> int:
+        return len(self.boundaries) - 1
+
+    @property
+    def num_frames(self) -> int:
+        return self.boundaries[-1] + 1
+
+    @property
+    def segments(self) -> tuple[tuple[int, int], ...]:
+        """(start, end) frame pairs, one per segment."""
+        return tuple(zip(self.boundaries[:-1], self.boundaries[1:], strict=True))
+
+    @property
+    def lengths(self) -> tuple[int, ...]:
+        """Segment lengths in frames (end - start)."""
+        return tuple(b - a for a, b in self.segments)
+
+    @property
+    def worst_deviation(self) -> float:
+        return max(self.max_deviation) if self.max_deviation else 0.0
+
+    @property
+    def within_tolerance(self) -> bool:
+        return self.worst_deviation <= self.tolerance
+
+    def summary(self) -> dict:
+        """Plain numbers for printing / JSON."""
+        return {
+            "method": self.method,
+            "distance": self.distance,
+            "tolerance": self.tolerance,
+            "segments": self.num_segments,
+            "boundaries": list(self.boundaries),
+            "max_deviation": round(self.worst_deviation, 6),
+            "evaluations": self.evaluations,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+@dataclass(frozen=True)
+class SegmentationSearch:
+    """Validated search parameters (frames); see the module docstring."""
+
+    tolerance: float
+    distance: str
+    parameter: str
+    min_frames: int
+    max_frames: int
+    resolution: int
+    refine_candidates: int
+    initial_candidates: int = 4
+
+    @classmethod
+    def from_arguments(
+        cls,
+        num_frames: int,
+        tolerance: float,
+        distance: str,
+        parameter: str,
+        min_segment_frames: int,
+        max_segment_frames: int | None,
+        resolution: int,
+        refine_candidates: int,
+        initial_candidates: int = 4,
+    ) -> SegmentationSearch:
+        try:
+            tol = float(tolerance)
+        except (TypeError, ValueError):
+            tol = float("nan")
+        if not (math.isfinite(tol) and tol > 0):
+            raise RetargetingError(
+                f"segmentation tolerance must be a positive finite number, got {tolerance!r}; "
+                "give it in rad for distance='joint' (e.g. 0.1) or in sqrt(kg) m for "
+                "distance='riemannian'."
+            )
+        if distance not in DISTANCES:
+            raise RetargetingError(
+                f"unknown segmentation distance {distance!r}; valid distances are: "
+                f"{', '.join(repr(d) for d in DISTANCES)}."
+            )
+        if parameter not in PARAMETERS:
+            raise RetargetingError(
+                f"unknown segmentation parameter {parameter!r}; valid parameters are: "
+                f"{', '.join(repr(p) for p in PARAMETERS)}."
+            )
+        for name, value in (("min_segment_frames", min_segment_frames),
+                            ("resolution", resolution), ("refine_candidates", refine_candidates),
+                            ("initial_candidates", initial_candidates)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise RetargetingError(f"{name} must be an integer >= 1, got {value!r}.")
+        max_frames = num_frames - 1 if max_segment_frames is None else max_segment_frames
+        if isinstance(max_frames, bool) or not isinstance(max_frames, int):
+            raise RetargetingError(
+                f"max_segment_frames must be an integer or None, got {max_segment_frames!r}."
+            )
+        if max_frames < 2 * min_segment_frames:
+            raise RetargetingError(
+                f"max_segment_frames={max_frames} must be at least twice min_segment_frames="
+                f"{min_segment_frames} (so the last segment can always respect the minimum)."
+            )
+        return cls(tol, distance, parameter, min_segment_frames, max_frames, resolution,
+                   refine_candidates, initial_candidates)
+
+
+def check_trajectory(q, dof: int | None = None) -> torch.Tensor:
+    """q as a (T, d) float64 tensor with T >= 2 finite frames; MotionError otherwise."""
+    if not isinstance(q, torch.Tensor):
+        try:
+            q = torch.as_tensor(q, dtype=torch.float64)
+        except (TypeError, ValueError, RuntimeError) as error:
+            raise MotionError(
+                f"the joint trajectory must be a (T, d) array of floats, got {type(q).__name__}."
+            ) from error
+    if q.dim() != 2 or q.shape[0] < 2:
+        raise MotionError(
+            f"the joint trajectory must have shape (T, d) with T >= 2 frames, got "
+            f"{tuple(q.shape)}; segment a motion with at least two frames."
+        )
+    if dof is not None and q.shape[1] != dof:
+        raise MotionError(
+            f"the joint trajectory has {q.shape[1]} joints but the metric has {dof}; pass the "
+            "arm's joints in chain order (HumanArm.arm_configuration)."
+        )
+    q = q.detach().to(torch.float64)
+    if not bool(torch.isfinite(q).all()):
+        bad = torch.nonzero(~torch.isfinite(q).all(-1)).flatten()[:10].tolist()
+        raise MotionError(f"the joint trajectory has NaN/inf at frame(s) {bad}.")
+    return q
+
+
+def frame_metrics(metric, q: torch.Tensor, chunk: int = 1024) -> torch.Tensor:
+    """G(q[k]) for all frames, (T, d, d), without gradients."""
+    with torch.no_grad():
+        return torch.cat([metric.metric_tensor(q[i : i + chunk]) for i in range(0, len(q), chunk)])
+
+
+def cumulative_length(q: torch.Tensor, G: torch.Tensor | None = None) -> torch.Tensor:
+    """Cumulative arc length (..., T) of polylines q (..., T, d): Euclidean, or with the
+    metric G (..., T, d, d) averaged over each step's two ends."""
+    dq = q[..., 1:, :] - q[..., :-1, :]
+    if G is None:
+        step = torch.linalg.norm(dq, dim=-1)
+    else:
+        Gm = 0.5 * (G[..., 1:, :, :] + G[..., :-1, :, :])
+        step = torch.einsum("...ki,...kij,...kj->...k", dq, Gm, dq).clamp(min=0).sqrt()
+    return torch.cat([step.new_zeros(step.shape[:-1] + (1,)), torch.cumsum(step, -1)], -1)
+
+
+@dataclass
+class SegmentFrames:
+    """The recorded frames of B candidate segments (a, b_j), padded to n = max length + 1."""
+
+    frames: torch.Tensor  # (B, n) long, frame index (padded with b_j)
+    valid: torch.Tensor  # (B, n) bool
+    s: torch.Tensor  # (B, n) normalised parameter of each frame in [0, 1]
+
+
+def segment_frames(a: int, ends: Sequence[int], cum: torch.Tensor, parameter: str) -> SegmentFrames:
+    """Frames a..b_j of each candidate and their normalised parameters s (arc length or time)."""
+    ends_t = torch.as_tensor(list(ends), dtype=torch.long)
+    n = int(ends_t.max()) - a + 1
+    offsets = torch.arange(n)
+    frames = a + offsets[None, :]
+    valid = frames <= ends_t[:, None]
+    frames = torch.minimum(frames, ends_t[:, None])
+    span_t = (ends_t - a).to(torch.float64)
+    s_time = (frames - a).to(torch.float64) / span_t[:, None]
+    if parameter == "time":
+        return SegmentFrames(frames, valid, s_time)
+    total = cum[ends_t] - cum[a]
+    s_arc = (cum[frames] - cum[a]) / total.clamp(min=1e-300)[:, None]
+    # a path that does not move has no arc length: fall back to time
+    still = total <= 1e-12
+    s = torch.where(still[:, None], s_time, s_arc)
+    return SegmentFrames(frames, valid, s.clamp(0.0, 1.0))
+
+
+def frame_deviations(q_rec: torch.Tensor, c: torch.Tensor,
+                     G_rec: torch.Tensor | None) -> torch.Tensor:
+    """dist(q_rec, c) per frame: q_rec, c (B, n, d), G_rec (B, n, d, d) or None -> (B, n)."""
+    delta = q_rec - c
+    if G_rec is None:
+        return torch.linalg.norm(delta, dim=-1)
+    return torch.einsum("bni,bnij,bnj->bn", delta, G_rec, delta).clamp(min=0).sqrt()
+
+
+def max_deviation(dev: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Max over the valid frames of each candidate, (B,)."""
+    return torch.where(valid, dev, torch.zeros_like(dev)).max(-1).values
+
+
+#: evaluate(a, ends) -> (max deviation (B,), trustworthy (B,) bool); untrustworthy = failure
+Evaluator = Callable[[int, list[int]], tuple[torch.Tensor, torch.Tensor]]
+
+
+def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSearch):
+    """Greedy segmentation (module docstring); returns (boundaries, max deviations, evaluations)."""
+    last = num_frames - 1
+    boundaries, deviations = [0], []
+    evaluations = 0
+    a = 0
+    while a < last:
+        upper = min(a + search.max_frames, last - search.min_frames)  # largest end before `last`
+        whole = last - a <= search.max_frames
+        cache: dict[int, tuple[float, bool]] = {}
+
+        def run(ends: list[int], a=a, cache=cache) -> None:
+            nonlocal evaluations
+            todo = [b for b in ends if b not in cache]
+            if todo:
+                dev, ok = evaluate(a, todo)
+                evaluations += len(todo)
+                for b, d, o in zip(todo, dev.tolist(), ok.tolist(), strict=True):
+                    cache[b] = (d, bool(o) and d <= search.tolerance)
+
+        good, bad = None, None
+        length, exhausted = search.min_frames, False
+        while bad is None and not exhausted:
+            batch = []
+            while len(batch) < search.initial_candidates and a + length <= upper:
+                batch.append(a + length)
+                length *= 2
+            if a + length > upper:
+                exhausted = True
+                if upper >= a + search.min_frames and (not batch or batch[-1] != upper):
+                    if good is None or upper > good:
+                        batch.append(upper)
+                if whole:
+                    batch.append(last)
+            run(batch)
+            for b in batch:
+                if not cache[b][1]:
+                    bad = b
+                    break
+                good = b
+        if good is None:
+            good = bad  # even the shortest allowed segment fails: keep it, report it
+        elif bad is not None:
+            while True:
+                lo, hi = good + 1, min(bad - 1, upper)
+                if hi < lo or bad - good <= search.resolution:
+                    break
+                count = min(search.refine_candidates, hi - lo + 1)
+                ends = sorted({round(lo + i * (hi - lo) / max(count - 1, 1)) for i in range(count)})
+                run(ends)
+                failures = [b for b in ends if not cache[b][1]]
+                if failures:
+                    bad = failures[0]
+                    good = max([good] + [b for b in ends if b < bad])
+                else:
+                    good = ends[-1]
+        boundaries.append(good)
+        deviations.append(cache[good][0])
+        a = good
+    return tuple(boundaries), tuple(deviations), evaluations
+
+
+class LineEvaluator:
+    """Deviation of recorded frames from the straight joint-space line q[a] -> q[b]."""
+
+    def __init__(self, q: torch.Tensor, search: SegmentationSearch, G: torch.Tensor | None):
+        self.q = q
+        self.search = search
+        self.G = G  # (T, d, d) for distance='riemannian'
+        self.cum = cumulative_length(q)  # the line has constant Euclidean speed
+
+    def __call__(self, a: int, ends: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        sf = segment_frames(a, ends, self.cum, self.search.parameter)
+        q_a, q_b = self.q[a], self.q[torch.as_tensor(ends)]
+        c = q_a + sf.s[..., None] * (q_b - q_a)[:, None, :]
+        G_rec = self.G[sf.frames] if self.search.distance == "riemannian" else None
+        dev = max_deviation(frame_deviations(self.q[sf.frames], c, G_rec), sf.valid)
+        return dev, torch.ones_like(dev, dtype=torch.bool)
+
+
+def segment_euclidean(
+    q: torch.Tensor,
+    *,
+    tolerance: float,
+    distance: str = "joint",
+    metric=None,
+    parameter: str = "arclength",
+    min_segment_frames: int = 5,
+    max_segment_frames: int | None = None,
+    resolution: int = 1,
+    refine_candidates: int = 16,
+    initial_candidates: int = 4,
+) -> Segmentation:
+    """Cut q (T, d) rad into straight joint-space lines (baseline, no solver).
+
+    ``metric`` (e.g. ``KineticEnergyMetric(human_arm)``) is needed for distance='riemannian'.
+    Segment lengths in frames; see the module docstring for the search and the deviation.
+    """
+    started = time.perf_counter()
+    q = check_trajectory(q, None if metric is None else metric.dof)
+    search = SegmentationSearch.from_arguments(
+        q.shape[0], tolerance, distance, parameter, min_segment_frames, max_segment_frames,
+        resolution, refine_candidates, initial_candidates,
+    )
+    if distance == "riemannian" and metric is None:
+        raise RetargetingError(
+            "distance='riemannian' needs the human metric: pass "
+            "metric=KineticEnergyMetric(mmm_arm(side, height, mass))."
+        )
+    G = frame_metrics(metric, q) if distance == "riemannian" else None
+    evaluator = LineEvaluator(q, search, G)
+    boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
+    return Segmentation(boundaries, deviations, search.tolerance, distance, "euclidean", parameter,
+                        evaluations, time.perf_counter() - started)
