@@ -198,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING)
+    from geodesic_transfer.runtime import configure_threads
+
+    configure_threads()
     try:
         return args.func(args)
     except SolverError as error:

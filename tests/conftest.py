@@ -12,6 +12,10 @@ from pathlib import Path
 
 import pytest
 
+from geodesic_transfer.runtime import configure_threads
+
+configure_threads()  # one torch thread: see geodesic_transfer/runtime.py
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 DATA_ENV = "GEODESIC_TRANSFER_DATA"
 

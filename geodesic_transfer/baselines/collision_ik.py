@@ -32,7 +32,7 @@ class CollisionIKWeights:
     joint_limits: float = 5.0
     collision_margin: float = 0.05  # m
     limit_margin: float = 0.05  # rad
-    iterations: int = 25
+    iterations: int = 8
 
 
 def solve_collision_ik(arm, q_start: torch.Tensor, hand_targets: torch.Tensor, providers=(),

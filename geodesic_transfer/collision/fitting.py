@@ -23,13 +23,26 @@ Capsule (segment a-b swept by a ball of radius r), minimum volume
 4. Final guard: r = max(r, max_i dist(p_i, segment)) + 1e-9 m, so every vertex is inside
    (to rounding) whatever the optimiser returned.
 
-Box: the smaller of the axis-aligned box in the link frame and trimesh's minimum-volume
-oriented bounding box (``trimesh.bounds.oriented_bounds``), padded by 1e-9 m.
+Box: the axis-aligned box in the link frame, or trimesh's minimum-volume oriented bounding
+box (``trimesh.bounds.oriented_bounds``) where that is at least 5 % smaller; padded by
+1e-9 m.
+
+Compound (several axis-aligned boxes, :func:`fit_split_boxes`): greedy binary splits of the
+link's mesh by axis-aligned planes. A part is represented by its mesh EDGES clipped to the
+part's side of every plane: a box around the clipped edges encloses the clipped triangles
+(a polygon lies in the box of its boundary), so the union of the boxes encloses the whole
+surface (and, for a closed mesh, the solid: each part's solid is bounded by its clipped
+surface and the planar cut, whose vertices lie on clipped edges). Each step takes the split
+(part, axis, one of 48 positions) that lowers the total volume most, while the total drops
+by at least 15 %, up to ``max_boxes`` (default 3) boxes.
 
 Choice (:func:`choose_shape`): arm links are always capsules (they move, and the distance
 primitives are capsule-vs-X: the robot side of every pair must be a capsule). A link that
 is static for both arms (platform, torso, neck, head, clavicles) becomes a box when the box
-volume is at most ``box_factor`` (default 0.8, "clearly less") times the capsule volume.
+volume is at most ``box_factor`` (default 0.8, "clearly less") times the capsule volume,
+and a compound of boxes when that is at most ``box_factor`` times the better single shape
+(ARMAR-6's platform: a wide base with a narrow column up to the torso; one box would fill
+the space in front of the robot's hips up to z = 0.77 m).
 """
 
 from __future__ import annotations
@@ -57,6 +70,7 @@ class LinkMesh:
     hull_volume: float  # m^3
     mesh_files: tuple[str, ...]  # file names (no directories)
     watertight: tuple[bool, ...]
+    edges: np.ndarray | None = None  # (E, 2, 3) unique mesh edges, link frame
 
 
 @dataclass(frozen=True)
@@ -86,14 +100,17 @@ class LinkFit:
     """The shape chosen for a link and the alternatives' volumes."""
 
     link: str
-    shape: str  # "capsule" or "box"
+    shape: str  # "capsule", "box" or "compound"
     capsule: CapsuleFit
     box: BoxFit | None
     mesh: LinkMesh
     notes: tuple[str, ...] = field(default_factory=tuple)
+    compound: tuple[BoxFit, ...] | None = None
 
     @property
     def volume(self) -> float:
+        if self.shape == "compound":
+            return float(sum(b.volume for b in self.compound))
         return self.capsule.volume if self.shape == "capsule" else self.box.volume
 
     @property
@@ -114,7 +131,7 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
 
     if link not in urdf.links:
         raise CollisionModelError(f"link '{link}' is not in {urdf.source}.")
-    parts, files, watertight = [], [], []
+    parts, files, watertight, edges = [], [], [], []
     for geom in urdf.links[link].collisions:
         if geom.kind != "mesh":
             raise CollisionModelError(
@@ -127,9 +144,16 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
         mesh = trimesh.load(str(path), force="mesh", process=False)
         v = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(geom.scale, dtype=np.float64)
         T = np.asarray(geom.T_link_geom, dtype=np.float64)
-        parts.append(v @ T[:3, :3].T + T[:3, 3])
+        v = v @ T[:3, :3].T + T[:3, 3]
+        parts.append(v)
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        if len(faces):
+            e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), 1)
+            e = np.unique(e, axis=0)
+            edges.append(v[e])
         files.append(path.name)
-        watertight.append(bool(mesh.is_watertight))
+        # watertightness needs merged vertices (process=False keeps STL's per-face copies)
+        watertight.append(bool(trimesh.Trimesh(mesh.vertices, mesh.faces).is_watertight))
     if not parts:
         raise CollisionModelError(f"link '{link}' has no collision geometry.")
     vertices = np.concatenate(parts)
@@ -137,6 +161,7 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
     return LinkMesh(
         link, vertices, np.asarray(hull.vertices, dtype=np.float64), float(hull.volume),
         tuple(files), tuple(watertight),
+        np.concatenate(edges) if edges else np.zeros((0, 2, 3)),
     )
 
 
@@ -242,20 +267,81 @@ def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6,
 # --------------------------------------------------------------------------- box
 
 
-def fit_box(points: np.ndarray) -> BoxFit:
-    """The smaller of the link-frame axis-aligned box and the minimum-volume oriented box."""
+def fit_box(points: np.ndarray, obb_gain: float = 0.95) -> BoxFit:
+    """The link-frame axis-aligned box, or the minimum-volume oriented box where that is at
+    least ``1 - obb_gain`` (5 %) smaller."""
     import trimesh
 
     points = np.asarray(points, dtype=np.float64)
-    lo, hi = points.min(0), points.max(0)
-    aabb = BoxFit(0.5 * (lo + hi), np.eye(3), 0.5 * (hi - lo) + ENCLOSURE_PAD)
+    aabb = _aabb(points)
     to_origin, _ = trimesh.bounds.oriented_bounds(points)
     R = np.linalg.inv(to_origin)[:3, :3]  # box frame -> link frame
     R = R * np.sign(np.linalg.det(R))  # a proper rotation (the box is symmetric)
     local = points @ R  # box-frame coordinates, up to the offset
     lo_l, hi_l = local.min(0), local.max(0)
     obb = BoxFit(R @ (0.5 * (lo_l + hi_l)), R, 0.5 * (hi_l - lo_l) + ENCLOSURE_PAD)
-    return obb if obb.volume < aabb.volume * (1 - 1e-9) else aabb
+    return obb if obb.volume < obb_gain * aabb.volume else aabb
+
+
+def _aabb(points: np.ndarray) -> BoxFit:
+    lo, hi = points.min(0), points.max(0)
+    return BoxFit(0.5 * (lo + hi), np.eye(3), 0.5 * (hi - lo) + ENCLOSURE_PAD)
+
+
+def _clip_edges(edges: np.ndarray, axis: int, c: float, keep_below: bool) -> np.ndarray:
+    """The parts of segments (E, 2, 3) with coordinate ``axis`` <= c (or >= c)."""
+    x = edges[:, :, axis] - c
+    if not keep_below:
+        x = -x
+    inside = x <= 0
+    both = inside.all(1)
+    cross = inside.any(1) & ~both
+    kept = [edges[both]]
+    if cross.any():
+        e = edges[cross].copy()
+        xe = x[cross]
+        t = xe[:, 0] / (xe[:, 0] - xe[:, 1])
+        p = e[:, 0] + t[:, None] * (e[:, 1] - e[:, 0])
+        out_end = ~inside[cross]  # the endpoint beyond the plane is replaced by p
+        e[out_end[:, 0], 0] = p[out_end[:, 0]]
+        e[out_end[:, 1], 1] = p[out_end[:, 1]]
+        kept.append(e)
+    return np.concatenate(kept)
+
+
+def _edges_volume(edges: np.ndarray) -> float:
+    if len(edges) == 0:
+        return 0.0
+    pts = edges.reshape(-1, 3)
+    return float(np.prod(pts.max(0) - pts.min(0)))
+
+
+def fit_split_boxes(edges: np.ndarray, max_boxes: int = 3, gain: float = 0.85,
+                    positions: int = 48) -> tuple[BoxFit, ...]:
+    """Greedy axis-aligned binary splits of a mesh given by its edges (E, 2, 3) into at most
+    ``max_boxes`` boxes (see the module docstring); one box if no split pays off."""
+    edges = np.asarray(edges, dtype=np.float64)
+    parts = [edges]
+    while len(parts) < max_boxes:
+        total = sum(_edges_volume(p) for p in parts)
+        best = None
+        for i, part in enumerate(parts):
+            pts = part.reshape(-1, 3)
+            lo, hi = pts.min(0), pts.max(0)
+            for axis in range(3):
+                for c in np.linspace(lo[axis], hi[axis], positions + 2)[1:-1]:
+                    below = _clip_edges(part, axis, c, True)
+                    above = _clip_edges(part, axis, c, False)
+                    if len(below) == 0 or len(above) == 0:
+                        continue
+                    new = total - _edges_volume(part) + _edges_volume(below) + _edges_volume(above)
+                    if best is None or new < best[0]:
+                        best = (new, i, below, above)
+        if best is None or best[0] > gain * total:
+            break
+        _, i, below, above = best
+        parts[i:i + 1] = [below, above]
+    return tuple(_aabb(p.reshape(-1, 3)) for p in parts)
 
 
 def box_contains(box: BoxFit, points: np.ndarray) -> np.ndarray:
@@ -267,31 +353,44 @@ def box_contains(box: BoxFit, points: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- choice
 
 
-def choose_shape(capsule: CapsuleFit, box: BoxFit | None, box_factor: float = BOX_FACTOR) -> str:
-    if box is not None and box.volume <= box_factor * capsule.volume:
-        return "box"
-    return "capsule"
+def choose_shape(capsule: CapsuleFit, box: BoxFit | None, box_factor: float = BOX_FACTOR,
+                 compound: Sequence[BoxFit] | None = None) -> str:
+    """"capsule", or "box" / "compound" where clearly (``box_factor``) smaller."""
+    shape, volume = "capsule", capsule.volume
+    if box is not None and box.volume <= box_factor * volume:
+        shape, volume = "box", box.volume
+    if compound is not None and len(compound) > 1:
+        if sum(b.volume for b in compound) <= box_factor * volume:
+            shape = "compound"
+    return shape
 
 
 def fit_link(urdf, link: str, *, static: bool, seed: int = 0,
-             box_factor: float = BOX_FACTOR) -> LinkFit:
-    """Fit one link: a capsule always, a box too when ``static`` (for both arms)."""
+             box_factor: float = BOX_FACTOR, max_boxes: int = 3) -> LinkFit:
+    """Fit one link: a capsule always; when ``static`` (for both arms) also a box and a
+    compound of up to ``max_boxes`` boxes."""
     mesh = load_link_mesh(urdf, link)
     capsule = fit_capsule(mesh.hull_vertices, seed=seed)
     box = fit_box(mesh.hull_vertices) if static else None
+    compound = None
+    if static and max_boxes > 1 and len(mesh.edges):
+        compound = fit_split_boxes(mesh.edges, max_boxes=max_boxes)
     notes = []
     if not all(mesh.watertight):
-        notes.append("mesh not watertight (vertices and hull used; the fit is unaffected)")
-    return LinkFit(link, choose_shape(capsule, box, box_factor), capsule, box, mesh, tuple(notes))
+        notes.append("mesh not watertight (vertices and edges used; the fit is unaffected)")
+    shape = choose_shape(capsule, box, box_factor, compound)
+    return LinkFit(link, shape, capsule, box, mesh, tuple(notes),
+                   compound if shape == "compound" else None)
 
 
 def fit_links(urdf, links: Iterable[str], static_links: Sequence[str], *, seed: int = 0,
-              box_factor: float = BOX_FACTOR) -> dict[str, LinkFit]:
+              box_factor: float = BOX_FACTOR, max_boxes: int = 3) -> dict[str, LinkFit]:
     """Fit every link of ``links``, all with the same ``seed`` (identical meshes, e.g. the
     two arms' links, get identical fits)."""
     static = set(static_links)
     return {
-        link: fit_link(urdf, link, static=link in static, seed=seed, box_factor=box_factor)
+        link: fit_link(urdf, link, static=link in static, seed=seed, box_factor=box_factor,
+                       max_boxes=max_boxes)
         for link in links
     }
 
@@ -299,23 +398,32 @@ def fit_links(urdf, links: Iterable[str], static_links: Sequence[str], *, seed: 
 def fit_to_body(fit: LinkFit) -> dict:
     """JSON-ready description of a fitted link (see robot_geometry for the format)."""
     cap, box = fit.capsule, fit.box
-    body: dict = {"type": fit.shape}
+
+    def box_json(b: BoxFit) -> dict:
+        return {"type": "box", "center": b.center.tolist(), "rotation": b.rotation.tolist(),
+                "half_size": b.half_size.tolist()}
+
     if fit.shape == "capsule":
-        body.update(a=cap.a.tolist(), b=cap.b.tolist(), radius=cap.radius)
+        body: dict = {"type": "capsule", "a": cap.a.tolist(), "b": cap.b.tolist(),
+                      "radius": cap.radius}
+    elif fit.shape == "box":
+        body = box_json(box)
     else:
-        body.update(center=box.center.tolist(), rotation=box.rotation.tolist(),
-                    half_size=box.half_size.tolist())
+        body = {"type": "compound", "parts": [box_json(b) for b in fit.compound]}
+    hull = fit.mesh.hull_volume
     body["fit"] = {
         "mesh_files": list(fit.mesh.mesh_files),
         "mesh_vertices": int(len(fit.mesh.vertices)),
         "hull_vertices": int(len(fit.mesh.hull_vertices)),
-        "hull_volume_m3": fit.mesh.hull_volume,
+        "hull_volume_m3": hull,
         "volume_m3": fit.volume,
-        "volume_ratio_vs_hull": fit.volume_ratio,
-        "capsule_volume_ratio_vs_hull": cap.volume / fit.mesh.hull_volume,
-        "box_volume_ratio_vs_hull": None if box is None else box.volume / fit.mesh.hull_volume,
+        "volume_ratio_vs_hull": fit.volume / hull,
+        "capsule_volume_ratio_vs_hull": cap.volume / hull,
+        "box_volume_ratio_vs_hull": None if box is None else box.volume / hull,
         "notes": list(fit.notes),
     }
+    if fit.compound is not None:
+        body["fit"]["compound_volume_ratio_vs_hull"] = sum(b.volume for b in fit.compound) / hull
     return body
 
 
@@ -323,8 +431,8 @@ def fit_to_body(fit: LinkFit) -> dict:
 
 
 def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int | None = None,
-                          margin: float | None = None, box_factor: float = BOX_FACTOR,
-                          progress=None):
+                          margin: float | None = None, mesh_margin: float | None = 0.02,
+                          box_factor: float = BOX_FACTOR, progress=None):
     """Fit every link with collision meshes, then derive both arms' self-collision pairs.
 
     Returns a :class:`~geodesic_transfer.collision.robot_geometry.CollisionModel` ready for
@@ -337,6 +445,7 @@ def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int 
         BoxShape,
         CapsuleShape,
         CollisionModel,
+        CompoundShape,
     )
     from geodesic_transfer.robot.registry import ROBOTS, load_robot
 
@@ -356,9 +465,13 @@ def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int 
         if fit.shape == "capsule":
             bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius,
                                         body["fit"])
-        else:
+        elif fit.shape == "box":
             bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size,
                                     body["fit"])
+        else:
+            bodies[name] = CompoundShape(name, tuple(
+                BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound),
+                body["fit"])
         say(f"  {name:16s} {fit.shape:8s} volume / hull = {fit.volume_ratio:.3f}")
 
     def version(dist):
@@ -377,16 +490,139 @@ def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int 
         "capsule_fit": "PCA axes + seeded random starts, Nelder-Mead over axis direction, "
                        "axis offset and radius surplus; segment shrunk to enclosure; radius "
                        f"+{ENCLOSURE_PAD:g} m",
-        "box_fit": "min(link-frame AABB, trimesh.bounds.oriented_bounds)",
-        "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume",
+        "box_fit": "link-frame AABB, or trimesh.bounds.oriented_bounds if >= 5 % smaller",
+        "compound_fit": "greedy axis-aligned splits of the clipped mesh edges, <= 3 boxes, "
+                        "each split lowering the total volume by >= 15 %",
+        "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume; "
+                    f"compound if volume <= {box_factor} x the better single shape",
         "links_without_collision_geometry": skipped,
     }
     model = CollisionModel(robot, bodies, {}, {}, provenance, {})
-    kw = {}
+    kw = {"mesh_margin": mesh_margin}
     if samples is not None:
         kw["samples"] = samples
     if margin is not None:
         kw["margin"] = margin
     say(f"sampling self-collision pairs ({kw.get('samples', sc.DEFAULT_SAMPLES)} samples)")
-    kept, excluded, record = sc.derive_pair_sets(arms, model, seed=seed, **kw)
+    kept, excluded, record = sc.derive_pair_sets(arms, model, seed=seed, progress=say, **kw)
     return CollisionModel(robot, bodies, kept, excluded, provenance, record)
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+def _capsule_surface(a, b, r, n=14):
+    """Points (m, k, 3) of a capsule's surface for plot_surface / plot_wireframe."""
+    d = b - a
+    L = float(np.linalg.norm(d))
+    z = d / L if L > 1e-12 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    phi = np.linspace(0, 2 * np.pi, 2 * n)
+    theta = np.linspace(-np.pi / 2, np.pi / 2, n)
+    rows = []
+    for th in theta:
+        h = r * np.sin(th) + (L if th > 0 else 0.0)
+        rho = r * np.cos(th)
+        rows.append(a + np.outer(np.cos(phi), x) * rho + np.outer(np.sin(phi), y) * rho
+                    + h * z)
+        if abs(th) < 1e-12:
+            rows.append(rows[-1] + L * z)
+    return np.stack(rows)
+
+
+def _box_edges(center, rotation, half):
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    pts = center + (corners * half) @ rotation.T
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
+             if np.sum(np.abs(corners[i] - corners[j])) == 2]
+    return [(pts[i], pts[j]) for i, j in edges]
+
+
+def render_poses(model, poses: dict, path, *, obstacles=(), robot: str = "armar6",
+                 views=((15, -60), (10, 20)), mesh_alpha: float = 0.25) -> list:
+    """PNG per pose: the collision meshes (grey) with the fitted capsules/boxes (coloured
+    wireframes) and obstacles (red), in the world frame, two views side by side.
+
+    ``poses``: name -> {"right": q (d,), "left": q (d,)} (missing arms at 0). Returns the
+    written paths.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import torch
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+
+    from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
+    from geodesic_transfer.collision.robot_geometry import body_parts
+    from geodesic_transfer.robot.registry import load_robot
+
+    out_dir = Path(path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    arms = {side: load_robot(robot, side) for side in ("right", "left")}
+    urdf = arms["right"].urdf
+    T_wb = np.linalg.inv(base_from_world(arms["right"]).numpy())
+    meshes = {link: link_mesh_triangles(urdf, link) for link in model.bodies}
+    obstacles = as_obstacles(obstacles)
+    written = []
+    for name, pose in poses.items():
+        T_link = {}
+        for side, arm in arms.items():
+            q = torch.as_tensor(pose.get(side, np.zeros(arm.dof)), dtype=torch.float64)
+            T = arm.link_transforms(q[None])[0].numpy()
+            for link in model.bodies:
+                i = arm.link_index(link)
+                if side == "right" or arm.link_anchor[i] >= 0:
+                    T_link[link] = T_wb @ T[i]
+        fig = plt.figure(figsize=(6 * len(views), 6))
+        for v, (elev, azim) in enumerate(views):
+            ax = fig.add_subplot(1, len(views), v + 1, projection="3d")
+            for link, parts in meshes.items():
+                T = T_link[link]
+                for verts, faces in parts:
+                    w = verts @ T[:3, :3].T + T[:3, 3]
+                    ax.add_collection3d(Poly3DCollection(w[faces], facecolor=(0.6, 0.6, 0.6),
+                                                         alpha=mesh_alpha, linewidths=0))
+            for k, (link, body) in enumerate(model.bodies.items()):
+                T = T_link[link]
+                color = plt.cm.tab10(k % 10)
+                for part in body_parts(body):
+                    if part.kind == "capsule":
+                        a = T[:3, :3] @ part.a + T[:3, 3]
+                        b = T[:3, :3] @ part.b + T[:3, 3]
+                        S = _capsule_surface(a, b, part.radius)
+                        ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color=color,
+                                          linewidth=0.4, rstride=2, cstride=3)
+                    else:
+                        c = T[:3, :3] @ part.center + T[:3, 3]
+                        ax.add_collection3d(Line3DCollection(
+                            _box_edges(c, T[:3, :3] @ part.rotation, part.half_size),
+                            colors=[color], linewidths=1.0))
+            for ob in obstacles:
+                if ob.kind == "box":
+                    ax.add_collection3d(Line3DCollection(
+                        _box_edges(ob.center, ob.rotation, ob.size / 2), colors="red",
+                        linewidths=1.2))
+                elif ob.kind == "sphere":
+                    S = _capsule_surface(ob.center, ob.center, ob.radius)
+                    ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color="red", linewidth=0.4)
+                else:
+                    S = _capsule_surface(ob.a, ob.b, ob.radius)
+                    ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color="red", linewidth=0.4)
+            ax.set_xlim(-0.8, 1.0)
+            ax.set_ylim(-0.9, 0.9)
+            ax.set_zlim(0.0, 1.8)
+            ax.set_box_aspect((1.8, 1.8, 1.8))
+            ax.view_init(elev=elev, azim=azim)
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel("y (m)")
+            ax.set_zlabel("z (m)")
+        fig.suptitle(f"{robot} collision model over meshes: {name} (world frame)")
+        fig.tight_layout()
+        file = out_dir / f"capsules_{name}.png"
+        fig.savefig(file, dpi=110)
+        plt.close(fig)
+        written.append(file)
+    return written

@@ -104,6 +104,44 @@ def _obstacle_geometry(coal, obstacle, T_base_world: np.ndarray):
     return geom, T_base_world @ T
 
 
+class MeshPairChecker:
+    """coal BVH models of links' original collision meshes, for pairs at explicit poses."""
+
+    def __init__(self, urdf):
+        self.coal = _coal()
+        self.urdf = urdf
+        self._mesh = {}
+
+    def mesh(self, link: str):
+        if link not in self._mesh:
+            parts = link_mesh_triangles(self.urdf, link)
+            if not parts:
+                raise CollisionModelError(f"link '{link}' has no collision mesh to check.")
+            self._mesh[link] = _bvh(self.coal, parts)
+        return self._mesh[link]
+
+    def check(self, link_a: str, link_b: str, T_a: np.ndarray, T_b: np.ndarray,
+              distances: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Collision flags (N,) and distances (N,) of the two links' meshes at poses
+        T_a, T_b (N, 4, 4) (any common frame)."""
+        coal = self.coal
+        ga, gb = self.mesh(link_a), self.mesh(link_b)
+        T_a, T_b = np.asarray(T_a, dtype=np.float64), np.asarray(T_b, dtype=np.float64)
+        n = len(T_a)
+        coll = np.zeros(n, dtype=bool)
+        dist = np.full(n, np.nan)
+        creq, dreq = coal.CollisionRequest(), coal.DistanceRequest()
+        for t in range(n):
+            tf_a, tf_b = _transform(coal, T_a[t]), _transform(coal, T_b[t])
+            cres = coal.CollisionResult()
+            coll[t] = bool(coal.collide(ga, tf_a, gb, tf_b, creq, cres))
+            if distances:
+                dres = coal.DistanceResult()
+                d = float(coal.distance(ga, tf_a, gb, tf_b, dreq, dres))
+                dist[t] = min(d, 0.0) if coll[t] else d
+        return coll, dist
+
+
 class MeshCollisionChecker:
     """Mesh-level self-collision and obstacle check of one arm (see the module docstring).
 

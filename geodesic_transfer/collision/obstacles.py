@@ -250,6 +250,7 @@ def base_from_world(arm) -> torch.Tensor:
     return arm.link_transforms(q0)[0, arm.link_index(root)]
 
 
-def table(center=(0.7, 0.0, 0.8), size=(0.6, 1.2, 0.04), name: str = "table") -> BoxObstacle:
-    """A table top in front of the robot (world frame; default top surface at z = 0.82 m)."""
+def table(center=(0.7, 0.0, 0.8), size=(0.3, 1.0, 0.04), name: str = "table") -> BoxObstacle:
+    """A table top in front of the robot (world frame): by default x in [0.55, 0.85] m (the
+    platform's front face is at x = 0.49 m), y in [-0.5, 0.5] m, top surface at z = 0.82 m."""
     return BoxObstacle(center, size, name=name)

@@ -14,6 +14,10 @@ Both return :class:`~geodesic_transfer.metrics.task_space.RegionDistances`:
 * ``distance`` is the signed primitive distance, ``normal`` the unit vector from the
   robot point towards the other body (``point_b = point_a + distance normal``).
 
+A compound body (ARMAR-6's platform: two boxes) gives one region per part. The other arm
+is held at ``other_arm_q`` (default: the arm's frozen values of those joints, i.e. what
+``arm.link_transforms`` shows, 0 unless ``frozen_joints`` says otherwise).
+
 No aggregation: every pair stays its own region. A min over pairs would be non-smooth
 where the closest pair switches and a smooth-min would blur the barrier of each pair; with
 one region per pair the summed barrier metric keeps the strict guarantee pair by pair, and
@@ -23,7 +27,9 @@ Everything is batched over configurations and differentiable by autograd through
 forward kinematics and the closed-form primitive distances. Static shapes are computed
 once per provider; moving capsules are mapped with one batched product from the arm's
 ``joint_frames`` (only the anchor joint frames of the needed links; the full 25-link
-``link_transforms`` is never formed).
+``link_transforms`` is never formed), and the pair distances run in lean, region-major
+kernels with the primitives' closed forms (see below). Timing: see
+:mod:`geodesic_transfer.benchmarks.collision`.
 """
 
 from __future__ import annotations
@@ -33,14 +39,16 @@ import torch
 
 from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
 from geodesic_transfer.collision.primitives import (
-    Box,
     Capsule,
     Sphere,
-    capsule_box,
     capsule_capsule,
     capsule_sphere,
 )
-from geodesic_transfer.collision.robot_geometry import CapsuleShape, load_collision_model
+from geodesic_transfer.collision.robot_geometry import (
+    CapsuleShape,
+    body_parts,
+    load_collision_model,
+)
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import RegionDistances
 from geodesic_transfer.robot.chain import homogeneous
@@ -122,8 +130,9 @@ class ArmCapsules:
     def pose(self, frames) -> dict[str, torch.Tensor]:
         """Region-major capsule geometry: end point ``A`` and axis ``D`` (3, K, B) in the base
         frame, link rotations ``R`` (3, 3, K, B) and origins ``o`` (3, K, B)."""
-        R = frames.rotation[:, self.anchor]  # (B, K, 3, 3)
-        o = frames.origin[:, self.anchor]  # (B, K, 3)
+        anchor = self.anchor.to(frames.rotation.device)
+        R = frames.rotation[:, anchor]  # (B, K, 3, 3)
+        o = frames.origin[:, anchor]  # (B, K, 3)
         X = torch.einsum("bkij,knj->bkni", R, self.ends.to(R)) + o[:, :, None, :]
         R_link = R @ self.R_al.to(R)
         o_link = torch.einsum("bkij,kj->bki", R, self.p_al.to(R)) + o
@@ -137,6 +146,7 @@ class ArmCapsules:
     @staticmethod
     def to_link(pose, k: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         """Base-frame points x (3, R, B) on the links of capsules k (R,) -> link frames."""
+        k = k.to(x.device)
         R = pose["R"].index_select(2, k)  # (3, 3, R, B)
         w = x - pose["o"].index_select(1, k)
         return (R * w[:, None]).sum(0)  # R^T w
@@ -192,7 +202,8 @@ def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
     v = q - p
     sq = _dot(v, v)
     ok = sq > _TINY_SQ
-    n = v / torch.sqrt(torch.where(ok, sq, 1.0))
+    gap = torch.sqrt(torch.where(ok, sq, 1.0))
+    n = v / gap
     if not bool(ok.all()):  # intersecting axes: the primitive's fallback normal
         bad = ~ok
         ref = capsule_capsule(
@@ -202,7 +213,7 @@ def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
                     r2.expand_as(sq)[bad]),
         )
         n = _patch(n, bad, ref.normal)
-    gap = _dot(v, n)
+        gap = torch.where(ok, gap, _dot(v, n))  # = |v|, with gradient = normal at v = 0
     return gap - r1 - r2, torch.addcmul(p, r1, n), torch.addcmul(q, -r2, n), n
 
 
@@ -224,59 +235,131 @@ def _capsule_sphere_lean(a, d, r, aa, m, rs):
     return gap - r - rs, torch.addcmul(p, r, n), torch.addcmul(m, -rs, n), n
 
 
-def _capsule_box_lean(a, d, r, center, rot, half):
-    """Capsule (a, d = b - a, r) vs static boxes: center (3, R, 1), rot (R, 3, 3) (box ->
-    base), half (3, R, 1). Segment outside the box: the exact minimiser of the convex,
-    piecewise quadratic f(t) = |p(t) - clamp(p(t))|^2, i.e. the root of its piecewise linear,
-    non-decreasing derivative, bracketed by the break points t = (+-h_i - a_i) / d_i; axis
-    meeting the box: the primitive (exact penetration depth)."""
-    rt = rot.permute(2, 1, 0)[..., None]  # (3 i, 3 j, R, 1): R_ji
-    al = (rt * (a - center)[None]).sum(1)  # box frame: R^T (a - c)
-    dl = (rt * d[None]).sum(1)
+def _segment_box_parameter(al, dl, half):
+    """Parameter t in [0, 1] of the point of the segment al + t dl (box frame) closest to the
+    box |y_i| <= half_i: the exact minimiser of the convex, piecewise quadratic squared
+    distance f(t) = |p(t) - clamp(p(t))|^2.
+
+    The point is inside the slab of axis i for t in [lo_i, hi_i], so
+    f'(t) / 2 = sum_i dl_i^2 (t - clamp(t, lo_i, hi_i)): piecewise linear, non-decreasing,
+    with break points lo_i, hi_i. Its root is bracketed by the last break point with
+    f' < 0 and the first with f' >= 0 (f' is linear in between; below or above all break
+    points its slope is sum_i dl_i^2) and then clamped to [0, 1].
+    """
     valid = dl.abs() > 1e-15
-    ds = torch.where(valid, dl, 1.0)
-    t_hi = torch.where(valid, ((half - al) / ds).clamp(0, 1), 0.0)
-    t_lo = torch.where(valid, ((-half - al) / ds).clamp(0, 1), 0.0)
-    zero = torch.zeros_like(t_hi[:1])
-    T = torch.cat([zero, zero + 1.0, t_hi, t_lo], dim=0)  # (8, R, B) candidates
-    u = al[:, None] + T[None] * dl[:, None]  # (3, 8, R, B)
-    h4 = half[:, None]
-    e = u - torch.minimum(torch.maximum(u, -h4), h4)
-    fp = (dl[:, None] * e).sum(0)  # f'(t) / 2 at the candidates
+    inv = torch.where(valid, 1.0 / torch.where(valid, dl, 1.0), 0.0)  # axes with dl_i = 0:
+    t1 = (half - al) * inv  # lo = hi = 0, weight 0
+    t2 = (-half - al) * inv
+    lo, hi = torch.minimum(t1, t2), torch.maximum(t1, t2)
+    w = dl * dl
+    # candidates: the break points, limited to [-1, 2] (every break point inside [-1, 2]
+    # stays one, so f' is still linear between neighbouring candidates there; a root
+    # outside [0, 1] only needs its side)
+    T = torch.cat([lo, hi], dim=0).clamp(-1.0, 2.0)  # (6, ...)
+    # f'(T_k) / 2 per candidate and axis on contiguous slices (keeps the working set small)
+    L, H, Wt = lo.unbind(0), hi.unbind(0), w.unbind(0)
+    fp = []
+    for t in T.unbind(0):
+        f = Wt[0] * (t - t.clamp(L[0], H[0]))
+        for i in (1, 2):
+            f = torch.addcmul(f, Wt[i], t - t.clamp(L[i], H[i]))
+        fp.append(f)
+    fp = torch.stack(fp)
     neg = fp < 0
-    t_l, k_l = torch.where(neg, T, -2.0).max(0)  # last candidate with f' < 0
-    t_h, k_h = torch.where(neg, 2.0, T).min(0)  # first with f' >= 0
-    fp_l = fp.gather(0, k_l[None])[0]
-    fp_h = fp.gather(0, k_h[None])[0]
-    slope = fp_h - fp_l
-    has_l = t_l >= 0  # else f'(0) >= 0: t = 0
-    has_h = t_h <= 1  # else f'(1) < 0: t = 1
-    interp = t_l - fp_l * (t_h - t_l) / torch.where(slope > 0, slope, 1.0)
-    t_star = torch.where(has_l, torch.where(has_h, interp, t_l), T[0])
+    # f' is non-decreasing in t: the last candidate with f' < 0 has the largest f' < 0,
+    # the first with f' >= 0 the smallest f' >= 0
+    t_l = torch.where(neg, T, -torch.inf).amax(0)
+    f_l = torch.where(neg, fp, -torch.inf).amax(0)
+    t_h = torch.where(neg, torch.inf, T).amin(0)  # always exists (f' >= 0 at t >= all hi)
+    f_h = torch.where(neg, torch.inf, fp).amin(0)
+    has_l = neg.any(0)
+    has_h = ~neg.all(0)
+    t_l, f_l = torch.where(has_l, t_l, 0.0), torch.where(has_l, f_l, -1.0)  # finite stand-ins
+    t_h, f_h = torch.where(has_h, t_h, 0.0), torch.where(has_h, f_h, 1.0)
+    interp = t_l - f_l * (t_h - t_l) / (f_h - f_l)  # f_h >= 0 > f_l: linear in between
+    # beyond the candidates f' has slope sum w (if no break point was limited; if one was,
+    # the root is beyond [-1, 2] and either formula lands on that side)
+    W = w.sum(0)
+    above, below = t_l - f_l / W, t_h - f_h / W
+    return torch.where(has_l, torch.where(has_h, interp, above), below).clamp(0, 1)
+
+
+def _segment_box_penetration(al, dl, half):
+    """Penetration depth and direction of a segment meeting the box (box frame, (3, N)):
+    min over the 12 facet normals u of box (+) (-segment) (+-e_i, +-unit(dl x e_i)) of
+    max(u.a, u.b) + sum_i half_i |u_i| (as the primitive)."""
+    z = torch.zeros_like(dl[0])
+    crosses = torch.stack([
+        torch.stack([z, dl[2], -dl[1]]), torch.stack([-dl[2], z, dl[0]]),
+        torch.stack([dl[1], -dl[0], z])], dim=1)  # (3 comp, 3 dir, N): dl x e_i
+    eye = torch.eye(3, dtype=dl.dtype, device=dl.device)[:, :, None].expand_as(crosses)
+    norm = crosses.pow(2).sum(0, keepdim=True).sqrt()
+    ok = norm > 1e-12
+    crosses = torch.where(ok, crosses / torch.where(ok, norm, 1.0), eye)
+    U = torch.cat([eye, crosses], dim=1)
+    U = torch.cat([U, -U], dim=1)  # (3, 12, N)
+    bl = al + dl
+    depth = torch.maximum((U * al[:, None]).sum(0), (U * bl[:, None]).sum(0))
+    depth = depth + (U.abs() * half[:, None]).sum(0)
+    depth, k = depth.min(0)
+    u = U.gather(1, k[None, None].expand(3, 1, -1))[:, 0]
+    return depth, u
+
+
+def _signed_permutation(rot: torch.Tensor):
+    """(perm, sign) with R^T v = sign * v[perm] per region if every rotation (R, 3, 3) is a
+    signed permutation matrix (axis-aligned boxes), else None."""
+    mag = rot.abs()
+    if not bool(((mag < 1e-12) | ((mag - 1).abs() < 1e-12)).all()):
+        return None
+    if not bool(((mag > 0.5).sum(1) == 1).all()):
+        return None
+    perm = (mag > 0.5).to(torch.int64).argmax(1)  # (R, 3): for column i the row j
+    sign = rot.gather(1, perm[:, None, :])[:, 0]  # (R, 3): R_{perm_i, i}
+    inv = torch.argsort(perm, dim=1)  # R v = sign[inv] * v[inv]
+    return perm.T[..., None], sign.T[..., None], inv.T[..., None], sign.gather(1, inv).T[..., None]
+
+
+def _capsule_box_lean(a, d, r, center, rot, half, signed=None):
+    """Capsule (a, d = b - a, r) vs static boxes: center (3, R, 1), rot (R, 3, 3) (box ->
+    base), half (3, R, 1); ``signed`` from :func:`_signed_permutation` for axis-aligned
+    boxes. Segment outside the box: the exact closest points
+    (:func:`_segment_box_parameter`); axis meeting the box: distance = -(depth + r) with the
+    exact translational penetration depth of the segment (:func:`_segment_box_penetration`)
+    and the witness of the segment moved out of the box, as the primitive."""
+    if signed is not None:
+        perm, sign, inv, sign_inv = signed
+        rotate_t = lambda v: v.gather(0, perm.expand_as(v)) * sign  # noqa: E731
+        rotate = lambda v: v.gather(0, inv.expand_as(v)) * sign_inv  # noqa: E731
+    else:
+        rt = rot.permute(2, 1, 0)[..., None]  # (3 i, 3 j, R, 1): R_ji
+        rb = rot.permute(1, 2, 0)[..., None]  # R_ij
+        rotate_t = lambda v: (rt * v[None]).sum(1)  # noqa: E731
+        rotate = lambda v: (rb * v[None]).sum(1)  # noqa: E731
+    al = rotate_t(a - center)  # box frame: R^T (a - c)
+    dl = rotate_t(d)
+    t_star = _segment_box_parameter(al, dl, half)
     s = torch.addcmul(al, t_star, dl)
     x = torch.minimum(torch.maximum(s, -half), half)
-    w = x - s
-    sq = _dot(w, w)
+    v = x - s
+    sq = _dot(v, v)
     outside = sq > _TINY_SQ
-    n_l = w / torch.sqrt(torch.where(outside, sq, 1.0))
-    gap = _dot(w, n_l)
-    rb = rot.permute(1, 2, 0)[..., None]  # (3 i, 3 j, R, 1): R_ij
-    n = (rb * n_l[None]).sum(1)
-    pa = (rb * torch.addcmul(s, r, n_l)[None]).sum(1) + center
-    pb = (rb * x[None]).sum(1) + center
-    dist = gap - r
+    gap = torch.sqrt(torch.where(outside, sq, 1.0))
+    n_l = v / gap
     if not bool(outside.all()):  # the capsule axis meets the box: penetration depth
         bad = ~outside
-        Bn = sq.shape[1]
-        ref = capsule_box(
-            Capsule(_rows(a)[bad], _rows(a + d)[bad], r.expand_as(sq)[bad]),
-            Box(_rows(center.expand(3, -1, Bn))[bad], rot[:, None].expand(-1, Bn, 3, 3)[bad],
-                _rows(half.expand(3, -1, Bn))[bad]),
-        )
-        dist = _patch(dist, bad, ref.distance)
-        n = _patch(n, bad, ref.normal)
-        pa = _patch(pa, bad, ref.point_a)
-        pb = _patch(pb, bad, ref.point_b)
+        h_in = half.expand_as(al)[:, bad]
+        al_in, dl_in = al[:, bad], dl[:, bad]
+        depth, u = _segment_box_penetration(al_in, dl_in, h_in)
+        shifted = al_in - depth * u
+        t_in = _segment_box_parameter(shifted[:, None], dl_in[:, None], h_in[:, None])[0]
+        t_star = _patch(t_star, bad, t_in)
+        n_l = _patch(n_l, bad, u.T)
+        gap = _patch(gap, bad, -depth)
+    n = rotate(n_l)  # R n_l, base frame
+    dist = gap - r
+    pa = torch.addcmul(torch.addcmul(a, t_star, d), r, n)
+    pb = torch.addcmul(pa, dist, n)
     return dist, pa, pb, n
 
 
@@ -326,13 +409,16 @@ class _PairEvaluator:
             raise CollisionModelError("a robot capsule of the collision model has zero length.")
         boxes = [other for _, _, other in groups["box"]]
         if boxes:
-            self.box_center = torch.stack([b.center.to(F64).reshape(3) for b in boxes], 1)[..., None]
+            centers = [b.center.to(F64).reshape(3) for b in boxes]
+            self.box_center = torch.stack(centers, 1)[..., None]
             self.box_rot = torch.stack([b.rotation.to(F64).reshape(3, 3) for b in boxes])
             self.box_half = torch.stack(
                 [b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None]
+            self.box_signed = _signed_permutation(self.box_rot)
         spheres = [other for _, _, other in groups["sphere"]]
         if spheres:
-            self.sph_center = torch.stack([s.center.to(F64).reshape(3) for s in spheres], 1)[..., None]
+            centers = [s.center.to(F64).reshape(3) for s in spheres]
+            self.sph_center = torch.stack(centers, 1)[..., None]
             self.sph_radius = col(torch.stack([s.radius.to(F64).reshape(()) for s in spheres]))
 
     def evaluate(self, frames):
@@ -343,8 +429,9 @@ class _PairEvaluator:
         A, D = pose["A"], pose["D"]
         X = A
         parts = []
+        dev = X.device
         if self.counts["moving"]:
-            ia, ib = self.idx["moving"], self.k_b_moving
+            ia, ib = self.idx["moving"].to(dev), self.k_b_moving.to(dev)
             dist, pa, pb, n = _capsule_capsule_lean(
                 A.index_select(1, ia), D.index_select(1, ia), self.r_a["moving"].to(X),
                 self.len2_a["moving"].to(X), A.index_select(1, ib), D.index_select(1, ib),
@@ -353,20 +440,22 @@ class _PairEvaluator:
             pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
         if self.counts["capsule"]:
-            ia = self.idx["capsule"]
+            ia = self.idx["capsule"].to(dev)
             parts.append(_capsule_capsule_lean(
                 A.index_select(1, ia), D.index_select(1, ia), self.r_a["capsule"].to(X),
                 self.len2_a["capsule"].to(X), self.cap_a.to(X), self.cap_d.to(X),
                 self.cap_r.to(X), self.cap_len2.to(X),
             ))
         if self.counts["box"]:
-            ia = self.idx["box"]
+            ia = self.idx["box"].to(dev)
             parts.append(_capsule_box_lean(
                 A.index_select(1, ia), D.index_select(1, ia), self.r_a["box"].to(X),
                 self.box_center.to(X), self.box_rot.to(X), self.box_half.to(X),
+                None if self.box_signed is None else tuple(
+                    t.to(X) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
             ))
         if self.counts["sphere"]:
-            ia = self.idx["sphere"]
+            ia = self.idx["sphere"].to(dev)
             parts.append(_capsule_sphere_lean(
                 A.index_select(1, ia), D.index_select(1, ia), self.r_a["sphere"].to(X),
                 self.len2_a["sphere"].to(X), self.sph_center.to(X), self.sph_radius.to(X),
@@ -380,13 +469,16 @@ class _PairEvaluator:
         return dist.T, n.permute(2, 1, 0), pa.permute(2, 1, 0), pb.permute(2, 1, 0)
 
 
-def _static_primitive(shape, T: torch.Tensor):
-    prim = shape.in_frame(T.to(F64))
-    return ("capsule" if shape.kind == "capsule" else "box"), prim
+def _static_primitives(shape, T: torch.Tensor) -> list:
+    """(kind, base-frame primitive) of each part of a static body at pose T (4, 4)."""
+    return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64)))
+            for part in body_parts(shape)]
 
 
 class SelfCollisionProvider:
-    """Self-collision distances of one arm: one region per kept pair of ``model``.
+    """Self-collision distances of one arm: one region per kept pair of ``model`` (per part
+    of a compound body). ``pairs[r]``, ``region_parts[r]`` and ``region_names[r]`` describe
+    region r.
 
     Args:
         arm: RobotArm (e.g. ``load_robot("armar6", "right")``).
@@ -401,11 +493,11 @@ class SelfCollisionProvider:
         model = model or load_collision_model()
         self.arm = arm
         self.model = model
-        self.pairs = model.self_pairs(arm.arm)
         if model.robot != arm.robot:
             raise CollisionModelError(
                 f"collision model is for robot '{model.robot}', the arm is {arm.name}"
             )
+        self.pairs = model.self_pairs(arm.arm)
         moving = set(arm.moving_links())
         moving_links = []
         for p in self.pairs:
@@ -425,21 +517,31 @@ class SelfCollisionProvider:
         static_pose = {n: T0[arm.link_index(n)] for n in arm.link_names}
         if other_arm_q is not None:
             static_pose.update(other_arm_link_poses(arm, other_arm_q))
-        regions = []
+        regions, region_pairs = [], []
         for p in self.pairs:
             if p.link_b in moving:
                 regions.append((k[p.link_a], ("moving", k[p.link_b])))
+                region_pairs.append((p, None))
             else:
-                regions.append((k[p.link_a],
-                                _static_primitive(model.body(p.link_b), static_pose[p.link_b])))
+                parts = _static_primitives(model.body(p.link_b), static_pose[p.link_b])
+                for j, prim in enumerate(parts):
+                    regions.append((k[p.link_a], prim))
+                    region_pairs.append((p, j if len(parts) > 1 else None))
         self._eval = _PairEvaluator(self.capsules, regions)
+        # regions come in the evaluator's group order (moving bodies, static capsules, boxes);
+        # a compound body (e.g. the platform) gives one region per part
+        region_pairs = [region_pairs[r] for r in self._eval.order]
+        self.pairs = tuple(p for p, _ in region_pairs)
+        self.region_parts = tuple(j for _, j in region_pairs)
         self.num_regions = len(self.pairs)
         self.link_a = torch.tensor([arm.link_index(p.link_a) for p in self.pairs], dtype=torch.long)
         self.link_b = torch.tensor(
             [arm.link_index(p.link_b) if p.link_b in moving else -1 for p in self.pairs],
             dtype=torch.long,
         )
-        self.region_names = tuple(f"{p.link_a}|{p.link_b}" for p in self.pairs)
+        self.region_names = tuple(
+            f"{p.link_a}|{p.link_b}" + ("" if j is None else f"#{j}") for p, j in region_pairs
+        )
 
     def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:
         q2 = self.arm.check_configuration(q)
@@ -458,7 +560,8 @@ class ObstacleProvider:
             config mappings, in the world frame (URDF root link).
         links: the arm links checked (default: every moving link with a collision body).
 
-    Regions are ordered obstacle-major: region ``o * len(links) + l``.
+    Regions are grouped by obstacle type (capsules, boxes, spheres), obstacle-major within a
+    type; ``region_links`` / ``region_obstacles`` / ``region_names`` say which is which.
     """
 
     kind = "obstacle"
@@ -480,12 +583,16 @@ class ObstacleProvider:
                 regions.append((k, (ob.kind, prim)))
         self.num_regions = len(regions)
         self._eval = _PairEvaluator(self.capsules, regions) if regions else None
-        idx = [arm.link_index(n) for n in self.links]
-        self.link_a = torch.tensor(idx * len(self.obstacles), dtype=torch.long)
+        order = self._eval.order if regions else []
+        # output region r: link region_links[r] against obstacle region_obstacles[r]
+        self.region_obstacles = tuple(r // len(self.links) for r in order)
+        self.region_links = tuple(self.links[r % len(self.links)] for r in order)
+        self.link_a = torch.tensor([arm.link_index(n) for n in self.region_links],
+                                   dtype=torch.long)
         self.link_b = torch.full((self.num_regions,), -1, dtype=torch.long)
         self.region_names = tuple(
-            f"{n}|{ob.name or f'obstacle[{o}]'}"
-            for o, ob in enumerate(self.obstacles) for n in self.links
+            f"{n}|{self.obstacles[o].name or f'obstacle[{o}]'}"
+            for n, o in zip(self.region_links, self.region_obstacles, strict=True)
         )
 
     def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:

@@ -13,6 +13,7 @@ in its link's frame)::
         "<link>": {"type": "capsule", "a": [x, y, z], "b": [x, y, z], "radius": r, "fit": {...}},
         "<link>": {"type": "box", "center": [x, y, z], "rotation": [[3x3]],
                    "half_size": [hx, hy, hz], "fit": {...}},
+        "<link>": {"type": "compound", "parts": [{"type": "box", ...}, ...], "fit": {...}},
       },
       "self_collision": {
         "samples": 20000, "seed": 0, "margin_m": 0.05, ...,
@@ -23,7 +24,9 @@ in its link's frame)::
     }
 
 ``link_a`` of a pair is always a moving link of that arm (the capsule on the robot side),
-``link_b`` any other body. ``rotation`` maps box coordinates to link coordinates (columns
+``link_b`` any other body. A compound body (several boxes/capsules, e.g. ARMAR-6's platform:
+base and column) gives one region per part in the providers; its distance is the minimum
+over its parts. ``rotation`` maps box coordinates to link coordinates (columns
 are the box axes). :func:`load_collision_model` validates every field and raises
 :class:`~geodesic_transfer.errors.CollisionModelError` naming it.
 """
@@ -45,7 +48,7 @@ from geodesic_transfer.errors import CollisionModelError
 FORMAT = "geodesic_transfer.collision_model"
 VERSION = 1
 ARM_SIDES = ("right", "left")
-EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close")
+EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close", "mesh_never_close")
 
 
 def default_model_path(robot: str = "armar6") -> Path:
@@ -131,7 +134,37 @@ class BoxShape:
         return out
 
 
-Shape = CapsuleShape | BoxShape
+@dataclass(frozen=True)
+class CompoundShape:
+    """Several shapes fixed on ``link`` (their union); only for bodies that do not move with
+    an arm (the providers need a single capsule on the robot side)."""
+
+    link: str
+    parts: tuple[CapsuleShape | BoxShape, ...]
+    fit: dict = field(default_factory=dict, compare=False, repr=False)
+    kind = "compound"
+
+    @property
+    def volume(self) -> float:
+        """Sum of the parts' volumes (their union's volume when they do not overlap)."""
+        return float(sum(p.volume for p in self.parts))
+
+    def outside_distance(self, points: np.ndarray) -> np.ndarray:
+        return np.min(np.stack([p.outside_distance(points) for p in self.parts]), axis=0)
+
+    def to_json(self) -> dict:
+        out = {"type": "compound", "parts": [p.to_json() for p in self.parts]}
+        if self.fit:
+            out["fit"] = self.fit
+        return out
+
+
+Shape = CapsuleShape | BoxShape | CompoundShape
+
+
+def body_parts(body: Shape) -> tuple[CapsuleShape | BoxShape, ...]:
+    """The simple shapes of a body (itself unless compound)."""
+    return body.parts if isinstance(body, CompoundShape) else (body,)
 
 
 @dataclass(frozen=True)
@@ -232,8 +265,9 @@ def _positive(where, name, value) -> float:
     return float(value)
 
 
-def _body(where: str, link: str, spec: Any) -> Shape:
-    key = f"bodies.{link}"
+def _body(where: str, link: str, spec: Any, key: str | None = None,
+          allow_compound: bool = True) -> Shape:
+    key = key or f"bodies.{link}"
     if not isinstance(spec, dict):
         raise _fail(where, key, f"must be an object with a 'type', got {type(spec).__name__}")
     kind = spec.get("type")
@@ -264,7 +298,15 @@ def _body(where: str, link: str, spec: Any) -> Shape:
         for i, h in enumerate(half):
             _positive(where, f"{key}.half_size[{i}]", float(h))
         return BoxShape(link, _vector(where, f"{key}.center", spec["center"]), R, half, fit)
-    raise _fail(where, f"{key}.type", f"must be 'capsule' or 'box', got {kind!r}")
+    if kind == "compound" and allow_compound:
+        parts = spec.get("parts")
+        if not isinstance(parts, list) or not parts:
+            raise _fail(where, f"{key}.parts", "must be a non-empty list of capsules/boxes")
+        return CompoundShape(link, tuple(
+            _body(where, link, part, f"{key}.parts[{i}]", allow_compound=False)
+            for i, part in enumerate(parts)), fit)
+    allowed = "'capsule', 'box' or 'compound'" if allow_compound else "'capsule' or 'box'"
+    raise _fail(where, f"{key}.type", f"must be {allowed}, got {kind!r}")
 
 
 def _pair_list(where, key, items, bodies, excluded: bool):
@@ -354,7 +396,7 @@ def _robot_links(robot: str, where: str) -> list[str]:
 
 
 def load_collision_model(path: str | Path | None = None, *, links=None) -> CollisionModel:
-    """Load and validate a collision model (default: the repository's ``data/armar6_collision.json``).
+    """Load and validate a collision model (default: ``data/armar6_collision.json``).
 
     ``links``: the robot's link names used to check every link name (default: read from
     the robot's URDF).

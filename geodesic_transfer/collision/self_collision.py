@@ -22,6 +22,25 @@ Exclusions, in this order
     ``never_close``
         distance > ``margin`` (default 0.05 m) at every sampled configuration (min
         recorded).
+    ``mesh_never_close``
+        only for pairs whose relative pose depends on at most ``mesh_max_joints``
+        (default 2) sampled coordinates (:func:`pair_dofs`: the joints between two links
+        of one arm, or the joints moving an arm link against a torso-fixed body, plus the
+        torso height for the platform), so the samples cover that space densely (20000
+        uniform samples: about 140 per dimension): the capsule model comes within the
+        margin, but the ORIGINAL meshes
+        (coal, :mod:`~geodesic_transfer.collision.mesh_check`) are never closer than
+        ``mesh_margin`` (default 0.02 m) at any of those samples. This removes contacts
+        that exist only because a capsule over-approximates its mesh, e.g. the hand
+        capsule against the forearm capsule across the two wrist joints (the joint
+        limits keep the meshes about 5 cm apart, the capsules overlap in about 20 % of
+        the wrist range), or the shoulder capsule that stays 4-5 cm from the neck for
+        every value of the first joint. Pairs depending on more coordinates are never
+        excluded this way (sampling cannot show that a rare contact is impossible).
+
+    Pairs excluded as ``always_touching`` are also checked on the meshes (fraction of
+    samples in mesh contact, min mesh distance) so that the record shows where the
+    capsule model cannot represent a real contact (e.g. upper arm against shoulder).
 
 Sampling
     ``samples`` (default 20000) configurations with BOTH arms' joints uniform within
@@ -47,11 +66,10 @@ import torch
 
 from geodesic_transfer.collision.primitives import Box, Capsule, capsule_box, capsule_capsule
 from geodesic_transfer.collision.robot_geometry import (
-    BoxShape,
-    CapsuleShape,
     CollisionModel,
     CollisionPair,
     ExcludedPair,
+    body_parts,
 )
 from geodesic_transfer.errors import CollisionModelError
 
@@ -99,19 +117,27 @@ def candidate_pairs(arm, bodies: Sequence[str]) -> list[tuple[str, str]]:
 
 
 @dataclass(frozen=True)
-class PairSamples:
-    """min / max distance and touching count of each pair over the samples."""
+class Samples:
+    """Sampled configurations: ``q`` side -> (N, d) and torso heights (N,)."""
 
-    pairs: list[tuple[str, str]]
-    min_distance: np.ndarray
-    max_distance: np.ndarray
-    touching: np.ndarray  # number of samples with distance <= 0
-    samples: int
+    q: dict
+    heights: torch.Tensor
+
+    def __len__(self) -> int:
+        return len(self.heights)
 
 
-def _uniform(arm, n: int, generator: torch.Generator) -> torch.Tensor:
-    u = torch.rand(n, arm.dof, generator=generator, dtype=torch.float64)
-    return arm.lower + (arm.upper - arm.lower) * u
+def sample_configurations(arms: dict, samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,
+                          torso_range: tuple[float, float] = (-0.365, 0.0)) -> Samples:
+    """Both arms uniform within their limits, torso height uniform in ``torso_range``."""
+    g = torch.Generator().manual_seed(seed)
+    qs = {}
+    for side, arm in arms.items():
+        u = torch.rand(samples, arm.dof, generator=g, dtype=torch.float64)
+        qs[side] = arm.lower + (arm.upper - arm.lower) * u
+    lo, hi = torso_range
+    heights = lo + (hi - lo) * torch.rand(samples, generator=g, dtype=torch.float64)
+    return Samples(qs, heights)
 
 
 def _platform_poses(arm, heights: torch.Tensor) -> torch.Tensor:
@@ -126,125 +152,185 @@ def _platform_poses(arm, heights: torch.Tensor) -> torch.Tensor:
     return torch.linalg.inv(T)
 
 
-def sample_pair_distances(
-    arms: dict, model: CollisionModel, pairs: Sequence[tuple[str, str]], *,
-    samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED, chunk: int = 2000,
-    torso_range: tuple[float, float] = (-0.365, 0.0),
-) -> PairSamples:
-    """Distances of ``pairs`` over ``samples`` random configurations of both arms.
-
-    ``arms``: side -> RobotArm (same URDF and base); each link's pose is taken from the arm
-    that moves it (static links from any arm; the platform from the sampled torso height).
-    """
-    g = torch.Generator().manual_seed(seed)
+def link_poses(arms: dict, links, samples: Samples, index: slice | torch.Tensor) -> dict:
+    """T_torso_link (n, 4, 4) of ``links`` at the samples ``index``: each link from the arm
+    that moves it, static links from the first arm, the platform from the torso height."""
     sides = list(arms)
-    qs = {s: _uniform(arms[s], samples, g) for s in sides}
-    lo, hi = torso_range
-    heights = lo + (hi - lo) * torch.rand(samples, generator=g, dtype=torch.float64)
-    ref = arms[sides[0]]
-    owner = {}
-    for s in sides:
-        for n in arms[s].moving_links():
-            owner[n] = s
+    owner = {n: s for s in sides for n in arms[s].moving_links()}
+    T = {s: arms[s].link_transforms(samples.q[s][index]) for s in sides}
+    out = {}
+    for link in links:
+        if link == "platform":
+            out[link] = _platform_poses(arms[sides[0]], samples.heights[index])
+        else:
+            s = owner.get(link, sides[0])
+            out[link] = T[s][:, arms[s].link_index(link)]
+    return out
+
+
+def pair_distance_matrix(arms: dict, model: CollisionModel, pairs: Sequence[tuple[str, str]],
+                         samples: Samples, chunk: int = 2000) -> torch.Tensor:
+    """Model (capsule/box) distances (N, P) of ``pairs`` at every sample (compound bodies:
+    the minimum over their parts)."""
     links = sorted({n for p in pairs for n in p})
-    mins = np.full(len(pairs), np.inf)
-    maxs = np.full(len(pairs), -np.inf)
-    touching = np.zeros(len(pairs), dtype=np.int64)
-    cap_pairs = [k for k, (_, b) in enumerate(pairs) if model.body(b).kind == "capsule"]
-    box_pairs = [k for k, (_, b) in enumerate(pairs) if model.body(b).kind == "box"]
-    for start in range(0, samples, chunk):
-        stop = min(start + chunk, samples)
-        n = stop - start
-        T = {s: arms[s].link_transforms(qs[s][start:stop]) for s in sides}
-        poses = {}
-        for link in links:
-            if link == "platform":
-                poses[link] = _platform_poses(ref, heights[start:stop])
-            else:
-                s = owner.get(link, sides[0])
-                poses[link] = T[s][:, arms[s].link_index(link)]
-        dist = torch.empty(n, len(pairs), dtype=torch.float64)
-        shapes = {link: model.body(link).in_frame(poses[link]) for link in links}
-        for group, fn in ((cap_pairs, capsule_capsule), (box_pairs, capsule_box)):
-            if not group:
-                continue
-            A = [shapes[pairs[k][0]] for k in group]
-            Bs = [shapes[pairs[k][1]] for k in group]
-            ca = Capsule(torch.stack([c.a for c in A], 1), torch.stack([c.b for c in A], 1),
-                         torch.stack([c.radius for c in A], 1))
-            if fn is capsule_capsule:
-                cb = Capsule(torch.stack([c.a for c in Bs], 1), torch.stack([c.b for c in Bs], 1),
-                             torch.stack([c.radius for c in Bs], 1))
-            else:
-                cb = Box(torch.stack([c.center for c in Bs], 1),
-                         torch.stack([c.rotation for c in Bs], 1),
-                         torch.stack([c.half_size for c in Bs], 1))
-            dist[:, group] = fn(ca, cb).distance
-        d = dist.numpy()
-        mins = np.minimum(mins, d.min(0))
-        maxs = np.maximum(maxs, d.max(0))
-        touching += (d <= 0).sum(0)
-    return PairSamples(list(pairs), mins, maxs, touching, samples)
+    # one column per (pair, part of link_b)
+    columns = [(k, part) for k, (_, b) in enumerate(pairs) for part in body_parts(model.body(b))]
+    cap = [c for c, (_, part) in enumerate(columns) if part.kind == "capsule"]
+    box = [c for c, (_, part) in enumerate(columns) if part.kind == "box"]
+    owner = torch.tensor([k for k, _ in columns], dtype=torch.long)
+    out = torch.full((len(samples), len(pairs)), torch.inf, dtype=torch.float64)
+    with torch.no_grad():
+        for start in range(0, len(samples), chunk):
+            index = slice(start, min(start + chunk, len(samples)))
+            poses = link_poses(arms, links, samples, index)
+            robot = {link: model.body(link) for link, _ in pairs}
+            cols = torch.empty(poses[links[0]].shape[0], len(columns), dtype=torch.float64)
+            for group in (cap, box):
+                if not group:
+                    continue
+                A = [robot[pairs[columns[c][0]][0]].in_frame(poses[pairs[columns[c][0]][0]])
+                     for c in group]
+                O = [columns[c][1].in_frame(poses[pairs[columns[c][0]][1]]) for c in group]
+                ca = Capsule(torch.stack([c.a for c in A], 1), torch.stack([c.b for c in A], 1),
+                             torch.stack([c.radius for c in A], 1))
+                if group is cap:
+                    res = capsule_capsule(ca, Capsule(
+                        torch.stack([c.a for c in O], 1), torch.stack([c.b for c in O], 1),
+                        torch.stack([c.radius for c in O], 1)))
+                else:
+                    res = capsule_box(ca, Box(
+                        torch.stack([c.center for c in O], 1),
+                        torch.stack([c.rotation for c in O], 1),
+                        torch.stack([c.half_size for c in O], 1)))
+                cols[:, group] = res.distance
+            block = out[index]
+            block.scatter_reduce_(1, owner.expand_as(cols), cols, reduce="amin")
+            out[index] = block
+    return out
+
+
+def mesh_pair_statistics(arms: dict, pair: tuple[str, str], samples: Samples,
+                         index: torch.Tensor, checker=None) -> dict:
+    """Mesh contact fraction and min mesh distance of ``pair`` over the samples ``index``."""
+    from geodesic_transfer.collision.mesh_check import MeshPairChecker
+
+    checker = checker or MeshPairChecker(next(iter(arms.values())).urdf)
+    if len(index) == 0:
+        return {"mesh_samples": 0}
+    poses = link_poses(arms, pair, samples, index)
+    coll, dist = checker.check(pair[0], pair[1], poses[pair[0]].numpy(), poses[pair[1]].numpy())
+    return {
+        "mesh_samples": int(len(index)),
+        "mesh_touching_fraction": round(float(coll.mean()), 6),
+        "mesh_min_distance_m": round(float(np.nanmin(dist)), 6),
+    }
+
+
+def joints_between(urdf, link_a: str, link_b: str) -> int | None:
+    """Number of non-fixed joints between two links on one branch (None if not)."""
+    path = tree_path(urdf, link_a, link_b)
+    return None if path is None else sum(j.type != "fixed" for j in path)
+
+
+def pair_dofs(arms: dict, side: str, link_a: str, link_b: str) -> int | None:
+    """Number of sampled coordinates the relative pose of (link_a of arm ``side``, link_b)
+    depends on: joints between two links of that arm; joints from the base to link_a for a
+    torso-fixed body (+1 for the platform, which moves with the torso height); None when
+    link_b moves with the other arm."""
+    arm = arms[side]
+    moving = set(arm.moving_links())
+    if link_b in moving:
+        return joints_between(arm.urdf, link_a, link_b)
+    if any(link_b in other.moving_links() for s, other in arms.items() if s != side):
+        return None
+    n = arm.link_anchor[arm.link_index(link_a)] + 1
+    return n + (1 if link_b == "platform" else 0)
 
 
 def classify_pairs(
-    urdf, pairs: Sequence[tuple[str, str]], stats: PairSamples, margin: float = DEFAULT_MARGIN
+    arms: dict, side: str, pairs: Sequence[tuple[str, str]], dist: torch.Tensor,
+    samples: Samples, *, margin: float = DEFAULT_MARGIN, mesh_margin: float | None = 0.02,
+    mesh_max_joints: int = 2, checker=None,
 ) -> tuple[list[CollisionPair], list[ExcludedPair]]:
-    """Split candidates into kept and excluded (adjacent / always_touching / never_close)."""
-    index = {p: k for k, p in enumerate(stats.pairs)}
+    """Split ``pairs`` (columns of ``dist`` (N, P)) into kept and excluded pairs of arm
+    ``side`` (reasons: adjacent, always_touching, never_close, mesh_never_close;
+    ``mesh_margin=None`` skips the mesh stages)."""
+    arm = arms[side]
+    urdf = arm.urdf
     kept, excluded = [], []
-    for a, b in pairs:
-        k = index[(a, b)]
+    d = dist.numpy()
+    for k, (a, b) in enumerate(pairs):
+        col = d[:, k]
         info = {
-            "min_distance_m": round(float(stats.min_distance[k]), 6),
-            "max_distance_m": round(float(stats.max_distance[k]), 6),
-            "touching_fraction": round(float(stats.touching[k]) / stats.samples, 6),
+            "min_distance_m": round(float(col.min()), 6),
+            "max_distance_m": round(float(col.max()), 6),
+            "touching_fraction": round(float((col <= 0).mean()), 6),
         }
         if are_adjacent(urdf, a, b):
             excluded.append(ExcludedPair(a, b, "adjacent", info))
-        elif stats.max_distance[k] <= 0:
+        elif col.max() <= 0:
+            if mesh_margin is not None:
+                info.update(mesh_pair_statistics(arms, (a, b), samples,
+                                                 torch.arange(len(col)), checker))
             excluded.append(ExcludedPair(a, b, "always_touching", info))
-        elif stats.min_distance[k] > margin:
+        elif col.min() > margin:
             excluded.append(ExcludedPair(a, b, "never_close", info))
         else:
+            n_dofs = pair_dofs(arms, side, a, b)
+            if mesh_margin is not None and n_dofs is not None and n_dofs <= mesh_max_joints:
+                close = torch.nonzero(torch.as_tensor(col <= margin)).reshape(-1)
+                stats = mesh_pair_statistics(arms, (a, b), samples, close, checker)
+                info.update(stats)
+                if stats["mesh_min_distance_m"] > mesh_margin:
+                    excluded.append(ExcludedPair(a, b, "mesh_never_close", info))
+                    continue
             kept.append(CollisionPair(a, b, info))
     return kept, excluded
 
 
 def derive_pair_sets(
     arms: dict, model: CollisionModel, *, samples: int = DEFAULT_SAMPLES,
-    seed: int = DEFAULT_SEED, margin: float = DEFAULT_MARGIN, chunk: int = 2000,
+    seed: int = DEFAULT_SEED, margin: float = DEFAULT_MARGIN, mesh_margin: float | None = 0.02,
+    mesh_max_joints: int = 2, chunk: int = 2000, progress=None,
 ) -> tuple[dict, dict, dict]:
     """Kept and excluded pairs per arm side, and the sampling record for the JSON file."""
+    say = progress or (lambda msg: None)
     bodies = list(model.bodies)
     per_side = {s: candidate_pairs(arms[s], bodies) for s in arms}
-    union, seen = [], set()
+    union, seen = [], {}
     for s in arms:
         for p in per_side[s]:
-            key = frozenset(p)
-            if key not in seen:
-                seen.add(key)
+            if frozenset(p) not in seen:
+                seen[frozenset(p)] = len(union)
                 union.append(p)
-    stats = sample_pair_distances(arms, model, union, samples=samples, seed=seed, chunk=chunk)
-    index = {frozenset(p): k for k, p in enumerate(union)}
+    drawn = sample_configurations(arms, samples, seed)
+    say(f"  {len(union)} distinct candidate pairs x {samples} samples (capsule model)")
+    dist = pair_distance_matrix(arms, model, union, drawn, chunk)
+    checker = None
+    if mesh_margin is not None:
+        from geodesic_transfer.collision.mesh_check import MeshPairChecker
+
+        checker = MeshPairChecker(next(iter(arms.values())).urdf)
     kept, excluded = {}, {}
     for s in arms:
-        # statistics are symmetric in the pair; re-key them in this side's orientation
-        side_stats = PairSamples(
-            per_side[s],
-            stats.min_distance[[index[frozenset(p)] for p in per_side[s]]],
-            stats.max_distance[[index[frozenset(p)] for p in per_side[s]]],
-            stats.touching[[index[frozenset(p)] for p in per_side[s]]],
-            samples,
+        say(f"  classifying {len(per_side[s])} candidates of the {s} arm")
+        cols = [seen[frozenset(p)] for p in per_side[s]]
+        kept[s], excluded[s] = classify_pairs(
+            arms, s, per_side[s], dist[:, cols], drawn, margin=margin, mesh_margin=mesh_margin,
+            mesh_max_joints=mesh_max_joints, checker=checker,
         )
-        kept[s], excluded[s] = classify_pairs(arms[s].urdf, per_side[s], side_stats, margin)
     record = {
         "samples": samples,
         "seed": seed,
         "margin_m": margin,
+        "mesh_margin_m": mesh_margin,
+        "mesh_max_joints": mesh_max_joints,
+        "mesh_rule": "mesh_never_close only for pairs depending on <= mesh_max_joints sampled "
+                     "coordinates (pair_dofs)",
         "sampling": "both arms uniform within joint limits (continuous joints [-pi, pi]), "
                     "torso height uniform in [-0.365, 0] m; torch.Generator().manual_seed(seed)",
         "distance_model": "fitted capsules/boxes (geodesic_transfer.collision.primitives)",
+        "mesh_check": "coal BVHModelOBBRSS of the original collision meshes",
         "adjacency": "ancestor/descendant with at most one non-fixed joint between",
         "candidates": {s: len(per_side[s]) for s in arms},
     }
@@ -252,12 +338,15 @@ def derive_pair_sets(
 
 
 __all__ = [
-    "BoxShape",
-    "CapsuleShape",
-    "PairSamples",
+    "Samples",
     "are_adjacent",
     "candidate_pairs",
     "classify_pairs",
     "derive_pair_sets",
-    "sample_pair_distances",
+    "joints_between",
+    "link_poses",
+    "mesh_pair_statistics",
+    "pair_distance_matrix",
+    "pair_dofs",
+    "sample_configurations",
 ]

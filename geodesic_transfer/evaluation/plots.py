@@ -59,8 +59,10 @@ def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories:
     for ax in axes[-cols:]:
         ax.set_xlabel("time [s]")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8)
-    fig.suptitle(title, y=1.02)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=len(labels),
+               fontsize=8, frameon=False)
+    fig.suptitle(title, y=0.995)
     _save(fig, path)
 
 

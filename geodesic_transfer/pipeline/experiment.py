@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 
 from geodesic_transfer.config.experiment import ExperimentConfig
@@ -129,7 +130,7 @@ def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
     return KeyConfigurations(torch.stack(qs), times, torch.stack(hands), RATE_SINGLE)
 
 
-def motion_keys(arm, config: ExperimentConfig, data_dir=None) -> KeyConfigurations:
+def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> KeyConfigurations:
     from geodesic_transfer.motion import load_motion
     from geodesic_transfer.retarget import retarget_motion
 
@@ -140,13 +141,22 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None) -> KeyConfiguratio
     result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance,
                              method=mc.method)
     segmentation, keyposes, robot_keys = result[:3]
-    reference = getattr(result, "hand_reference", None) if not isinstance(result, tuple) else None
+    from geodesic_transfer.retarget.keyposes import map_key_poses
+
+    every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)))
+    reference = torch.tensor(np.array(every_frame.positions_robot), dtype=torch.float64)
+    reference_times = torch.tensor(np.array(motion.timestamps), dtype=torch.float64)
+    reference_times = reference_times - reference_times[0]
     times = torch.as_tensor(robot_keys.times, dtype=torch.float64)
     times = times - times[0]
+    targets = torch.as_tensor(keyposes.positions_robot, dtype=torch.float64)
+    from geodesic_transfer.retarget.clearance import clear_key_configurations
+
+    q_keys, _ = clear_key_configurations(arm, torch.as_tensor(robot_keys.q, dtype=torch.float64),
+                                         targets, providers)
     return KeyConfigurations(
-        torch.as_tensor(robot_keys.q, dtype=torch.float64), times,
-        torch.as_tensor(keyposes.positions_robot, dtype=torch.float64), float(motion.frame_rate),
-        hand_reference=reference,
+        q_keys, times, targets, float(motion.frame_rate),
+        hand_reference=reference, reference_times=reference_times,
         info={"motion": motion, "segmentation": segmentation, "keyposes": keyposes,
               "robot_keys": robot_keys},
     )
@@ -273,7 +283,7 @@ def run_experiment(config: ExperimentConfig, *, data_dir=None,
     self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
     if config.scene.motion is not None:
         log(f"[{config.name}] retargeting {config.scene.motion.file} ({config.scene.motion.arm} arm)")
-        keys = motion_keys(arm, config, data_dir)
+        keys = motion_keys(arm, config, data_dir, (self_provider, obstacle_provider))
     else:
         keys = single_scene_keys(arm, config)
         _check_end_points(arm, keys, self_provider, obstacle_provider)

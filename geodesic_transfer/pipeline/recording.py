@@ -48,8 +48,11 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                                      {n: T_world[:, arm.link_index(n)] for n in links})
             rec.log_robot_hand_path(name, _world(T_wb, v.series["hand"]))
             times = v.times.numpy()
-            rec.log_min_self_distance(name, times, _finite(v.series["min_self_distance"]))
-            rec.log_min_obstacle_distance(name, times, _finite(v.series["min_obstacle_distance"]))
+            for key, log in (("min_self_distance", rec.log_min_self_distance),
+                             ("min_obstacle_distance", rec.log_min_obstacle_distance)):
+                values = v.series[key].numpy()
+                if np.isfinite(values).all():  # inf: no such regions in this scene
+                    log(name, times, values)
             margins = v.series["joint_margin"].numpy()
             rec.log_joint_margins(name, times, {j: margins[:, i] for i, j in enumerate(arm.joint_names)})
             if "barrier" in v.series:
@@ -59,12 +62,6 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 rec.log_solver_energy(name, energy)
         rec.log_scores({name: v.scores for name, v in result.variants.items()})
     return Path(out_dir) / "recording.rrd" if enabled else None
-
-
-def _finite(x: torch.Tensor) -> np.ndarray:
-    x = x.numpy().copy()
-    x[~np.isfinite(x)] = np.nan
-    return x
 
 
 def _capsules(arm) -> dict:

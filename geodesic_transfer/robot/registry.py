@@ -74,7 +74,8 @@ def _armar6_arm(side: str) -> ArmSpec:
         f"arm_{j}_joint_{r}": (-CONTINUOUS_JOINT_LIMIT, CONTINUOUS_JOINT_LIMIT)
         for j in ("t23", "t45", "t67")
     }
-    return ArmSpec("torso", f"hand_fixed_{r}", f"arm_t12_{r}", continuous)
+    # the shoulder is joint t23 (t12 is the clavicle-like joint the MMM arm has no counterpart of)
+    return ArmSpec("torso", f"hand_fixed_{r}", f"arm_t23_{r}", continuous)
 
 
 _URDF_LOCATORS = {
