@@ -133,16 +133,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from geodesic_transfer.demo import DEFAULT_CONFIG, run_demo
+    from geodesic_transfer.demo import run_demo
 
-    out = Path(args.out)
-    if out.exists() and any(out.iterdir()) and not args.overwrite:
-        raise GeodesicTransferError(
-            f"output directory '{out}' is not empty; pass --overwrite or choose another --out.")
-    report = run_demo(Path(args.config) if args.config else DEFAULT_CONFIG, out)
-    print(json.dumps(report, indent=2))
-    failed = [name for name, s in report["variants"].items() if name == "inv" and not s["certified"]]
-    return EXIT_SOLVER_FAILURE if failed else EXIT_OK
+    return run_demo(Path(args.out), Path(args.motion) if args.motion else None, arm=args.arm,
+                    overwrite=args.overwrite, log=_log(args), record=not args.no_record)
 
 
 def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
@@ -162,10 +156,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
-    demo = sub.add_parser("demo", help="one ARMAR-6 geodesic around an obstacle under three metrics")
-    demo.add_argument("--config", help="scene YAML (default: configs/demo.yaml)")
-    demo.add_argument("--out", default="runs/demo", help="output directory (default runs/demo)")
-    demo.add_argument("--overwrite", action="store_true", help="allow a non-empty output directory")
+    demo = sub.add_parser("demo", help="the main job: table and arms-crossing scenes and a transfer "
+                          "(of MOTION, or of the project's synthetic clip)")
+    demo.add_argument("motion", nargs="?", help="MMM XML motion (default: data/synthetic_reach.xml)")
+    demo.add_argument("--arm", choices=("right", "left"), default="right")
+    _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
     experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
     experiment.add_argument("config", help="experiment YAML (see configs/)")

@@ -97,17 +97,13 @@ DIFFERENCES = """\
 """
 
 
-def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print,
-              record: bool = True) -> int:
+def run_many(configs: dict, out: Path, *, data_dir=None, overwrite=False, log=print,
+             record: bool = True, title: str = "Reproduction of Tables I and II") -> int:
+    """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
     from geodesic_transfer.pipeline.experiment import run_experiment
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic, write_outputs
     from geodesic_transfer.pipeline.recording import record_experiment
 
-    names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
-    unknown = [n for n in names if n not in EXPERIMENTS]
-    if unknown:
-        raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
-    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
     out = prepare_output_dir(out, overwrite)
     results, paper, failures = {}, {}, {}
     started = time.perf_counter()
@@ -127,9 +123,20 @@ def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print
         if record:
             record_experiment(result, run_dir)
         results[name] = {v: r.scores for v, r in result.variants.items()}
-    write_atomic(out / "report.md", report_markdown(results, paper, failures))
+    text = report_markdown(results, paper, failures).replace("# Reproduction of Tables I and II", f"# {title}", 1)
+    write_atomic(out / "report.md", text)
     write_atomic(out / "scores.json", json.dumps({"experiments": results, "paper": paper,
                                                   "failures": failures,
                                                   "seconds": round(time.perf_counter() - started, 1)}, indent=2))
     log(f"report: {out / 'report.md'}")
     return 0 if not failures else 2
+
+
+def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print,
+              record: bool = True) -> int:
+    names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
+    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
+    return run_many(configs, out, data_dir=data_dir, overwrite=overwrite, log=log, record=record)
