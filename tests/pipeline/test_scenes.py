@@ -62,3 +62,30 @@ def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     assert main(["transfer", str(tmp_path / "missing.xml"), "--out", str(tmp_path / "t")]) == 2
     assert "motion file" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "nothing")]) == 2
+
+
+@pytest.mark.slow
+def test_recording_of_a_run_reads_back(table_run):
+    """The run's recording.rrd verifies headless and holds every stage with the right counts."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from geodesic_transfer.visualization.replay import read_recording
+
+    code, out = table_run
+    rrd = out / "recording.rrd"
+    rerun = Path(sys.executable).parent / "rerun"
+    subprocess.run([str(rerun), "rrd", "verify", str(rrd)], check=True, capture_output=True)
+    summary = read_recording(rrd)
+    assert {"motion_time", "iteration"} <= set(summary.timelines)
+    assert set(summary.variants) == {"kinetic", "exp", "inv", "collision_ik"}
+    trajectory = np.load(out / "trajectory_inv.npz")
+    steps = len(trajectory["times"])
+    link = summary.entities["robot/inv/links/arm_t56_r1"]
+    assert link.frames["motion_time"] == steps
+    assert summary.entities["metric/inv/min_obstacle_distance"].frames["motion_time"] == steps
+    assert summary.entities["metric/inv/joint_margin/arm_t12_joint_r1"].frames["motion_time"] == steps
+    assert summary.entities["solver/inv/energy"].frames["iteration"] >= 2
+    assert "world/obstacles/boxes" in summary.entities and "scores" in summary.entities
+    assert "robot/inv/links/arm_t56_r1/capsules" in summary.entities

@@ -1,0 +1,17 @@
+# Waving long with an obstacle (paper Table II, Fig. 8): the waving_long transfer (Trial_75,
+# right arm) with a sphere placed on the M-only hand path in the upper waving area
+# (world frame). Key configurations that touch it are moved out before solving.
+name: waving_long_obstacle
+robot: {name: armar6, arm: right}
+scene:
+  motion: {file: kit/Trial_75.xml, arm: right, tolerance: 0.15, distance: joint, method: riemannian}
+  obstacles:
+    - {type: sphere, center: [0.02, -0.682, 1.81], radius: 0.08, name: ball}
+variants:
+  kinetic: {metric: kinetic}
+  exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
+  inv: {metric: barrier, barrier: inv, sigma: 1.0}
+  collision_ik: {metric: collision_ik}
+paper:
+  obstacle_collision_pct: {kinetic: 35.2, exp: 37.8, inv: 0, collision_ik: 0}
+  length_kinetic: {kinetic: 12.54, exp: 13.47, inv: 21.35, collision_ik: null}
