@@ -1,0 +1,54 @@
+"""Render a finished run (``experiment``/``demo`` output directory) to a PNG: ARMAR-6 at a
+few instants of one variant's trajectory, in the world frame, with the hand paths of every
+variant and the obstacles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.pipeline.experiment import build_arm
+from geodesic_transfer.visualization.render import render_robot_png
+from geodesic_transfer.visualization.rerun_log import robot_link_meshes
+
+LABELS = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "CollisionIK"}
+
+
+def render_run(run_dir: Path, out_png: Path, *, variant: str = "inv", instants: int = 3,
+               view=(18.0, -60.0), size=(1800, 700)) -> Path:
+    run_dir = Path(run_dir)
+    config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    arm = build_arm(config)
+    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[0, arm.link_index(arm.urdf.root_link)]
+    T_world_base = torch.linalg.inv(T_base_world)
+    trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
+    data = trajectories[variant]
+    q = torch.tensor(data["q"], dtype=torch.float64)
+    picks = np.linspace(0, len(q) - 1, instants).round().astype(int)
+    with torch.no_grad():
+        T = (T_world_base @ arm.link_transforms(q[picks])).numpy()
+    poses = [{n: T[k, i] for i, n in enumerate(arm.link_names)} for k in range(len(picks))]
+    hands = {}
+    for name, traj in trajectories.items():
+        with torch.no_grad():
+            x = arm.link_pose(torch.tensor(traj["q"], dtype=torch.float64))[:, :3, 3]
+        hands[LABELS.get(name, name)] = (x @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+    obstacles = {"boxes": [], "spheres": [], "capsules": []}
+    for ob in config.scene.obstacles:
+        if ob.type == "box":
+            obstacles["boxes"].append((np.array(ob.center), np.array(ob.size) / 2, None))
+        elif ob.type == "sphere":
+            obstacles["spheres"].append((np.array(ob.center), ob.radius))
+        else:
+            obstacles["capsules"].append((np.array(ob.a), np.array(ob.b), ob.radius))
+    times = data["times"][picks]
+    return render_robot_png(
+        out_png, robot_link_meshes(arm, max_faces_per_link=2500), poses, hand_paths=hands,
+        obstacles=obstacles, view=view, size=size,
+        title=f"{config.name}: ARMAR-6 along the {LABELS.get(variant, variant)} geodesic",
+        panel_titles=[f"t = {t:.2f} s" for t in times],
+    )
