@@ -40,9 +40,7 @@ def _cmd_robots(args: argparse.Namespace) -> int:
                 "lower": [round(v, 4) for v in arm.lower.tolist()],
                 "upper": [round(v, 4) for v in arm.upper.tolist()],
                 "arm_length_m": round(arm.arm_length(), 4),
-                "mass_matrix_diag_at_mid_range": [
-                    round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()
-                ],
+                "mass_matrix_diag_at_mid_range": [round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()],
             }
     print(json.dumps(report, indent=2))
     return EXIT_OK
@@ -62,12 +60,13 @@ def _run_config(config, out: Path, args) -> int:
         record_experiment(result, out)
     if not args.quiet:
         print(json.dumps(scores["variants"], indent=2))
-    failed = [n for n, v in result.variants.items()
-              if config.variants[n].metric == "barrier" and config.variants[n].barrier != "exp"
-              and not v.scores["certified"]]
+    failed = [
+        n
+        for n, v in result.variants.items()
+        if config.variants[n].metric == "barrier" and config.variants[n].barrier != "exp" and not v.scores["certified"]
+    ]
     if failed:
-        print(f"solver failure: variant(s) {', '.join(failed)} not certified; see scores.json",
-              file=sys.stderr)
+        print(f"solver failure: variant(s) {', '.join(failed)} not certified; see scores.json", file=sys.stderr)
         return EXIT_SOLVER_FAILURE
     return EXIT_OK
 
@@ -108,8 +107,14 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from geodesic_transfer.pipeline.reproduce import reproduce
 
-    return reproduce(Path(args.out), data_dir=args.data_dir, overwrite=args.overwrite,
-                     only=args.only, log=_log(args), record=not args.no_record)
+    return reproduce(
+        Path(args.out),
+        data_dir=args.data_dir,
+        overwrite=args.overwrite,
+        only=args.only,
+        log=_log(args),
+        record=not args.no_record,
+    )
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
@@ -135,8 +140,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from geodesic_transfer.demo import run_demo
 
-    return run_demo(Path(args.out), Path(args.motion) if args.motion else None, arm=args.arm,
-                    overwrite=args.overwrite, log=_log(args), record=not args.no_record)
+    return run_demo(
+        Path(args.out),
+        Path(args.motion) if args.motion else None,
+        arm=args.arm,
+        overwrite=args.overwrite,
+        log=_log(args),
+        record=not args.no_record,
+    )
 
 
 def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
@@ -156,8 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
-    demo = sub.add_parser("demo", help="the main job: table and arms-crossing scenes and a transfer "
-                          "(of MOTION, or of the project's synthetic clip)")
+    demo = sub.add_parser(
+        "demo",
+        help="the main job: table and arms-crossing scenes and a transfer "
+        "(of MOTION, or of the project's synthetic clip)",
+    )
     demo.add_argument("motion", nargs="?", help="MMM XML motion (default: data/synthetic_reach.xml)")
     demo.add_argument("--arm", choices=("right", "left"), default="right")
     _common(demo, "runs/demo")

@@ -34,8 +34,15 @@ def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
     }
 
 
-def run_demo(out: Path, motion: Path | None = None, *, arm: str = "right", overwrite=False,
-             log=print, record: bool = True) -> int:
+def run_demo(
+    out: Path, motion: Path | None = None, *, arm: str = "right", overwrite=False, log=print, record: bool = True
+) -> int:
     configs = demo_configs(motion, arm)
-    return run_many(configs, out, overwrite=overwrite, log=log, record=record,
-                    title="geodesic-transfer demo: table, arms crossing and a transfer")
+    return run_many(
+        configs,
+        out,
+        overwrite=overwrite,
+        log=log,
+        record=record,
+        title="geodesic-transfer demo: table, arms crossing and a transfer",
+    )

@@ -22,9 +22,7 @@ parser.add_argument("--azim", type=float, default=60.0)
 args = parser.parse_args()
 
 robot = load_robot("armar6", "right")
-meshes = robot_link_meshes(
-    robot, kind="collision" if args.collision else "visual", max_faces_per_link=2500
-)
+meshes = robot_link_meshes(robot, kind="collision" if args.collision else "visual", max_faces_per_link=2500)
 d = math.radians
 q_a = torch.tensor([d(10), d(20), d(5), d(-10), d(40), d(0), d(0), d(0)], dtype=torch.float64)
 q_b = torch.tensor([d(9), d(40), d(9), d(73), d(30), d(51), d(-5), d(72)], dtype=torch.float64)

@@ -32,19 +32,26 @@ def figure(report: dict, title: str, path: Path) -> None:
     colours = plt.get_cmap("tab20").colors
     for k, (name, err) in enumerate(report["errors"].items()):
         hand = name == report["hand_marker"]
-        ax.plot(t, err * 1e3, lw=2.5 if hand else 1.0, label=name, zorder=3 if hand else 2,
-                color="k" if hand else colours[k % len(colours)])
+        ax.plot(
+            t,
+            err * 1e3,
+            lw=2.5 if hand else 1.0,
+            label=name,
+            zorder=3 if hand else 2,
+            color="k" if hand else colours[k % len(colours)],
+        )
     ax.axhline(40, color="k", ls="--", lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("model - marker (mm)")
-    ax.set_title(f"{title}: hand {report['hand_marker']} median "
-                 f"{report['hand_median_m'] * 1e3:.1f} mm, all markers "
-                 f"{report['all_median_m'] * 1e3:.1f} mm")
+    ax.set_title(
+        f"{title}: hand {report['hand_marker']} median "
+        f"{report['hand_median_m'] * 1e3:.1f} mm, all markers "
+        f"{report['all_median_m'] * 1e3:.1f} mm"
+    )
     ax.legend(ncol=9, fontsize=7, loc="upper right")
     hand = report["hand_marker"]
     model, measured = report["model"][hand], report["measured"][hand]
-    for k, (i, j, label) in enumerate(((0, 1, "top (x, y)"), (0, 2, "front (x, z)"),
-                                       (1, 2, "side (y, z)"))):
+    for k, (i, j, label) in enumerate(((0, 1, "top (x, y)"), (0, 2, "front (x, z)"), (1, 2, "side (y, z)"))):
         ax = fig.add_subplot(2, 3, 4 + k)
         ax.plot(measured[:, i], measured[:, j], "k-", lw=1.5, label=f"C3D {hand}")
         ax.plot(model[:, i], model[:, j], "r--", lw=1.5, label=f"model {hand}")
@@ -80,8 +87,7 @@ def main(argv=None) -> dict:
             "hand_p90_m": report["hand_p90_m"],
             "all_median_m": report["all_median_m"],
             "all_p90_m": report["all_p90_m"],
-            "markers": {n: {"median_m": s["median_m"], "p90_m": s["p90_m"]}
-                        for n, s in report["markers"].items()},
+            "markers": {n: {"median_m": s["median_m"], "p90_m": s["p90_m"]} for n, s in report["markers"].items()},
             "figure": str(png),
         }
     print(json.dumps(summary, indent=2))

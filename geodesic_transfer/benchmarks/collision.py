@@ -25,8 +25,9 @@ from geodesic_transfer.robot import load_robot
 TARGETS_MS = {"batch_64": 5.0, "batch_1000": 30.0}
 
 
-def run(batches=(64, 1000), threads=(2,), robot: str = "armar6", arm: str = "right",
-        repeats: int = 30, model_path=None) -> dict:
+def run(
+    batches=(64, 1000), threads=(2,), robot: str = "armar6", arm: str = "right", repeats: int = 30, model_path=None
+) -> dict:
     model = load_collision_model(model_path)
     chain = load_robot(robot, arm)
     self_provider = SelfCollisionProvider(chain, model)
@@ -44,8 +45,7 @@ def run(batches=(64, 1000), threads=(2,), robot: str = "armar6", arm: str = "rig
 
                 def all_distances(q=q):
                     frames = chain.joint_frames(q)
-                    return (self_provider.distances(q, frames),
-                            obstacle_provider.distances(q, frames))
+                    return (self_provider.distances(q, frames), obstacle_provider.distances(q, frames))
 
                 with torch.no_grad():
                     timing = time_call(all_distances, repeats=repeats)

@@ -34,8 +34,11 @@ def problems(arm, n: int, seed: int = 0):
 def metric_for(arm, center):
     barrier = make_barrier("inv", sigma=1.0)
     sphere = PointSphereProvider(arm, [arm.end_link], [[0.0, 0.0, 0.0]], [0.06], center[None], [0.10])
-    return (KineticEnergyMetric(arm) + JointLimitMetric(arm.lower, arm.upper, barrier, floor=1e-3)
-            + TaskSpaceRegionMetric(arm, sphere, barrier, floor=1e-3))
+    return (
+        KineticEnergyMetric(arm)
+        + JointLimitMetric(arm.lower, arm.upper, barrier, floor=1e-3)
+        + TaskSpaceRegionMetric(arm, sphere, barrier, floor=1e-3)
+    )
 
 
 def run(single: int = 16, batch: int = 32, settings: SolverSettings | None = None) -> dict:
@@ -61,8 +64,12 @@ def run(single: int = 16, batch: int = 32, settings: SolverSettings | None = Non
     return {
         "benchmark": "geodesic_armar6_right",
         "metric": "M + joint limits (inv, sigma=1) + one hand/sphere obstacle region (inv, sigma=1)",
-        "settings": {"K": settings.num_control_points, "N": settings.num_samples,
-                     "max_iterations": settings.max_iterations, "optimizer": "batched L-BFGS"},
+        "settings": {
+            "K": settings.num_control_points,
+            "N": settings.num_samples,
+            "max_iterations": settings.max_iterations,
+            "optimizer": "batched L-BFGS",
+        },
         "torch_threads": torch.get_num_threads(),
         "single": {
             "problems": single,

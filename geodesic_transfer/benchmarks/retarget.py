@@ -31,8 +31,7 @@ def default_data_dir() -> Path:
     return Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
 
 
-def _one_run(path: Path, arm, tolerance: float, method: str, distance: str,
-             robot_shoulder_link: str | None) -> dict:
+def _one_run(path: Path, arm, tolerance: float, method: str, distance: str, robot_shoulder_link: str | None) -> dict:
     t0 = time.perf_counter()
     motion = load_motion(path)
     t1 = time.perf_counter()
@@ -40,19 +39,29 @@ def _one_run(path: Path, arm, tolerance: float, method: str, distance: str,
     t2 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReachabilityWarning)
-        kp = map_key_poses(motion, "right", arm, seg.boundaries,
-                           robot_shoulder_link=robot_shoulder_link)
+        kp = map_key_poses(motion, "right", arm, seg.boundaries, robot_shoulder_link=robot_shoulder_link)
         rk = solve_key_configurations(arm, kp)
     t3 = time.perf_counter()
-    return {"load_s": t1 - t0, "segmentation_s": t2 - t1, "keyposes_ik_s": t3 - t2,
-            "total_s": t3 - t0, "segments": seg.num_segments,
-            "max_deviation": seg.worst_deviation, "unreachable": rk.num_unreachable,
-            "max_reachable_residual_mm": 1e3 * float(rk.residuals_m[rk.reachable].max())}
+    return {
+        "load_s": t1 - t0,
+        "segmentation_s": t2 - t1,
+        "keyposes_ik_s": t3 - t2,
+        "total_s": t3 - t0,
+        "segments": seg.num_segments,
+        "max_deviation": seg.worst_deviation,
+        "unreachable": rk.num_unreachable,
+        "max_reachable_residual_mm": 1e3 * float(rk.residuals_m[rk.reachable].max()),
+    }
 
 
-def run(data_dir: str | Path | None = None, repeats: int = 3, threads=(1,),
-        tolerance: float = 0.15, distance: str = "joint",
-        robot_shoulder_link: str | None = None) -> dict:
+def run(
+    data_dir: str | Path | None = None,
+    repeats: int = 3,
+    threads=(1,),
+    tolerance: float = 0.15,
+    distance: str = "joint",
+    robot_shoulder_link: str | None = None,
+) -> dict:
     path = Path(data_dir or default_data_dir()) / "kit" / MOTION
     arm = load_robot("armar6", "right")
     previous = torch.get_num_threads()
@@ -63,17 +72,17 @@ def run(data_dir: str | Path | None = None, repeats: int = 3, threads=(1,),
             per_method = {}
             for method in ("riemannian", "euclidean"):
                 _one_run(path, arm, tolerance, method, distance, robot_shoulder_link)  # warm-up
-                runs = [_one_run(path, arm, tolerance, method, distance, robot_shoulder_link)
-                        for _ in range(repeats)]
-                summary = {k: round(statistics.median(r[k] for r in runs), 4)
-                           for k in ("load_s", "segmentation_s", "keyposes_ik_s", "total_s")}
+                runs = [_one_run(path, arm, tolerance, method, distance, robot_shoulder_link) for _ in range(repeats)]
+                summary = {
+                    k: round(statistics.median(r[k] for r in runs), 4)
+                    for k in ("load_s", "segmentation_s", "keyposes_ik_s", "total_s")
+                }
                 summary["total_min_s"] = round(min(r["total_s"] for r in runs), 4)
                 summary["total_max_s"] = round(max(r["total_s"] for r in runs), 4)
                 for k in ("segments", "unreachable"):
                     summary[k] = runs[-1][k]
                 summary["max_deviation"] = round(runs[-1]["max_deviation"], 5)
-                summary["max_reachable_residual_mm"] = round(
-                    runs[-1]["max_reachable_residual_mm"], 5)
+                summary["max_reachable_residual_mm"] = round(runs[-1]["max_reachable_residual_mm"], 5)
                 per_method[method] = summary
             results[f"threads_{n}"] = per_method
     finally:
@@ -82,8 +91,7 @@ def run(data_dir: str | Path | None = None, repeats: int = 3, threads=(1,),
         "benchmark": "retarget_take_book_right",
         "motion": MOTION,
         "stages": "load_motion + segment_motion + map_key_poses + solve_key_configurations",
-        "segmentation": {"tolerance": tolerance, "distance": distance,
-                         "min_segment_frames": 5},
+        "segmentation": {"tolerance": tolerance, "distance": distance, "min_segment_frames": 5},
         "robot_arm": arm.name,
         "robot_shoulder_link": robot_shoulder_link or arm.shoulder_link,
         "repeats": repeats,

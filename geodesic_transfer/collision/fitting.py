@@ -135,8 +135,7 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
     for geom in urdf.links[link].collisions:
         if geom.kind != "mesh":
             raise CollisionModelError(
-                f"link '{link}': collision geometry of kind '{geom.kind}' is not supported by "
-                "the fitter (only meshes)."
+                f"link '{link}': collision geometry of kind '{geom.kind}' is not supported by the fitter (only meshes)."
             )
         path = Path(geom.filename)
         if not path.is_file():
@@ -159,8 +158,12 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
     vertices = np.concatenate(parts)
     hull = trimesh.convex.convex_hull(vertices)
     return LinkMesh(
-        link, vertices, np.asarray(hull.vertices, dtype=np.float64), float(hull.volume),
-        tuple(files), tuple(watertight),
+        link,
+        vertices,
+        np.asarray(hull.vertices, dtype=np.float64),
+        float(hull.volume),
+        tuple(files),
+        tuple(watertight),
         np.concatenate(edges) if edges else np.zeros((0, 2, 3)),
     )
 
@@ -211,8 +214,7 @@ def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
     return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
 
 
-def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6,
-                polish: int = 3) -> CapsuleFit:
+def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6, polish: int = 3) -> CapsuleFit:
     """Minimum-volume enclosing capsule of ``points`` (N, 3) (see the module docstring)."""
     from scipy.optimize import minimize
 
@@ -247,9 +249,10 @@ def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6,
         for _ in range(polish):  # Nelder-Mead, restarted with a fresh, smaller simplex
             simplex = np.vstack([x] + [x + step * np.eye(5)[k] for k in range(5)])
             res = minimize(
-                volume, x, method="Nelder-Mead",
-                options={"initial_simplex": simplex, "xatol": 1e-8, "fatol": 1e-14,
-                         "maxiter": 4000, "maxfev": 8000},
+                volume,
+                x,
+                method="Nelder-Mead",
+                options={"initial_simplex": simplex, "xatol": 1e-8, "fatol": 1e-14, "maxiter": 4000, "maxfev": 8000},
             )
             if volume(res.x) <= volume(x):
                 x = res.x
@@ -316,8 +319,9 @@ def _edges_volume(edges: np.ndarray) -> float:
     return float(np.prod(pts.max(0) - pts.min(0)))
 
 
-def fit_split_boxes(edges: np.ndarray, max_boxes: int = 3, gain: float = 0.85,
-                    positions: int = 48) -> tuple[BoxFit, ...]:
+def fit_split_boxes(
+    edges: np.ndarray, max_boxes: int = 3, gain: float = 0.85, positions: int = 48
+) -> tuple[BoxFit, ...]:
     """Greedy axis-aligned binary splits of a mesh given by its edges (E, 2, 3) into at most
     ``max_boxes`` boxes (see the module docstring); one box if no split pays off."""
     edges = np.asarray(edges, dtype=np.float64)
@@ -340,7 +344,7 @@ def fit_split_boxes(edges: np.ndarray, max_boxes: int = 3, gain: float = 0.85,
         if best is None or best[0] > gain * total:
             break
         _, i, below, above = best
-        parts[i:i + 1] = [below, above]
+        parts[i : i + 1] = [below, above]
     return tuple(_aabb(p.reshape(-1, 3)) for p in parts)
 
 
@@ -353,9 +357,10 @@ def box_contains(box: BoxFit, points: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- choice
 
 
-def choose_shape(capsule: CapsuleFit, box: BoxFit | None, box_factor: float = BOX_FACTOR,
-                 compound: Sequence[BoxFit] | None = None) -> str:
-    """"capsule", or "box" / "compound" where clearly (``box_factor``) smaller."""
+def choose_shape(
+    capsule: CapsuleFit, box: BoxFit | None, box_factor: float = BOX_FACTOR, compound: Sequence[BoxFit] | None = None
+) -> str:
+    """ "capsule", or "box" / "compound" where clearly (``box_factor``) smaller."""
     shape, volume = "capsule", capsule.volume
     if box is not None and box.volume <= box_factor * volume:
         shape, volume = "box", box.volume
@@ -365,8 +370,9 @@ def choose_shape(capsule: CapsuleFit, box: BoxFit | None, box_factor: float = BO
     return shape
 
 
-def fit_link(urdf, link: str, *, static: bool, seed: int = 0,
-             box_factor: float = BOX_FACTOR, max_boxes: int = 3) -> LinkFit:
+def fit_link(
+    urdf, link: str, *, static: bool, seed: int = 0, box_factor: float = BOX_FACTOR, max_boxes: int = 3
+) -> LinkFit:
     """Fit one link: a capsule always; when ``static`` (for both arms) also a box and a
     compound of up to ``max_boxes`` boxes."""
     mesh = load_link_mesh(urdf, link)
@@ -379,18 +385,23 @@ def fit_link(urdf, link: str, *, static: bool, seed: int = 0,
     if not all(mesh.watertight):
         notes.append("mesh not watertight (vertices and edges used; the fit is unaffected)")
     shape = choose_shape(capsule, box, box_factor, compound)
-    return LinkFit(link, shape, capsule, box, mesh, tuple(notes),
-                   compound if shape == "compound" else None)
+    return LinkFit(link, shape, capsule, box, mesh, tuple(notes), compound if shape == "compound" else None)
 
 
-def fit_links(urdf, links: Iterable[str], static_links: Sequence[str], *, seed: int = 0,
-              box_factor: float = BOX_FACTOR, max_boxes: int = 3) -> dict[str, LinkFit]:
+def fit_links(
+    urdf,
+    links: Iterable[str],
+    static_links: Sequence[str],
+    *,
+    seed: int = 0,
+    box_factor: float = BOX_FACTOR,
+    max_boxes: int = 3,
+) -> dict[str, LinkFit]:
     """Fit every link of ``links``, all with the same ``seed`` (identical meshes, e.g. the
     two arms' links, get identical fits)."""
     static = set(static_links)
     return {
-        link: fit_link(urdf, link, static=link in static, seed=seed, box_factor=box_factor,
-                       max_boxes=max_boxes)
+        link: fit_link(urdf, link, static=link in static, seed=seed, box_factor=box_factor, max_boxes=max_boxes)
         for link in links
     }
 
@@ -400,12 +411,15 @@ def fit_to_body(fit: LinkFit) -> dict:
     cap, box = fit.capsule, fit.box
 
     def box_json(b: BoxFit) -> dict:
-        return {"type": "box", "center": b.center.tolist(), "rotation": b.rotation.tolist(),
-                "half_size": b.half_size.tolist()}
+        return {
+            "type": "box",
+            "center": b.center.tolist(),
+            "rotation": b.rotation.tolist(),
+            "half_size": b.half_size.tolist(),
+        }
 
     if fit.shape == "capsule":
-        body: dict = {"type": "capsule", "a": cap.a.tolist(), "b": cap.b.tolist(),
-                      "radius": cap.radius}
+        body: dict = {"type": "capsule", "a": cap.a.tolist(), "b": cap.b.tolist(), "radius": cap.radius}
     elif fit.shape == "box":
         body = box_json(box)
     else:
@@ -430,9 +444,16 @@ def fit_to_body(fit: LinkFit) -> dict:
 # --------------------------------------------------------------------------- whole robot
 
 
-def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int | None = None,
-                          margin: float | None = None, mesh_margin: float | None = 0.02,
-                          box_factor: float = BOX_FACTOR, progress=None):
+def build_collision_model(
+    robot: str = "armar6",
+    *,
+    seed: int = 0,
+    samples: int | None = None,
+    margin: float | None = None,
+    mesh_margin: float | None = 0.02,
+    box_factor: float = BOX_FACTOR,
+    progress=None,
+):
     """Fit every link with collision meshes, then derive both arms' self-collision pairs.
 
     Returns a :class:`~geodesic_transfer.collision.robot_geometry.CollisionModel` ready for
@@ -463,15 +484,13 @@ def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int 
     for name, fit in fits.items():
         body = fit_to_body(fit)
         if fit.shape == "capsule":
-            bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius,
-                                        body["fit"])
+            bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius, body["fit"])
         elif fit.shape == "box":
-            bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size,
-                                    body["fit"])
+            bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size, body["fit"])
         else:
-            bodies[name] = CompoundShape(name, tuple(
-                BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound),
-                body["fit"])
+            bodies[name] = CompoundShape(
+                name, tuple(BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound), body["fit"]
+            )
         say(f"  {name:16s} {fit.shape:8s} volume / hull = {fit.volume_ratio:.3f}")
 
     def version(dist):
@@ -488,13 +507,13 @@ def build_collision_model(robot: str = "armar6", *, seed: int = 0, samples: int 
         "scipy_version": version("scipy"),
         "fit_seed": seed,
         "capsule_fit": "PCA axes + seeded random starts, Nelder-Mead over axis direction, "
-                       "axis offset and radius surplus; segment shrunk to enclosure; radius "
-                       f"+{ENCLOSURE_PAD:g} m",
+        "axis offset and radius surplus; segment shrunk to enclosure; radius "
+        f"+{ENCLOSURE_PAD:g} m",
         "box_fit": "link-frame AABB, or trimesh.bounds.oriented_bounds if >= 5 % smaller",
         "compound_fit": "greedy axis-aligned splits of the clipped mesh edges, <= 3 boxes, "
-                        "each split lowering the total volume by >= 15 %",
+        "each split lowering the total volume by >= 15 %",
         "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume; "
-                    f"compound if volume <= {box_factor} x the better single shape",
+        f"compound if volume <= {box_factor} x the better single shape",
         "links_without_collision_geometry": skipped,
     }
     model = CollisionModel(robot, bodies, {}, {}, provenance, {})
@@ -525,8 +544,7 @@ def _capsule_surface(a, b, r, n=14):
     for th in theta:
         h = r * np.sin(th) + (L if th > 0 else 0.0)
         rho = r * np.cos(th)
-        rows.append(a + np.outer(np.cos(phi), x) * rho + np.outer(np.sin(phi), y) * rho
-                    + h * z)
+        rows.append(a + np.outer(np.cos(phi), x) * rho + np.outer(np.sin(phi), y) * rho + h * z)
         if abs(th) < 1e-12:
             rows.append(rows[-1] + L * z)
     return np.stack(rows)
@@ -535,13 +553,20 @@ def _capsule_surface(a, b, r, n=14):
 def _box_edges(center, rotation, half):
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     pts = center + (corners * half) @ rotation.T
-    edges = [(i, j) for i in range(8) for j in range(i + 1, 8)
-             if np.sum(np.abs(corners[i] - corners[j])) == 2]
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(np.abs(corners[i] - corners[j])) == 2]
     return [(pts[i], pts[j]) for i, j in edges]
 
 
-def render_poses(model, poses: dict, path, *, obstacles=(), robot: str = "armar6",
-                 views=((15, -60), (10, 20)), mesh_alpha: float = 0.25) -> list:
+def render_poses(
+    model,
+    poses: dict,
+    path,
+    *,
+    obstacles=(),
+    robot: str = "armar6",
+    views=((15, -60), (10, 20)),
+    mesh_alpha: float = 0.25,
+) -> list:
     """PNG per pose: the collision meshes (grey) with the fitted capsules/boxes (coloured
     wireframes) and obstacles (red), in the world frame, two views side by side.
 
@@ -583,8 +608,9 @@ def render_poses(model, poses: dict, path, *, obstacles=(), robot: str = "armar6
                 T = T_link[link]
                 for verts, faces in parts:
                     w = verts @ T[:3, :3].T + T[:3, 3]
-                    ax.add_collection3d(Poly3DCollection(w[faces], facecolor=(0.6, 0.6, 0.6),
-                                                         alpha=mesh_alpha, linewidths=0))
+                    ax.add_collection3d(
+                        Poly3DCollection(w[faces], facecolor=(0.6, 0.6, 0.6), alpha=mesh_alpha, linewidths=0)
+                    )
             for k, (link, body) in enumerate(model.bodies.items()):
                 T = T_link[link]
                 color = plt.cm.tab10(k % 10)
@@ -593,18 +619,21 @@ def render_poses(model, poses: dict, path, *, obstacles=(), robot: str = "armar6
                         a = T[:3, :3] @ part.a + T[:3, 3]
                         b = T[:3, :3] @ part.b + T[:3, 3]
                         S = _capsule_surface(a, b, part.radius)
-                        ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color=color,
-                                          linewidth=0.4, rstride=2, cstride=3)
+                        ax.plot_wireframe(
+                            S[..., 0], S[..., 1], S[..., 2], color=color, linewidth=0.4, rstride=2, cstride=3
+                        )
                     else:
                         c = T[:3, :3] @ part.center + T[:3, 3]
-                        ax.add_collection3d(Line3DCollection(
-                            _box_edges(c, T[:3, :3] @ part.rotation, part.half_size),
-                            colors=[color], linewidths=1.0))
+                        ax.add_collection3d(
+                            Line3DCollection(
+                                _box_edges(c, T[:3, :3] @ part.rotation, part.half_size), colors=[color], linewidths=1.0
+                            )
+                        )
             for ob in obstacles:
                 if ob.kind == "box":
-                    ax.add_collection3d(Line3DCollection(
-                        _box_edges(ob.center, ob.rotation, ob.size / 2), colors="red",
-                        linewidths=1.2))
+                    ax.add_collection3d(
+                        Line3DCollection(_box_edges(ob.center, ob.rotation, ob.size / 2), colors="red", linewidths=1.2)
+                    )
                 elif ob.kind == "sphere":
                     S = _capsule_surface(ob.center, ob.center, ob.radius)
                     ax.plot_wireframe(S[..., 0], S[..., 1], S[..., 2], color="red", linewidth=0.4)

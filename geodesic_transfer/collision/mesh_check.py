@@ -120,8 +120,9 @@ class MeshPairChecker:
             self._mesh[link] = _bvh(self.coal, parts)
         return self._mesh[link]
 
-    def check(self, link_a: str, link_b: str, T_a: np.ndarray, T_b: np.ndarray,
-              distances: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    def check(
+        self, link_a: str, link_b: str, T_a: np.ndarray, T_b: np.ndarray, distances: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Collision flags (N,) and distances (N,) of the two links' meshes at poses
         T_a, T_b (N, 4, 4) (any common frame)."""
         coal = self.coal
@@ -153,8 +154,7 @@ class MeshCollisionChecker:
         pairs: override the self-collision pairs, a sequence of (link_a, link_b).
     """
 
-    def __init__(self, arm, model, obstacles=(), other_arm_q=None,
-                 pairs: Sequence[tuple[str, str]] | None = None):
+    def __init__(self, arm, model, obstacles=(), other_arm_q=None, pairs: Sequence[tuple[str, str]] | None = None):
         coal = _coal()
         self.arm = arm
         self.coal = coal
@@ -187,8 +187,7 @@ class MeshCollisionChecker:
         T_bw = base_from_world(arm).numpy()
         self._obstacles = [_obstacle_geometry(coal, ob, T_bw) for ob in self.obstacles]
         self.pairs = self.self_pairs + tuple(
-            (link, ob.name or f"obstacle[{k}]")
-            for k, ob in enumerate(self.obstacles) for link in self.obstacle_links
+            (link, ob.name or f"obstacle[{k}]") for k, ob in enumerate(self.obstacles) for link in self.obstacle_links
         )
 
     def check(self, q: torch.Tensor, distances: bool = True) -> MeshCheckResult:
@@ -216,16 +215,19 @@ class MeshCollisionChecker:
 
             k = 0
             for a, b in self.self_pairs:
-                coll[t, k], dist[t, k] = self._pair(self._mesh[a], pose(a), self._mesh[b],
-                                                    pose(b), creq, dreq, distances)
+                coll[t, k], dist[t, k] = self._pair(
+                    self._mesh[a], pose(a), self._mesh[b], pose(b), creq, dreq, distances
+                )
                 k += 1
             for geom, T in self._obstacles:
                 tf_ob = _transform(coal, T)
                 for link in self.obstacle_links:
-                    coll[t, k], dist[t, k] = self._pair(self._mesh[link], pose(link), geom,
-                                                        tf_ob, creq, dreq, distances)
+                    coll[t, k], dist[t, k] = self._pair(
+                        self._mesh[link], pose(link), geom, tf_ob, creq, dreq, distances
+                    )
                     k += 1
         with np.errstate(all="ignore"):
+
             def masked_min(block):
                 if block.shape[1] == 0:
                     return np.full(len(q), np.inf)
@@ -236,8 +238,15 @@ class MeshCollisionChecker:
         self_coll = coll[:, :n_self].any(1)
         obst_coll = coll[:, n_self:].any(1)
         return MeshCheckResult(
-            self_coll | obst_coll, self_coll, obst_coll, np.minimum(self_min, obst_min),
-            self_min, obst_min, coll, dist, self.pairs,
+            self_coll | obst_coll,
+            self_coll,
+            obst_coll,
+            np.minimum(self_min, obst_min),
+            self_min,
+            obst_min,
+            coll,
+            dist,
+            self.pairs,
         )
 
     def _pair(self, g1, tf1, g2, tf2, creq, dreq, distances):

@@ -37,8 +37,10 @@ def _numbers(where: str, value, n: int, positive: bool = False) -> np.ndarray:
     what = f"{n} positive numbers (m)" if positive else f"{n} finite numbers"
     if isinstance(value, np.ndarray | torch.Tensor):
         value = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
-    ok = isinstance(value, list | tuple) and len(value) == n and all(
-        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value
+    ok = (
+        isinstance(value, list | tuple)
+        and len(value) == n
+        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
     )
     if ok and positive:
         ok = all(v > 0 for v in value)
@@ -67,9 +69,7 @@ def _rotation(where: str, value) -> np.ndarray:
     if R.shape != (3, 3) or not np.isfinite(R).all():
         raise CollisionModelError(f"{where}: must be a 3x3 rotation matrix, got shape {R.shape}")
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0:
-        raise CollisionModelError(
-            f"{where}: must be a proper rotation matrix (R^T R = I within 1e-6, det +1)"
-        )
+        raise CollisionModelError(f"{where}: must be a proper rotation matrix (R^T R = I within 1e-6, det +1)")
     return R
 
 
@@ -114,8 +114,11 @@ class BoxObstacle:
         T = _homogeneous(T_base_world)
         R, p = T[:3, :3], T[:3, 3]
         c = torch.as_tensor(self.center, dtype=torch.float64)
-        return Box(R @ c + p, R @ torch.as_tensor(self.rotation, dtype=torch.float64),
-                   torch.as_tensor(self.size / 2.0, dtype=torch.float64))
+        return Box(
+            R @ c + p,
+            R @ torch.as_tensor(self.rotation, dtype=torch.float64),
+            torch.as_tensor(self.size / 2.0, dtype=torch.float64),
+        )
 
     def to_config(self) -> dict:
         out = {"type": "box", "center": self.center.tolist(), "size": self.size.tolist()}
@@ -172,8 +175,7 @@ class CapsuleObstacle:
         return Capsule(R @ a + p, R @ b + p, torch.tensor(self.radius, dtype=torch.float64))
 
     def to_config(self) -> dict:
-        out = {"type": "capsule", "a": self.a.tolist(), "b": self.b.tolist(),
-               "radius": self.radius}
+        out = {"type": "capsule", "a": self.a.tolist(), "b": self.b.tolist(), "radius": self.radius}
         if self.name:
             out["name"] = self.name
         return out
@@ -192,23 +194,21 @@ def obstacle_from_config(item: Mapping, where: str = "obstacle") -> Obstacle:
     """One obstacle from a mapping (see the module docstring)."""
     if not isinstance(item, Mapping):
         raise CollisionModelError(
-            f"{where}: must be a mapping with a 'type' ({', '.join(OBSTACLE_TYPES)}), "
-            f"got {type(item).__name__}"
+            f"{where}: must be a mapping with a 'type' ({', '.join(OBSTACLE_TYPES)}), got {type(item).__name__}"
         )
     kind = item.get("type")
     if kind not in OBSTACLE_TYPES:
         raise CollisionModelError(
-            f"{where}.type: unknown obstacle type {kind!r}; valid types are "
-            f"{', '.join(OBSTACLE_TYPES)}"
+            f"{where}.type: unknown obstacle type {kind!r}; valid types are {', '.join(OBSTACLE_TYPES)}"
         )
     required, optional = _FIELDS[kind]
     for key in sorted(required - set(item)):
-        raise CollisionModelError(f"{where}.{key}: is missing (a {kind} needs "
-                                  f"{', '.join(sorted(required - {'type'}))})")
+        raise CollisionModelError(
+            f"{where}.{key}: is missing (a {kind} needs {', '.join(sorted(required - {'type'}))})"
+        )
     for key in sorted(set(item) - required - optional):
         raise CollisionModelError(
-            f"{where}.{key}: unknown field for a {kind}; allowed are "
-            f"{', '.join(sorted(required | optional))}"
+            f"{where}.{key}: unknown field for a {kind}; allowed are {', '.join(sorted(required | optional))}"
         )
     name = item.get("name")
     if kind == "box":

@@ -416,9 +416,7 @@ def _segment_box_closest(
     return s, x, _dot(e, e)
 
 
-def _segment_box_penetration(
-    a: torch.Tensor, b: torch.Tensor, h: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
+def _segment_box_penetration(a: torch.Tensor, b: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Penetration depth of segment ``a-b`` into the box ``|y_i| <= h_i`` (box frame).
 
     The segment overlaps the box iff the origin lies in the zonotope

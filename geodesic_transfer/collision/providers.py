@@ -78,9 +78,7 @@ def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     other = other_arm(arm)
     q = torch.as_tensor(other_arm_q, dtype=F64)
     if q.dim() != 1:
-        raise CollisionModelError(
-            f"other_arm_q must be one configuration ({other.dof},), got shape {tuple(q.shape)}"
-        )
+        raise CollisionModelError(f"other_arm_q must be one configuration ({other.dof},), got shape {tuple(q.shape)}")
     q = other.check_configuration(q, "other_arm_q")
     with torch.no_grad():
         T = other.link_transforms(q)[0]
@@ -207,10 +205,8 @@ def _capsule_capsule_lean(a1, d1, r1, aa, a2, d2, r2, ee):
     if not bool(ok.all()):  # intersecting axes: the primitive's fallback normal
         bad = ~ok
         ref = capsule_capsule(
-            Capsule(_rows(a1.expand_as(v))[bad], _rows((a1 + d1).expand_as(v))[bad],
-                    r1.expand_as(sq)[bad]),
-            Capsule(_rows(a2.expand_as(v))[bad], _rows((a2 + d2).expand_as(v))[bad],
-                    r2.expand_as(sq)[bad]),
+            Capsule(_rows(a1.expand_as(v))[bad], _rows((a1 + d1).expand_as(v))[bad], r1.expand_as(sq)[bad]),
+            Capsule(_rows(a2.expand_as(v))[bad], _rows((a2 + d2).expand_as(v))[bad], r2.expand_as(sq)[bad]),
         )
         n = _patch(n, bad, ref.normal)
         gap = torch.where(ok, gap, _dot(v, n))  # = |v|, with gradient = normal at v = 0
@@ -289,9 +285,9 @@ def _segment_box_penetration(al, dl, half):
     min over the 12 facet normals u of box (+) (-segment) (+-e_i, +-unit(dl x e_i)) of
     max(u.a, u.b) + sum_i half_i |u_i| (as the primitive)."""
     z = torch.zeros_like(dl[0])
-    crosses = torch.stack([
-        torch.stack([z, dl[2], -dl[1]]), torch.stack([-dl[2], z, dl[0]]),
-        torch.stack([dl[1], -dl[0], z])], dim=1)  # (3 comp, 3 dir, N): dl x e_i
+    crosses = torch.stack(
+        [torch.stack([z, dl[2], -dl[1]]), torch.stack([-dl[2], z, dl[0]]), torch.stack([dl[1], -dl[0], z])], dim=1
+    )  # (3 comp, 3 dir, N): dl x e_i
     eye = torch.eye(3, dtype=dl.dtype, device=dl.device)[:, :, None].expand_as(crosses)
     norm = crosses.pow(2).sum(0, keepdim=True).sqrt()
     ok = norm > 1e-12
@@ -412,8 +408,7 @@ class _PairEvaluator:
             centers = [b.center.to(F64).reshape(3) for b in boxes]
             self.box_center = torch.stack(centers, 1)[..., None]
             self.box_rot = torch.stack([b.rotation.to(F64).reshape(3, 3) for b in boxes])
-            self.box_half = torch.stack(
-                [b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None]
+            self.box_half = torch.stack([b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None]
             self.box_signed = _signed_permutation(self.box_rot)
         spheres = [other for _, _, other in groups["sphere"]]
         if spheres:
@@ -433,33 +428,58 @@ class _PairEvaluator:
         if self.counts["moving"]:
             ia, ib = self.idx["moving"].to(dev), self.k_b_moving.to(dev)
             dist, pa, pb, n = _capsule_capsule_lean(
-                A.index_select(1, ia), D.index_select(1, ia), self.r_a["moving"].to(X),
-                self.len2_a["moving"].to(X), A.index_select(1, ib), D.index_select(1, ib),
-                self.r_b_moving.to(X), self.len2_b_moving.to(X),
+                A.index_select(1, ia),
+                D.index_select(1, ia),
+                self.r_a["moving"].to(X),
+                self.len2_a["moving"].to(X),
+                A.index_select(1, ib),
+                D.index_select(1, ib),
+                self.r_b_moving.to(X),
+                self.len2_b_moving.to(X),
             )
             pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
         if self.counts["capsule"]:
             ia = self.idx["capsule"].to(dev)
-            parts.append(_capsule_capsule_lean(
-                A.index_select(1, ia), D.index_select(1, ia), self.r_a["capsule"].to(X),
-                self.len2_a["capsule"].to(X), self.cap_a.to(X), self.cap_d.to(X),
-                self.cap_r.to(X), self.cap_len2.to(X),
-            ))
+            parts.append(
+                _capsule_capsule_lean(
+                    A.index_select(1, ia),
+                    D.index_select(1, ia),
+                    self.r_a["capsule"].to(X),
+                    self.len2_a["capsule"].to(X),
+                    self.cap_a.to(X),
+                    self.cap_d.to(X),
+                    self.cap_r.to(X),
+                    self.cap_len2.to(X),
+                )
+            )
         if self.counts["box"]:
             ia = self.idx["box"].to(dev)
-            parts.append(_capsule_box_lean(
-                A.index_select(1, ia), D.index_select(1, ia), self.r_a["box"].to(X),
-                self.box_center.to(X), self.box_rot.to(X), self.box_half.to(X),
-                None if self.box_signed is None else tuple(
-                    t.to(X) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
-            ))
+            parts.append(
+                _capsule_box_lean(
+                    A.index_select(1, ia),
+                    D.index_select(1, ia),
+                    self.r_a["box"].to(X),
+                    self.box_center.to(X),
+                    self.box_rot.to(X),
+                    self.box_half.to(X),
+                    None
+                    if self.box_signed is None
+                    else tuple(t.to(X) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
+                )
+            )
         if self.counts["sphere"]:
             ia = self.idx["sphere"].to(dev)
-            parts.append(_capsule_sphere_lean(
-                A.index_select(1, ia), D.index_select(1, ia), self.r_a["sphere"].to(X),
-                self.len2_a["sphere"].to(X), self.sph_center.to(X), self.sph_radius.to(X),
-            ))
+            parts.append(
+                _capsule_sphere_lean(
+                    A.index_select(1, ia),
+                    D.index_select(1, ia),
+                    self.r_a["sphere"].to(X),
+                    self.len2_a["sphere"].to(X),
+                    self.sph_center.to(X),
+                    self.sph_radius.to(X),
+                )
+            )
         if len(parts) == 1:
             dist, pa, pb, n = parts[0]
         else:
@@ -471,8 +491,7 @@ class _PairEvaluator:
 
 def _static_primitives(shape, T: torch.Tensor) -> list:
     """(kind, base-frame primitive) of each part of a static body at pose T (4, 4)."""
-    return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64)))
-            for part in body_parts(shape)]
+    return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64))) for part in body_parts(shape)]
 
 
 class SelfCollisionProvider:
@@ -494,9 +513,7 @@ class SelfCollisionProvider:
         self.arm = arm
         self.model = model
         if model.robot != arm.robot:
-            raise CollisionModelError(
-                f"collision model is for robot '{model.robot}', the arm is {arm.name}"
-            )
+            raise CollisionModelError(f"collision model is for robot '{model.robot}', the arm is {arm.name}")
         self.pairs = model.self_pairs(arm.arm)
         moving = set(arm.moving_links())
         moving_links = []
@@ -539,9 +556,7 @@ class SelfCollisionProvider:
             [arm.link_index(p.link_b) if p.link_b in moving else -1 for p in self.pairs],
             dtype=torch.long,
         )
-        self.region_names = tuple(
-            f"{p.link_a}|{p.link_b}" + ("" if j is None else f"#{j}") for p, j in region_pairs
-        )
+        self.region_names = tuple(f"{p.link_a}|{p.link_b}" + ("" if j is None else f"#{j}") for p, j in region_pairs)
 
     def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:
         q2 = self.arm.check_configuration(q)
@@ -587,8 +602,7 @@ class ObstacleProvider:
         # output region r: link region_links[r] against obstacle region_obstacles[r]
         self.region_obstacles = tuple(r // len(self.links) for r in order)
         self.region_links = tuple(self.links[r % len(self.links)] for r in order)
-        self.link_a = torch.tensor([arm.link_index(n) for n in self.region_links],
-                                   dtype=torch.long)
+        self.link_a = torch.tensor([arm.link_index(n) for n in self.region_links], dtype=torch.long)
         self.link_b = torch.full((self.num_regions,), -1, dtype=torch.long)
         self.region_names = tuple(
             f"{n}|{self.obstacles[o].name or f'obstacle[{o}]'}"

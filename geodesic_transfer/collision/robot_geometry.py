@@ -92,8 +92,7 @@ class CapsuleShape:
         return Capsule(R @ a + p, R @ b + p, r)
 
     def to_json(self) -> dict:
-        out = {"type": "capsule", "a": self.a.tolist(), "b": self.b.tolist(),
-               "radius": self.radius}
+        out = {"type": "capsule", "a": self.a.tolist(), "b": self.b.tolist(), "radius": self.radius}
         if self.fit:
             out["fit"] = self.fit
         return out
@@ -127,8 +126,12 @@ class BoxShape:
         return Box(R @ c + p, R @ Rb, h.expand(*T.shape[:-2], 3))
 
     def to_json(self) -> dict:
-        out = {"type": "box", "center": self.center.tolist(), "rotation": self.rotation.tolist(),
-               "half_size": self.half_size.tolist()}
+        out = {
+            "type": "box",
+            "center": self.center.tolist(),
+            "rotation": self.rotation.tolist(),
+            "half_size": self.half_size.tolist(),
+        }
         if self.fit:
             out["fit"] = self.fit
         return out
@@ -200,8 +203,7 @@ class CollisionModel:
     def body(self, link: str) -> Shape:
         if link not in self.bodies:
             raise CollisionModelError(
-                f"link '{link}' has no collision body in the model; bodies are: "
-                f"{', '.join(self.bodies)}"
+                f"link '{link}' has no collision body in the model; bodies are: {', '.join(self.bodies)}"
             )
         return self.bodies[link]
 
@@ -217,10 +219,11 @@ class CollisionModel:
         arms = {}
         for side in self.pairs:
             arms[side] = {
-                "kept": [{"link_a": p.link_a, "link_b": p.link_b, **p.stats}
-                         for p in self.pairs[side]],
-                "excluded": [{"link_a": p.link_a, "link_b": p.link_b, "reason": p.reason,
-                              **p.stats} for p in self.excluded.get(side, ())],
+                "kept": [{"link_a": p.link_a, "link_b": p.link_b, **p.stats} for p in self.pairs[side]],
+                "excluded": [
+                    {"link_a": p.link_a, "link_b": p.link_b, "reason": p.reason, **p.stats}
+                    for p in self.excluded.get(side, ())
+                ],
             }
         return {
             "format": FORMAT,
@@ -248,9 +251,10 @@ def _fail(where: str, field_name: str, message: str) -> CollisionModelError:
 
 
 def _vector(where, name, value, n=3) -> np.ndarray:
-    ok = isinstance(value, list) and len(value) == n and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-        for v in value
+    ok = (
+        isinstance(value, list)
+        and len(value) == n
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
     )
     if not ok:
         raise _fail(where, name, f"must be a list of {n} finite numbers (m), got {value!r}")
@@ -265,8 +269,7 @@ def _positive(where, name, value) -> float:
     return float(value)
 
 
-def _body(where: str, link: str, spec: Any, key: str | None = None,
-          allow_compound: bool = True) -> Shape:
+def _body(where: str, link: str, spec: Any, key: str | None = None, allow_compound: bool = True) -> Shape:
     key = key or f"bodies.{link}"
     if not isinstance(spec, dict):
         raise _fail(where, key, f"must be an object with a 'type', got {type(spec).__name__}")
@@ -279,21 +282,22 @@ def _body(where: str, link: str, spec: Any, key: str | None = None,
             if k not in spec:
                 raise _fail(where, f"{key}.{k}", "is missing (capsules need a, b, radius)")
         return CapsuleShape(
-            link, _vector(where, f"{key}.a", spec["a"]), _vector(where, f"{key}.b", spec["b"]),
-            _positive(where, f"{key}.radius", spec["radius"]), fit,
+            link,
+            _vector(where, f"{key}.a", spec["a"]),
+            _vector(where, f"{key}.b", spec["b"]),
+            _positive(where, f"{key}.radius", spec["radius"]),
+            fit,
         )
     if kind == "box":
         for k in ("center", "rotation", "half_size"):
             if k not in spec:
-                raise _fail(where, f"{key}.{k}", "is missing (boxes need center, rotation, "
-                            "half_size)")
+                raise _fail(where, f"{key}.{k}", "is missing (boxes need center, rotation, half_size)")
         rot = spec["rotation"]
         if not isinstance(rot, list) or len(rot) != 3:
             raise _fail(where, f"{key}.rotation", "must be a 3x3 list of rows")
         R = np.stack([_vector(where, f"{key}.rotation[{i}]", row) for i, row in enumerate(rot)])
         if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0:
-            raise _fail(where, f"{key}.rotation", "must be a proper rotation matrix "
-                        "(R^T R = I within 1e-6, det +1)")
+            raise _fail(where, f"{key}.rotation", "must be a proper rotation matrix (R^T R = I within 1e-6, det +1)")
         half = _vector(where, f"{key}.half_size", spec["half_size"])
         for i, h in enumerate(half):
             _positive(where, f"{key}.half_size[{i}]", float(h))
@@ -302,9 +306,11 @@ def _body(where: str, link: str, spec: Any, key: str | None = None,
         parts = spec.get("parts")
         if not isinstance(parts, list) or not parts:
             raise _fail(where, f"{key}.parts", "must be a non-empty list of capsules/boxes")
-        return CompoundShape(link, tuple(
-            _body(where, link, part, f"{key}.parts[{i}]", allow_compound=False)
-            for i, part in enumerate(parts)), fit)
+        return CompoundShape(
+            link,
+            tuple(_body(where, link, part, f"{key}.parts[{i}]", allow_compound=False) for i, part in enumerate(parts)),
+            fit,
+        )
     allowed = "'capsule', 'box' or 'compound'" if allow_compound else "'capsule' or 'box'"
     raise _fail(where, f"{key}.type", f"must be {allowed}, got {kind!r}")
 
@@ -329,16 +335,16 @@ def _pair_list(where, key, items, bodies, excluded: bool):
         if excluded:
             reason = item.get("reason")
             if reason not in EXCLUSION_REASONS:
-                raise _fail(where, f"{k}.reason",
-                            f"must be one of {', '.join(EXCLUSION_REASONS)}, got {reason!r}")
+                raise _fail(where, f"{k}.reason", f"must be one of {', '.join(EXCLUSION_REASONS)}, got {reason!r}")
             out.append(ExcludedPair(item["link_a"], item["link_b"], reason, stats))
         else:
             out.append(CollisionPair(item["link_a"], item["link_b"], stats))
     return tuple(out)
 
 
-def parse_collision_model(data: Any, where: str = "<collision model>", links=None,
-                          path: Path | None = None) -> CollisionModel:
+def parse_collision_model(
+    data: Any, where: str = "<collision model>", links=None, path: Path | None = None
+) -> CollisionModel:
     """Validate a decoded JSON document. ``links``: the robot's link names (to check names)."""
     if not isinstance(data, dict):
         raise _fail(where, "<root>", f"must be a JSON object, got {type(data).__name__}")
@@ -360,8 +366,11 @@ def parse_collision_model(data: Any, where: str = "<collision model>", links=Non
     bodies = {}
     for link, spec in raw_bodies.items():
         if link not in links:
-            raise _fail(where, f"bodies.{link}", f"unknown link '{link}' (not a link of "
-                        f"{robot}; links are: {', '.join(sorted(links))})")
+            raise _fail(
+                where,
+                f"bodies.{link}",
+                f"unknown link '{link}' (not a link of {robot}; links are: {', '.join(sorted(links))})",
+            )
         bodies[link] = _body(where, link, spec)
     sc = data.get("self_collision")
     if not isinstance(sc, dict):
@@ -377,8 +386,7 @@ def parse_collision_model(data: Any, where: str = "<collision model>", links=Non
         if not isinstance(spec, dict) or "kept" not in spec:
             raise _fail(where, f"{key}.kept", "is missing")
         pairs[side] = _pair_list(where, f"{key}.kept", spec["kept"], bodies, False)
-        excluded[side] = _pair_list(where, f"{key}.excluded", spec.get("excluded", []),
-                                    bodies, True)
+        excluded[side] = _pair_list(where, f"{key}.excluded", spec.get("excluded", []), bodies, True)
     provenance = data.get("provenance", {})
     if not isinstance(provenance, dict):
         raise _fail(where, "provenance", "must be an object")

@@ -127,8 +127,12 @@ class Samples:
         return len(self.heights)
 
 
-def sample_configurations(arms: dict, samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,
-                          torso_range: tuple[float, float] = (-0.365, 0.0)) -> Samples:
+def sample_configurations(
+    arms: dict,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+    torso_range: tuple[float, float] = (-0.365, 0.0),
+) -> Samples:
     """Both arms uniform within their limits, torso height uniform in ``torso_range``."""
     g = torch.Generator().manual_seed(seed)
     qs = {}
@@ -168,8 +172,9 @@ def link_poses(arms: dict, links, samples: Samples, index: slice | torch.Tensor)
     return out
 
 
-def pair_distance_matrix(arms: dict, model: CollisionModel, pairs: Sequence[tuple[str, str]],
-                         samples: Samples, chunk: int = 2000) -> torch.Tensor:
+def pair_distance_matrix(
+    arms: dict, model: CollisionModel, pairs: Sequence[tuple[str, str]], samples: Samples, chunk: int = 2000
+) -> torch.Tensor:
     """Model (capsule/box) distances (N, P) of ``pairs`` at every sample (compound bodies:
     the minimum over their parts)."""
     links = sorted({n for p in pairs for n in p})
@@ -188,20 +193,31 @@ def pair_distance_matrix(arms: dict, model: CollisionModel, pairs: Sequence[tupl
             for group in (cap, box):
                 if not group:
                     continue
-                A = [robot[pairs[columns[c][0]][0]].in_frame(poses[pairs[columns[c][0]][0]])
-                     for c in group]
+                A = [robot[pairs[columns[c][0]][0]].in_frame(poses[pairs[columns[c][0]][0]]) for c in group]
                 O = [columns[c][1].in_frame(poses[pairs[columns[c][0]][1]]) for c in group]
-                ca = Capsule(torch.stack([c.a for c in A], 1), torch.stack([c.b for c in A], 1),
-                             torch.stack([c.radius for c in A], 1))
+                ca = Capsule(
+                    torch.stack([c.a for c in A], 1),
+                    torch.stack([c.b for c in A], 1),
+                    torch.stack([c.radius for c in A], 1),
+                )
                 if group is cap:
-                    res = capsule_capsule(ca, Capsule(
-                        torch.stack([c.a for c in O], 1), torch.stack([c.b for c in O], 1),
-                        torch.stack([c.radius for c in O], 1)))
+                    res = capsule_capsule(
+                        ca,
+                        Capsule(
+                            torch.stack([c.a for c in O], 1),
+                            torch.stack([c.b for c in O], 1),
+                            torch.stack([c.radius for c in O], 1),
+                        ),
+                    )
                 else:
-                    res = capsule_box(ca, Box(
-                        torch.stack([c.center for c in O], 1),
-                        torch.stack([c.rotation for c in O], 1),
-                        torch.stack([c.half_size for c in O], 1)))
+                    res = capsule_box(
+                        ca,
+                        Box(
+                            torch.stack([c.center for c in O], 1),
+                            torch.stack([c.rotation for c in O], 1),
+                            torch.stack([c.half_size for c in O], 1),
+                        ),
+                    )
                 cols[:, group] = res.distance
             block = out[index]
             block.scatter_reduce_(1, owner.expand_as(cols), cols, reduce="amin")
@@ -209,8 +225,9 @@ def pair_distance_matrix(arms: dict, model: CollisionModel, pairs: Sequence[tupl
     return out
 
 
-def mesh_pair_statistics(arms: dict, pair: tuple[str, str], samples: Samples,
-                         index: torch.Tensor, checker=None) -> dict:
+def mesh_pair_statistics(
+    arms: dict, pair: tuple[str, str], samples: Samples, index: torch.Tensor, checker=None
+) -> dict:
     """Mesh contact fraction and min mesh distance of ``pair`` over the samples ``index``."""
     from geodesic_transfer.collision.mesh_check import MeshPairChecker
 
@@ -248,9 +265,16 @@ def pair_dofs(arms: dict, side: str, link_a: str, link_b: str) -> int | None:
 
 
 def classify_pairs(
-    arms: dict, side: str, pairs: Sequence[tuple[str, str]], dist: torch.Tensor,
-    samples: Samples, *, margin: float = DEFAULT_MARGIN, mesh_margin: float | None = 0.02,
-    mesh_max_joints: int = 2, checker=None,
+    arms: dict,
+    side: str,
+    pairs: Sequence[tuple[str, str]],
+    dist: torch.Tensor,
+    samples: Samples,
+    *,
+    margin: float = DEFAULT_MARGIN,
+    mesh_margin: float | None = 0.02,
+    mesh_max_joints: int = 2,
+    checker=None,
 ) -> tuple[list[CollisionPair], list[ExcludedPair]]:
     """Split ``pairs`` (columns of ``dist`` (N, P)) into kept and excluded pairs of arm
     ``side`` (reasons: adjacent, always_touching, never_close, mesh_never_close;
@@ -270,8 +294,7 @@ def classify_pairs(
             excluded.append(ExcludedPair(a, b, "adjacent", info))
         elif col.max() <= 0:
             if mesh_margin is not None:
-                info.update(mesh_pair_statistics(arms, (a, b), samples,
-                                                 torch.arange(len(col)), checker))
+                info.update(mesh_pair_statistics(arms, (a, b), samples, torch.arange(len(col)), checker))
             excluded.append(ExcludedPair(a, b, "always_touching", info))
         elif col.min() > margin:
             excluded.append(ExcludedPair(a, b, "never_close", info))
@@ -289,9 +312,16 @@ def classify_pairs(
 
 
 def derive_pair_sets(
-    arms: dict, model: CollisionModel, *, samples: int = DEFAULT_SAMPLES,
-    seed: int = DEFAULT_SEED, margin: float = DEFAULT_MARGIN, mesh_margin: float | None = 0.02,
-    mesh_max_joints: int = 2, chunk: int = 2000, progress=None,
+    arms: dict,
+    model: CollisionModel,
+    *,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+    margin: float = DEFAULT_MARGIN,
+    mesh_margin: float | None = 0.02,
+    mesh_max_joints: int = 2,
+    chunk: int = 2000,
+    progress=None,
 ) -> tuple[dict, dict, dict]:
     """Kept and excluded pairs per arm side, and the sampling record for the JSON file."""
     say = progress or (lambda msg: None)
@@ -316,8 +346,15 @@ def derive_pair_sets(
         say(f"  classifying {len(per_side[s])} candidates of the {s} arm")
         cols = [seen[frozenset(p)] for p in per_side[s]]
         kept[s], excluded[s] = classify_pairs(
-            arms, s, per_side[s], dist[:, cols], drawn, margin=margin, mesh_margin=mesh_margin,
-            mesh_max_joints=mesh_max_joints, checker=checker,
+            arms,
+            s,
+            per_side[s],
+            dist[:, cols],
+            drawn,
+            margin=margin,
+            mesh_margin=mesh_margin,
+            mesh_max_joints=mesh_max_joints,
+            checker=checker,
         )
     record = {
         "samples": samples,
@@ -325,10 +362,9 @@ def derive_pair_sets(
         "margin_m": margin,
         "mesh_margin_m": mesh_margin,
         "mesh_max_joints": mesh_max_joints,
-        "mesh_rule": "mesh_never_close only for pairs depending on <= mesh_max_joints sampled "
-                     "coordinates (pair_dofs)",
+        "mesh_rule": "mesh_never_close only for pairs depending on <= mesh_max_joints sampled coordinates (pair_dofs)",
         "sampling": "both arms uniform within joint limits (continuous joints [-pi, pi]), "
-                    "torso height uniform in [-0.365, 0] m; torch.Generator().manual_seed(seed)",
+        "torso height uniform in [-0.365, 0] m; torch.Generator().manual_seed(seed)",
         "distance_model": "fitted capsules/boxes (geodesic_transfer.collision.primitives)",
         "mesh_check": "coal BVHModelOBBRSS of the original collision meshes",
         "adjacency": "ancestor/descendant with at most one non-fixed joint between",

@@ -46,8 +46,11 @@ class RobotConfig:
 
     def validate(self, path: str) -> None:
         for joint, pair in self.limits.items():
-            _require(len(pair) == 2 and pair[0] < pair[1], f"{path}.limits.{joint}",
-                     "must be [lower, upper] with lower < upper.")
+            _require(
+                len(pair) == 2 and pair[0] < pair[1],
+                f"{path}.limits.{joint}",
+                "must be [lower, upper] with lower < upper.",
+            )
 
 
 @dataclass(frozen=True)
@@ -56,8 +59,11 @@ class EndPoint:
     hand: list[float] | None = None  # m, world frame, solved by IK
 
     def validate(self, path: str) -> None:
-        _require((self.joints is None) != (self.hand is None), path,
-                 "give exactly one of 'joints' (rad) or 'hand' (world position, m).")
+        _require(
+            (self.joints is None) != (self.hand is None),
+            path,
+            "give exactly one of 'joints' (rad) or 'hand' (world position, m).",
+        )
         if self.hand is not None:
             _require(len(self.hand) == 3, f"{path}.hand", "must be 3 numbers [x, y, z] in m.")
 
@@ -75,22 +81,32 @@ class ObstacleConfig:
 
     def validate(self, path: str) -> None:
         if self.type == "box":
-            _require(self.center is not None and len(self.center) == 3, f"{path}.center",
-                     "a box needs center: [x, y, z] (m).")
-            _require(self.size is not None and len(self.size) == 3 and min(self.size) > 0,
-                     f"{path}.size", "must be 3 positive numbers [sx, sy, sz] (m).")
+            _require(
+                self.center is not None and len(self.center) == 3,
+                f"{path}.center",
+                "a box needs center: [x, y, z] (m).",
+            )
+            _require(
+                self.size is not None and len(self.size) == 3 and min(self.size) > 0,
+                f"{path}.size",
+                "must be 3 positive numbers [sx, sy, sz] (m).",
+            )
         elif self.type == "sphere":
-            _require(self.center is not None and len(self.center) == 3, f"{path}.center",
-                     "a sphere needs center: [x, y, z] (m).")
-            _require(self.radius is not None and self.radius > 0, f"{path}.radius",
-                     "must be a positive number (m).")
+            _require(
+                self.center is not None and len(self.center) == 3,
+                f"{path}.center",
+                "a sphere needs center: [x, y, z] (m).",
+            )
+            _require(self.radius is not None and self.radius > 0, f"{path}.radius", "must be a positive number (m).")
         else:
             for key in ("a", "b"):
                 value = getattr(self, key)
-                _require(value is not None and len(value) == 3, f"{path}.{key}",
-                         "a capsule needs a: [x, y, z] and b: [x, y, z] (m).")
-            _require(self.radius is not None and self.radius > 0, f"{path}.radius",
-                     "must be a positive number (m).")
+                _require(
+                    value is not None and len(value) == 3,
+                    f"{path}.{key}",
+                    "a capsule needs a: [x, y, z] and b: [x, y, z] (m).",
+                )
+            _require(self.radius is not None and self.radius > 0, f"{path}.radius", "must be a positive number (m).")
 
 
 @dataclass(frozen=True)
@@ -118,11 +134,17 @@ class SceneConfig:
 
     def validate(self, path: str) -> None:
         single = self.start is not None or self.goal is not None
-        _require(single != (self.motion is not None), path,
-                 "give either 'start' and 'goal' (one geodesic) or 'motion' (a transfer).")
+        _require(
+            single != (self.motion is not None),
+            path,
+            "give either 'start' and 'goal' (one geodesic) or 'motion' (a transfer).",
+        )
         if single:
-            _require(self.start is not None and self.goal is not None, path,
-                     "a single-geodesic scene needs both 'start' and 'goal'.")
+            _require(
+                self.start is not None and self.goal is not None,
+                path,
+                "a single-geodesic scene needs both 'start' and 'goal'.",
+            )
         _require(self.duration > 0, f"{path}.duration", "must be > 0 s.")
 
 
@@ -137,8 +159,13 @@ class TermConfig:
     enabled: bool = True
 
 
-BARRIER_PARAMS = {"exp": ("sigma", "lam"), "log": ("sigma",), "inv": ("sigma",),
-                  "inv_pow": ("sigma", "n"), "compact": ("sigma", "d0", "n")}
+BARRIER_PARAMS = {
+    "exp": ("sigma", "lam"),
+    "log": ("sigma",),
+    "inv": ("sigma",),
+    "inv_pow": ("sigma", "n"),
+    "compact": ("sigma", "d0", "n"),
+}
 
 
 @dataclass(frozen=True)
@@ -158,8 +185,11 @@ class VariantConfig:
     def validate(self, path: str) -> None:
         if self.metric != "barrier":
             return
-        _require(self.barrier is not None, f"{path}.barrier",
-                 "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.")
+        _require(
+            self.barrier is not None,
+            f"{path}.barrier",
+            "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.",
+        )
         _require(self.sigma > 0, f"{path}.sigma", "must be > 0.")
         if self.barrier == "exp":
             _require(self.lam is not None and self.lam > 0, f"{path}.lam", "the exp barrier needs lam > 0.")
@@ -212,8 +242,9 @@ class ExperimentConfig:
     def validate(self, path: str) -> None:
         _require(bool(self.variants), "variants", "give at least one variant.")
         for name in self.variants:
-            _require(name.replace("_", "").isalnum(), f"variants.{name}",
-                     "variant names use letters, digits and '_' only.")
+            _require(
+                name.replace("_", "").isalnum(), f"variants.{name}", "variant names use letters, digits and '_' only."
+            )
 
     def resolve_data_dir(self, override: str | Path | None = None) -> Path:
         return Path(override or self.data_dir or DEFAULT_DATA_DIR).resolve()

@@ -100,8 +100,7 @@ def parse_dataclass(cls, data: Any, path: str = ""):
     unknown = [k for k in data if k not in fields]
     if unknown:
         raise ConfigFileError(
-            f"{where}: unknown key(s) {', '.join(map(str, unknown))}; allowed keys are: "
-            f"{', '.join(fields)}."
+            f"{where}: unknown key(s) {', '.join(map(str, unknown))}; allowed keys are: {', '.join(fields)}."
         )
     kwargs = {}
     for name, field in fields.items():

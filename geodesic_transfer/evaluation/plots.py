@@ -60,17 +60,18 @@ def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories:
         ax.set_xlabel("time [s]")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=len(labels),
-               fontsize=8, frameon=False)
+    fig.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=len(labels), fontsize=8, frameon=False
+    )
     fig.suptitle(title, y=0.995)
     _save(fig, path)
 
 
-def _box_edges(center, size, R=np.eye(3)):
+def _box_edges(center, size, R=None):
     c = np.asarray(center)
     h = np.asarray(size) / 2
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
-    corners = corners @ np.asarray(R).T + c
+    corners = corners @ (np.eye(3) if R is None else np.asarray(R)).T + c
     edges = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
     return [(corners[a], corners[b]) for a, b in edges]
 
@@ -103,8 +104,13 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
             c = np.asarray(ob["center"])
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]
             r = ob["radius"]
-            ax3.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
-                               c[2] + r * np.cos(v), color="0.5", linewidth=0.4)
+            ax3.plot_wireframe(
+                c[0] + r * np.cos(u) * np.sin(v),
+                c[1] + r * np.sin(u) * np.sin(v),
+                c[2] + r * np.cos(v),
+                color="0.5",
+                linewidth=0.4,
+            )
             ax2.add_patch(plt.Circle((c[0], c[2]), r, color="0.6", alpha=0.6))
         elif ob["type"] == "capsule":
             a, b = np.asarray(ob["a"]), np.asarray(ob["b"])

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 
 SCORE_KEYS = (
@@ -64,7 +63,11 @@ def score_trajectory(
         beyond = (margins < 0).any(-1)
         series = {"joint_margin": margins}
         d_self = self_provider.distances(q).distance if self_provider is not None else q.new_zeros(len(q), 0)
-        d_obst = obstacle_provider.distances(q).distance if obstacle_provider is not None and obstacle_provider.num_regions else q.new_zeros(len(q), 0)
+        d_obst = (
+            obstacle_provider.distances(q).distance
+            if obstacle_provider is not None and obstacle_provider.num_regions
+            else q.new_zeros(len(q), 0)
+        )
         min_self = d_self.min(-1).values if d_self.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
         min_obst = d_obst.min(-1).values if d_obst.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
         series["min_self_distance"] = min_self

@@ -53,8 +53,15 @@ class SolverSettings:
     guard_margin: float = 0.002  # phase-2 steps may not bring a sample closer than this
 
     def __post_init__(self):
-        for name in ("num_control_points", "num_samples", "max_iterations", "history",
-                     "max_line_search", "dense_factor", "refinements"):
+        for name in (
+            "num_control_points",
+            "num_samples",
+            "max_iterations",
+            "history",
+            "max_line_search",
+            "dense_factor",
+            "refinements",
+        ):
             value = getattr(self, name)
             if not isinstance(value, int) or value < (0 if name == "refinements" else 1):
                 raise SolverError(f"SolverSettings.{name} must be a positive integer, got {value!r}.")
@@ -144,8 +151,7 @@ class _LbfgsResult:
     history: list
 
 
-def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int,
-              precondition=None) -> _LbfgsResult:
+def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None) -> _LbfgsResult:
     """Batched L-BFGS: independent histories and Armijo backtracking per problem.
 
     ``precondition(v)`` applies the initial inverse-Hessian H0 (default: identity), scaled
@@ -321,10 +327,14 @@ def solve_geodesic(
                 n = len(idx)
                 knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
                 q = (A0 @ knots).reshape(-1, d)
-                P = sum(
-                    torch.relu(settings.restoration_margin - check.distances(q)).pow(2).sum(-1)
-                    for check in strict.checks
-                ).reshape(n, -1).sum(-1)
+                P = (
+                    sum(
+                        torch.relu(settings.restoration_margin - check.distances(q)).pow(2).sum(-1)
+                        for check in strict.checks
+                    )
+                    .reshape(n, -1)
+                    .sum(-1)
+                )
                 P = P + 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
                 (g,) = torch.autograd.grad(P.sum(), c)
             return P.detach(), g
@@ -369,8 +379,14 @@ def solve_geodesic(
     for refinement in range(settings.refinements + 1):
         dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
-        run = _minimise(lambda c, idx, e=energy: e(c, sub[idx]), x[sub], settings, callback,
-                        int(iterations.max()), precondition=_subset(precondition, sub))
+        run = _minimise(
+            lambda c, idx, e=energy, sub=sub: e(c, sub[idx]),
+            x[sub],
+            settings,
+            callback,
+            int(iterations.max()),
+            precondition=_subset(precondition, sub),
+        )
         x[sub] = run.x
         final_energy[sub] = run.f
         iterations[sub] += run.iterations
@@ -397,10 +413,7 @@ def solve_geodesic(
         violated = value <= 0
         certified &= ~violated
         for b in torch.nonzero(violated).flatten().tolist():
-            reasons[b] += (
-                f"; path violates a '{kind}' region on the dense check "
-                f"(min distance {value[b].item():.4g})"
-            )
+            reasons[b] += f"; path violates a '{kind}' region on the dense check (min distance {value[b].item():.4g})"
     for b in range(B):
         if not converged[b]:
             reasons[b] = reasons[b].replace(
@@ -458,7 +471,4 @@ def _subset(precondition, sub: torch.Tensor):
 def _dense_clearances(spline: CubicSpline, constraints: Constraints, t, B: int, d: int) -> dict:
     with torch.no_grad():
         dense_q = spline.positions(t).reshape(-1, d)
-        return {
-            kind: value.reshape(B, -1).min(-1).values
-            for kind, value in constraints.clearances(dense_q).items()
-        }
+        return {kind: value.reshape(B, -1).min(-1).values for kind, value in constraints.clearances(dense_q).items()}

@@ -30,9 +30,7 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
     q0 = q0[None] if q0.dim() == 1 else q0
     qd0 = qd0[None] if qd0.dim() == 1 else qd0
     if q0.shape != qd0.shape or q0.shape[-1] != metric.dof:
-        raise SolverError(
-            f"q0 {tuple(q0.shape)} and qd0 {tuple(qd0.shape)} must both be (B, {metric.dof})."
-        )
+        raise SolverError(f"q0 {tuple(q0.shape)} and qd0 {tuple(qd0.shape)} must both be (B, {metric.dof}).")
     if not (bool(torch.isfinite(q0).all()) and bool(torch.isfinite(qd0).all())):
         raise SolverError("q0 or qd0 contains NaN or inf; pass finite values.")
     if not duration > 0:
@@ -50,8 +48,9 @@ def _rhs(metric: Metric, q: torch.Tensor, qd: torch.Tensor):
     return qd, qdd
 
 
-def integrate_rk4(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float = 1.0,
-                  steps: int = 100) -> GeodesicTrajectory:
+def integrate_rk4(
+    metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float = 1.0, steps: int = 100
+) -> GeodesicTrajectory:
     """Fixed-step RK4 over [0, duration] with ``steps`` steps."""
     q, qd = _check(metric, q0, qd0, duration)
     if steps < 1:
@@ -85,9 +84,16 @@ _B5 = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0]
 _B4 = [5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40]
 
 
-def integrate_adaptive(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float = 1.0,
-                       rtol: float = 1e-8, atol: float = 1e-10, max_steps: int = 10_000,
-                       initial_step: float | None = None) -> GeodesicTrajectory:
+def integrate_adaptive(
+    metric: Metric,
+    q0: torch.Tensor,
+    qd0: torch.Tensor,
+    duration: float = 1.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 10_000,
+    initial_step: float | None = None,
+) -> GeodesicTrajectory:
     """Adaptive Dormand-Prince 5(4); the error norm is the max over the batch."""
     q, qd = _check(metric, q0, qd0, duration)
     t, h = 0.0, initial_step or duration / 50
@@ -122,6 +128,9 @@ def integrate_adaptive(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, dura
             rejected += 1
         h = h * min(5.0, max(0.2, 0.9 * (1.0 / max(err, 1e-16)) ** 0.2))
     return GeodesicTrajectory(
-        torch.tensor(times, dtype=torch.float64), torch.stack(qs, 1), torch.stack(qds, 1),
-        accepted, rejected,
+        torch.tensor(times, dtype=torch.float64),
+        torch.stack(qs, 1),
+        torch.stack(qds, 1),
+        accepted,
+        rejected,
     )

@@ -77,9 +77,7 @@ def _check_times(t: object) -> torch.Tensor:
     """Sample times as a float64 CPU tensor of shape (N,), finite, inside [0, 1]."""
     if isinstance(t, torch.Tensor):
         if t.is_complex() or t.dtype == torch.bool:
-            raise SolverError(
-                f"sample times t must be real, got dtype {t.dtype}; pass a float tensor in [0, 1]."
-            )
+            raise SolverError(f"sample times t must be real, got dtype {t.dtype}; pass a float tensor in [0, 1].")
         t64 = t.detach().to(device="cpu", dtype=torch.float64)
     else:
         try:
@@ -169,9 +167,7 @@ def spline_basis(
     return a0, a1, a2
 
 
-def knot_times(
-    num_control_points: int, *, dtype: torch.dtype = torch.float64, device=None
-) -> torch.Tensor:
+def knot_times(num_control_points: int, *, dtype: torch.dtype = torch.float64, device=None) -> torch.Tensor:
     """The K + 2 uniform knot times t_j = j / (K + 1), j = 0..K+1."""
     k = _check_num_control_points(num_control_points)
     return torch.arange(k + 2, dtype=torch.float64).div(k + 1).to(dtype=dtype, device=device)
@@ -197,8 +193,7 @@ def _check_tensor(name: str, x: object, ndim: int, shape_text: str) -> torch.Ten
         )
     if not x.is_floating_point():
         raise SolverError(
-            f"{name} must be a floating tensor (float32 or float64), got dtype {x.dtype}; "
-            "convert it with .double()."
+            f"{name} must be a floating tensor (float32 or float64), got dtype {x.dtype}; convert it with .double()."
         )
     if x.ndim != ndim:
         raise SolverError(
@@ -236,9 +231,7 @@ class CubicSpline:
             )
         b, d = q_i.shape
         if b < 1 or d < 1:
-            raise SolverError(
-                f"q_i must have shape (B, d) with B >= 1 and d >= 1, got {tuple(q_i.shape)}."
-            )
+            raise SolverError(f"q_i must have shape (B, d) with B >= 1 and d >= 1, got {tuple(q_i.shape)}.")
         if c.shape[0] != b or c.shape[2] != d or c.shape[1] < 1:
             raise SolverError(
                 f"control_points must have shape (B, K, d) = ({b}, K, {d}) with K >= 1 to match "
@@ -258,9 +251,7 @@ class CubicSpline:
 
     # -- construction ------------------------------------------------------------------------
     @classmethod
-    def from_endpoints(
-        cls, q_i: torch.Tensor, q_f: torch.Tensor, num_control_points: int
-    ) -> CubicSpline:
+    def from_endpoints(cls, q_i: torch.Tensor, q_f: torch.Tensor, num_control_points: int) -> CubicSpline:
         """The straight line q_i + t (q_f - q_i): control points on the segment at knot times."""
         k = _check_num_control_points(num_control_points)
         q_i = _check_tensor("q_i", q_i, 2, "(B, d)")
@@ -342,9 +333,7 @@ class CubicSpline:
         """zeta''(t) = d^2 zeta / dt^2: (B, N, d)."""
         return torch.matmul(self.basis(t)[2], self.knots)
 
-    def evaluate(
-        self, t: torch.Tensor | Sequence[float]
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def evaluate(self, t: torch.Tensor | Sequence[float]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(positions, velocities, accelerations), each (B, N, d), from one basis look-up."""
         a0, a1, a2 = self.basis(t)
         knots = self.knots

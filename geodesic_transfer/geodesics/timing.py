@@ -33,9 +33,14 @@ class TimedTrajectory:
         return (self.velocities.abs() / vmax).flatten(1).max(-1).values
 
 
-def time_parameterize(spline: CubicSpline, duration: float, rate: float,
-                      metric: Metric | None = None, reparameterize: str = "spline",
-                      grid: int = 2001) -> TimedTrajectory:
+def time_parameterize(
+    spline: CubicSpline,
+    duration: float,
+    rate: float,
+    metric: Metric | None = None,
+    reparameterize: str = "spline",
+    grid: int = 2001,
+) -> TimedTrajectory:
     """Sample the path at ``rate`` Hz over ``duration`` s (end point included).
 
     ``reparameterize``: "spline" keeps the spline's own parameter (t = tau T);

@@ -38,9 +38,7 @@ def hand_marker_name(side: str) -> str:
     return ("R" if side == "right" else "L") + "HTS"
 
 
-def model_marker_positions(
-    motion: Motion, arm: HumanArm, names: Sequence[str] | None = None
-) -> dict[str, np.ndarray]:
+def model_marker_positions(motion: Motion, arm: HumanArm, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
     """World positions (T, 3) m of the model's virtual markers for every frame of ``motion``."""
     table = arm.marker_points(names)
     links = [link for link, _ in table.values()]
@@ -52,8 +50,13 @@ def model_marker_positions(
 def _stats(err: np.ndarray) -> dict[str, float]:
     ok = err[np.isfinite(err)]
     if ok.size == 0:
-        return {"median_m": float("nan"), "p90_m": float("nan"), "mean_m": float("nan"),
-                "max_m": float("nan"), "valid_frames": 0}
+        return {
+            "median_m": float("nan"),
+            "p90_m": float("nan"),
+            "mean_m": float("nan"),
+            "max_m": float("nan"),
+            "valid_frames": 0,
+        }
     return {
         "median_m": float(np.median(ok)),
         "p90_m": float(np.percentile(ok, 90)),
@@ -100,9 +103,7 @@ def validate_against_markers(
     else:
         missing = [n for n in names if n not in available]
         if missing:
-            raise MotionError(
-                f"{markers.source} has no marker(s) {missing}; it has: {' '.join(markers.names)}."
-            )
+            raise MotionError(f"{markers.source} has no marker(s) {missing}; it has: {' '.join(markers.names)}.")
     model = model_marker_positions(motion, arm, names)
     measured = {n: markers.positions[:, markers.names.index(n)] for n in names}
     p = arm.prefix

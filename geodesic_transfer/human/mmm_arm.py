@@ -87,7 +87,7 @@ def _side_name(node: str, side: str) -> str:
     if side == "right":
         return node
     if node.startswith("Hand R "):
-        return "Hand L " + node[len("Hand R "):]
+        return "Hand L " + node[len("Hand R ") :]
     if node.startswith("R"):
         return "L" + node[1:]
     return node
@@ -102,9 +102,7 @@ def _check_side(side: str) -> str:
 def _check_positive(value: float, what: str, unit: str, example: str) -> float:
     value = float(value)
     if not (np.isfinite(value) and value > 0):
-        raise RobotModelError(
-            f"{what} must be a positive number of {unit}, got {value!r}; e.g. {example}."
-        )
+        raise RobotModelError(f"{what} must be a positive number of {unit}, got {value!r}; e.g. {example}.")
     return value
 
 
@@ -116,9 +114,7 @@ def _T(offset, rotation=None) -> np.ndarray:
     return T
 
 
-def mmm_upper_body_urdf(
-    side: str, height: float, mass: float, *, include_clavicle: bool = False
-) -> UrdfModel:
+def mmm_upper_body_urdf(side: str, height: float, mass: float, *, include_clavicle: bool = False) -> UrdfModel:
     """The MMM root -> torso -> ``side`` arm -> hand TCP tree, scaled to the subject.
 
     ``height`` in m scales lengths, ``mass`` in kg scales masses, ``mass * height**2`` scales
@@ -145,8 +141,17 @@ def mmm_upper_body_urdf(
         links[link] = UrdfLink(link, inertials.get(node), (), ())
         lower, upper = limits if limits is not None else (None, None)
         joints[_joint_name(node)] = UrdfJoint(
-            _joint_name(node), kind, link_name(parent), link, T, np.asarray(axis, dtype=float),
-            lower, upper, None, None, None,
+            _joint_name(node),
+            kind,
+            link_name(parent),
+            link,
+            T,
+            np.asarray(axis, dtype=float),
+            lower,
+            upper,
+            None,
+            None,
+            None,
         )
 
     for spec in tables.TORSO_NODES + tables.RIGHT_ARM_NODES:
@@ -187,7 +192,11 @@ class HumanArm(RobotArm):
         shoulder = link_name(f"{p}Ssegment_joint")
         base = link_name("collarSegment_joint") if include_clavicle else shoulder
         super().__init__(
-            urdf, base, _side_name("Hand R TCP", side), robot="mmm", arm=side,
+            urdf,
+            base,
+            _side_name("Hand R TCP", side),
+            robot="mmm",
+            arm=side,
             shoulder_link=shoulder,
         )
         self.side = side
@@ -214,9 +223,7 @@ class HumanArm(RobotArm):
         clavicle = [-1.0, -1.0] if self.include_clavicle else []  # RSCz, RSCy
         return torch.tensor(clavicle + list(MIRROR_SIGNS), dtype=torch.float64)
 
-    def marker_points(
-        self, names: Sequence[str] | None = None
-    ) -> dict[str, tuple[str, np.ndarray]]:
+    def marker_points(self, names: Sequence[str] | None = None) -> dict[str, tuple[str, np.ndarray]]:
         """Model markers: C3D name -> (link, offset (3,) m in that link's frame).
 
         Default: every marker of :data:`.mmm_tables.MARKERS` on this side and the centre line
@@ -237,10 +244,7 @@ class HumanArm(RobotArm):
             return out
         unknown = [n for n in names if n not in out]
         if unknown:
-            raise RobotModelError(
-                f"unknown marker(s) {unknown} for the {self.side} MMM arm; known: "
-                f"{', '.join(out)}."
-            )
+            raise RobotModelError(f"unknown marker(s) {unknown} for the {self.side} MMM arm; known: {', '.join(out)}.")
         return {n: out[n] for n in names}
 
     # --- motion -> configurations ---------------------------------------------------------------
@@ -286,9 +290,7 @@ class HumanArm(RobotArm):
         return self.base_poses(motion) @ self.link_pose(self.arm_configuration(motion), link)
 
     def _below_base(self, link: str) -> bool:
-        return link == self.base_link or any(
-            j.parent == self.base_link for j in self.urdf.path_to_root(link)
-        )
+        return link == self.base_link or any(j.parent == self.base_link for j in self.urdf.path_to_root(link))
 
     def world_points(self, motion: Motion, links: Sequence[str], points) -> torch.Tensor:
         """World positions (T, P, 3) m of points fixed on ``links`` (points (P, 3) m, link frames).
@@ -308,8 +310,7 @@ class HumanArm(RobotArm):
         above = [i for i, n in enumerate(links) if not self._below_base(n)]
         if below:
             T_base = T_root @ self.torso_chain.link_pose(q_torso)
-            x = self.point_positions(self.arm_configuration(motion), [links[i] for i in below],
-                                     points[below])
+            x = self.point_positions(self.arm_configuration(motion), [links[i] for i in below], points[below])
             out[:, below] = _transform(T_base, x)
         if above:
             x = self.torso_chain.point_positions(q_torso, [links[i] for i in above], points[above])
@@ -359,24 +360,19 @@ def urdf_to_string(model: UrdfModel) -> str:
             lines.append(f'    <axis xyz="{f(joint.axis)}"/>')
         if joint.lower is not None and joint.upper is not None:
             lines.append(
-                f'    <limit lower="{float(joint.lower)!r}" upper="{float(joint.upper)!r}" '
-                'effort="0" velocity="0"/>'
+                f'    <limit lower="{float(joint.lower)!r}" upper="{float(joint.upper)!r}" effort="0" velocity="0"/>'
             )
         lines.append("  </joint>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
 
-def mmm_arm(
-    side: str, height: float, mass: float, include_clavicle: bool = False
-) -> HumanArm:
+def mmm_arm(side: str, height: float, mass: float, include_clavicle: bool = False) -> HumanArm:
     """The ``side`` ("right" | "left") MMM arm for a subject of ``height`` m and ``mass`` kg."""
     return HumanArm(side, height, mass, include_clavicle=include_clavicle)
 
 
-def world_arm_points(
-    motion: Motion, side: str, arm: HumanArm | None = None
-) -> dict[str, np.ndarray]:
+def world_arm_points(motion: Motion, side: str, arm: HumanArm | None = None) -> dict[str, np.ndarray]:
     """World positions (T, 3) m of 'shoulder', 'elbow', 'wrist' joint centres and 'tcp'.
 
     ``arm`` defaults to :func:`mmm_arm` for the motion's subject height and mass.

@@ -142,8 +142,7 @@ RIGHT_ARM_NODES: tuple[NodeSpec, ...] = (
 )
 
 #: Joint names (right side) in CHAIN order; the left side replaces the leading 'R' by 'L'.
-ARM_JOINTS = ("RSx_joint", "RSz_joint", "RSy_joint", "REx_joint", "REz_joint", "RWx_joint",
-              "RWy_joint")
+ARM_JOINTS = ("RSx_joint", "RSz_joint", "RSy_joint", "REx_joint", "REz_joint", "RWx_joint", "RWy_joint")
 TORSO_JOINTS = ("BPx_joint", "BPz_joint", "BPy_joint", "BTx_joint", "BTz_joint", "BTy_joint")
 CLAVICLE_JOINTS = ("RSCz_joint", "RSCy_joint")
 
@@ -167,20 +166,15 @@ class SegmentInertia:
 
 
 SEGMENT_INERTIAS: tuple[SegmentInertia, ...] = (
-    SegmentInertia("pelvis", "BPSegment_joint", 0.11, (0.0, 0.0, -0.0358),
-                   (0.000213504, 0.000346519, 0.000329859)),
-    SegmentInertia("abdomen", "BTSegment_joint", 0.10, (0.0, 0.0, -0.0336),
-                   (0.000107917, 0.000107917, 7.74494e-05)),
-    SegmentInertia("thorax", "collarSegment_joint", 0.17, (0.0, 0.0, -0.03384),
-                   (0.000662659, 0.000831018, 0.000469138)),
-    SegmentInertia("shoulder", "RSsegment_joint", 0.021, (-0.010, 0.0, 0.0),
-                   (4.07431e-06, 5.5073e-06, 5.18568e-06)),
-    SegmentInertia("upper_arm", "REsegment_joint", 0.027, (0.0, 0.0, 0.106),
-                   (5.90063e-05, 5.90086e-05, 3.96211e-06)),
-    SegmentInertia("forearm", "RWsegment_joint", 0.016, (0.0, 0.0, 0.0826),
-                   (2.35586e-05, 2.334e-05, 1.50684e-06)),
-    SegmentInertia("hand", "Hand R Palm", 0.006, (0.0, 0.0, -0.0546),
-                   (5.188e-06, 3.90222e-06, 1.41993e-06)),
+    SegmentInertia("pelvis", "BPSegment_joint", 0.11, (0.0, 0.0, -0.0358), (0.000213504, 0.000346519, 0.000329859)),
+    SegmentInertia("abdomen", "BTSegment_joint", 0.10, (0.0, 0.0, -0.0336), (0.000107917, 0.000107917, 7.74494e-05)),
+    SegmentInertia(
+        "thorax", "collarSegment_joint", 0.17, (0.0, 0.0, -0.03384), (0.000662659, 0.000831018, 0.000469138)
+    ),
+    SegmentInertia("shoulder", "RSsegment_joint", 0.021, (-0.010, 0.0, 0.0), (4.07431e-06, 5.5073e-06, 5.18568e-06)),
+    SegmentInertia("upper_arm", "REsegment_joint", 0.027, (0.0, 0.0, 0.106), (5.90063e-05, 5.90086e-05, 3.96211e-06)),
+    SegmentInertia("forearm", "RWsegment_joint", 0.016, (0.0, 0.0, 0.0826), (2.35586e-05, 2.334e-05, 1.50684e-06)),
+    SegmentInertia("hand", "Hand R Palm", 0.006, (0.0, 0.0, -0.0546), (5.188e-06, 3.90222e-06, 1.41993e-06)),
 )
 
 
@@ -218,8 +212,9 @@ MARKERS: tuple[Marker, ...] = (
     Marker("IFD", "Hand R Palm", (0.0075, 0.013554, -0.098704)),
     # RBAK/LBAK are placed asymmetrically on purpose (the KIT marker set breaks the symmetry
     # so that left and right can be told apart): the left offset is given explicitly.
-    Marker("BAK", "RSCsegment_joint", (-0.044104, -0.067987, -0.077706),
-           left_offset=(0.0402164, -0.051365, 0.00707746)),
+    Marker(
+        "BAK", "RSCsegment_joint", (-0.044104, -0.067987, -0.077706), left_offset=(0.0402164, -0.051365, 0.00707746)
+    ),
     Marker("STRN", "collarSegment_joint", (-0.000205368, 0.068433, -0.11598), side_free=False),
     Marker("T10", "collarSegment_joint", (0.0, -0.0625189, -0.111766), side_free=False),
     Marker("C7", "BLNsegment_joint", (0.0, -0.0389454, -0.000688374), side_free=False),

@@ -144,8 +144,7 @@ def _as_float_tensor(d: object, what: str = "d") -> torch.Tensor:
             return d
         if d.is_complex():
             raise MetricError(
-                f"barrier input '{what}' must be a real floating tensor, got dtype {d.dtype}; "
-                "pass real distances."
+                f"barrier input '{what}' must be a real floating tensor, got dtype {d.dtype}; pass real distances."
             )
         return d.to(torch.get_default_dtype())
     try:
@@ -222,9 +221,7 @@ class Barrier:
         """Derivative of ``evaluate_clamped``."""
         return self.derivative(d)
 
-    def second_derivative_clamped(
-        self, d: torch.Tensor, d_min: float | None = None
-    ) -> torch.Tensor:
+    def second_derivative_clamped(self, d: torch.Tensor, d_min: float | None = None) -> torch.Tensor:
         """Second derivative of ``evaluate_clamped``."""
         return self.second_derivative(d)
 
@@ -242,9 +239,7 @@ class StrictBarrier(Barrier):
 
     def __post_init__(self) -> None:
         if self.floor is not None:
-            object.__setattr__(
-                self, "floor", _positive_float(type(self).__name__, "floor", self.floor)
-            )
+            object.__setattr__(self, "floor", _positive_float(type(self).__name__, "floor", self.floor))
 
     @property
     def d_floor(self) -> float:
@@ -324,9 +319,7 @@ class StrictBarrier(Barrier):
         above, d_hi, delta, (_, b1, b2) = self._split(d, d_min)
         return torch.where(above, self._db(d_hi), b1 + b2 * delta)
 
-    def second_derivative_clamped(
-        self, d: torch.Tensor, d_min: float | None = None
-    ) -> torch.Tensor:
+    def second_derivative_clamped(self, d: torch.Tensor, d_min: float | None = None) -> torch.Tensor:
         """Closed-form second derivative of ``evaluate_clamped``: b''(f) below f."""
         above, d_hi, delta, (_, _, b2) = self._split(d, d_min)
         return torch.where(above, self._ddb(d_hi), b2 + 0.0 * delta)
@@ -490,9 +483,7 @@ class CompactBarrier(StrictBarrier):
         u = self._u(d)
         n, d0 = self.n, self.d0
         return self.sigma * (
-            6.0 * u / d0**2 * d.pow(-n)
-            + 6.0 * n * u**2 / d0 * d.pow(-(n + 1))
-            + n * (n + 1) * u**3 * d.pow(-(n + 2))
+            6.0 * u / d0**2 * d.pow(-n) + 6.0 * n * u**2 / d0 * d.pow(-(n + 1)) + n * (n + 1) * u**3 * d.pow(-(n + 2))
         )
 
 
@@ -532,9 +523,7 @@ def make_barrier(kind: str, **params: object) -> Barrier:
                 )
             params[target] = params.pop(alias)
     allowed = [f.name for f in fields(cls)]
-    required = [
-        f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING
-    ]
+    required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
     for key in params:
         if key not in allowed:
             raise MetricError(

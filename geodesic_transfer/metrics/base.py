@@ -46,9 +46,7 @@ class Metric(ABC):
     # --- derived quantities -------------------------------------------------------------------
     def _check(self, q: torch.Tensor, name: str = "q") -> None:
         if q.dim() != 2 or q.shape[-1] != self.dof:
-            raise ConfigurationError(
-                f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof})."
-            )
+            raise ConfigurationError(f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof}).")
 
     def inner(self, q: torch.Tensor, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """<u, v>_q = u^T G(q) v, (B,)."""

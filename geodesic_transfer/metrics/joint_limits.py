@@ -22,8 +22,7 @@ class JointLimitMetric(Metric):
     (see :mod:`geodesic_transfer.metrics.barriers`), so solvers can start beyond a limit.
     """
 
-    def __init__(self, lower: torch.Tensor, upper: torch.Tensor, barrier: Barrier,
-                 floor: float | None = None):
+    def __init__(self, lower: torch.Tensor, upper: torch.Tensor, barrier: Barrier, floor: float | None = None):
         lower = torch.as_tensor(lower, dtype=torch.float64).flatten()
         upper = torch.as_tensor(upper, dtype=torch.float64).flatten()
         if lower.shape != upper.shape or not bool((lower < upper).all()):

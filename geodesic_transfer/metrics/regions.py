@@ -92,8 +92,14 @@ class ConfigurationSpaceBall(RegionAvoidingMetric):
 
     kind = "configuration"
 
-    def __init__(self, centers: torch.Tensor, radii: torch.Tensor, barrier: Barrier,
-                 form: str = "rank_one", floor: float | None = None):
+    def __init__(
+        self,
+        centers: torch.Tensor,
+        radii: torch.Tensor,
+        barrier: Barrier,
+        form: str = "rank_one",
+        floor: float | None = None,
+    ):
         centers = torch.as_tensor(centers, dtype=torch.float64)
         centers = centers[None] if centers.dim() == 1 else centers
         radii = torch.as_tensor(radii, dtype=torch.float64).reshape(-1)
@@ -121,8 +127,9 @@ class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
 
     kind = "configuration"
 
-    def __init__(self, normal: torch.Tensor, offset: float, barrier: Barrier,
-                 form: str = "rank_one", floor: float | None = None):
+    def __init__(
+        self, normal: torch.Tensor, offset: float, barrier: Barrier, form: str = "rank_one", floor: float | None = None
+    ):
         normal = torch.as_tensor(normal, dtype=torch.float64).flatten()
         norm = torch.linalg.norm(normal)
         if norm <= 0:

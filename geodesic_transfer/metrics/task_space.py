@@ -88,13 +88,19 @@ def _solve_spd3(J: torch.Tensor, mu2: float, b: torch.Tensor) -> torch.Tensor:
 class TaskSpaceRegionMetric(RegionAvoidingMetric):
     """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
 
-    def __init__(self, arm, provider: DistanceProvider, barrier: Barrier, *,
-                 direction: str = "pinv", form: str = "rank_one", floor: float | None = None,
-                 damping: float = 1e-4):
+    def __init__(
+        self,
+        arm,
+        provider: DistanceProvider,
+        barrier: Barrier,
+        *,
+        direction: str = "pinv",
+        form: str = "rank_one",
+        floor: float | None = None,
+        damping: float = 1e-4,
+    ):
         if direction not in DIRECTIONS:
-            raise MetricError(
-                f"unknown pullback direction '{direction}'; valid are: {', '.join(DIRECTIONS)}"
-            )
+            raise MetricError(f"unknown pullback direction '{direction}'; valid are: {', '.join(DIRECTIONS)}")
         super().__init__(arm.dof, barrier, form, floor)
         self.arm = arm
         self.provider = provider
@@ -118,8 +124,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         return RegionGeometry(result.distance, w, J)
 
     def __repr__(self) -> str:
-        return (f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, "
-                f"{self.direction})")
+        return f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, {self.direction})"
 
 
 class PointSphereProvider:
@@ -148,8 +153,11 @@ class PointSphereProvider:
         distance = dist_c - self.radii.to(q) - self.obstacle_radii.to(q)
         B = q.shape[0]
         return RegionDistances(
-            distance, offset / dist_c[..., None], self.links,
-            self.points.to(q).expand(B, -1, -1), torch.full_like(self.links, -1),
+            distance,
+            offset / dist_c[..., None],
+            self.links,
+            self.points.to(q).expand(B, -1, -1),
+            torch.full_like(self.links, -1),
             self.centers.to(q).expand(B, -1, -1),
         )
 
@@ -176,6 +184,10 @@ class PointHalfSpaceProvider:
         B = q.shape[0]
         foot = x - (x @ n - self.offset)[..., None] * n
         return RegionDistances(
-            distance, (-n).expand(B, 1, 3), self.links, self.point.to(q).expand(B, 1, 3),
-            torch.full_like(self.links, -1), foot,
+            distance,
+            (-n).expand(B, 1, 3),
+            self.links,
+            self.point.to(q).expand(B, 1, 3),
+            torch.full_like(self.links, -1),
+            foot,
         )

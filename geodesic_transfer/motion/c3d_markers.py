@@ -24,8 +24,16 @@ from geodesic_transfer.errors import MotionError
 __all__ = ["MarkerTrajectories", "load_c3d_markers", "UNIT_TO_METRES"]
 
 #: Accepted ``POINT:UNITS`` values and their factor to metres.
-UNIT_TO_METRES = {"mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3, "cm": 1e-2, "dm": 1e-1,
-                  "m": 1.0, "meter": 1.0, "metre": 1.0}
+UNIT_TO_METRES = {
+    "mm": 1e-3,
+    "millimeter": 1e-3,
+    "millimetre": 1e-3,
+    "cm": 1e-2,
+    "dm": 1e-1,
+    "m": 1.0,
+    "meter": 1.0,
+    "metre": 1.0,
+}
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -117,9 +125,7 @@ def _param(params: dict, group: str, name: str):
     return g[name].get("value")
 
 
-def load_c3d_markers(
-    path: str | os.PathLike[str], *, units: str | None = None
-) -> MarkerTrajectories:
+def load_c3d_markers(path: str | os.PathLike[str], *, units: str | None = None) -> MarkerTrajectories:
     """Read all 3-D point trajectories of a C3D file, converted to metres.
 
     ``units`` overrides the file's ``POINT:UNITS`` (use only for files that store a wrong unit).
@@ -129,13 +135,10 @@ def load_c3d_markers(
         import ezc3d
     except ImportError as exc:  # pragma: no cover - ezc3d is a declared dependency
         raise MotionError(
-            "reading C3D files needs the ezc3d package, which is not installed; install it with "
-            "`pip install ezc3d`."
+            "reading C3D files needs the ezc3d package, which is not installed; install it with `pip install ezc3d`."
         ) from exc
     if not src.is_file():
-        raise MotionError(
-            f"{src}: no such C3D file; give the path of an existing .c3d recording."
-        )
+        raise MotionError(f"{src}: no such C3D file; give the path of an existing .c3d recording.")
     try:
         c3d = ezc3d.c3d(str(src))
     except Exception as exc:  # ezc3d raises plain RuntimeError/IOError on bad files
@@ -171,8 +174,11 @@ def load_c3d_markers(
     scale = UNIT_TO_METRES[key]
 
     rate_value = _param(params, "POINT", "RATE")
-    rate = float(np.ravel(rate_value)[0]) if rate_value is not None and len(np.ravel(rate_value)) \
+    rate = (
+        float(np.ravel(rate_value)[0])
+        if rate_value is not None and len(np.ravel(rate_value))
         else float(c3d["header"]["points"]["frame_rate"])
+    )
 
     pos = data[:3].transpose(2, 1, 0) * scale  # (T, N, 3)
     residuals = c3d["data"].get("meta_points", {}).get("residuals")
@@ -181,6 +187,4 @@ def load_c3d_markers(
         pos[res < 0] = np.nan
     pos[np.all(pos == 0.0, axis=2)] = np.nan
     first = int(c3d["header"]["points"].get("first_frame", 0))
-    return MarkerTrajectories(
-        names=tuple(names), positions=pos, frame_rate=rate, source=str(src), first_frame=first
-    )
+    return MarkerTrajectories(names=tuple(names), positions=pos, frame_rate=rate, source=str(src), first_frame=first)

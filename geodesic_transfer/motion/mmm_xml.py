@@ -102,8 +102,7 @@ def _parse_xml(path: Path) -> etree._Element:
         ) from exc
     except OSError as exc:
         raise MotionError(
-            f"{path}: cannot read the motion file ({exc}); give the path of an existing, "
-            "readable MMM XML file."
+            f"{path}: cannot read the motion file ({exc}); give the path of an existing, readable MMM XML file."
         ) from exc
     root = tree.getroot()
     if root.tag != "MMM":
@@ -121,10 +120,7 @@ def _elements(parent: etree._Element, tag: str) -> list[etree._Element]:
 def _require(parent: etree._Element, tag: str, src: Path, where: str, hint: str) -> etree._Element:
     el = parent.find(tag)
     if el is None:
-        raise MotionError(
-            f"{src}: missing required element <{tag}> in {where} (line {parent.sourceline}); "
-            f"{hint}"
-        )
+        raise MotionError(f"{src}: missing required element <{tag}> in {where} (line {parent.sourceline}); {hint}")
     return el
 
 
@@ -134,8 +130,7 @@ def _float_text(el: etree._Element, src: Path, what: str, hint: str) -> float:
         return float(text)
     except ValueError:
         raise MotionError(
-            f"{src}: <{el.tag}> at line {el.sourceline} holds {text!r}, expected one number "
-            f"({what}); {hint}"
+            f"{src}: <{el.tag}> at line {el.sourceline} holds {text!r}, expected one number ({what}); {hint}"
         ) from None
 
 
@@ -154,9 +149,7 @@ def _parse_rows(
     bad = np.flatnonzero(lengths != width)
     if bad.size:
         i = int(bad[0])
-        more = (
-            f" ({bad.size} rows are wrong, first ones: {bad[:10].tolist()})" if bad.size > 1 else ""
-        )
+        more = f" ({bad.size} rows are wrong, first ones: {bad[:10].tolist()})" if bad.size > 1 else ""
         raise MotionError(
             f"{src}: <{tag}> of {row_label} {i} (line {elements[i].sourceline}) has {lengths[i]} "
             f"values, expected {width} ({expected}){more}; fix or drop that {row_label} so every "
@@ -370,7 +363,10 @@ def _joint_names(parent: etree._Element, src: Path, where: str) -> tuple[str, ..
 
 def _read_legacy(motion: etree._Element, src: Path) -> _Raw:
     order = _require(
-        motion, "JointOrder", src, "<Motion>",
+        motion,
+        "JointOrder",
+        src,
+        "<Motion>",
         "the legacy layout lists the joints as <JointOrder><Joint name='..'/>...</JointOrder>.",
     )
     names = _joint_names(order, src, f"<JointOrder> (line {order.sourceline})")
@@ -392,6 +388,7 @@ def _read_legacy(motion: etree._Element, src: Path) -> _Raw:
                     f"needs {', '.join('<' + x + '>' for x in tags)}: fix or drop that frame."
                 )
             cols[t].append(el)
+
     def lines(tag: str) -> np.ndarray:
         return np.fromiter((e.sourceline for e in cols[tag]), dtype=np.int64, count=len(frames))
 
@@ -404,14 +401,19 @@ def _read_legacy(motion: etree._Element, src: Path) -> _Raw:
     ang = rows("RootRotation", 3, "three angles a b c in rad")
     if names:
         q = rows(
-            "JointPosition", len(names),
+            "JointPosition",
+            len(names),
             f"one angle per joint of <JointOrder> at line {order.sourceline}",
         )
     else:
         q = np.zeros((len(frames), 0))
     q_lines = lines("JointPosition") if names else np.zeros(len(frames), dtype=np.int64)
     return _Raw(
-        ts, pos, ang, names, q,
+        ts,
+        pos,
+        ang,
+        names,
+        q,
         time_lines=lines("Timestep"),
         position_lines=lines("RootPosition"),
         rotation_lines=lines("RootRotation"),
@@ -432,7 +434,10 @@ class _Sensor:
 def _read_sensor(sensor: etree._Element, src: Path) -> _Sensor:
     kind = sensor.get("type", "")
     data = _require(
-        sensor, "Data", src, f"<Sensor type={kind!r}>",
+        sensor,
+        "Data",
+        src,
+        f"<Sensor type={kind!r}>",
         "a sensor keeps its values as <Data><Measurement timestep='..'>...</Measurement></Data>.",
     )
     meas = _elements(data, "Measurement")
@@ -450,15 +455,12 @@ def _read_sensor(sensor: etree._Element, src: Path) -> _Sensor:
                 "timestep attribute; write it as <Measurement timestep='0.01'>."
             )
         texts.append(t)
-    ts = _parse_rows(texts, meas, 1, src, "Measurement timestep", "measurement",
-                     "the time in seconds")[:, 0]
+    ts = _parse_rows(texts, meas, 1, src, "Measurement timestep", "measurement", "the time in seconds")[:, 0]
     lines = np.fromiter((m.sourceline for m in meas), dtype=np.int64, count=len(meas))
     return _Sensor(kind, sensor, meas, ts, lines)
 
 
-def _child_rows(
-    sensor: _Sensor, tag: str, width: int, src: Path, expected: str
-) -> tuple[np.ndarray, np.ndarray]:
+def _child_rows(sensor: _Sensor, tag: str, width: int, src: Path, expected: str) -> tuple[np.ndarray, np.ndarray]:
     els = []
     for i, m in enumerate(sensor.measurements):
         el = m.find(tag)
@@ -504,7 +506,10 @@ def _read_mmm2(motion: etree._Element, src: Path) -> _Raw:
     owner: dict[str, int] = {}
     for s in kinematic:
         conf = _require(
-            s, "Configuration", src, f"<Sensor type='Kinematic'> (line {s.sourceline})",
+            s,
+            "Configuration",
+            src,
+            f"<Sensor type='Kinematic'> (line {s.sourceline})",
             "it lists the joints as <Configuration><Joint name='..'/>...</Configuration>.",
         )
         names = _joint_names(conf, src, f"<Configuration> (line {conf.sourceline})")
@@ -517,10 +522,14 @@ def _read_mmm2(motion: etree._Element, src: Path) -> _Raw:
                 )
             owner[n] = s.sourceline
         sensor = _read_sensor(s, src)
-        _check_timestamps(sensor.timestamps, sensor.lines, src,
-                          f"the Kinematic sensor at line {s.sourceline}", "measurement")
+        _check_timestamps(
+            sensor.timestamps, sensor.lines, src, f"the Kinematic sensor at line {s.sourceline}", "measurement"
+        )
         q, q_lines = _child_rows(
-            sensor, "JointPosition", len(names), src,
+            sensor,
+            "JointPosition",
+            len(names),
+            src,
             f"one angle per joint of <Configuration> at line {conf.sourceline}",
         )
         kin.append((sensor, names, q, q_lines))
@@ -545,15 +554,13 @@ def _read_mmm2(motion: etree._Element, src: Path) -> _Raw:
             f"{float(pose.timestamps[0])!r}..{float(pose.timestamps[-1])!r} s); the sensors must "
             "be recorded on a common clock: give a synchronized MMM 2.0 file."
         )
-    dropped = [(s, len(k) - common.size) for s, k in zip(all_sensors, keys, strict=True)
-               if len(k) != common.size]
+    dropped = [(s, len(k) - common.size) for s, k in zip(all_sensors, keys, strict=True) if len(k) != common.size]
     if dropped:
         warnings.warn(
             f"{src}: the sensors do not share all timesteps; kept the {common.size} common ones "
-            "and dropped " + ", ".join(
-                f"{n} measurement(s) of the {s.kind} sensor at line {s.element.sourceline}"
-                for s, n in dropped
-            ) + ".",
+            "and dropped "
+            + ", ".join(f"{n} measurement(s) of the {s.kind} sensor at line {s.element.sourceline}" for s, n in dropped)
+            + ".",
             MotionWarning,
             stacklevel=3,
         )
@@ -607,9 +614,7 @@ def _check_timestamps(ts: np.ndarray, lines: np.ndarray, src: Path, where: str, 
         more = f" and {bad.size - 5} more" if bad.size > 5 else ""
         dup = bool(np.any(d[bad] == 0))
         back = bool(np.any(d[bad] < 0))
-        what = " and ".join(
-            x for x, on in (("duplicated", dup), ("non-increasing", back)) if on
-        )
+        what = " and ".join(x for x, on in (("duplicated", dup), ("non-increasing", back)) if on)
         raise MotionError(
             f"{src}: {where} has {what} timestamps: {'; '.join(problems)}{more}. Timestamps must "
             "strictly increase; drop the duplicated frames or sort the frames by time."
@@ -628,17 +633,22 @@ def _runs(rows: np.ndarray) -> list[tuple[int, int]]:
 
 def _check_values(raw: _Raw, src: Path, repair_nan: bool) -> None:
     """Reject inf; reject NaN or (``repair_nan``) interpolate a few NaN frames in place."""
-    channels = (
-        ["RootPosition x", "RootPosition y", "RootPosition z",
-         "RootRotation a", "RootRotation b", "RootRotation c"]
-        + [f"joint {n!r}" for n in raw.joint_names]
-    )
+    channels = [
+        "RootPosition x",
+        "RootPosition y",
+        "RootPosition z",
+        "RootRotation a",
+        "RootRotation b",
+        "RootRotation c",
+    ] + [f"joint {n!r}" for n in raw.joint_names]
     data = np.hstack([raw.root_position_mm, raw.root_angles, raw.joint_positions])
-    lines = np.hstack([
-        np.repeat(raw.position_lines[:, None], 3, 1),
-        np.repeat(raw.rotation_lines[:, None], 3, 1),
-        raw.joint_lines,
-    ])
+    lines = np.hstack(
+        [
+            np.repeat(raw.position_lines[:, None], 3, 1),
+            np.repeat(raw.rotation_lines[:, None], 3, 1),
+            raw.joint_lines,
+        ]
+    )
     T = data.shape[0]
     label = raw.row_label
 
@@ -670,19 +680,15 @@ def _check_values(raw: _Raw, src: Path, repair_nan: bool) -> None:
         f"({limit_frames} of {T} here) in runs of at most {MAX_REPAIR_RUN} consecutive frames"
     )
     if not repair_nan or not repairable:
-        found = (
-            f"{src}: NaN values in {rows.size} {label}(s) (longest run {longest}): {describe(nan)}."
-        )
+        found = f"{src}: NaN values in {rows.size} {label}(s) (longest run {longest}): {describe(nan)}."
         if repair_nan:
             raise MotionError(
-                f"{found} Too many to repair: {rule}. Re-export the motion or cut the damaged "
-                "part out of the file."
+                f"{found} Too many to repair: {rule}. Re-export the motion or cut the damaged part out of the file."
             )
         hint = (
             "pass load_motion(..., repair_nan=True) to interpolate them linearly per channel"
             if repairable
-            else f"they are too many to repair ({rule}): re-export the motion or cut the damaged "
-            "part out of the file"
+            else f"they are too many to repair ({rule}): re-export the motion or cut the damaged part out of the file"
         )
         raise MotionError(f"{found} Motion values must be finite; {hint}.")
     t = raw.timestamps
@@ -788,9 +794,7 @@ def write_motion_legacy(
     dst = Path(path)
     parent = dst.parent if str(dst.parent) else Path(".")
     if not parent.is_dir():
-        raise MotionError(
-            f"{dst}: the directory {parent} does not exist; create it first or write elsewhere."
-        )
+        raise MotionError(f"{dst}: the directory {parent} does not exist; create it first or write elsewhere.")
     name = motion_name or motion.name or "subject"
     angles = matrix_to_root_angles(motion.root_rotation)
     pos_mm = motion.root_position * _MM_PER_M

@@ -68,8 +68,7 @@ def matrix_to_root_angles(rotation: np.ndarray) -> np.ndarray:
     R = np.asarray(rotation, dtype=np.float64)
     if R.shape[-2:] != (3, 3):
         raise MotionError(
-            f"rotation matrices must have trailing shape (3, 3), got {R.shape}; "
-            "pass an array of shape (..., 3, 3)."
+            f"rotation matrices must have trailing shape (3, 3), got {R.shape}; pass an array of shape (..., 3, 3)."
         )
     cb = np.hypot(R[..., 0, 0], R[..., 1, 0])
     b = np.arctan2(-R[..., 2, 0], cb)
@@ -87,13 +86,11 @@ def _readonly(x: Any, shape_msg: str, ndim: int) -> np.ndarray:
         arr = np.array(x, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
         raise MotionError(
-            f"{shape_msg} must be a numeric array, got {type(x).__name__} ({exc}); "
-            "pass a numpy array of floats."
+            f"{shape_msg} must be a numeric array, got {type(x).__name__} ({exc}); pass a numpy array of floats."
         ) from exc
     if arr.ndim != ndim:
         raise MotionError(
-            f"{shape_msg} must have {ndim} dimension(s), got shape {arr.shape}; "
-            "reshape it to the documented shape."
+            f"{shape_msg} must have {ndim} dimension(s), got shape {arr.shape}; reshape it to the documented shape."
         )
     arr.flags.writeable = False
     return arr
@@ -121,8 +118,7 @@ class Motion:
         T = ts.shape[0]
         if T < 1:
             raise MotionError(
-                "a Motion needs at least one frame, got 0 timestamps; load or slice a non-empty "
-                "range of frames."
+                "a Motion needs at least one frame, got 0 timestamps; load or slice a non-empty range of frames."
             )
         rp = _readonly(self.root_position, "root_position", 2)
         rr = _readonly(self.root_rotation, "root_rotation", 3)
@@ -151,8 +147,7 @@ class Motion:
                     "must be unique: remove or rename the duplicate."
                 )
             index[n] = i
-        for label, arr in (("timestamps", ts), ("root_position", rp),
-                           ("root_rotation", rr), ("joint_positions", jp)):
+        for label, arr in (("timestamps", ts), ("root_position", rp), ("root_rotation", rr), ("joint_positions", jp)):
             if not np.all(np.isfinite(arr)):
                 bad = np.unique(np.nonzero(~np.isfinite(arr.reshape(T, -1)))[0])
                 raise MotionError(

@@ -100,7 +100,9 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
 
 def _world_to_base(arm) -> tuple[torch.Tensor, torch.Tensor]:
-    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[0, arm.link_index(arm.urdf.root_link)]
+    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[
+        0, arm.link_index(arm.urdf.root_link)
+    ]
     return T_base_world, torch.linalg.inv(T_base_world)
 
 
@@ -138,8 +140,7 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
     motion = load_motion(config.motion_path(data_dir))
     end = mc.end_frame if mc.end_frame is not None else motion.num_frames
     motion = motion.slice_frames(mc.start_frame, end)
-    result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance,
-                             method=mc.method)
+    result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method)
     segmentation, keyposes, robot_keys = result[:3]
     from geodesic_transfer.retarget.keyposes import map_key_poses
 
@@ -152,13 +153,15 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
     targets = torch.as_tensor(keyposes.positions_robot, dtype=torch.float64)
     from geodesic_transfer.retarget.clearance import clear_key_configurations
 
-    q_keys, _ = clear_key_configurations(arm, torch.as_tensor(robot_keys.q, dtype=torch.float64),
-                                         targets, providers)
+    q_keys, _ = clear_key_configurations(arm, torch.as_tensor(robot_keys.q, dtype=torch.float64), targets, providers)
     return KeyConfigurations(
-        q_keys, times, targets, float(motion.frame_rate),
-        hand_reference=reference, reference_times=reference_times,
-        info={"motion": motion, "segmentation": segmentation, "keyposes": keyposes,
-              "robot_keys": robot_keys},
+        q_keys,
+        times,
+        targets,
+        float(motion.frame_rate),
+        hand_reference=reference,
+        reference_times=reference_times,
+        info={"motion": motion, "segmentation": segmentation, "keyposes": keyposes, "robot_keys": robot_keys},
     )
 
 
@@ -198,8 +201,17 @@ def _concatenate(timed_segments, offsets):
     return torch.cat(times), torch.cat(q), torch.cat(qd)
 
 
-def run_variant(name, variant, arm, keys: KeyConfigurations, settings: SolverSettings,
-                self_provider, obstacle_provider, mesh_checker, mesh_stride: int) -> VariantResult:
+def run_variant(
+    name,
+    variant,
+    arm,
+    keys: KeyConfigurations,
+    settings: SolverSettings,
+    self_provider,
+    obstacle_provider,
+    mesh_checker,
+    mesh_stride: int,
+) -> VariantResult:
     started = time.perf_counter()
     G = len(keys.q) - 1
     energy_history = None
@@ -228,10 +240,7 @@ def run_variant(name, variant, arm, keys: KeyConfigurations, settings: SolverSet
                     )
         solution = solve_geodesic(metric, q_start, q_goal, settings)
         durations = torch.diff(keys.times)
-        timed = [
-            time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate)
-            for g in range(G)
-        ]
+        timed = [time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd = _concatenate(timed, keys.times[:-1])
         certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
         geodesics = G
@@ -241,10 +250,20 @@ def run_variant(name, variant, arm, keys: KeyConfigurations, settings: SolverSet
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
     scores, series = score_trajectory(
-        arm, times, q, qd, self_provider=self_provider, obstacle_provider=obstacle_provider,
-        mesh_checker=mesh_checker, mesh_stride=mesh_stride, keypose_indices=key_idx,
-        keypose_targets=keys.hand_targets, hand_reference=reference, geodesics=geodesics,
-        certified=certified, solve_seconds=seconds,
+        arm,
+        times,
+        q,
+        qd,
+        self_provider=self_provider,
+        obstacle_provider=obstacle_provider,
+        mesh_checker=mesh_checker,
+        mesh_stride=mesh_stride,
+        keypose_indices=key_idx,
+        keypose_targets=keys.hand_targets,
+        hand_reference=reference,
+        geodesics=geodesics,
+        certified=certified,
+        solve_seconds=seconds,
     )
     return VariantResult(name, times, q, qd, scores, series, energy_history, reasons)
 
@@ -274,8 +293,7 @@ def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
     return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
 
 
-def run_experiment(config: ExperimentConfig, *, data_dir=None,
-                   log: Callable[[str], None] = print) -> ExperimentResult:
+def run_experiment(config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print) -> ExperimentResult:
     """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
     started = time.perf_counter()
     arm = build_arm(config)
@@ -289,17 +307,31 @@ def run_experiment(config: ExperimentConfig, *, data_dir=None,
         _check_end_points(arm, keys, self_provider, obstacle_provider)
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
     s = config.solver
-    settings = SolverSettings(num_control_points=s.num_control_points, num_samples=s.num_samples,
-                              max_iterations=s.max_iterations, refinements=s.refinements)
+    settings = SolverSettings(
+        num_control_points=s.num_control_points,
+        num_samples=s.num_samples,
+        max_iterations=s.max_iterations,
+        refinements=s.refinements,
+    )
     results = {}
     for name, variant in config.variants.items():
-        result = run_variant(name, variant, arm, keys, settings, self_provider, obstacle_provider,
-                             mesh_checker, config.evaluation.mesh_check_stride)
+        result = run_variant(
+            name,
+            variant,
+            arm,
+            keys,
+            settings,
+            self_provider,
+            obstacle_provider,
+            mesh_checker,
+            config.evaluation.mesh_check_stride,
+        )
         sc = result.scores
-        log(f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
+        log(
+            f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
             f"{sc['self_collision_pct']}%, obstacle {sc['obstacle_collision_pct']}%, l_M "
-            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)")
+            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)"
+        )
         results[name] = result
     T_base_world, T_world_base = _world_to_base(arm)
-    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base,
-                            time.perf_counter() - started)
+    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base, time.perf_counter() - started)

@@ -67,8 +67,7 @@ def write_outputs(result, out_dir: Path) -> dict:
     write_atomic(out_dir / "scores.json", json.dumps(scores, indent=2))
     for name, v in result.variants.items():
         buffer = io.BytesIO()
-        np.savez(buffer, times=v.times.numpy(), q=v.q.numpy(), qd=v.qd.numpy(),
-                 joint_names=np.array(arm.joint_names))
+        np.savez(buffer, times=v.times.numpy(), q=v.q.numpy(), qd=v.qd.numpy(), joint_names=np.array(arm.joint_names))
         write_atomic(out_dir / f"trajectory_{name}.npz", buffer.getvalue())
         text = io.StringIO()
         writer = csv.writer(text)
@@ -78,8 +77,12 @@ def write_outputs(result, out_dir: Path) -> dict:
         write_atomic(out_dir / f"trajectory_{name}.csv", text.getvalue())
     title = f"{result.config.name} ({arm.name})"
     plot_joint_trajectories(
-        out_dir / "joints.png", arm.joint_names, arm.lower.numpy(), arm.upper.numpy(),
-        {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()}, title=title,
+        out_dir / "joints.png",
+        arm.joint_names,
+        arm.lower.numpy(),
+        arm.upper.numpy(),
+        {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()},
+        title=title,
     )
     T = result.T_world_base
     hands = {n: _world(v.series["hand"], T) for n, v in result.variants.items()}

@@ -30,8 +30,7 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             rec.log_keyposes_robot(_world(T_wb, keys.hand_targets))
             reached = arm.link_pose(keys.q)[:, :3, 3]
             for i in range(len(keys.q)):
-                rec.log_ik(i, _world(T_wb, keys.hand_targets[i : i + 1])[0],
-                           _world(T_wb, reached[i : i + 1])[0])
+                rec.log_ik(i, _world(T_wb, keys.hand_targets[i : i + 1])[0], _world(T_wb, reached[i : i + 1])[0])
         _log_obstacles(rec, result.obstacles)
         meshes = robot_link_meshes(arm) if arm.robot == "armar6" else {}
         capsules = _capsules(arm)
@@ -44,12 +43,13 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 T = arm.link_transforms(v.q)  # (T, L, 4, 4)
             T_world = (T_wb @ T).numpy()
             links = [n for n in arm.link_names if n in meshes or n in capsules]
-            rec.log_robot_trajectory(name, v.times.numpy(),
-                                     {n: T_world[:, arm.link_index(n)] for n in links})
+            rec.log_robot_trajectory(name, v.times.numpy(), {n: T_world[:, arm.link_index(n)] for n in links})
             rec.log_robot_hand_path(name, _world(T_wb, v.series["hand"]))
             times = v.times.numpy()
-            for key, log in (("min_self_distance", rec.log_min_self_distance),
-                             ("min_obstacle_distance", rec.log_min_obstacle_distance)):
+            for key, log in (
+                ("min_self_distance", rec.log_min_self_distance),
+                ("min_obstacle_distance", rec.log_min_obstacle_distance),
+            ):
                 values = v.series[key].numpy()
                 if np.isfinite(values).all():  # inf: no such regions in this scene
                     log(name, times, values)

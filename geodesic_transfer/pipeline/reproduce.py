@@ -15,13 +15,24 @@ from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import GeodesicTransferError
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
-EXPERIMENTS = ("reaching", "waving_short", "waving_long", "hand_to_mouth", "arms_crossing",
-               "table", "waving_long_obstacle")
+EXPERIMENTS = (
+    "reaching",
+    "waving_short",
+    "waving_long",
+    "hand_to_mouth",
+    "arms_crossing",
+    "table",
+    "waving_long_obstacle",
+)
 PAPER_ONLY = {  # rows of the paper whose motions are not available here
-    "throwing": {"joint_limit_violation_pct": {"kinetic": 20.7, "exp": 20.3, "inv": 0},
-                 "self_collision_pct": {"kinetic": 2.9, "exp": 3.2, "inv": 0}},
-    "pointing": {"joint_limit_violation_pct": {"kinetic": 15.2, "exp": 15.8, "inv": 0},
-                 "self_collision_pct": {"kinetic": 0, "exp": 2.3, "inv": 0}},
+    "throwing": {
+        "joint_limit_violation_pct": {"kinetic": 20.7, "exp": 20.3, "inv": 0},
+        "self_collision_pct": {"kinetic": 2.9, "exp": 3.2, "inv": 0},
+    },
+    "pointing": {
+        "joint_limit_violation_pct": {"kinetic": 15.2, "exp": 15.8, "inv": 0},
+        "self_collision_pct": {"kinetic": 0, "exp": 2.3, "inv": 0},
+    },
 }
 TABLE_I = ("joint_limit_violation_pct", "self_collision_pct")
 TABLE_II = ("obstacle_collision_pct", "length_kinetic")
@@ -45,29 +56,52 @@ def _cell(ours, paper) -> str:
 
 
 def report_markdown(results: dict, paper: dict, failures: dict) -> str:
-    lines = ["# Reproduction of Tables I and II", "",
-             "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
-             "rate; capsule geometry for the percentages, original meshes for `mesh %`.", ""]
-    for title, keys in (("Table I: % out of joint limits / % with self-collisions", TABLE_I),
-                        ("Table II: % with obstacle collision / Riemannian length l_M", TABLE_II)):
+    lines = [
+        "# Reproduction of Tables I and II",
+        "",
+        "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
+        "rate; capsule geometry for the percentages, original meshes for `mesh %`.",
+        "",
+    ]
+    for title, keys in (
+        ("Table I: % out of joint limits / % with self-collisions", TABLE_I),
+        ("Table II: % with obstacle collision / Riemannian length l_M", TABLE_II),
+    ):
         lines += [f"## {title}", ""]
         for key in keys:
-            lines += [f"### `{key}`", "", "| experiment | " + " | ".join(LABEL[v] for v in VARIANTS) + " |",
-                      "|---|" + "---|" * len(VARIANTS)]
-            names = [n for n in results if key in paper.get(n, {}) or key in TABLE_I or n in ("table", "waving_long_obstacle")]
+            lines += [
+                f"### `{key}`",
+                "",
+                "| experiment | " + " | ".join(LABEL[v] for v in VARIANTS) + " |",
+                "|---|" + "---|" * len(VARIANTS),
+            ]
+            names = [
+                n
+                for n in results
+                if key in paper.get(n, {}) or key in TABLE_I or n in ("table", "waving_long_obstacle")
+            ]
             if key in TABLE_II:
                 names = [n for n in results if n in ("table", "waving_long_obstacle")]
             for name in names:
-                row = [_cell(results[name].get(v, {}).get(key) if v in results[name] else None,
-                             paper.get(name, {}).get(key, {}).get(v)) for v in VARIANTS]
+                row = [
+                    _cell(
+                        results[name].get(v, {}).get(key) if v in results[name] else None,
+                        paper.get(name, {}).get(key, {}).get(v),
+                    )
+                    for v in VARIANTS
+                ]
                 lines.append(f"| {name} | " + " | ".join(row) + " |")
             if key in TABLE_I:
                 for name, numbers in PAPER_ONLY.items():
                     row = [f"- ({_fmt(numbers[key].get(v))})" if v in numbers[key] else "-" for v in VARIANTS]
                     lines.append(f"| {name} (paper only) | " + " | ".join(row) + " |")
             lines.append("")
-    lines += ["## Certification and more", "", "| experiment | variant | " + " | ".join(EXTRA) + " |",
-              "|---|---|" + "---|" * len(EXTRA)]
+    lines += [
+        "## Certification and more",
+        "",
+        "| experiment | variant | " + " | ".join(EXTRA) + " |",
+        "|---|---|" + "---|" * len(EXTRA),
+    ]
     for name, variants in results.items():
         for v, scores in variants.items():
             lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k)) for k in EXTRA) + " |")
@@ -97,8 +131,16 @@ DIFFERENCES = """\
 """
 
 
-def run_many(configs: dict, out: Path, *, data_dir=None, overwrite=False, log=print,
-             record: bool = True, title: str = "Reproduction of Tables I and II") -> int:
+def run_many(
+    configs: dict,
+    out: Path,
+    *,
+    data_dir=None,
+    overwrite=False,
+    log=print,
+    record: bool = True,
+    title: str = "Reproduction of Tables I and II",
+) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
     from geodesic_transfer.pipeline.experiment import run_experiment
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic, write_outputs
@@ -125,15 +167,23 @@ def run_many(configs: dict, out: Path, *, data_dir=None, overwrite=False, log=pr
         results[name] = {v: r.scores for v, r in result.variants.items()}
     text = report_markdown(results, paper, failures).replace("# Reproduction of Tables I and II", f"# {title}", 1)
     write_atomic(out / "report.md", text)
-    write_atomic(out / "scores.json", json.dumps({"experiments": results, "paper": paper,
-                                                  "failures": failures,
-                                                  "seconds": round(time.perf_counter() - started, 1)}, indent=2))
+    write_atomic(
+        out / "scores.json",
+        json.dumps(
+            {
+                "experiments": results,
+                "paper": paper,
+                "failures": failures,
+                "seconds": round(time.perf_counter() - started, 1),
+            },
+            indent=2,
+        ),
+    )
     log(f"report: {out / 'report.md'}")
     return 0 if not failures else 2
 
 
-def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print,
-              record: bool = True) -> int:
+def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print, record: bool = True) -> int:
     names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:

@@ -17,9 +17,15 @@ import warnings
 import torch
 
 
-def clear_key_configurations(arm, q: torch.Tensor, hand_targets: torch.Tensor, providers,
-                             margin: float = 0.01, limit_margin: float = 0.02,
-                             iterations: int = 60) -> tuple[torch.Tensor, torch.Tensor]:
+def clear_key_configurations(
+    arm,
+    q: torch.Tensor,
+    hand_targets: torch.Tensor,
+    providers,
+    margin: float = 0.01,
+    limit_margin: float = 0.02,
+    iterations: int = 60,
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Returns the cleared configurations (G+1, d) and their hand errors (G+1,) m."""
     providers = [p for p in providers if p is not None and p.num_regions]
     q = q.detach().clone()
@@ -35,7 +41,7 @@ def clear_key_configurations(arm, q: torch.Tensor, hand_targets: torch.Tensor, p
         x = q0.clone().requires_grad_(True)
         optimizer = torch.optim.LBFGS([x], max_iter=iterations, line_search_fn="strong_wolfe")
 
-        def closure(x=x, q0=q0, target=hand_targets[i]):
+        def closure(x=x, q0=q0, target=hand_targets[i], optimizer=optimizer):
             optimizer.zero_grad()
             hand = arm.link_pose(x[None])[0, :3, 3]
             cost = (hand - target).pow(2).sum() + 1e-4 * (x - q0).pow(2).sum()

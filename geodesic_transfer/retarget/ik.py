@@ -69,16 +69,22 @@ class IKSettings:
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("joint_margin", "tolerance", "reach_tolerance", "equal_residual",
-                     "nearness_weight", "orientation_weight", "damping", "perturbation",
-                     "nearness_regularization"):
+        for name in (
+            "joint_margin",
+            "tolerance",
+            "reach_tolerance",
+            "equal_residual",
+            "nearness_weight",
+            "orientation_weight",
+            "damping",
+            "perturbation",
+            "nearness_regularization",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value >= 0):
                 raise RetargetingError(f"IKSettings.{name} must be a number >= 0, got {value!r}.")
         if not 0 < self.nearness_decay < 1:
-            raise RetargetingError(
-                f"IKSettings.nearness_decay must lie in (0, 1), got {self.nearness_decay!r}."
-            )
+            raise RetargetingError(f"IKSettings.nearness_decay must lie in (0, 1), got {self.nearness_decay!r}.")
         for name in ("max_iterations", "random_seeds", "perturbed_seeds"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < (1 if name == "max_iterations" else 0):
@@ -152,8 +158,7 @@ def _box(arm, margin: float) -> tuple[torch.Tensor, torch.Tensor]:
 def _rotation_error(R_target: torch.Tensor, R: torch.Tensor) -> torch.Tensor:
     """log(R* R^T) as an axis-angle vector (B, 3) in the base frame."""
     E = R_target @ R.transpose(-1, -2)
-    vee = torch.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0],
-                       E[..., 1, 0] - E[..., 0, 1]], -1)
+    vee = torch.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0], E[..., 1, 0] - E[..., 0, 1]], -1)
     cos = ((E.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1.0, 1.0)
     angle = torch.acos(cos).clamp(max=torch.pi - 1e-6)
     sin = torch.sin(angle)
@@ -214,8 +219,11 @@ def solve_ik(
     lo, hi = _box(arm, settings.joint_margin)
     x_target = torch.as_tensor(x_target, dtype=torch.float64).reshape(3)
     q_prev = torch.clamp(torch.as_tensor(q_prev, dtype=torch.float64).reshape(arm.dof), lo, hi)
-    q_neutral = neutral_configuration(arm, settings.joint_margin) if q_neutral is None else (
-        torch.clamp(torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof), lo, hi))
+    q_neutral = (
+        neutral_configuration(arm, settings.joint_margin)
+        if q_neutral is None
+        else (torch.clamp(torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof), lo, hi))
+    )
     if R_target is not None:
         R_target = torch.as_tensor(R_target, dtype=torch.float64).reshape(3, 3)
     task = _Task(arm, x_target, R_target, settings.orientation_weight)
@@ -296,14 +304,16 @@ def solve_key_configurations(
             f"the key poses were mapped for {key_poses.robot_arm} but the IK arm is {arm.name}; "
             "map and solve with the same robot arm."
         )
-    q_neutral = neutral_configuration(arm, settings.joint_margin) if q_neutral is None else (
-        torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof))
+    q_neutral = (
+        neutral_configuration(arm, settings.joint_margin)
+        if q_neutral is None
+        else (torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof))
+    )
     q_prev = q_neutral
     qs, res, rot, ok = [], [], [], []
     for g, frame in enumerate(key_poses.frames):
         R = key_poses.orientations_robot[g] if orientation else None
-        sol = solve_ik(arm, key_poses.positions_robot[g], q_prev, R_target=R,
-                       q_neutral=q_neutral, settings=settings)
+        sol = solve_ik(arm, key_poses.positions_robot[g], q_prev, R_target=R, q_neutral=q_neutral, settings=settings)
         if not sol.reachable:
             warnings.warn(
                 f"key pose {g} (frame {frame}, t = {float(key_poses.times[g]):.2f} s) is out of "

@@ -107,9 +107,7 @@ class KeyPoses:
 
 def check_side(side: str, allowed: Sequence[str] = ARM_SIDES) -> str:
     if side not in allowed:
-        raise RetargetingError(
-            f"unknown arm {side!r}; valid arms are: {', '.join(repr(s) for s in allowed)}."
-        )
+        raise RetargetingError(f"unknown arm {side!r}; valid arms are: {', '.join(repr(s) for s in allowed)}.")
     return side
 
 
@@ -204,18 +202,23 @@ def map_key_poses(
         raise RetargetingError("no key frames given; pass the segmentation boundaries.")
     bad = [f for f in frames if not 0 <= f < motion.num_frames]
     if bad:
-        raise RetargetingError(
-            f"key frame(s) {bad} are outside the motion's frames 0..{motion.num_frames - 1}."
-        )
+        raise RetargetingError(f"key frame(s) {bad} are outside the motion's frames 0..{motion.num_frames - 1}.")
     human_arm = human_arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     if getattr(human_arm, "side", side) != side:
         raise RetargetingError(f"human_arm is the {human_arm.side} arm but side={side!r}.")
     T_h = human_hand_poses(human_arm, motion, frames)
     t = np.asarray(motion.timestamps)
     times = torch.tensor(t[list(frames)] - t[0], dtype=torch.float64)
-    return map_hand_poses(T_h, side, robot_arm, float(human_arm.arm_length()), frames, times,
-                          robot_shoulder_link=robot_shoulder_link,
-                          robot_arm_length=robot_arm_length)
+    return map_hand_poses(
+        T_h,
+        side,
+        robot_arm,
+        float(human_arm.arm_length()),
+        frames,
+        times,
+        robot_shoulder_link=robot_shoulder_link,
+        robot_arm_length=robot_arm_length,
+    )
 
 
 def map_hand_poses(
@@ -239,8 +242,7 @@ def map_hand_poses(
     except Exception as error:
         raise RetargetingError(f"robot_shoulder_link {link!r}: {error}") from error
     L_human = float(human_arm_length)
-    L_robot = float(robot_arm_length) if robot_arm_length is not None else stretched_length(
-        robot_arm, link)
+    L_robot = float(robot_arm_length) if robot_arm_length is not None else stretched_length(robot_arm, link)
     for name, value in (("human arm length", L_human), ("robot_arm_length", L_robot)):
         if not (np.isfinite(value) and value > 0):
             raise RetargetingError(f"the {name} must be a positive length in m, got {value!r}.")

@@ -11,8 +11,20 @@ __all__ = ["SIDES", "retarget_motion"]
 SIDES = ("right", "left", "both")
 
 
-def _retarget_one(motion, side, robot_arm, *, tolerance, distance, method, orientation,
-                  segmentation_options, mapping_options, ik_settings, q_neutral):
+def _retarget_one(
+    motion,
+    side,
+    robot_arm,
+    *,
+    tolerance,
+    distance,
+    method,
+    orientation,
+    segmentation_options,
+    mapping_options,
+    ik_settings,
+    q_neutral,
+):
     from geodesic_transfer.human.mmm_arm import mmm_arm
     from geodesic_transfer.robot.registry import load_robot
     from geodesic_transfer.segmentation import segment_motion
@@ -20,13 +32,21 @@ def _retarget_one(motion, side, robot_arm, *, tolerance, distance, method, orien
     robot_arm = robot_arm if robot_arm is not None else load_robot("armar6", side)
     check_robot_side(robot_arm, side)
     human_arm = mmm_arm(side, motion.subject_height, motion.subject_mass)
-    segmentation = segment_motion(motion, side, tolerance=tolerance, method=method,
-                                  distance=distance, human_arm=human_arm,
-                                  **(segmentation_options or {}))
-    key_poses = map_key_poses(motion, side, robot_arm, segmentation.boundaries,
-                              human_arm=human_arm, **(mapping_options or {}))
-    configurations = solve_key_configurations(robot_arm, key_poses, orientation=orientation,
-                                              q_neutral=q_neutral, settings=ik_settings)
+    segmentation = segment_motion(
+        motion,
+        side,
+        tolerance=tolerance,
+        method=method,
+        distance=distance,
+        human_arm=human_arm,
+        **(segmentation_options or {}),
+    )
+    key_poses = map_key_poses(
+        motion, side, robot_arm, segmentation.boundaries, human_arm=human_arm, **(mapping_options or {})
+    )
+    configurations = solve_key_configurations(
+        robot_arm, key_poses, orientation=orientation, q_neutral=q_neutral, settings=ik_settings
+    )
     return segmentation, key_poses, configurations
 
 
@@ -62,23 +82,24 @@ def retarget_motion(
         (Segmentation, KeyPoses, RobotKeyConfigurations), or for 'both' a dict of them.
     """
     if side not in SIDES:
-        raise RetargetingError(
-            f"unknown arm {side!r}; valid arms are: {', '.join(repr(s) for s in SIDES)}."
-        )
-    options = dict(tolerance=tolerance, distance=distance, method=method, orientation=orientation,
-                   segmentation_options=segmentation_options, mapping_options=mapping_options,
-                   ik_settings=ik_settings, q_neutral=q_neutral)
+        raise RetargetingError(f"unknown arm {side!r}; valid arms are: {', '.join(repr(s) for s in SIDES)}.")
+    options = dict(
+        tolerance=tolerance,
+        distance=distance,
+        method=method,
+        orientation=orientation,
+        segmentation_options=segmentation_options,
+        mapping_options=mapping_options,
+        ik_settings=ik_settings,
+        q_neutral=q_neutral,
+    )
     if side != "both":
         if isinstance(robot_arm, dict):
             robot_arm = robot_arm.get(side)
         return _retarget_one(motion, side, robot_arm, **options)
     arms = robot_arm or {}
     if not isinstance(arms, dict):
-        raise RetargetingError(
-            "side='both' needs robot_arm={'right': arm, 'left': arm} (or None for ARMAR-6)."
-        )
+        raise RetargetingError("side='both' needs robot_arm={'right': arm, 'left': arm} (or None for ARMAR-6).")
     if q_neutral is not None:
         raise RetargetingError("side='both' takes no q_neutral; retarget each arm on its own.")
     return {s: _retarget_one(motion, s, arms.get(s), **options) for s in ("right", "left")}
-
-

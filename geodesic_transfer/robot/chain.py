@@ -121,8 +121,7 @@ class KinematicChain:
         for role, link in (("base_link", base_link), ("end_link", end_link)):
             if link not in urdf.links:
                 raise RobotModelError(
-                    f"{role} '{link}' is not a link of {urdf.source}; "
-                    f"links are: {', '.join(urdf.links)}"
+                    f"{role} '{link}' is not a link of {urdf.source}; links are: {', '.join(urdf.links)}"
                 )
         self.urdf = urdf
         self.name = name or urdf.name
@@ -146,8 +145,7 @@ class KinematicChain:
         for joint_name in frozen_joints:
             if joint_name not in urdf.joints:
                 raise RobotModelError(
-                    f"frozen joint '{joint_name}' is not a joint of {urdf.source}; "
-                    f"joints are: {', '.join(urdf.joints)}"
+                    f"frozen joint '{joint_name}' is not a joint of {urdf.source}; joints are: {', '.join(urdf.joints)}"
                 )
             if joint_name in arm_names:
                 raise RobotModelError(f"joint '{joint_name}' is an arm joint; it cannot be frozen.")
@@ -189,9 +187,7 @@ class KinematicChain:
         if value is None:
             return float(np.clip(0.0, lo, hi))
         if not lo - 1e-12 <= value <= hi + 1e-12:
-            raise RobotModelError(
-                f"frozen joint '{joint.name}' = {value} is outside its limits [{lo}, {hi}]."
-            )
+            raise RobotModelError(f"frozen joint '{joint.name}' = {value} is outside its limits [{lo}, {hi}].")
         return float(value)
 
     def _build_tables(self, chain_path: list[UrdfJoint], base_path: list[UrdfJoint]) -> None:
@@ -204,21 +200,17 @@ class KinematicChain:
         order = self._topological_joints()
         for joint in order:
             value = self.frozen_values.get(joint.name, 0.0)
-            T_root[joint.child] = T_root[joint.parent] @ joint.T_parent_joint @ _joint_motion(
-                joint, value
-            )
+            T_root[joint.child] = T_root[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
             if joint.name in arm_index:
                 anchor[joint.child] = arm_index[joint.name]
                 T_anchor[joint.child] = np.eye(4)
             else:
                 anchor[joint.child] = anchor[joint.parent]
                 if anchor[joint.parent] >= 0:
-                    T_anchor[joint.child] = (
-                        T_anchor[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
-                    )
+                    T_anchor[joint.child] = T_anchor[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
         T_base_root = _T_inverse(T_root[self.base_link])
         # Fixed transform into each arm joint frame from the previous arm joint's frame.
-        fix, prev = [], np.eye(4)
+        fix = []
         prev_T = T_root[self.base_link]
         for joint in self.joints:
             T_joint_origin = T_root[joint.parent] @ joint.T_parent_joint
@@ -266,8 +258,7 @@ class KinematicChain:
     def _constants(self, dtype: torch.dtype, device: torch.device) -> dict[str, torch.Tensor]:
         key = (dtype, device)
         if key not in self._cache:
-            names = ("_T_link", "_R_fix", "_RK", "_RKK", "_p_fix", "_axis", "_R_fix_axis",
-                     "_prismatic")
+            names = ("_T_link", "_R_fix", "_RK", "_RKK", "_p_fix", "_axis", "_R_fix_axis", "_prismatic")
             self._cache[key] = {n: getattr(self, n).to(dtype=dtype, device=device) for n in names}
         return self._cache[key]
 
@@ -301,9 +292,7 @@ class KinematicChain:
 
     def link_index(self, name: str) -> int:
         if name not in self._link_index:
-            raise RobotModelError(
-                f"unknown link '{name}' for {self.name}; links are: {', '.join(self.link_names)}"
-            )
+            raise RobotModelError(f"unknown link '{name}' for {self.name}; links are: {', '.join(self.link_names)}")
         return self._link_index[name]
 
     def moving_links(self) -> tuple[str, ...]:
@@ -311,22 +300,15 @@ class KinematicChain:
         return tuple(n for n, a in zip(self.link_names, self.link_anchor, strict=True) if a >= 0)
 
     def __repr__(self) -> str:
-        return (
-            f"KinematicChain({self.name!r}, base={self.base_link!r}, end={self.end_link!r}, "
-            f"dof={self.dof})"
-        )
+        return f"KinematicChain({self.name!r}, base={self.base_link!r}, end={self.end_link!r}, dof={self.dof})"
 
     # --- validation ---------------------------------------------------------------------------
     def check_configuration(self, q: torch.Tensor, what: str = "q") -> torch.Tensor:
         """Validate ``q`` of shape (B, d) or (d,): floating dtype, finite. Returns (B, d)."""
         if not isinstance(q, torch.Tensor):
-            raise ConfigurationError(
-                f"{what} must be a torch.Tensor of shape (B, {self.dof}), got {type(q).__name__}."
-            )
+            raise ConfigurationError(f"{what} must be a torch.Tensor of shape (B, {self.dof}), got {type(q).__name__}.")
         if not q.is_floating_point():
-            raise ConfigurationError(
-                f"{what} has dtype {q.dtype}; use a floating dtype (torch.float64 recommended)."
-            )
+            raise ConfigurationError(f"{what} has dtype {q.dtype}; use a floating dtype (torch.float64 recommended).")
         if q.shape[-1:] != (self.dof,) or q.dim() not in (1, 2):
             raise ConfigurationError(
                 f"{what} has shape {tuple(q.shape)}; {self.name} expects (B, {self.dof}) or "
@@ -447,11 +429,14 @@ class KinematicChain:
         zr = z * revolute[:, None]
         x0, x1, x2 = (x[..., i, None] for i in range(3))  # (B, P, 1)
         z0, z1, z2 = (zr[:, None, :, i] for i in range(3))  # (B, 1, d)
-        J = torch.stack([
-            x2 * z1 - x1 * z2 - C[:, None, :, 0],
-            x0 * z2 - x2 * z0 - C[:, None, :, 1],
-            x1 * z0 - x0 * z1 - C[:, None, :, 2],
-        ], -2)  # (B, P, 3, d)
+        J = torch.stack(
+            [
+                x2 * z1 - x1 * z2 - C[:, None, :, 0],
+                x0 * z2 - x2 * z0 - C[:, None, :, 1],
+                x1 * z0 - x0 * z1 - C[:, None, :, 2],
+            ],
+            -2,
+        )  # (B, P, 3, d)
         joints = torch.arange(self.dof, device=x.device)
         mask = (joints[None, :] <= anchor[:, None]).to(x.dtype)  # (P, d)
         return J * mask[None, :, None, :]
@@ -473,6 +458,4 @@ class KinematicChain:
     def _as_link_indices(self, links) -> torch.Tensor:
         if isinstance(links, torch.Tensor):
             return links.long()
-        return torch.tensor(
-            [self.link_index(n) if isinstance(n, str) else int(n) for n in links], dtype=torch.long
-        )
+        return torch.tensor([self.link_index(n) if isinstance(n, str) else int(n) for n in links], dtype=torch.long)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from geodesic_transfer.robot.chain import KinematicChain, JointFrames
+from geodesic_transfer.robot.chain import JointFrames, KinematicChain
 
 
 @dataclass(frozen=True)
@@ -51,8 +51,7 @@ def composite_bodies(chain: KinematicChain) -> CompositeBodies:
         - np.einsum("ja,jb->jab", com, com)
     )
     dt = torch.float64
-    return CompositeBodies(torch.tensor(mass, dtype=dt), torch.tensor(com, dtype=dt),
-                           torch.tensor(inertia, dtype=dt))
+    return CompositeBodies(torch.tensor(mass, dtype=dt), torch.tensor(com, dtype=dt), torch.tensor(inertia, dtype=dt))
 
 
 class MassMatrix:

@@ -31,7 +31,11 @@ class RobotArm(KinematicChain):
         limits: Mapping[str, tuple[float, float]] | None = None,
     ):
         super().__init__(
-            urdf, base_link, end_link, frozen_joints=frozen_joints, limits=limits,
+            urdf,
+            base_link,
+            end_link,
+            frozen_joints=frozen_joints,
+            limits=limits,
             name=f"{robot}/{arm}",
         )
         self.robot = robot

@@ -59,9 +59,7 @@ def _package_file(distribution: str, suffix: str) -> Path:
     try:
         files = importlib.metadata.distribution(distribution).files or []
     except importlib.metadata.PackageNotFoundError as error:
-        raise RobotModelError(
-            f"this robot needs the package '{distribution}': pip install {distribution}"
-        ) from error
+        raise RobotModelError(f"this robot needs the package '{distribution}': pip install {distribution}") from error
     for f in files:
         if str(f).endswith(suffix):
             return Path(importlib.metadata.distribution(distribution).locate_file(f))
@@ -71,8 +69,7 @@ def _package_file(distribution: str, suffix: str) -> Path:
 def _armar6_arm(side: str) -> ArmSpec:
     r = {"left": "r0", "right": "r1"}[side]
     continuous = {
-        f"arm_{j}_joint_{r}": (-CONTINUOUS_JOINT_LIMIT, CONTINUOUS_JOINT_LIMIT)
-        for j in ("t23", "t45", "t67")
+        f"arm_{j}_joint_{r}": (-CONTINUOUS_JOINT_LIMIT, CONTINUOUS_JOINT_LIMIT) for j in ("t23", "t45", "t67")
     }
     # the shoulder is joint t23 (t12 is the clavicle-like joint the MMM arm has no counterpart of)
     return ArmSpec("torso", f"hand_fixed_{r}", f"arm_t23_{r}", continuous)
@@ -129,13 +126,16 @@ def load_robot(
             if not path.is_file():
                 raise RobotModelError(f"URDF file '{path}' does not exist.")
             if base_link is None or end_link is None:
-                raise RobotModelError(
-                    f"loading the URDF '{path}' needs base_link= and end_link= to pick the arm."
-                )
+                raise RobotModelError(f"loading the URDF '{path}' needs base_link= and end_link= to pick the arm.")
             urdf = load_urdf(path)
             return RobotArm(
-                urdf, base_link, end_link, robot=path.stem, arm=arm or "arm",
-                frozen_joints=frozen, limits=limits,
+                urdf,
+                base_link,
+                end_link,
+                robot=path.stem,
+                arm=arm or "arm",
+                frozen_joints=frozen,
+                limits=limits,
             )
         raise RobotModelError(
             f"unknown robot '{name}'; known robots are: "
@@ -145,16 +145,12 @@ def load_robot(
     spec = ROBOTS[str(name)]
     arm = arm or next(iter(spec.arms))
     if arm not in spec.arms:
-        raise RobotModelError(
-            f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}"
-        )
+        raise RobotModelError(f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}")
     arm_spec = spec.arms[arm]
     if spec.name == "armar6":
         lo, hi = ARMAR6_TORSO_RANGE
         if not lo <= torso_height <= hi:
-            raise RobotModelError(
-                f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}]."
-            )
+            raise RobotModelError(f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}].")
         frozen.setdefault("torso_joint", torso_height)
     merged_limits = dict(arm_spec.default_limits)
     merged_limits.update(limits or {})

@@ -120,9 +120,7 @@ def _where(element) -> str:
 def _floats(element, attribute: str, count: int, default: str | None = None) -> tuple[float, ...]:
     text = element.get(attribute, default)
     if text is None:
-        raise RobotModelError(
-            f"URDF {_where(element)} has no '{attribute}' attribute; it needs {count} numbers."
-        )
+        raise RobotModelError(f"URDF {_where(element)} has no '{attribute}' attribute; it needs {count} numbers.")
     parts = text.split()
     try:
         values = tuple(float(p) for p in parts)
@@ -130,8 +128,7 @@ def _floats(element, attribute: str, count: int, default: str | None = None) -> 
         values = ()
     if len(values) != count or not all(np.isfinite(values)):
         raise RobotModelError(
-            f"URDF {_where(element)}: {attribute}='{text}' is not {count} finite numbers "
-            f"separated by spaces."
+            f"URDF {_where(element)}: {attribute}='{text}' is not {count} finite numbers separated by spaces."
         )
     return values
 
@@ -198,9 +195,7 @@ def _geometry(element, urdf_dir: Path, materials: dict) -> UrdfGeometry:
         return UrdfGeometry("cylinder", T, size=size, rgba=rgba)
     if shape.tag == "sphere":
         return UrdfGeometry("sphere", T, size=_floats(shape, "radius", 1), rgba=rgba)
-    raise RobotModelError(
-        f"URDF {_where(shape)}: unknown geometry; allowed are <mesh>, <box>, <cylinder>, <sphere>."
-    )
+    raise RobotModelError(f"URDF {_where(shape)}: unknown geometry; allowed are <mesh>, <box>, <cylinder>, <sphere>.")
 
 
 def _inertial(element) -> UrdfInertial | None:
@@ -287,8 +282,7 @@ def _joint(element, links: dict[str, UrdfLink], source: str) -> UrdfJoint:
             raise RobotModelError(f"URDF {source}: joint '{name}' has no <{tag} link=...>.")
         if el.get("link") not in links:
             raise RobotModelError(
-                f"URDF {source}: joint '{name}' <{tag}> names link '{el.get('link')}', "
-                "which has no <link> element."
+                f"URDF {source}: joint '{name}' <{tag}> names link '{el.get('link')}', which has no <link> element."
             )
         ends[tag] = el.get("link")
     axis = np.array([1.0, 0.0, 0.0])
@@ -311,8 +305,17 @@ def _joint(element, links: dict[str, UrdfLink], source: str) -> UrdfJoint:
     if kind == "continuous":
         lower = upper = None  # the file gives none; limits come from configuration
     return UrdfJoint(
-        name, kind, ends["parent"], ends["child"], _origin(element), axis,
-        lower, upper, velocity, effort, element.sourceline,
+        name,
+        kind,
+        ends["parent"],
+        ends["child"],
+        _origin(element),
+        axis,
+        lower,
+        upper,
+        velocity,
+        effort,
+        element.sourceline,
     )
 
 

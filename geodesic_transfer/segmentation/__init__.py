@@ -38,8 +38,9 @@ METHODS = ("riemannian", "euclidean")
 ARM_SIDES = ("right", "left")
 
 
-def segment_trajectory(q, metric=None, *, tolerance: float, method: str = "riemannian",
-                       distance: str = "joint", **options) -> Segmentation:
+def segment_trajectory(
+    q, metric=None, *, tolerance: float, method: str = "riemannian", distance: str = "joint", **options
+) -> Segmentation:
     """Segment q (T, d) rad with ``method``; ``metric`` is the human metric (required for
     'riemannian' and for distance='riemannian'). ``options``: see :func:`segment_riemannian`."""
     if method == "riemannian":
@@ -50,26 +51,31 @@ def segment_trajectory(q, metric=None, *, tolerance: float, method: str = "riema
             from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 
             metric = KineticEnergyMetric(metric)
-        return segment_euclidean(q, tolerance=tolerance, distance=distance, metric=metric,
-                                 **options)
+        return segment_euclidean(q, tolerance=tolerance, distance=distance, metric=metric, **options)
     raise RetargetingError(
-        f"unknown segmentation method {method!r}; valid methods are: "
-        f"{', '.join(repr(m) for m in METHODS)}."
+        f"unknown segmentation method {method!r}; valid methods are: {', '.join(repr(m) for m in METHODS)}."
     )
 
 
-def segment_motion(motion, side: str, *, tolerance: float, method: str = "riemannian",
-                   distance: str = "joint", human_arm=None, **options) -> Segmentation:
+def segment_motion(
+    motion,
+    side: str,
+    *,
+    tolerance: float,
+    method: str = "riemannian",
+    distance: str = "joint",
+    human_arm=None,
+    **options,
+) -> Segmentation:
     """Segment the ``side`` ('right' | 'left') arm of ``motion`` (its 7 MMM arm joints) under
     the subject's human metric (``human_arm`` defaults to ``mmm_arm(side, height, mass)``)."""
     from geodesic_transfer.human.mmm_arm import mmm_arm
     from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 
     if side not in ARM_SIDES:
-        raise RetargetingError(
-            f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'."
-        )
+        raise RetargetingError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
     arm = human_arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     q = arm.arm_configuration(motion)
-    return segment_trajectory(q, KineticEnergyMetric(arm), tolerance=tolerance, method=method,
-                              distance=distance, **options)
+    return segment_trajectory(
+        q, KineticEnergyMetric(arm), tolerance=tolerance, method=method, distance=distance, **options
+    )

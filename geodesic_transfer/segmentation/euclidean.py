@@ -168,23 +168,25 @@ class SegmentationSearch:
                 f"unknown segmentation parameter {parameter!r}; valid parameters are: "
                 f"{', '.join(repr(p) for p in PARAMETERS)}."
             )
-        for name, value in (("min_segment_frames", min_segment_frames),
-                            ("resolution", resolution), ("refine_candidates", refine_candidates),
-                            ("initial_candidates", initial_candidates)):
+        for name, value in (
+            ("min_segment_frames", min_segment_frames),
+            ("resolution", resolution),
+            ("refine_candidates", refine_candidates),
+            ("initial_candidates", initial_candidates),
+        ):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise RetargetingError(f"{name} must be an integer >= 1, got {value!r}.")
         max_frames = num_frames - 1 if max_segment_frames is None else max_segment_frames
         if isinstance(max_frames, bool) or not isinstance(max_frames, int):
-            raise RetargetingError(
-                f"max_segment_frames must be an integer or None, got {max_segment_frames!r}."
-            )
+            raise RetargetingError(f"max_segment_frames must be an integer or None, got {max_segment_frames!r}.")
         if max_frames < 2 * min_segment_frames:
             raise RetargetingError(
                 f"max_segment_frames={max_frames} must be at least twice min_segment_frames="
                 f"{min_segment_frames} (so the last segment can always respect the minimum)."
             )
-        return cls(tol, distance, parameter, min_segment_frames, max_frames, resolution,
-                   refine_candidates, initial_candidates)
+        return cls(
+            tol, distance, parameter, min_segment_frames, max_frames, resolution, refine_candidates, initial_candidates
+        )
 
 
 def check_trajectory(q, dof: int | None = None) -> torch.Tensor:
@@ -260,8 +262,7 @@ def segment_frames(a: int, ends: Sequence[int], cum: torch.Tensor, parameter: st
     return SegmentFrames(frames, valid, s.clamp(0.0, 1.0))
 
 
-def frame_deviations(q_rec: torch.Tensor, c: torch.Tensor,
-                     G_rec: torch.Tensor | None) -> torch.Tensor:
+def frame_deviations(q_rec: torch.Tensor, c: torch.Tensor, G_rec: torch.Tensor | None) -> torch.Tensor:
     """dist(q_rec, c) per frame: q_rec, c (B, n, d), G_rec (B, n, d, d) or None -> (B, n)."""
     delta = q_rec - c
     if G_rec is None:
@@ -379,8 +380,15 @@ def segment_euclidean(
     started = time.perf_counter()
     q = check_trajectory(q, None if metric is None else metric.dof)
     search = SegmentationSearch.from_arguments(
-        q.shape[0], tolerance, distance, parameter, min_segment_frames, max_segment_frames,
-        resolution, refine_candidates, initial_candidates,
+        q.shape[0],
+        tolerance,
+        distance,
+        parameter,
+        min_segment_frames,
+        max_segment_frames,
+        resolution,
+        refine_candidates,
+        initial_candidates,
     )
     if distance == "riemannian" and metric is None:
         raise RetargetingError(
@@ -390,5 +398,13 @@ def segment_euclidean(
     G = frame_metrics(metric, q) if distance == "riemannian" else None
     evaluator = LineEvaluator(q, search, G)
     boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
-    return Segmentation(boundaries, deviations, search.tolerance, distance, "euclidean", parameter,
-                        evaluations, time.perf_counter() - started)
+    return Segmentation(
+        boundaries,
+        deviations,
+        search.tolerance,
+        distance,
+        "euclidean",
+        parameter,
+        evaluations,
+        time.perf_counter() - started,
+    )

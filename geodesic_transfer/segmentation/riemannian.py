@@ -58,7 +58,10 @@ __all__ = ["SEGMENTATION_SOLVER", "GeodesicEvaluator", "interpolate", "segment_r
 
 #: Small splines: enough for sub-0.01 rad deviations on human arm segments, and fast.
 SEGMENTATION_SOLVER = SolverSettings(
-    num_control_points=3, num_samples=12, max_iterations=25, energy_tolerance=1e-7,
+    num_control_points=3,
+    num_samples=12,
+    max_iterations=25,
+    energy_tolerance=1e-7,
     refinements=0,
 )
 
@@ -80,8 +83,15 @@ def interpolate(xp: torch.Tensor, fp: torch.Tensor, x: torch.Tensor) -> torch.Te
 class GeodesicEvaluator:
     """Deviation of the recorded frames a..b from the human-metric geodesic q[a] -> q[b]."""
 
-    def __init__(self, q: torch.Tensor, metric: Metric, search: SegmentationSearch,
-                 settings: SolverSettings, G: torch.Tensor, dense_points: int = 33):
+    def __init__(
+        self,
+        q: torch.Tensor,
+        metric: Metric,
+        search: SegmentationSearch,
+        settings: SolverSettings,
+        G: torch.Tensor,
+        dense_points: int = 33,
+    ):
         self.q = q
         self.metric = metric
         self.search = search
@@ -97,8 +107,9 @@ class GeodesicEvaluator:
 
     def _solve(self, a: int, goals: torch.Tensor, init: torch.Tensor, settings: SolverSettings):
         started = time.perf_counter()
-        solution = solve_geodesic(self.metric, self.q[a].expand(len(goals), -1), goals, settings,
-                                  initial_control_points=init)
+        solution = solve_geodesic(
+            self.metric, self.q[a].expand(len(goals), -1), goals, settings, initial_control_points=init
+        )
         self.solves += 1
         self.solver_seconds += time.perf_counter() - started
         return solution
@@ -112,8 +123,7 @@ class GeodesicEvaluator:
                 G = self.metric.metric_tensor(dense.reshape(-1, d)).reshape(B, -1, d, d)
                 sigma = cumulative_length(dense, G)
                 total = sigma[:, -1:]
-                sigma = torch.where(total > 1e-12, sigma / total.clamp(min=1e-300),
-                                    self.t_dense.expand(B, -1))
+                sigma = torch.where(total > 1e-12, sigma / total.clamp(min=1e-300), self.t_dense.expand(B, -1))
             else:
                 sigma = self.t_dense.expand(B, -1)
             frames = sf.frames[rows]
@@ -170,17 +180,31 @@ def segment_riemannian(
     if not isinstance(metric, Metric):
         if not hasattr(metric, "mass_matrix"):
             raise RetargetingError(
-                "metric must be a Metric or an arm with a mass_matrix, got "
-                f"{type(metric).__name__}."
+                f"metric must be a Metric or an arm with a mass_matrix, got {type(metric).__name__}."
             )
         metric = KineticEnergyMetric(metric)
     q = check_trajectory(q, metric.dof)
     search = SegmentationSearch.from_arguments(
-        q.shape[0], tolerance, distance, parameter, min_segment_frames, max_segment_frames,
-        resolution, refine_candidates, initial_candidates,
+        q.shape[0],
+        tolerance,
+        distance,
+        parameter,
+        min_segment_frames,
+        max_segment_frames,
+        resolution,
+        refine_candidates,
+        initial_candidates,
     )
     settings = settings or SEGMENTATION_SOLVER
     evaluator = GeodesicEvaluator(q, metric, search, settings, frame_metrics(metric, q))
     boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
-    return Segmentation(boundaries, deviations, search.tolerance, distance, "riemannian",
-                        parameter, evaluations, time.perf_counter() - started)
+    return Segmentation(
+        boundaries,
+        deviations,
+        search.tolerance,
+        distance,
+        "riemannian",
+        parameter,
+        evaluations,
+        time.perf_counter() - started,
+    )

@@ -60,9 +60,7 @@ def _box_triangles(center, half, R) -> np.ndarray:
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     p = (corners * np.asarray(half, float)) @ np.asarray(R, float).T + np.asarray(center, float)
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    return np.array(
-        [[p[a], p[b], p[c]] for q in quads for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
-    )
+    return np.array([[p[a], p[b], p[c]] for q in quads for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))])
 
 
 def _capsule_lines(a, b, r, n: int = 16) -> list[np.ndarray]:
@@ -198,9 +196,7 @@ def render_robot_png(
         if floor:  # the floor is not shaded
             C[: len(all_tris[0])] = all_colors[0]
         ax.add_collection3d(
-            Poly3DCollection(
-                T, facecolors=C, edgecolors=C, linewidths=0.15, antialiased=False, zorder=1
-            )
+            Poly3DCollection(T, facecolors=C, edgecolors=C, linewidths=0.15, antialiased=False, zorder=1)
         )
         for s in obstacles.get("spheres", ()):
             u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
@@ -225,9 +221,7 @@ def render_robot_png(
         for a, b, r in obstacles.get("capsules", ()):
             lines += _capsule_lines(a, b, float(r))
         if lines:
-            ax.add_collection3d(
-                Line3DCollection(lines, colors=[(1.0, 0.55, 0.0, 0.75)], linewidths=0.7, zorder=2)
-            )
+            ax.add_collection3d(Line3DCollection(lines, colors=[(1.0, 0.55, 0.0, 0.75)], linewidths=0.7, zorder=2))
         for i, (label, p) in enumerate(hand_paths.items()):
             color = PATH_COLORS[i % len(PATH_COLORS)]
             ax.plot(p[:, 0], p[:, 1], p[:, 2], color=color, linewidth=2.2, label=label, zorder=3)

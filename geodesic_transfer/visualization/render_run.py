@@ -18,12 +18,15 @@ from geodesic_transfer.visualization.rerun_log import robot_link_meshes
 LABELS = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "CollisionIK"}
 
 
-def render_run(run_dir: Path, out_png: Path, *, variant: str = "inv", instants: int = 3,
-               view=(18.0, -60.0), size=(1800, 700)) -> Path:
+def render_run(
+    run_dir: Path, out_png: Path, *, variant: str = "inv", instants: int = 3, view=(18.0, -60.0), size=(1800, 700)
+) -> Path:
     run_dir = Path(run_dir)
     config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))
     arm = build_arm(config)
-    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[0, arm.link_index(arm.urdf.root_link)]
+    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[
+        0, arm.link_index(arm.urdf.root_link)
+    ]
     T_world_base = torch.linalg.inv(T_base_world)
     trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
     data = trajectories[variant]
@@ -47,8 +50,13 @@ def render_run(run_dir: Path, out_png: Path, *, variant: str = "inv", instants: 
             obstacles["capsules"].append((np.array(ob.a), np.array(ob.b), ob.radius))
     times = data["times"][picks]
     return render_robot_png(
-        out_png, robot_link_meshes(arm, max_faces_per_link=2500), poses, hand_paths=hands,
-        obstacles=obstacles, view=view, size=size,
+        out_png,
+        robot_link_meshes(arm, max_faces_per_link=2500),
+        poses,
+        hand_paths=hands,
+        obstacles=obstacles,
+        view=view,
+        size=size,
         title=f"{config.name}: ARMAR-6 along the {LABELS.get(variant, variant)} geodesic",
         panel_titles=[f"t = {t:.2f} s" for t in times],
     )

@@ -168,8 +168,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
     installed = rr.__version__
     wv, iv = _version_tuple(writer), _version_tuple(installed)
     incompatible_hint = (
-        f"Open it with that version (pip install rerun-sdk=={writer}) or convert it with "
-        f"'rerun rrd migrate {file}'."
+        f"Open it with that version (pip install rerun-sdk=={writer}) or convert it with 'rerun rrd migrate {file}'."
     )
     if magic != b"RRF2":
         raise RecordingError(
@@ -221,8 +220,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
             text = str(w.message)
             if "no footer" in text:
                 notes.append(
-                    "the file has no footer (an older format, or a run that was killed "
-                    "before it finished writing)."
+                    "the file has no footer (an older format, or a run that was killed before it finished writing)."
                 )
     except RecordingError:
         raise
@@ -267,11 +265,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
 
 
 def _fmt_time(value: float, kind: str) -> str:
-    return (
-        f"{value:.3f} s"
-        if kind == "duration"
-        else (f"{int(value)}" if kind == "sequence" else f"{value:.3f}")
-    )
+    return f"{value:.3f} s" if kind == "duration" else (f"{int(value)}" if kind == "sequence" else f"{value:.3f}")
 
 
 def format_summary(summary: RecordingSummary) -> str:
@@ -301,9 +295,7 @@ def format_summary(summary: RecordingSummary) -> str:
             lo, hi = info.ranges[tl]
             rows = info.rows[tl]
             extra = f", {rows} rows" if rows != frames else ""
-            parts.append(
-                f"{tl}: {frames} frames{extra} [{_fmt_time(lo, kind)} .. {_fmt_time(hi, kind)}]"
-            )
+            parts.append(f"{tl}: {frames} frames{extra} [{_fmt_time(lo, kind)} .. {_fmt_time(hi, kind)}]")
         lines.append(f"  /{path:<{width}}{'; '.join(parts):<60}  {', '.join(info.archetypes)}")
     return "\n".join(lines)
 
@@ -338,10 +330,7 @@ def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = F
     if spawn_viewer and has_display():
         viewer = viewer_binary()
         if viewer is None:
-            print(
-                "the Rerun viewer binary 'rerun' was not found (pip install rerun-sdk); "
-                "summary instead:"
-            )
+            print("the Rerun viewer binary 'rerun' was not found (pip install rerun-sdk); summary instead:")
             print(format_summary(summary))
             return 1
         process = subprocess.Popen([viewer, str(summary.path)], start_new_session=not wait)

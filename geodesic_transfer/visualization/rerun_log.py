@@ -119,9 +119,7 @@ def entity_path(key: str, **fields: Any) -> str:
     try:
         template = ENTITY_PATHS[key]
     except KeyError:
-        raise RecordingError(
-            f"unknown entity-path key '{key}'; known keys: {', '.join(ENTITY_PATHS)}"
-        ) from None
+        raise RecordingError(f"unknown entity-path key '{key}'; known keys: {', '.join(ENTITY_PATHS)}") from None
     try:
         return template.format(**{k: _part(v) for k, v in fields.items()})
     except KeyError as error:
@@ -135,9 +133,7 @@ def _array(value: Any, name: str, tail: tuple[int, ...], ndim: int | None = None
     """float64 array whose trailing dims are ``tail`` (``-1`` = any), finite."""
     arr = np.asarray(value, dtype=np.float64)
     if ndim is not None and arr.ndim != ndim:
-        raise RecordingError(
-            f"{name} must have {ndim} dimensions (trailing shape {tail}), got shape {arr.shape}."
-        )
+        raise RecordingError(f"{name} must have {ndim} dimensions (trailing shape {tail}), got shape {arr.shape}.")
     if tail:
         ok = arr.ndim >= len(tail) and all(
             t == -1 or s == t for s, t in zip(arr.shape[arr.ndim - len(tail) :], tail, strict=True)
@@ -145,9 +141,7 @@ def _array(value: Any, name: str, tail: tuple[int, ...], ndim: int | None = None
         if not ok:
             raise RecordingError(f"{name} must have trailing shape {tail}, got shape {arr.shape}.")
     if not np.all(np.isfinite(arr)):
-        raise RecordingError(
-            f"{name} has NaN or infinite values; only finite values can be logged."
-        )
+        raise RecordingError(f"{name} has NaN or infinite values; only finite values can be logged.")
     return arr
 
 
@@ -248,15 +242,11 @@ def as_link_mesh(value: Any, name: str = "mesh") -> LinkMesh:
     if isinstance(value, LinkMesh):
         return value
     if not isinstance(value, Sequence) or not 2 <= len(value) <= 4:
-        raise RecordingError(
-            f"{name} must be a LinkMesh or a tuple (vertices (V,3), faces (F,3), color)."
-        )
+        raise RecordingError(f"{name} must be a LinkMesh or a tuple (vertices (V,3), faces (F,3), color).")
     vertices = _array(value[0], f"{name} vertices", (3,), ndim=2)
     faces = np.asarray(value[1])
     if faces.ndim != 2 or faces.shape[1] != 3 or not np.issubdtype(faces.dtype, np.integer):
-        raise RecordingError(
-            f"{name} faces must be integer (F, 3), got {faces.dtype} {faces.shape}."
-        )
+        raise RecordingError(f"{name} faces must be integer (F, 3), got {faces.dtype} {faces.shape}.")
     if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
         raise RecordingError(f"{name} faces index vertices outside 0..{len(vertices) - 1}.")
     color = _color(value[2] if len(value) > 2 else None)
@@ -385,9 +375,7 @@ def _primitive_mesh(kind: str, size: Sequence[float]) -> tuple[np.ndarray, np.nd
     elif kind == "sphere":
         m = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
     else:
-        raise RecordingError(
-            f"unknown geometry kind '{kind}'; expected mesh, box, cylinder or sphere."
-        )
+        raise RecordingError(f"unknown geometry kind '{kind}'; expected mesh, box, cylinder or sphere.")
     return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64)
 
 
@@ -456,9 +444,7 @@ def urdf_visual_entries(urdf: Any, *, kind: str = "visual", links: Iterable[str]
 def robot_link_meshes(robot: Any, *, kind: str = "visual", max_faces_per_link: int = 5000):
     """Link meshes of a ``RobotArm`` or ``UrdfModel`` (anything with ``.urdf`` or ``.links``)."""
     urdf = getattr(robot, "urdf", robot)
-    return load_link_meshes(
-        urdf_visual_entries(urdf, kind=kind), max_faces_per_link=max_faces_per_link
-    )
+    return load_link_meshes(urdf_visual_entries(urdf, kind=kind), max_faces_per_link=max_faces_per_link)
 
 
 # --------------------------------------------------------------------------- recorder
@@ -513,9 +499,7 @@ class RunRecorder:
         if not self.enabled:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(
-            f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-        )
+        self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         self.rec.save(self._tmp, default_blueprint=_default_blueprint() if blueprint else None)
         if recording_name:
@@ -560,9 +544,7 @@ class RunRecorder:
 
     def _active(self) -> bool:
         if self._closed:
-            raise RecordingError(
-                f"the recording '{self.path}' is already closed; log before close()."
-            )
+            raise RecordingError(f"the recording '{self.path}' is already closed; log before close().")
         return self.enabled
 
     def _variant(self, variant: str) -> str:
@@ -593,9 +575,7 @@ class RunRecorder:
         if self._active():
             self.rec.log(path, archetype, static=True)
 
-    def log_at(
-        self, path: str, archetype: Any, *, time: float | None = None, iteration: int | None = None
-    ) -> None:
+    def log_at(self, path: str, archetype: Any, *, time: float | None = None, iteration: int | None = None) -> None:
         """Log one archetype at ``motion_time=time`` (s) and/or ``iteration``."""
         if not self._active():
             return
@@ -639,9 +619,7 @@ class RunRecorder:
 
     def log_text(self, path: str, markdown: str) -> None:
         if self._active():
-            self.rec.log(
-                path, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True
-            )
+            self.rec.log(path, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
 
     # -- human -----------------------------------------------------------------------
     def log_human_skeleton(
@@ -734,9 +712,7 @@ class RunRecorder:
         """Key poses mapped into the robot world frame (K, 3) m, ``mapping/keyposes_robot``."""
         self._log_points(ENTITY_PATHS["mapping_keyposes_robot"], points, labels, color, radius)
 
-    def log_ik(
-        self, i: int, target: Any, reached: Any, *, residuals: Any = None, label: str | None = None
-    ) -> None:
+    def log_ik(self, i: int, target: Any, reached: Any, *, residuals: Any = None, label: str | None = None) -> None:
         """IK of key pose ``i``: target and reached hand positions (3,) m at ``mapping/ik/{i}``,
         joined by a line, and optionally its residual per solver iteration (N,)."""
         if not self._active():
@@ -760,9 +736,7 @@ class RunRecorder:
         )
         if residuals is not None:
             r = _array(residuals, "IK residuals", (), ndim=1)
-            self.log_scalars(
-                entity_path("mapping_ik_residual", i=int(i)), r, iterations=np.arange(len(r))
-            )
+            self.log_scalars(entity_path("mapping_ik_residual", i=int(i)), r, iterations=np.arange(len(r)))
 
     # -- robot -----------------------------------------------------------------------
     def log_robot_meshes(self, variant: str, link_meshes: Mapping[str, Any]) -> None:
@@ -777,11 +751,7 @@ class RunRecorder:
         variant = self._variant(variant)
         for link, value in link_meshes.items():
             mesh = as_link_mesh(value, f"mesh of link '{link}'")
-            normals = (
-                mesh.normals
-                if mesh.normals is not None
-                else vertex_normals(mesh.vertices, mesh.faces)
-            )
+            normals = mesh.normals if mesh.normals is not None else vertex_normals(mesh.vertices, mesh.faces)
             color = np.asarray(mesh.color)
             kwargs: dict[str, Any] = {}
             if color.ndim == 2:
@@ -799,9 +769,7 @@ class RunRecorder:
                 static=True,
             )
 
-    def log_robot_trajectory(
-        self, variant: str, times: Any, link_transforms: Mapping[str, Any]
-    ) -> None:
+    def log_robot_trajectory(self, variant: str, times: Any, link_transforms: Mapping[str, Any]) -> None:
         """Link poses over time: ``link_transforms`` link -> ``T_world_link`` (T, 4, 4),
         ``times`` (T,) s; one Transform3D per step at ``robot/{variant}/links/{link}``."""
         if not self._active():
@@ -814,9 +782,7 @@ class RunRecorder:
                 t = _times(times, len(T))
                 index = self._motion_index(t)
             elif len(T) != len(t):
-                raise RecordingError(
-                    f"link '{link}' has {len(T)} transforms but times has {len(t)} entries."
-                )
+                raise RecordingError(f"link '{link}' has {len(T)} transforms but times has {len(t)} entries.")
             self._send(
                 entity_path("robot_link", variant=variant, link=link),
                 index,
@@ -901,9 +867,7 @@ class RunRecorder:
             ).partition([K] * T),
         )
 
-    def log_robot_hand_path(
-        self, variant: str, points: Any, *, color: Any = None, radius: float = 0.004
-    ) -> None:
+    def log_robot_hand_path(self, variant: str, points: Any, *, color: Any = None, radius: float = 0.004) -> None:
         """The robot hand path (T, 3) m, world frame, static line ``robot/{variant}/hand_path``."""
         if not self._active():
             return
@@ -940,12 +904,7 @@ class RunRecorder:
         if boxes:
             centers = _array([b[0] for b in boxes], "box centers", (3,), ndim=2)
             half = _array([b[1] for b in boxes], "box half sizes", (3,), ndim=2)
-            R = np.stack(
-                [
-                    np.eye(3) if len(b) < 3 or b[2] is None else np.asarray(b[2], float)
-                    for b in boxes
-                ]
-            )
+            R = np.stack([np.eye(3) if len(b) < 3 or b[2] is None else np.asarray(b[2], float) for b in boxes])
             self.rec.log(
                 ENTITY_PATHS["obstacle_boxes"],
                 rr.Boxes3D(
@@ -1032,22 +991,16 @@ class RunRecorder:
         """Path energy per solver iteration (N,) at ``solver/{variant}/energy``."""
         self.log_solver_scalar(variant, "energy", energies, iterations)
 
-    def log_solver_scalar(
-        self, variant: str, name: str, values: Any, iterations: Any = None
-    ) -> None:
+    def log_solver_scalar(self, variant: str, name: str, values: Any, iterations: Any = None) -> None:
         """Any per-iteration solver scalar (N,) (iterations default 0..N-1)."""
         if not self._active():
             return
         variant = self._variant(variant)
         v = np.asarray(values, dtype=np.float64).reshape(-1)
         it = np.arange(len(v)) if iterations is None else iterations
-        self.log_scalars(
-            f"solver/{_part(variant)}/{name}", v, iterations=it, color=self.variant_color(variant)
-        )
+        self.log_scalars(f"solver/{_part(variant)}/{name}", v, iterations=it, color=self.variant_color(variant))
 
-    def log_scores(
-        self, scores: str | Mapping[str, Mapping[str, Any]], *, title: str = "Scores"
-    ) -> None:
+    def log_scores(self, scores: str | Mapping[str, Mapping[str, Any]], *, title: str = "Scores") -> None:
         """The scores table at ``scores``: a markdown string, or variant -> {score: value}."""
         if not self._active():
             return

@@ -69,29 +69,45 @@ def test_config_builds_obstacles():
 @pytest.mark.parametrize(
     "entry, message",
     [
-        ({"type": "box", "center": [0, 0, 0], "size": [1, 0, 1]},
-         r"obstacles\[2\]\.size: must be 3 positive numbers \(m\), got \[1, 0, 1\]"),
-        ({"type": "box", "center": [0, 0, 0], "size": [1, -1, 1]},
-         r"obstacles\[2\]\.size: must be 3 positive numbers"),
-        ({"type": "box", "center": [0, 0], "size": [1, 1, 1]},
-         r"obstacles\[2\]\.center: must be 3 finite numbers, got \[0, 0\]"),
-        ({"type": "box", "center": [0, 0, 0], "size": [1, 1, 1, 1]},
-         r"obstacles\[2\]\.size: must be 3 positive numbers"),
-        ({"type": "cone", "center": [0, 0, 0]},
-         r"obstacles\[2\]\.type: unknown obstacle type 'cone'; valid types are box, sphere"),
+        (
+            {"type": "box", "center": [0, 0, 0], "size": [1, 0, 1]},
+            r"obstacles\[2\]\.size: must be 3 positive numbers \(m\), got \[1, 0, 1\]",
+        ),
+        ({"type": "box", "center": [0, 0, 0], "size": [1, -1, 1]}, r"obstacles\[2\]\.size: must be 3 positive numbers"),
+        (
+            {"type": "box", "center": [0, 0], "size": [1, 1, 1]},
+            r"obstacles\[2\]\.center: must be 3 finite numbers, got \[0, 0\]",
+        ),
+        (
+            {"type": "box", "center": [0, 0, 0], "size": [1, 1, 1, 1]},
+            r"obstacles\[2\]\.size: must be 3 positive numbers",
+        ),
+        (
+            {"type": "cone", "center": [0, 0, 0]},
+            r"obstacles\[2\]\.type: unknown obstacle type 'cone'; valid types are box, sphere",
+        ),
         ({"center": [0, 0, 0]}, r"obstacles\[2\]\.type: unknown obstacle type None"),
-        ({"type": "sphere", "center": [0, 0, 0], "radius": 0},
-         r"obstacles\[2\]\.radius: must be a positive number \(m\), got 0"),
+        (
+            {"type": "sphere", "center": [0, 0, 0], "radius": 0},
+            r"obstacles\[2\]\.radius: must be a positive number \(m\), got 0",
+        ),
         ({"type": "sphere", "center": [0, 0, 0]}, r"obstacles\[2\]\.radius: is missing"),
-        ({"type": "capsule", "a": [0, 0, 0], "b": [0, 0, "x"], "radius": 0.1},
-         r"obstacles\[2\]\.b: must be 3 finite numbers"),
-        ({"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "colour": "red"},
-         r"obstacles\[2\]\.colour: unknown field for a sphere"),
-        ({"type": "box", "center": [0, 0, 0], "size": [1, 1, 1], "rpy": [0, 0]},
-         r"obstacles\[2\]\.rpy: must be 3 finite numbers"),
-        ({"type": "box", "center": [0, 0, 0], "size": [1, 1, 1],
-          "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]},
-         r"obstacles\[2\]\.rotation: must be a proper rotation matrix"),
+        (
+            {"type": "capsule", "a": [0, 0, 0], "b": [0, 0, "x"], "radius": 0.1},
+            r"obstacles\[2\]\.b: must be 3 finite numbers",
+        ),
+        (
+            {"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "colour": "red"},
+            r"obstacles\[2\]\.colour: unknown field for a sphere",
+        ),
+        (
+            {"type": "box", "center": [0, 0, 0], "size": [1, 1, 1], "rpy": [0, 0]},
+            r"obstacles\[2\]\.rpy: must be 3 finite numbers",
+        ),
+        (
+            {"type": "box", "center": [0, 0, 0], "size": [1, 1, 1], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, -1]]},
+            r"obstacles\[2\]\.rotation: must be a proper rotation matrix",
+        ),
         ("table", r"obstacles\[2\]: must be a mapping"),
     ],
 )
@@ -114,8 +130,7 @@ def test_direct_construction_errors():
 
 def test_world_to_base(right):
     T = base_from_world(right)  # the torso frame is the world turned by -pi/2 and lifted
-    assert torch.allclose(T[:3, :3], torch.tensor([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]], dtype=F64),
-                          atol=1e-12)
+    assert torch.allclose(T[:3, :3], torch.tensor([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]], dtype=F64), atol=1e-12)
     assert torch.allclose(T[:3, 3], torch.tensor([0.0, 0.0, -1.195], dtype=F64), atol=1e-12)
     box = table().primitive(T)
     assert torch.allclose(box.center, torch.tensor([0.0, 0.7, 0.8 - 1.195], dtype=F64), atol=1e-12)
@@ -188,5 +203,4 @@ def test_gradcheck_with_the_hand_inside_the_table(right, model):
     hand = provider.region_links.index("hand_fixed_r1")
     assert d[0, hand] < -model.body("hand_fixed_r1").radius  # the axis is inside the table
     for name in ("distance", "normal", "point_a"):
-        assert torch.autograd.gradcheck(lambda x, n=name: getattr(provider.distances(x), n),
-                                        (q,), eps=1e-6, atol=1e-5)
+        assert torch.autograd.gradcheck(lambda x, n=name: getattr(provider.distances(x), n), (q,), eps=1e-6, atol=1e-5)

@@ -97,9 +97,7 @@ def _random_capsules(rng: np.random.Generator, n: int):
 
 
 def _capsule(a, b, r) -> Capsule:
-    return Capsule(
-        torch.as_tensor(a, dtype=F64), torch.as_tensor(b, dtype=F64), torch.as_tensor(r, dtype=F64)
-    )
+    return Capsule(torch.as_tensor(a, dtype=F64), torch.as_tensor(b, dtype=F64), torch.as_tensor(r, dtype=F64))
 
 
 def _err(x: torch.Tensor, ref: np.ndarray) -> np.ndarray:
@@ -131,8 +129,7 @@ def test_capsule_capsule_matches_coal():
     b2[k] = a2[k] + (b1[k] - a1[k]) * rng.uniform(-1.5, 1.5, (50, 1))
     res = capsule_capsule(_capsule(a1, b1, r1), _capsule(a2, b2, r2))
     ref = _coal_distances(
-        (*_coal_capsule(a1[i], b1[i], r1[i]), *_coal_capsule(a2[i], b2[i], r2[i]))
-        for i in range(N_POSES)
+        (*_coal_capsule(a1[i], b1[i], r1[i]), *_coal_capsule(a2[i], b2[i], r2[i])) for i in range(N_POSES)
     )
     d_err = _err(res.distance, ref["distance"])
     assert d_err.max() < TOL, d_err.max()
@@ -167,8 +164,7 @@ def test_capsule_sphere_matches_coal():
     rs = rng.uniform(0.02, 0.4, N_POSES)
     res = capsule_sphere(_capsule(a, b, r), Sphere(torch.tensor(m), torch.tensor(rs)))
     ref = _coal_distances(
-        (*_coal_capsule(a[i], b[i], r[i]), coal.Sphere(rs[i]), _tf(np.eye(3), m[i]))
-        for i in range(N_POSES)
+        (*_coal_capsule(a[i], b[i], r[i]), coal.Sphere(rs[i]), _tf(np.eye(3), m[i])) for i in range(N_POSES)
     )
     d_err = _err(res.distance, ref["distance"])
     assert d_err.max() < TOL, d_err.max()
@@ -243,8 +239,7 @@ def test_capsule_box_matches_coal():
     box = Box(torch.tensor(c), torch.tensor(rot), torch.tensor(h))
     res = capsule_box(_capsule(a, b, r), box)
     ref = _coal_distances(
-        (*_coal_capsule(a[i], b[i], r[i]), coal.Box(*(2 * h[i])), _tf(rot[i], c[i]))
-        for i in range(N_POSES)
+        (*_coal_capsule(a[i], b[i], r[i]), coal.Box(*(2 * h[i])), _tf(rot[i], c[i])) for i in range(N_POSES)
     )
     d_err = _err(res.distance, ref["distance"])
     penetrating = ref["distance"] < 0
@@ -309,15 +304,13 @@ def test_degenerate_capsules_match_coal():
     rs = rng.uniform(0.05, 0.3, n)
     res = capsule_sphere(cap, Sphere(torch.tensor(m), torch.tensor(rs)))
     ref = _coal_distances(
-        (coal.Sphere(r[i]), _tf(np.eye(3), a[i]), coal.Sphere(rs[i]), _tf(np.eye(3), m[i]))
-        for i in range(n)
+        (coal.Sphere(r[i]), _tf(np.eye(3), a[i]), coal.Sphere(rs[i]), _tf(np.eye(3), m[i])) for i in range(n)
     )
     assert _err(res.distance, ref["distance"]).max() < TOL
     c, rot, h = _random_boxes(rng, n)
     res = capsule_box(cap, Box(torch.tensor(c), torch.tensor(rot), torch.tensor(h)))
     ref = _coal_distances(
-        (coal.Sphere(r[i]), _tf(np.eye(3), a[i]), coal.Box(*(2 * h[i])), _tf(rot[i], c[i]))
-        for i in range(n)
+        (coal.Sphere(r[i]), _tf(np.eye(3), a[i]), coal.Box(*(2 * h[i])), _tf(rot[i], c[i])) for i in range(n)
     )
     assert _err(res.distance, ref["distance"]).max() < TOL
     _check_invariants(res)
@@ -469,9 +462,7 @@ def test_batch_equals_loop_and_broadcasts():
     rng = np.random.default_rng(7)
     a, b, r = _random_capsules(rng, 20)
     c, rot, h = _random_boxes(rng, 8)
-    caps = Capsule(
-        torch.tensor(a).view(20, 1, 3), torch.tensor(b).view(20, 1, 3), torch.tensor(r).view(20, 1)
-    )
+    caps = Capsule(torch.tensor(a).view(20, 1, 3), torch.tensor(b).view(20, 1, 3), torch.tensor(r).view(20, 1))
     boxes = Box(
         torch.tensor(c).view(1, 8, 3),
         torch.tensor(rot).view(1, 8, 3, 3),
@@ -498,9 +489,10 @@ def test_batch_equals_loop_and_broadcasts():
                 one = fn(cap_i, single(j))
                 assert one.distance.shape == ()
                 for field in ("distance", "point_a", "point_b", "normal"):
-                    assert torch.allclose(
-                        getattr(res, field)[i, j], getattr(one, field), atol=1e-12, rtol=0
-                    ), (fn.__name__, field)
+                    assert torch.allclose(getattr(res, field)[i, j], getattr(one, field), atol=1e-12, rtol=0), (
+                        fn.__name__,
+                        field,
+                    )
 
 
 def test_float32_preserved():

@@ -131,8 +131,11 @@ def test_arms_down(right, left, model):
 
 
 def _arm_arm(provider, side_suffix):
-    return [r for r, p in enumerate(provider.pairs) if p.link_b.endswith(side_suffix)
-            and p.link_b.startswith(("arm_t", "hand"))]
+    return [
+        r
+        for r, p in enumerate(provider.pairs)
+        if p.link_b.endswith(side_suffix) and p.link_b.startswith(("arm_t", "hand"))
+    ]
 
 
 def test_arms_crossed_in_front_of_the_torso(right, left, model):
@@ -159,8 +162,7 @@ def test_arms_crossed_in_front_of_the_torso(right, left, model):
 
 @pytest.mark.parametrize(
     "q, sign, hand_z",
-    [(HAND_ABOVE_TABLE, +1, (0.95, 1.1)), (HAND_IN_TABLE, -1, (0.77, 0.83)),
-     (HAND_UNDER_TABLE, +1, (0.55, 0.72))],
+    [(HAND_ABOVE_TABLE, +1, (0.95, 1.1)), (HAND_IN_TABLE, -1, (0.77, 0.83)), (HAND_UNDER_TABLE, +1, (0.55, 0.72))],
     ids=["above", "in", "under"],
 )
 def test_hand_and_table(q, sign, hand_z, right, self_right, table_right):
@@ -186,8 +188,7 @@ def test_batch_equals_loop(self_right, table_right, right):
         for i in range(len(q)):
             one = provider.distances(q[i : i + 1])
             for name in ("distance", "normal", "point_a", "point_b"):
-                assert torch.allclose(getattr(batch, name)[i], getattr(one, name)[0],
-                                      atol=1e-12, rtol=0), name
+                assert torch.allclose(getattr(batch, name)[i], getattr(one, name)[0], atol=1e-12, rtol=0), name
 
 
 def _reference(provider, arm, model, q, other_poses=None):
@@ -245,10 +246,8 @@ def test_obstacle_closest_points(table_right, right):
 def test_gradcheck(self_right, table_right, right):
     q = random_q(right, 2, seed=4).requires_grad_(True)
     for provider in (self_right, table_right):
-        assert torch.autograd.gradcheck(lambda x, p=provider: p.distances(x).distance, (q,),
-                                        eps=1e-6, atol=1e-5)
-    assert torch.autograd.gradcheck(lambda x: table_right.distances(x).normal, (q,),
-                                    eps=1e-6, atol=1e-5)
+        assert torch.autograd.gradcheck(lambda x, p=provider: p.distances(x).distance, (q,), eps=1e-6, atol=1e-5)
+    assert torch.autograd.gradcheck(lambda x: table_right.distances(x).normal, (q,), eps=1e-6, atol=1e-5)
 
 
 def test_distance_gradient_is_minus_relative_jacobian_times_normal(self_right, table_right, right):
@@ -257,14 +256,14 @@ def test_distance_gradient_is_minus_relative_jacobian_times_normal(self_right, t
         res = provider.distances(q)
         J = relative_jacobians(right, q, res)[0]  # (R, 3, d)
         predicted = -torch.einsum("rxi,rx->ri", J, res.normal[0])
+
         def dist(x, p=provider):
             return p.distances(x).distance[0]
 
         auto = torch.autograd.functional.jacobian(dist, q)[:, 0]
         assert torch.allclose(auto, predicted, atol=1e-9, rtol=0)
         h = 1e-6
-        fd = torch.stack([(dist(q + h * e) - dist(q - h * e)) / (2 * h)
-                          for e in torch.eye(8, dtype=F64)[:, None]], 1)
+        fd = torch.stack([(dist(q + h * e) - dist(q - h * e)) / (2 * h) for e in torch.eye(8, dtype=F64)[:, None]], 1)
         assert torch.allclose(fd, predicted, atol=1e-6, rtol=0)
 
 

@@ -157,8 +157,7 @@ def test_pair_set_record(model, raw, arms):
         moving = set(arm.moving_links())
         candidates = candidate_pairs(arm, list(model.bodies))
         assert len(candidates) == sc["candidates"][side] == len(kept) + len(excluded)
-        assert {(p.link_a, p.link_b) for p in kept} | {(p.link_a, p.link_b) for p in excluded} \
-            == set(candidates)
+        assert {(p.link_a, p.link_b) for p in kept} | {(p.link_a, p.link_b) for p in excluded} == set(candidates)
         for p in kept:
             assert p.link_a in moving
             assert not are_adjacent(arm.urdf, p.link_a, p.link_b)
@@ -237,22 +236,21 @@ def test_unknown_link_in_pair(tmp_path, raw, arms):
 def test_non_positive_radius(tmp_path, raw, arms, radius):
     data = json.loads(json.dumps(raw))
     data["bodies"]["hand_fixed_r1"]["radius"] = radius
-    with pytest.raises(CollisionModelError,
-                       match=r"bodies\.hand_fixed_r1\.radius: must be a positive number"):
+    with pytest.raises(CollisionModelError, match=r"bodies\.hand_fixed_r1\.radius: must be a positive number"):
         load_collision_model(_write(tmp_path, data), links=arms["right"].link_names)
 
 
 def test_other_field_errors(tmp_path, raw, arms):
     links = arms["right"].link_names
     cases = [
-        (("bodies", "torso", "half_size"), [0.1, 0.0, 0.2],
-         r"bodies\.torso\.half_size\[1\]: must be a positive"),
-        (("bodies", "torso", "rotation"), [[1, 0, 0], [0, 1, 0], [0, 0, -1]],
-         r"bodies\.torso\.rotation: must be a proper rotation"),
-        (("bodies", "arm_t12_r1", "a"), [0.0, 0.1],
-         r"bodies\.arm_t12_r1\.a: must be a list of 3 finite numbers"),
-        (("bodies", "arm_t12_r1", "type"), "cone",
-         r"bodies\.arm_t12_r1\.type: must be 'capsule', 'box' or 'compound'"),
+        (("bodies", "torso", "half_size"), [0.1, 0.0, 0.2], r"bodies\.torso\.half_size\[1\]: must be a positive"),
+        (
+            ("bodies", "torso", "rotation"),
+            [[1, 0, 0], [0, 1, 0], [0, 0, -1]],
+            r"bodies\.torso\.rotation: must be a proper rotation",
+        ),
+        (("bodies", "arm_t12_r1", "a"), [0.0, 0.1], r"bodies\.arm_t12_r1\.a: must be a list of 3 finite numbers"),
+        (("bodies", "arm_t12_r1", "type"), "cone", r"bodies\.arm_t12_r1\.type: must be 'capsule', 'box' or 'compound'"),
         (("format",), "other", r"format: must be 'geodesic_transfer\.collision_model'"),
     ]
     for keys, value, message in cases:
@@ -278,7 +276,6 @@ def test_round_trip(tmp_path, model, arms):
 
     path = save_collision_model(model, tmp_path / "copy.json")
     again = load_collision_model(path, links=arms["right"].link_names)
-    assert {k: b.to_json() for k, b in again.bodies.items()} == {
-        k: b.to_json() for k, b in model.bodies.items()}
+    assert {k: b.to_json() for k, b in again.bodies.items()} == {k: b.to_json() for k, b in model.bodies.items()}
     assert again.pairs == model.pairs
     assert [p.reason for p in again.excluded["left"]] == [p.reason for p in model.excluded["left"]]

@@ -54,8 +54,10 @@ def test_inverse_barrier_geodesics_strictly_avoid_a_disc(planar):
             else:
                 exp_violations += crossed
                 assert bool(sol.certified[0]) == (not crossed)  # never certified when crossing
-    print(f"\nM-only crossings {m_crossings}/{n}, inv violations {inv_violations}/{n}, "
-          f"exp violations {exp_violations}/{n}")
+    print(
+        f"\nM-only crossings {m_crossings}/{n}, inv violations {inv_violations}/{n}, "
+        f"exp violations {exp_violations}/{n}"
+    )
     assert inv_violations == 0
     assert m_crossings > n // 2
 
@@ -69,8 +71,9 @@ def test_spline_geodesic_agrees_with_shooting(planar):
     M = KineticEnergyMetric(planar)
     q_start = torch.tensor([[0.3, -1.2], [-1.0, 0.5]], dtype=torch.float64)
     q_goal = torch.tensor([[1.4, 0.9], [0.8, 1.9]], dtype=torch.float64)
-    settings = SolverSettings(num_control_points=12, num_samples=128, energy_tolerance=1e-13,
-                              gradient_tolerance=1e-11, max_iterations=1000)
+    settings = SolverSettings(
+        num_control_points=12, num_samples=128, energy_tolerance=1e-13, gradient_tolerance=1e-11, max_iterations=1000
+    )
     sol = solve_geodesic(M, q_start, q_goal, settings)
     assert bool(sol.converged.all())
     qd0 = sol.spline.velocities(torch.tensor([0.0], dtype=torch.float64))[:, 0]
@@ -125,7 +128,9 @@ def test_bad_input_and_non_convergence(planar):
     M = KineticEnergyMetric(planar)
     G = M + JointLimitMetric(planar.lower, planar.upper, make_barrier("inv", sigma=0.1))
     ok = torch.tensor([0.0, 0.0], dtype=torch.float64)
-    with pytest.raises(SolverError, match=r"start configuration of problem\(s\) \[0\] is inside a 'joint_limits' region"):
+    with pytest.raises(
+        SolverError, match=r"start configuration of problem\(s\) \[0\] is inside a 'joint_limits' region"
+    ):
         solve_geodesic(G, torch.tensor([3.5, 0.0], dtype=torch.float64), ok)
     ball = ConfigurationSpaceBall(torch.tensor([1.0, 1.0]), torch.tensor([0.5]), make_barrier("inv", sigma=0.1))
     with pytest.raises(SolverError, match="goal configuration .* inside a 'configuration' region"):
@@ -142,8 +147,7 @@ def test_bad_input_and_non_convergence(planar):
 
     with pytest.raises(SolverError, match="NaN energy or gradient at iteration|non-finite energy"):
         solve_geodesic(NaNMetric(planar), ok, torch.tensor([1.0, 0.0], dtype=torch.float64))
-    few = solve_geodesic(M, ok, torch.tensor([2.0, -1.0], dtype=torch.float64),
-                         SolverSettings(max_iterations=2))
+    few = solve_geodesic(M, ok, torch.tensor([2.0, -1.0], dtype=torch.float64), SolverSettings(max_iterations=2))
     assert not bool(few.converged[0]) and not bool(few.success[0])
     assert few.reasons[0].startswith("not converged after 2 iterations")
     with pytest.raises(SolverError, match="dense_factor=5: certification needs at least 10x"):

@@ -14,8 +14,9 @@ from geodesic_transfer.robot.planar import planar_arm
 def solved():
     arm = planar_arm()
     metric = KineticEnergyMetric(arm)
-    sol = solve_geodesic(metric, torch.tensor([[0.2, -1.0]], dtype=torch.float64),
-                         torch.tensor([[1.5, 1.2]], dtype=torch.float64))
+    sol = solve_geodesic(
+        metric, torch.tensor([[0.2, -1.0]], dtype=torch.float64), torch.tensor([[1.5, 1.2]], dtype=torch.float64)
+    )
     return arm, metric, sol
 
 
@@ -35,14 +36,14 @@ def test_rate_end_points_and_derivatives(solved):
 
 def test_arclength_reparameterisation_has_constant_metric_speed(solved):
     _, metric, sol = solved
-    timed = time_parameterize(sol.spline, duration=1.5, rate=200.0, metric=metric,
-                              reparameterize="arclength")
+    timed = time_parameterize(sol.spline, duration=1.5, rate=200.0, metric=metric, reparameterize="arclength")
     speed = metric.norm(timed.positions[0], timed.velocities[0])
     interior = speed[2:-2]
     assert float((interior.max() - interior.min()) / interior.mean()) < 1e-2
     spline_speed = metric.norm(*(x[0] for x in sol.spline.evaluate(torch.linspace(0, 1, 301, dtype=torch.float64))[:2]))
-    print(f"\nmetric-speed spread: spline parameter {float((spline_speed.max() - spline_speed.min()) / spline_speed.mean()):.3%}, "
-          f"arclength {float((interior.max() - interior.min()) / interior.mean()):.3%}")
+    spline_spread = float((spline_speed.max() - spline_speed.min()) / spline_speed.mean())
+    arclength_spread = float((interior.max() - interior.min()) / interior.mean())
+    print(f"\nmetric-speed spread: spline parameter {spline_spread:.3%}, arclength {arclength_spread:.3%}")
 
 
 def test_bad_timing_input(solved):

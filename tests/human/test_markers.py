@@ -17,14 +17,15 @@ pytestmark = pytest.mark.realdata
 @pytest.fixture(scope="module")
 def recordings(shared_data):
     kit = shared_data / "kit"
-    return {s: (load_motion(kit / f"{s}.xml"), load_c3d_markers(kit / f"{s}.c3d"))
-            for s in RECORDINGS}
+    return {s: (load_motion(kit / f"{s}.xml"), load_c3d_markers(kit / f"{s}.c3d")) for s in RECORDINGS}
 
 
 def _print(stem, report):
-    print(f"\n{stem} ({report['side']}): hand {report['hand_marker']} median "
-          f"{report['hand_median_m'] * 1e3:.1f} mm, p90 {report['hand_p90_m'] * 1e3:.1f} mm; "
-          f"all markers median {report['all_median_m'] * 1e3:.1f} mm")
+    print(
+        f"\n{stem} ({report['side']}): hand {report['hand_marker']} median "
+        f"{report['hand_median_m'] * 1e3:.1f} mm, p90 {report['hand_p90_m'] * 1e3:.1f} mm; "
+        f"all markers median {report['all_median_m'] * 1e3:.1f} mm"
+    )
     for name, s in report["markers"].items():
         print(f"  {name:11s} median {s['median_m'] * 1e3:6.1f} mm  p90 {s['p90_m'] * 1e3:6.1f} mm")
 
@@ -65,8 +66,7 @@ def test_left_arm_reproduces_the_markers(recordings, stem):
 def test_wrong_height_is_worse(recordings):
     motion, markers = recordings["take_book_from_shelf_right_arm_01"]
     good = validate_against_markers(motion, markers, "right")
-    small = validate_against_markers(motion, markers, "right",
-                                     arm=mmm_arm("right", 1.60, motion.subject_mass))
+    small = validate_against_markers(motion, markers, "right", arm=mmm_arm("right", 1.60, motion.subject_mass))
     assert small["hand_median_m"] > good["hand_median_m"] + 0.02
     assert small["all_median_m"] > good["all_median_m"] + 0.01
 

@@ -40,8 +40,7 @@ class MMMFile:
         m = tr.find("Matrix4x4")
         if m is not None:
             assert m.get("units") == "mm"
-            return np.array([[float(m.find(f"row{i}").get(f"c{j}")) for j in range(1, 5)]
-                             for i in range(1, 5)])
+            return np.array([[float(m.find(f"row{i}").get(f"c{j}")) for j in range(1, 5)] for i in range(1, 5)])
         t = tr.find("Translation")
         T[:3, 3] = [float(t.get(a)) for a in "xyz"]
         rpy = tr.find("rollpitchyaw")
@@ -63,8 +62,7 @@ class MMMFile:
     def physics(self, name):
         p = self.nodes[name].find("Physics")
         I = p.find("InertiaMatrix")
-        inertia = np.array([[float(I.find(f"row{i}").get(f"c{j}")) for j in range(1, 4)]
-                            for i in range(1, 4)])
+        inertia = np.array([[float(I.find(f"row{i}").get(f"c{j}")) for j in range(1, 4)] for i in range(1, 4)])
         com = np.array([float(p.find("CoM").get(a)) for a in "xyz"])
         return float(p.find("Mass").get("value")), com, inertia
 
@@ -78,8 +76,7 @@ class MMMFile:
     @staticmethod
     def transform_of(element):
         m = element.find("Transform/Matrix4x4")
-        return np.array([[float(m.find(f"row{i}").get(f"c{j}")) for j in range(1, 5)]
-                         for i in range(1, 5)])
+        return np.array([[float(m.find(f"row{i}").get(f"c{j}")) for j in range(1, 5)] for i in range(1, 5)])
 
 
 @pytest.fixture(scope="module")
@@ -156,11 +153,16 @@ def test_segment_masses_com_inertia_match_the_model_file(mmm_file, side):
         np.testing.assert_allclose(inertial.com, com_file * 1e-3 * HEIGHT, atol=0.05e-3 * HEIGHT)
         np.testing.assert_allclose(inertial.inertia, I_file * MASS * HEIGHT**2, rtol=rtol, atol=0)
     # the file's masses of the remaining segments bring the total to 1
-    others = ["BUNsegment_joint", "HeadSegment_joint"] + [
-        f"{p}{s}segment_joint" for p in "RL" for s in "KA"] + [
-        "RightFootHeight_joint", "LeftFootHeight_joint"]
-    other_arm = [_side_name(s.node, "left" if side == "right" else "right")
-                 for s in tables.SEGMENT_INERTIAS if s.node.startswith(("R", "Hand R"))]
+    others = (
+        ["BUNsegment_joint", "HeadSegment_joint"]
+        + [f"{p}{s}segment_joint" for p in "RL" for s in "KA"]
+        + ["RightFootHeight_joint", "LeftFootHeight_joint"]
+    )
+    other_arm = [
+        _side_name(s.node, "left" if side == "right" else "right")
+        for s in tables.SEGMENT_INERTIAS
+        if s.node.startswith(("R", "Hand R"))
+    ]
     total += sum(mmm_file.physics(n)[0] for n in others + other_arm)
     assert total == pytest.approx(1.0, abs=1e-12)
 
@@ -210,8 +212,7 @@ def test_arm_structure_and_lengths(side):
     arm = mmm_arm(side, HEIGHT, MASS)
     p = "R" if side == "right" else "L"
     assert isinstance(arm, RobotArm)
-    assert arm.joint_names == tuple(f"{p}{j}_joint" for j in
-                                    ("Sx", "Sz", "Sy", "Ex", "Ez", "Wx", "Wy"))
+    assert arm.joint_names == tuple(f"{p}{j}_joint" for j in ("Sx", "Sz", "Sy", "Ex", "Ez", "Wx", "Wy"))
     assert arm.torso_chain.joint_names == tables.TORSO_JOINTS
     assert arm.base_link == arm.shoulder_link == f"{p}Ssegment_link"
     assert arm.end_link == arm.tcp_link == f"Hand {p} TCP"
@@ -219,8 +220,9 @@ def test_arm_structure_and_lengths(side):
     assert arm.arm_length() == pytest.approx((0.188 + 0.145 + hand) * HEIGHT, rel=1e-14)
     assert arm.arm_length() == pytest.approx(0.68245262, abs=1e-8)
     q = _random_q(arm)
-    pts = arm.point_positions(q, [arm.shoulder_link, arm.elbow_link, arm.wrist_link],
-                              torch.zeros(3, 3, dtype=torch.float64))
+    pts = arm.point_positions(
+        q, [arm.shoulder_link, arm.elbow_link, arm.wrist_link], torch.zeros(3, 3, dtype=torch.float64)
+    )
     upper = torch.linalg.norm(pts[:, 1] - pts[:, 0], dim=-1)
     fore = torch.linalg.norm(pts[:, 2] - pts[:, 1], dim=-1)
     torch.testing.assert_close(upper, torch.full_like(upper, 0.188 * HEIGHT), rtol=0, atol=1e-14)
@@ -228,12 +230,10 @@ def test_arm_structure_and_lengths(side):
     # zero pose: arm straight down along -z of the shoulder frame
     x0 = arm.link_pose(torch.zeros(7, dtype=torch.float64))[:3, 3]
     sx = 1.0 if side == "right" else -1.0
-    np.testing.assert_allclose(x0.numpy(), [-sx * 0.015 * HEIGHT, 0.0,
-                                            -(0.333 + 0.037) * HEIGHT], atol=1e-14)
+    np.testing.assert_allclose(x0.numpy(), [-sx * 0.015 * HEIGHT, 0.0, -(0.333 + 0.037) * HEIGHT], atol=1e-14)
     # shoulder above the root: (0.087 + 0.023, 0, 0.040 + 0.060 + 0.188) * L
     T = arm.torso_chain.link_pose(torch.zeros(6, dtype=torch.float64))
-    np.testing.assert_allclose(T[:3, 3].numpy(), [sx * 0.110 * HEIGHT, 0.0, 0.288 * HEIGHT],
-                               atol=1e-14)
+    np.testing.assert_allclose(T[:3, 3].numpy(), [sx * 0.110 * HEIGHT, 0.0, 0.288 * HEIGHT], atol=1e-14)
 
 
 def test_bad_arguments():
@@ -263,9 +263,14 @@ def test_mass_matrix_spd_and_scaling(side):
     z_up = -0.188 + 0.106
     z_fore = -0.333 + 0.0826
     z_hand = -0.333 - 0.0546
-    expected = (m["upper_arm"].mass * z_up**2 + m["upper_arm"].inertia[0]
-                + m["forearm"].mass * z_fore**2 + m["forearm"].inertia[0]
-                + m["hand"].mass * z_hand**2 + m["hand"].inertia[0])
+    expected = (
+        m["upper_arm"].mass * z_up**2
+        + m["upper_arm"].inertia[0]
+        + m["forearm"].mass * z_fore**2
+        + m["forearm"].inertia[0]
+        + m["hand"].mass * z_hand**2
+        + m["hand"].inertia[0]
+    )
     assert float(M0[0, 0]) == pytest.approx(expected, rel=1e-12)
 
 
@@ -284,6 +289,7 @@ def test_mass_matrix_equals_finite_difference_kinetic_energy(side):
     for i, name in enumerate(links):
         inertial = arm.urdf.links[name].inertial
         com = torch.tensor(inertial.com)
+
         def c(T_, i=i, com=com):
             return torch.einsum("bij,j->bi", T_[:, i, :3, :3], com) + T_[:, i, :3, 3]
 
@@ -319,8 +325,7 @@ def test_mass_matrix_equals_pinocchio_on_the_exported_urdf(side):
         pin.framesForwardKinematics(model, data, q[k].numpy())
         T_base = data.oMf[model.getFrameId(arm.base_link)]
         T_tcp = data.oMf[model.getFrameId(arm.tcp_link)]
-        np.testing.assert_allclose(arm.link_pose(q[k]).numpy(),
-                                   (T_base.inverse() * T_tcp).homogeneous, atol=1e-14)
+        np.testing.assert_allclose(arm.link_pose(q[k]).numpy(), (T_base.inverse() * T_tcp).homogeneous, atol=1e-14)
 
 
 def test_left_arm_mirrors_the_right():
@@ -357,8 +362,7 @@ def test_left_arm_mirrors_the_right():
             np.testing.assert_array_equal(ml[m.name][1], mr[m.name][1])
             assert ml[m.name][0] == mr[m.name][0]
         elif m.name != "BAK":
-            np.testing.assert_allclose(ml["L" + m.name][1], mr["R" + m.name][1] * flip.numpy(),
-                                       atol=0)
+            np.testing.assert_allclose(ml["L" + m.name][1], mr["R" + m.name][1] * flip.numpy(), atol=0)
 
 
 def test_clavicle_variant():
@@ -384,10 +388,8 @@ def test_world_arm_points_on_a_recording(shared_data):
     for x in pts.values():
         assert x.shape == (motion.num_frames, 3)
     L = motion.subject_height
-    np.testing.assert_allclose(np.linalg.norm(pts["elbow"] - pts["shoulder"], axis=1), 0.188 * L,
-                               atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(pts["wrist"] - pts["elbow"], axis=1), 0.145 * L,
-                               atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(pts["elbow"] - pts["shoulder"], axis=1), 0.188 * L, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(pts["wrist"] - pts["elbow"], axis=1), 0.145 * L, atol=1e-12)
     # root frame axes: x = subject's right, y = forward, z = up
     R, p0 = motion.root_rotation, motion.root_position
     shoulder_root = np.einsum("tji,tj->ti", R, pts["shoulder"] - p0)
@@ -405,7 +407,6 @@ def test_world_arm_points_on_a_recording(shared_data):
     T_base = arm.base_poses(motion).numpy()
     np.testing.assert_allclose(T_base[:, :3, :3], T_collar[:, :3, :3], atol=1e-12)
     # the clavicle variant gives the same points (clavicle joints are 0 in the motion)
-    pts9 = world_arm_points(motion, "right",
-                            mmm_arm("right", L, motion.subject_mass, include_clavicle=True))
+    pts9 = world_arm_points(motion, "right", mmm_arm("right", L, motion.subject_mass, include_clavicle=True))
     for k in pts:
         np.testing.assert_allclose(pts9[k], pts[k], atol=1e-12)

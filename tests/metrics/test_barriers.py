@@ -47,9 +47,7 @@ def _autograd_derivatives(fn, d):
 
 def _points():
     # many positive distances, including beyond the compact support d0
-    return torch.cat(
-        [torch.logspace(-3, 0.5, 200, dtype=F64), torch.linspace(0.05, 2.0, 57, dtype=F64)]
-    )
+    return torch.cat([torch.logspace(-3, 0.5, 200, dtype=F64), torch.linspace(0.05, 2.0, 57, dtype=F64)])
 
 
 # --------------------------------------------------------------------------------------------
@@ -275,9 +273,7 @@ def test_floor_extension_is_finite_c2_convex_and_pushes_out(barrier: StrictBarri
     ft = torch.tensor([f], dtype=F64)
     for eps in (1e-6, 1e-8):
         lo, hi = ft - eps, ft + eps
-        b0, b1, b2 = (
-            float(x(ft)) for x in (barrier, barrier.derivative, barrier.second_derivative)
-        )
+        b0, b1, b2 = (float(x(ft)) for x in (barrier, barrier.derivative, barrier.second_derivative))
         tol = 1.01 * eps * abs(b1) + eps**2 * b2
         assert abs(float(barrier.evaluate_clamped(lo, f)) - b0) <= tol
         assert abs(float(barrier(hi)) - b0) <= tol
@@ -287,9 +283,7 @@ def test_floor_extension_is_finite_c2_convex_and_pushes_out(barrier: StrictBarri
         assert float(barrier.second_derivative(hi)) == pytest.approx(b2, rel=1e-3)
     # matches the exact barrier above the floor
     above = d[d >= f]
-    torch.testing.assert_close(
-        barrier.evaluate_clamped(above, f), barrier(above), rtol=1e-14, atol=0
-    )
+    torch.testing.assert_close(barrier.evaluate_clamped(above, f), barrier(above), rtol=1e-14, atol=0)
     # closed-form derivatives of the extension match autograd (float64, both sides)
     _, g, h = _autograd_derivatives(lambda x: barrier.evaluate_clamped(x, f), d)
     torch.testing.assert_close(barrier.derivative_clamped(d, f), g, rtol=1e-12, atol=1e-12)

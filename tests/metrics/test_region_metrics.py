@@ -59,9 +59,11 @@ def test_basis_change_accelerates_only_along_the_region_normal(theta):
     acc = metric.geodesic_acceleration(q, towards)[0]
     assert torch.allclose(acc / acc.norm(), n, atol=1e-12)  # along -v, away from the region
     # magnitude: 1-D closed form with m = 1 along the normal
-    expected = geodesic_acceleration_1d(make_barrier("inv", sigma=1.0), torch.tensor(0.5, dtype=torch.float64), torch.tensor(1.0, dtype=torch.float64))
+    expected = geodesic_acceleration_1d(
+        make_barrier("inv", sigma=1.0), torch.tensor(0.5, dtype=torch.float64), torch.tensor(1.0, dtype=torch.float64)
+    )
     assert float(acc @ n) == pytest.approx(float(expected), rel=1e-12)
-    oblique = (tangent - 0.5 * n[None])
+    oblique = tangent - 0.5 * n[None]
     acc = metric.geodesic_acceleration(q, oblique)[0]
     assert abs(float(acc @ tangent[0])) < 1e-14  # only the normal velocity component is felt
 
@@ -83,8 +85,7 @@ def armar():
 
 
 def _providers(armar):
-    sphere = PointSphereProvider(armar, [armar.end_link], [[0.0, 0.0, 0.0]], [0.05],
-                                 [[0.6, -0.3, -0.3]], [0.1])
+    sphere = PointSphereProvider(armar, [armar.end_link], [[0.0, 0.0, 0.0]], [0.05], [[0.6, -0.3, -0.3]], [0.1])
     plane = PointHalfSpaceProvider(armar, armar.end_link, [0, 0, 0], 0.05, [0, 0, 1], -0.9)
     return sphere, plane
 
@@ -95,8 +96,11 @@ def test_summed_metric_is_spd_and_reduces_to_m_far_away(armar, direction, form):
     sphere, _ = _providers(armar)
     barrier = make_barrier("compact", sigma=1.0, d0=0.2)
     M = KineticEnergyMetric(armar)
-    G = M + JointLimitMetric(armar.lower, armar.upper, barrier) + TaskSpaceRegionMetric(
-        armar, sphere, barrier, direction=direction, form=form)
+    G = (
+        M
+        + JointLimitMetric(armar.lower, armar.upper, barrier)
+        + TaskSpaceRegionMetric(armar, sphere, barrier, direction=direction, form=form)
+    )
     g = torch.Generator().manual_seed(0)
     mid, half = (armar.lower + armar.upper) / 2, (armar.upper - armar.lower) / 2
     q = mid + 0.9 * half * (2 * torch.rand(40, 8, generator=g, dtype=torch.float64) - 1)
@@ -118,7 +122,7 @@ def test_task_space_metric_gradcheck_and_direction(armar):
         for direction in ("pinv", "gradient"):
             metric = TaskSpaceRegionMetric(armar, provider, barrier, direction=direction)
             q = ((armar.lower + armar.upper) / 2 + 0.1)[None].requires_grad_(True)
-            assert torch.autograd.gradcheck(lambda q: metric(q), (q,))
+            assert torch.autograd.gradcheck(metric.metric_tensor, (q,))
     # gradient direction equals -grad_q d (exact first-order change of the distance)
     metric = TaskSpaceRegionMetric(armar, sphere, barrier, direction="gradient")
     q = ((armar.lower + armar.upper) / 2 + 0.2)[None].requires_grad_(True)
@@ -129,7 +133,9 @@ def test_task_space_metric_gradcheck_and_direction(armar):
 
 
 def test_metric_bad_parameters():
-    with pytest.raises(MetricError, match="unknown metric form 'diagonal'; valid forms are: rank_one, isotropic, pullback"):
+    with pytest.raises(
+        MetricError, match="unknown metric form 'diagonal'; valid forms are: rank_one, isotropic, pullback"
+    ):
         ConfigurationSpaceBall(torch.zeros(2), torch.ones(1), make_barrier("inv", sigma=1.0), form="diagonal")
     with pytest.raises(MetricError, match="one positive radius per center"):
         ConfigurationSpaceBall(torch.zeros(2), -torch.ones(1), make_barrier("inv", sigma=1.0))

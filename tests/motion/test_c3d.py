@@ -48,8 +48,7 @@ def test_synthetic_units_are_converted_to_metres(tmp_path, units, factor):
     assert m.positions.shape == (6, 3, 3)
     assert m.frame_rate == 50.0
     np.testing.assert_allclose(m.positions, pos * factor, rtol=1e-6)  # C3D stores float32
-    np.testing.assert_allclose(m.marker("B")[2], np.array([402.0, 504.0, 606.0]) * factor,
-                               rtol=1e-6)
+    np.testing.assert_allclose(m.marker("B")[2], np.array([402.0, 504.0, 606.0]) * factor, rtol=1e-6)
     np.testing.assert_allclose(m.timestamps, np.arange(6) / 50.0)
 
 

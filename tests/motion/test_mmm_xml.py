@@ -94,8 +94,7 @@ def mmm2_text(num_frames: int = 20, extra_kinematic_frames: int = 0) -> str:
     out += [
         '\t<Motion name="synthetic_subject" synchronized="true">',
         '\t\t<Model path="../../Models/Winter/mmm.xml">',
-        '\t\t\t<ModelProcessorConfig type="Winter"><Height>1.83</Height><Mass>100</Mass>'
-        "</ModelProcessorConfig>",
+        '\t\t\t<ModelProcessorConfig type="Winter"><Height>1.83</Height><Mass>100</Mass></ModelProcessorConfig>',
         "\t\t</Model>",
         "\t\t<Sensors>",
         '\t\t\t<Sensor type="ModelPose" version="1.0"><Configuration/><Data>',
@@ -115,8 +114,7 @@ def mmm2_text(num_frames: int = 20, extra_kinematic_frames: int = 0) -> str:
         for i in range(num_frames + extra):
             q = m.joint_positions[min(i, num_frames - 1), cols]
             out.append(
-                f'\t\t\t\t<Measurement timestep="{i / 100.0!r}">'
-                f"<JointPosition>{f(q)}</JointPosition></Measurement>"
+                f'\t\t\t\t<Measurement timestep="{i / 100.0!r}"><JointPosition>{f(q)}</JointPosition></Measurement>'
             )
         out.append("\t\t\t</Data></Sensor>")
     out += ["\t\t</Sensors>", "\t</Motion>", "</MMM>", ""]
@@ -126,7 +124,8 @@ def mmm2_text(num_frames: int = 20, extra_kinematic_frames: int = 0) -> str:
 def regenerate_data_files() -> None:
     DATA.mkdir(parents=True, exist_ok=True)
     write_motion_legacy(
-        synthetic_motion(20), LEGACY_FILE,
+        synthetic_motion(20),
+        LEGACY_FILE,
         comment="SYNTHETIC test data written by tests/motion/test_mmm_xml.py, not a recording",
     )
     MMM2_FILE.write_text(mmm2_text(20), encoding="utf-8")
@@ -191,8 +190,7 @@ def test_matrix_to_root_angles_round_trip_including_gimbal_lock():
     ang = rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], size=(500, 3))
     ang = np.vstack([ang, [[0.7, np.pi / 2, 0.2], [-0.3, -np.pi / 2, 1.0]]])
     R = root_angles_to_matrix(ang)
-    np.testing.assert_allclose(np.einsum("nij,nkj->nik", R, R), np.broadcast_to(np.eye(3), R.shape),
-                               atol=1e-14)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-14)
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-14)
     np.testing.assert_allclose(root_angles_to_matrix(matrix_to_root_angles(R)), R, atol=1e-12)
 
@@ -248,11 +246,9 @@ def test_select_joints_names_missing_arm_joints_and_lists_the_file_joints(tmp_pa
 def test_motion_rejects_inconsistent_shapes():
     m = synthetic_motion(5)
     with pytest.raises(MotionError, match=r"joint_positions must have shape \(T, J\) = \(5, 43\)"):
-        Motion("x", m.timestamps, m.root_position, m.root_rotation, m.joint_names[:-1],
-               m.joint_positions, 1.8, 100.0)
+        Motion("x", m.timestamps, m.root_position, m.root_rotation, m.joint_names[:-1], m.joint_positions, 1.8, 100.0)
     with pytest.raises(MotionError, match=r"timestamps must strictly increase"):
-        Motion("x", m.timestamps[::-1], m.root_position, m.root_rotation, m.joint_names,
-               m.joint_positions, 1.8, 100.0)
+        Motion("x", m.timestamps[::-1], m.root_position, m.root_rotation, m.joint_names, m.joint_positions, 1.8, 100.0)
 
 
 # ------------------------------------------------------------------------------ round trips
@@ -381,10 +377,14 @@ def test_duplicated_timestamps(tmp_path, legacy_lines):
 
 
 def test_nan_is_an_error_that_suggests_repair(tmp_path, legacy_lines):
-    values = re.search(
-        r"<JointPosition>(.*)</JointPosition>",
-        legacy_lines[_frame_line(legacy_lines, 3, "JointPosition") - 1],
-    ).group(1).split()
+    values = (
+        re.search(
+            r"<JointPosition>(.*)</JointPosition>",
+            legacy_lines[_frame_line(legacy_lines, 3, "JointPosition") - 1],
+        )
+        .group(1)
+        .split()
+    )
     values[JOINTS_44.index("RSx_joint")] = "nan"
     _set_text(legacy_lines, 3, "JointPosition", " ".join(values))
     p = _write(tmp_path, legacy_lines)
@@ -400,8 +400,7 @@ def test_nan_is_an_error_that_suggests_repair(tmp_path, legacy_lines):
     ref = synthetic_motion(20)
     q = ref.joint("RSx")
     assert m.joint("RSx")[3] == pytest.approx(0.5 * (q[2] + q[4]), abs=1e-12)
-    np.testing.assert_allclose(np.delete(m.joint_positions, 3, 0),
-                               np.delete(ref.joint_positions, 3, 0), atol=1e-12)
+    np.testing.assert_allclose(np.delete(m.joint_positions, 3, 0), np.delete(ref.joint_positions, 3, 0), atol=1e-12)
 
 
 def test_nan_in_root_and_at_edges_is_repaired(tmp_path):
@@ -486,13 +485,13 @@ def test_mmm2_sensors_are_aligned_on_common_timestamps(tmp_path):
     with pytest.warns(MotionWarning, match=r"kept the 20 common ones and dropped 3 measurement"):
         m = load_motion(p)
     assert m.num_frames == 20
-    np.testing.assert_allclose(m.select_joints(JOINTS_44), synthetic_motion(20).joint_positions,
-                               atol=1e-12)
+    np.testing.assert_allclose(m.select_joints(JOINTS_44), synthetic_motion(20).joint_positions, atol=1e-12)
 
 
 def test_mmm2_duplicate_measurement_timestep(tmp_path):
-    text = mmm2_text(10).replace('<Measurement timestep="0.05"><JointPosition>',
-                                 '<Measurement timestep="0.04"><JointPosition>', 1)
+    text = mmm2_text(10).replace(
+        '<Measurement timestep="0.05"><JointPosition>', '<Measurement timestep="0.04"><JointPosition>', 1
+    )
     p = tmp_path / "dup.xml"
     p.write_text(text)
     with pytest.raises(MotionError) as err:
@@ -578,8 +577,7 @@ def test_real_mmm2_wave_left(shared_data):
 
 
 @pytest.mark.realdata
-@pytest.mark.parametrize("name", ["take_book_from_shelf_right_arm_01.xml",
-                                  "hand_to_mouth_right_arm_01.xml"])
+@pytest.mark.parametrize("name", ["take_book_from_shelf_right_arm_01.xml", "hand_to_mouth_right_arm_01.xml"])
 def test_real_right_arm_motions_move_the_right_arm(shared_data, name):
     m = load_motion(shared_data / "kit" / name)
     right = np.ptp(m.select_joints(RIGHT_ARM), axis=0).sum()

@@ -10,8 +10,11 @@ from geodesic_transfer.pipeline.reproduce import CONFIG_DIR, EXPERIMENTS
 def base():
     return {
         "name": "t",
-        "scene": {"start": {"joints": [0.0] * 8}, "goal": {"joints": [0.1] * 8},
-                  "obstacles": [{"type": "box", "center": [0.7, 0, 0.8], "size": [0.3, 1, 0.04]}]},
+        "scene": {
+            "start": {"joints": [0.0] * 8},
+            "goal": {"joints": [0.1] * 8},
+            "obstacles": [{"type": "box", "center": [0.7, 0, 0.8], "size": [0.3, 1, 0.04]}],
+        },
         "variants": {"inv": {"barrier": "inv"}},
     }
 
@@ -27,17 +30,32 @@ def test_every_shipped_config_loads():
 @pytest.mark.parametrize(
     "mutate, message",
     [
-        (lambda c: c["variants"]["inv"].update(sigmaa=1), r"variants.inv: unknown key\(s\) sigmaa; allowed keys are: metric, barrier"),
+        (
+            lambda c: c["variants"]["inv"].update(sigmaa=1),
+            r"variants.inv: unknown key\(s\) sigmaa; allowed keys are: metric, barrier",
+        ),
         (lambda c: c["variants"]["inv"].update(sigma="big"), r"variants.inv.sigma: expected a number, got 'big'"),
         (lambda c: c["variants"]["inv"].update(sigma=-1.0), r"variants.inv.sigma: must be > 0"),
-        (lambda c: c["scene"]["obstacles"][0].update(size=[0.3, -1, 0.04]), r"scene.obstacles\[0\].size: must be 3 positive numbers"),
-        (lambda c: c["scene"]["obstacles"].append({"type": "sphere", "center": [0, 0, 1], "radius": -0.1}), r"scene.obstacles\[1\].radius: must be a positive number"),
-        (lambda c: c["scene"]["obstacles"].append({"type": "cone"}), r"scene.obstacles\[1\].type: 'cone' is not allowed"),
+        (
+            lambda c: c["scene"]["obstacles"][0].update(size=[0.3, -1, 0.04]),
+            r"scene.obstacles\[0\].size: must be 3 positive numbers",
+        ),
+        (
+            lambda c: c["scene"]["obstacles"].append({"type": "sphere", "center": [0, 0, 1], "radius": -0.1}),
+            r"scene.obstacles\[1\].radius: must be a positive number",
+        ),
+        (
+            lambda c: c["scene"]["obstacles"].append({"type": "cone"}),
+            r"scene.obstacles\[1\].type: 'cone' is not allowed",
+        ),
         (lambda c: c.update(colour="red"), r"<top level>: unknown key\(s\) colour"),
         (lambda c: c["scene"].pop("goal"), r"scene: a single-geodesic scene needs both 'start' and 'goal'"),
         (lambda c: c["scene"].update(motion={"file": "x.xml"}), r"scene: give either 'start' and 'goal'"),
         (lambda c: c["variants"].update(exp={"barrier": "exp"}), r"variants.exp.lam: the exp barrier needs lam > 0"),
-        (lambda c: c["robot"] if "robot" in c else c.update(robot={"arm": "middle"}), r"robot.arm: 'middle' is not allowed"),
+        (
+            lambda c: c["robot"] if "robot" in c else c.update(robot={"arm": "middle"}),
+            r"robot.arm: 'middle' is not allowed",
+        ),
     ],
 )
 def test_bad_configs_name_the_yaml_path(mutate, message):
@@ -52,7 +70,9 @@ def test_missing_motion_names_the_data_directory(tmp_path):
     config["scene"] = {"motion": {"file": "kit/nope.xml"}}
     config["data_dir"] = str(tmp_path)
     loaded = load_experiment(config)
-    with pytest.raises(ConfigFileError, match=rf"scene.motion.file: 'kit/nope.xml' not found \(searched .*data directory {tmp_path}"):
+    with pytest.raises(
+        ConfigFileError, match=rf"scene.motion.file: 'kit/nope.xml' not found \(searched .*data directory {tmp_path}"
+    ):
         loaded.motion_path()
 
 

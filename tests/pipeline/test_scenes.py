@@ -30,8 +30,14 @@ def test_table_scene_scores_and_files(table_run):
     assert inv["obstacle_collision_pct"] == 0 and inv["min_distance_m"] > 0
     assert m["obstacle_collision_pct"] > 10  # the M geodesic goes through the table
     assert inv["length_kinetic"] > m["length_kinetic"]  # the detour costs kinetic length
-    for name in ("config.yaml", "joints.png", "hand_paths.png", "recording.rrd",
-                 "trajectory_inv.npz", "trajectory_inv.csv"):
+    for name in (
+        "config.yaml",
+        "joints.png",
+        "hand_paths.png",
+        "recording.rrd",
+        "trajectory_inv.npz",
+        "trajectory_inv.csv",
+    ):
         assert (out / name).stat().st_size > 0, name
     data = np.load(out / "trajectory_inv.npz")
     assert data["q"].shape == (201, 8) and list(data["joint_names"])[0] == "arm_t12_joint_r1"
@@ -42,8 +48,7 @@ def test_table_scene_scores_and_files(table_run):
 
 @pytest.mark.slow
 def test_arms_crossing_m_crosses_limits_and_collides(tmp_path):
-    code = main(["--quiet", "experiment", "configs/arms_crossing.yaml", "--out", str(tmp_path),
-                 "--no-record"])
+    code = main(["--quiet", "experiment", "configs/arms_crossing.yaml", "--out", str(tmp_path), "--no-record"])
     assert code == 0
     scores = json.loads((tmp_path / "scores.json").read_text())["variants"]
     assert scores["kinetic"]["joint_limit_violation_pct"] > 0

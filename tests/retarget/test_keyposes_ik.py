@@ -47,25 +47,36 @@ def robots():
 
 @pytest.fixture(scope="module")
 def transfers(shared_data, robots):
-    """Per motion: the pipeline with the default mapping (anchor arm_t12, s ~ 2) and the same
-    boundaries mapped from the robot's shoulder joint centre (arm_t23, s ~ 1.5)."""
+    """Per motion: the pipeline with the default mapping (anchor: the shoulder joint arm_t23,
+    s ~ 1.5) and the same boundaries mapped from the clavicle-like joint arm_t12 (s ~ 2)."""
     out = {}
     for key, (name, side) in MOTIONS.items():
         motion = load_motion(shared_data / "kit" / f"{name}.xml")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            seg, kp, rk = retarget_motion(motion, side, robots[side], tolerance=0.2)
-        kp23 = map_key_poses(motion, side, robots[side], seg.boundaries,
-                             robot_shoulder_link=f"arm_t23_{R_SUFFIX[side]}")
-        rk23 = solve_key_configurations(robots[side], kp23)
-        out[key] = dict(motion=motion, side=side, seg=seg, kp=kp, rk=rk, kp23=kp23, rk23=rk23,
-                        warnings=[w for w in caught if issubclass(w.category, ReachabilityWarning)])
+            seg, kp23, rk23 = retarget_motion(motion, side, robots[side], tolerance=0.2)
+            kp = map_key_poses(
+                motion, side, robots[side], seg.boundaries, robot_shoulder_link=f"arm_t12_{R_SUFFIX[side]}"
+            )
+            rk = solve_key_configurations(robots[side], kp)
+        out[key] = dict(
+            motion=motion,
+            side=side,
+            seg=seg,
+            kp=kp,
+            rk=rk,
+            kp23=kp23,
+            rk23=rk23,
+            warnings=[w for w in caught if issubclass(w.category, ReachabilityWarning)],
+        )
         for label, k, r in (("arm_t12", kp, rk), ("arm_t23", kp23, rk23)):
             res = r.residuals_m[r.reachable] * 1e3
-            print(f"{key}: {seg.num_segments} segments, anchor {label} (scale {k.scale:.3f}): "
-                  f"{r.num_unreachable}/{len(r.frames)} key poses unreachable, reachable "
-                  f"residuals max {float(res.max()):.4f} mm; all residuals (mm) "
-                  f"{np.round(r.residuals_m.numpy() * 1e3, 1).tolist()}")
+            print(
+                f"{key}: {seg.num_segments} segments, anchor {label} (scale {k.scale:.3f}): "
+                f"{r.num_unreachable}/{len(r.frames)} key poses unreachable, reachable "
+                f"residuals max {float(res.max()):.4f} mm; all residuals (mm) "
+                f"{np.round(r.residuals_m.numpy() * 1e3, 1).tolist()}"
+            )
     return out
 
 
@@ -93,8 +104,7 @@ def test_key_pose_residuals_and_limits(transfers, robots, key):
     # anchored at arm_t12 with s ~ 2 the hanging rest poses are out of reach, and say so
     assert 3 <= t["rk"].num_unreachable <= 10
     assert len(t["warnings"]) == t["rk"].num_unreachable
-    unreachable = [f for f, ok in zip(t["rk"].frames, t["rk"].reachable.tolist(), strict=True)
-                   if not ok]
+    unreachable = [f for f, ok in zip(t["rk"].frames, t["rk"].reachable.tolist(), strict=True) if not ok]
     for w, frame in zip(t["warnings"], unreachable, strict=True):
         assert f"(frame {frame}," in str(w.message) and "out of reach" in str(w.message)
 
@@ -115,8 +125,7 @@ def test_nearby_target_stays_near_previous(robots):
     """A 5 cm move of the hand needs a small M-step, not a jump to another IK branch."""
     arm = robots["right"]
     q_prev = torch.tensor([0.3, 0.4, 0.6, 0.8, 1.2, 0.2, 0.1, 0.1], dtype=torch.float64)
-    x = arm.link_pose(q_prev[None])[0, :3, 3] + torch.tensor([0.05, -0.03, 0.0],
-                                                             dtype=torch.float64)
+    x = arm.link_pose(q_prev[None])[0, :3, 3] + torch.tensor([0.05, -0.03, 0.0], dtype=torch.float64)
     sol = solve_ik(arm, x, q_prev)
     assert sol.residual_m < 1e-4
     assert float((sol.q - q_prev).abs().max()) < 0.4
@@ -126,15 +135,17 @@ def test_nearby_target_stays_near_previous(robots):
 def test_unreachable_target_warns_and_returns_closest(shared_data, robots):
     arm = robots["right"]
     motion = load_motion(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
-    kp = map_key_poses(motion, "right", arm, (0, 120, 250),
-                       robot_shoulder_link="arm_t23_r1")
+    kp = map_key_poses(motion, "right", arm, (0, 120, 250), robot_shoulder_link="arm_t23_r1")
     shoulder = arm.link_pose(torch.zeros(1, arm.dof, dtype=torch.float64), arm.shoulder_link)
     far = shoulder[0, :3, 3] + torch.tensor([0.0, 2.0, 0.0], dtype=torch.float64)  # 2 m ahead
     positions = kp.positions_robot.clone()
     positions[1] = far
     kp = dataclasses.replace(kp, positions_robot=positions)
-    with pytest.warns(ReachabilityWarning, match=r"key pose 1 \(frame 120, t = 1\.20 s\) is out "
-                                                 r"of reach of armar6/right"):
+    with pytest.warns(
+        ReachabilityWarning,
+        match=r"key pose 1 \(frame 120, t = 1\.20 s\) is out "
+        r"of reach of armar6/right",
+    ):
         rk = solve_key_configurations(arm, kp)
     assert rk.reachable.tolist() == [True, False, True]
     # nothing in a dense random sample of the limits gets closer than the returned pose
@@ -159,8 +170,16 @@ def _synthetic_motion(side: str, q_arm: list[list[float]]) -> Motion:
     arm = mmm_arm(side, 1.8, 100.0)
     q = np.asarray(q_arm, dtype=float)
     F = len(q)
-    return Motion("synthetic", np.arange(F) * 0.01, np.zeros((F, 3)),
-                  np.broadcast_to(np.eye(3), (F, 3, 3)), arm.joint_names, q, 1.8, 100.0)
+    return Motion(
+        "synthetic",
+        np.arange(F) * 0.01,
+        np.zeros((F, 3)),
+        np.broadcast_to(np.eye(3), (F, 3, 3)),
+        arm.joint_names,
+        q,
+        1.8,
+        100.0,
+    )
 
 
 def _directions_in_world(arm, kp) -> torch.Tensor:
@@ -178,9 +197,11 @@ def test_mapping_conventions(robots, side):
     arm = robots[side]
     abduct = -np.pi / 2 if side == "right" else np.pi / 2  # RSy < 0 abducts; LSy mirrored
     # chain order S x, S z, S y, E x, E z, W x, W y
-    q = [[np.pi / 2, 0, 0, 0, 0, 0, 0],  # arm straight forward
-         [np.pi, 0, 0, 0, 0, 0, 0],  # arm straight up
-         [0, 0, abduct, 0, 0, 0, 0]]  # arm out to the side
+    q = [
+        [np.pi / 2, 0, 0, 0, 0, 0, 0],  # arm straight forward
+        [np.pi, 0, 0, 0, 0, 0, 0],  # arm straight up
+        [0, 0, abduct, 0, 0, 0, 0],
+    ]  # arm out to the side
     motion = _synthetic_motion(side, q)
     kp = map_key_poses(motion, side, arm, (0, 1, 2))
     assert kp.robot_arm == f"armar6/{side}"
@@ -195,8 +216,7 @@ def test_mapping_conventions(robots, side):
     assert bool(((world * expected_world).sum(-1) > 0.95).all()), world
     assert kp.scale == pytest.approx(arm.arm_length() / mmm_arm(side, 1.8, 100.0).arm_length())
     # the hand of the matching robot arm really goes there (anchored at the shoulder joint)
-    kp23 = map_key_poses(motion, side, arm, (0, 1, 2),
-                         robot_shoulder_link=f"arm_t23_{R_SUFFIX[side]}")
+    kp23 = map_key_poses(motion, side, arm, (0, 1, 2), robot_shoulder_link=f"arm_t23_{R_SUFFIX[side]}")
     rk = solve_key_configurations(arm, kp23)
     assert all(n.endswith(f"_{R_SUFFIX[side]}") for n in rk.joint_names)
     assert float(rk.residuals_m.max()) < 5e-3, rk.residuals_m
@@ -207,8 +227,9 @@ def test_robot_body_axes_from_world_link(robots):
     for arm in robots.values():
         R = robot_body_axes(arm)
         assert torch.equal(R, torch.eye(3, dtype=torch.float64))
-    shoulders = {s: robots[s].link_pose(torch.zeros(1, 8, dtype=torch.float64),
-                                        robots[s].shoulder_link)[0, 0, 3] for s in robots}
+    shoulders = {
+        s: robots[s].link_pose(torch.zeros(1, 8, dtype=torch.float64), robots[s].shoulder_link)[0, 0, 3] for s in robots
+    }
     assert shoulders["right"] > 0 > shoulders["left"]  # right arm at torso +x
 
 
@@ -217,8 +238,9 @@ def test_left_arm_motion_maps_to_r0(transfers, robots):
     t = transfers["wave_left"]
     assert t["kp"].robot_arm == "armar6/left" and t["rk"].robot_arm == "armar6/left"
     assert all(n.endswith("_r0") for n in t["rk"].joint_names)
-    with pytest.raises(RetargetingError, match="the left human arm must go to the robot's left "
-                                               "arm, but armar6/right is its right arm"):
+    with pytest.raises(
+        RetargetingError, match="the left human arm must go to the robot's left arm, but armar6/right is its right arm"
+    ):
         map_key_poses(t["motion"], "left", robots["right"], (0, 10))
 
 
@@ -227,8 +249,7 @@ def test_both_arms(shared_data):
     motion = load_motion(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReachabilityWarning)
-        out = retarget_motion(motion, "both", tolerance=0.3, method="euclidean",
-                              mapping_options=None)
+        out = retarget_motion(motion, "both", tolerance=0.3, method="euclidean", mapping_options=None)
     assert set(out) == {"right", "left"}
     assert out["left"][2].robot_arm == "armar6/left"
     assert out["right"][2].robot_arm == "armar6/right"
@@ -240,15 +261,21 @@ def test_both_arms(shared_data):
 @pytest.mark.realdata
 def test_bad_input_errors(shared_data, robots):
     motion = load_motion(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
-    with pytest.raises(RetargetingError, match="unknown arm 'middle'; valid arms are: 'right', "
-                                               "'left', 'both'"):
+    with pytest.raises(RetargetingError, match="unknown arm 'middle'; valid arms are: 'right', 'left', 'both'"):
         retarget_motion(motion, "middle", tolerance=0.1)
     with pytest.raises(RetargetingError, match="unknown arm 'centre'"):
         map_key_poses(motion, "centre", robots["right"], (0,))
     names = [n for n in motion.joint_names if not n.startswith("LS")]
-    no_left = Motion(motion.source, motion.timestamps, motion.root_position, motion.root_rotation,
-                     names, motion.select_joints(names), motion.subject_height,
-                     motion.subject_mass)
+    no_left = Motion(
+        motion.source,
+        motion.timestamps,
+        motion.root_position,
+        motion.root_rotation,
+        names,
+        motion.select_joints(names),
+        motion.subject_height,
+        motion.subject_mass,
+    )
     with pytest.raises(MotionError, match="the left arm joint 'LSx_joint' is not in the motion"):
         retarget_motion(no_left, "left", tolerance=0.1)
     for tolerance in (0.0, -0.05):
@@ -257,5 +284,4 @@ def test_bad_input_errors(shared_data, robots):
     with pytest.raises(RetargetingError, match=r"key frame\(s\) \[500\] are outside"):
         map_key_poses(motion, "right", robots["right"], (0, 500))
     with pytest.raises(RetargetingError, match="joint_margin 2.0 leaves no room"):
-        solve_ik(robots["right"], torch.zeros(3), torch.zeros(8),
-                 settings=IKSettings(joint_margin=2.0))
+        solve_ik(robots["right"], torch.zeros(3), torch.zeros(8), settings=IKSettings(joint_margin=2.0))

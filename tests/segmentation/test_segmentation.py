@@ -66,9 +66,11 @@ def segmentations(recorded):
         for tol in RIEMANNIAN_TOLERANCES:
             out[key, "riemannian", tol] = segment_riemannian(q, arm, tolerance=tol)
     for (key, method, tol), s in sorted(out.items()):
-        print(f"{key:9s} {method:10s} tol {tol:.2f} rad: {s.num_segments:2d} segments, "
-              f"max deviation {s.worst_deviation:.4f} rad, {s.evaluations} evaluations, "
-              f"{s.seconds:.2f} s")
+        print(
+            f"{key:9s} {method:10s} tol {tol:.2f} rad: {s.num_segments:2d} segments, "
+            f"max deviation {s.worst_deviation:.4f} rad, {s.evaluations} evaluations, "
+            f"{s.seconds:.2f} s"
+        )
     return out
 
 
@@ -109,9 +111,11 @@ def test_riemannian_distance_on_real_motion(recorded):
     metric = KineticEnergyMetric(arm)
     riem = segment_riemannian(q, metric, tolerance=0.05, distance="riemannian")
     eucl = segment_euclidean(q, tolerance=0.05, distance="riemannian", metric=metric)
-    print(f"take_book distance=riemannian tol 0.05: riemannian {riem.num_segments} segments "
-          f"(max {riem.worst_deviation:.4f}), euclidean {eucl.num_segments} "
-          f"(max {eucl.worst_deviation:.4f})")
+    print(
+        f"take_book distance=riemannian tol 0.05: riemannian {riem.num_segments} segments "
+        f"(max {riem.worst_deviation:.4f}), euclidean {eucl.num_segments} "
+        f"(max {eucl.worst_deviation:.4f})"
+    )
     assert riem.worst_deviation <= 0.05 and eucl.worst_deviation <= 0.05
     assert riem.num_segments < eucl.num_segments
     assert 5 <= riem.num_segments <= 9 and eucl.num_segments == 9
@@ -133,8 +137,9 @@ def synthetic():
     q0 = torch.tensor([0.2, 0.3, -0.4, 0.6, 0.2, -0.2, 0.2], dtype=torch.float64)
     q1 = torch.tensor([1.2, 0.5, -0.8, 1.4, 0.6, 0.0, -0.1], dtype=torch.float64)
     q2 = torch.tensor([0.6, -0.2, -0.3, 0.4, -0.2, -0.3, 0.4], dtype=torch.float64)
-    fine = SolverSettings(num_control_points=8, num_samples=64, max_iterations=400,
-                          energy_tolerance=1e-12, gradient_tolerance=1e-10)
+    fine = SolverSettings(
+        num_control_points=8, num_samples=64, max_iterations=400, energy_tolerance=1e-12, gradient_tolerance=1e-10
+    )
     sol = solve_geodesic(metric, torch.stack([q0, q1]), torch.stack([q1, q2]), fine)
     assert bool(sol.converged.all())
     t = torch.linspace(0.0, 1.0, 61, dtype=torch.float64)  # constant speed: time = arc length
@@ -144,18 +149,18 @@ def synthetic():
 
 def test_a_geodesic_is_one_segment(synthetic):
     arm, metric, geodesic, _ = synthetic
-    line = geodesic[0] + torch.linspace(0, 1, 61, dtype=torch.float64)[:, None] * (
-        geodesic[-1] - geodesic[0])
+    line = geodesic[0] + torch.linspace(0, 1, 61, dtype=torch.float64)[:, None] * (geodesic[-1] - geodesic[0])
     assert float((geodesic - line).norm(dim=-1).max()) > 1.0  # far from a straight line
     for tol in (0.01, 0.02):
         s = segment_riemannian(geodesic, metric, tolerance=tol, distance="riemannian")
         assert s.boundaries == (0, 60), s
         assert s.worst_deviation <= tol
-        baseline = segment_euclidean(geodesic, tolerance=tol, distance="riemannian",
-                                     metric=metric)
+        baseline = segment_euclidean(geodesic, tolerance=tol, distance="riemannian", metric=metric)
         assert baseline.num_segments >= 5
-        print(f"geodesic, tol {tol}: riemannian 1 segment (max {s.worst_deviation:.4f}), "
-              f"euclidean {baseline.num_segments}")
+        print(
+            f"geodesic, tol {tol}: riemannian 1 segment (max {s.worst_deviation:.4f}), "
+            f"euclidean {baseline.num_segments}"
+        )
 
 
 def test_kinked_geodesics_are_two_segments_split_at_the_kink(synthetic):
@@ -169,8 +174,7 @@ def test_kinked_geodesics_are_two_segments_split_at_the_kink(synthetic):
 
 def test_time_parameter_and_dispatch(synthetic):
     arm, metric, geodesic, _ = synthetic
-    s = segment_trajectory(geodesic, arm, tolerance=0.02, method="riemannian",
-                           distance="riemannian", parameter="time")
+    s = segment_trajectory(geodesic, arm, tolerance=0.02, method="riemannian", distance="riemannian", parameter="time")
     assert s.parameter == "time" and s.num_segments == 1
     e = segment_trajectory(geodesic, None, tolerance=0.2, method="euclidean")
     assert e.method == "euclidean" and e.num_segments >= 1
@@ -188,8 +192,10 @@ def test_stationary_trajectory_is_one_segment():
 @pytest.mark.parametrize("tolerance", [0.0, -0.1, float("nan"), "x"])
 def test_non_positive_tolerance_is_rejected(tolerance):
     q = torch.zeros(20, 7, dtype=torch.float64)
-    for call in (lambda: segment_euclidean(q, tolerance=tolerance),
-                 lambda: segment_riemannian(q, mmm_arm("right", 1.8, 100.0), tolerance=tolerance)):
+    for call in (
+        lambda: segment_euclidean(q, tolerance=tolerance),
+        lambda: segment_riemannian(q, mmm_arm("right", 1.8, 100.0), tolerance=tolerance),
+    ):
         with pytest.raises(RetargetingError, match="tolerance must be a positive finite number"):
             call()
 

@@ -82,7 +82,5 @@ def write_synthetic_recording(out_dir: Path) -> Path:
             rec.log_joint_margins(variant, times, {j: rng.random(T_STEPS) for j in JOINTS})
             rec.log_barriers(variant, times, {"self": rng.random(T_STEPS)})
             rec.log_solver_energy(variant, np.logspace(2, 0, N_ITER) + i)
-        rec.log_scores(
-            {"baseline": {"energy": 1.0, "collisions": 3}, "ours": {"energy": 1.2, "collisions": 0}}
-        )
+        rec.log_scores({"baseline": {"energy": 1.0, "collisions": 3}, "ours": {"energy": 1.2, "collisions": 0}})
     return out_dir / "recording.rrd"

@@ -80,9 +80,7 @@ def test_headless_summary(run_dir, no_display, capsys):
     first = out.splitlines()[0]
     assert first.startswith("no display") and "not starting the Rerun viewer" in first
     assert f"written by Rerun {rr.__version__}" in out
-    assert (
-        f"motion_time  duration  0.000 s .. {(T_STEPS - 1) * 0.1:.3f} s  ({T_STEPS} steps)" in out
-    )
+    assert f"motion_time  duration  0.000 s .. {(T_STEPS - 1) * 0.1:.3f} s  ({T_STEPS} steps)" in out
     assert "iteration    sequence  0 .. 19  (20 steps)" in out
     assert "variants (2): baseline, ours" in out
     assert "/robot/ours/links/forearm" in out and "motion_time: 50 frames" in out
@@ -114,9 +112,7 @@ def test_display_spawns_the_viewer(run_dir, tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.skipif(os.name != "posix", reason="shell script as a fake viewer")
-def test_failing_viewer_returns_its_code_and_prints_the_summary(
-    run_dir, tmp_path, monkeypatch, capsys
-):
+def test_failing_viewer_returns_its_code_and_prints_the_summary(run_dir, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
     monkeypatch.setattr(replay_module, "viewer_binary", lambda: str(_fake_viewer(tmp_path, 3)))
     assert replay(run_dir) == 3

@@ -167,9 +167,7 @@ def test_bad_input_raises_clear_errors(tmp_path):
     with RunRecorder(tmp_path) as rec:
         with pytest.raises(RecordingError, match=r"trailing shape \(4, 4\)"):
             rec.log_robot_trajectory("v", np.arange(3.0), {"a": np.zeros((3, 3, 3))})
-        with pytest.raises(
-            RecordingError, match="times has 2 entries but the data has 3 time steps"
-        ):
+        with pytest.raises(RecordingError, match="times has 2 entries but the data has 3 time steps"):
             rec.log_robot_trajectory("v", [0.0, 1.0], {"a": np.tile(np.eye(4), (3, 1, 1))})
         with pytest.raises(RecordingError, match="NaN"):
             rec.log_min_self_distance("v", [0.0, 1.0], [0.1, np.nan])
