@@ -36,7 +36,8 @@ PAPER_ONLY = {  # rows of the paper whose motions are not available here
 }
 TABLE_I = ("joint_limit_violation_pct", "self_collision_pct")
 TABLE_II = ("obstacle_collision_pct", "length_kinetic")
-EXTRA = ("certified", "mesh_collision_pct", "min_distance_m", "geodesics", "solve_seconds")
+EXTRA = ("certified", "mesh_collision_pct", "min_distance_m", "keypose_error_m", "hand_path_deviation_m",
+         "velocity_limit_ratio", "geodesics", "solve_seconds")
 VARIANTS = ("kinetic", "exp", "inv", "collision_ik")
 LABEL = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "C-IK"}
 
@@ -127,7 +128,16 @@ DIFFERENCES = """\
 - **Exponential barrier.** The paper tuned it per experiment; we use sigma = 1, lambda = 5 cm /
   5 cm-rad for every scene.
 - **CollisionIK** is our torch re-implementation of its weighted-sum structure, not the
-  original code.
+  original code. Greedy per waypoint, it gets stuck under the table (see `keypose_error_m`):
+  its 0 % collisions there come with a hand that never reaches the goal.
+- **Key poses moved out of collision.** IK places the hand without regard to collisions; key
+  configurations in self-collision are moved out before solving (`keypose_error_m` is the
+  hand error this costs), because a barrier geodesic cannot start inside a region.
+- **Capsules are conservative.** Capsule self-collision percentages can be positive where the
+  original meshes do not touch (`mesh_collision_pct`).
+- **Execution speed.** Each geodesic is executed over the human segment's duration; the
+  robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1 (the paper does
+  not report it).
 """
 
 
