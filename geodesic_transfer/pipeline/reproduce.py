@@ -36,8 +36,16 @@ PAPER_ONLY = {  # rows of the paper whose motions are not available here
 }
 TABLE_I = ("joint_limit_violation_pct", "self_collision_pct")
 TABLE_II = ("obstacle_collision_pct", "length_kinetic")
-EXTRA = ("certified", "mesh_collision_pct", "min_distance_m", "keypose_error_m", "hand_path_deviation_m",
-         "velocity_limit_ratio", "geodesics", "solve_seconds")
+EXTRA = (
+    "certified",
+    "mesh_collision_pct",
+    "min_distance_m",
+    "keypose_error_m",
+    "hand_path_deviation_m",
+    "velocity_limit_ratio",
+    "geodesics",
+    "solve_seconds",
+)
 VARIANTS = ("kinetic", "exp", "inv", "collision_ik")
 LABEL = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "C-IK"}
 
