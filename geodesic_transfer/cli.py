@@ -54,7 +54,7 @@ def _run_config(config, out: Path, args) -> int:
     out = prepare_output_dir(out, args.overwrite)
     if config.scene.motion is not None:
         config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
-    result = run_experiment(config, data_dir=args.data_dir, log=_log(args))
+    result = run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
     scores = write_outputs(result, out)
     if not args.no_record:
         record_experiment(result, out)
@@ -114,6 +114,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         only=args.only,
         log=_log(args),
         record=not args.no_record,
+        progress=not args.quiet,
     )
 
 
@@ -147,6 +148,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         log=_log(args),
         record=not args.no_record,
+        progress=not args.quiet,
     )
 
 

@@ -35,7 +35,14 @@ def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
 
 
 def run_demo(
-    out: Path, motion: Path | None = None, *, arm: str = "right", overwrite=False, log=print, record: bool = True
+    out: Path,
+    motion: Path | None = None,
+    *,
+    arm: str = "right",
+    overwrite=False,
+    log=print,
+    record: bool = True,
+    progress: bool = False,
 ) -> int:
     configs = demo_configs(motion, arm)
     return run_many(
@@ -44,5 +51,6 @@ def run_demo(
         overwrite=overwrite,
         log=log,
         record=record,
+        progress=progress,
         title="geodesic-transfer demo: table, arms crossing and a transfer",
     )

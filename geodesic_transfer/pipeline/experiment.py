@@ -211,6 +211,7 @@ def run_variant(
     obstacle_provider,
     mesh_checker,
     mesh_stride: int,
+    progress: bool = False,
 ) -> VariantResult:
     started = time.perf_counter()
     G = len(keys.q) - 1
@@ -238,7 +239,16 @@ def run_variant(
                         "inside a region the barriers avoid (joint limits, self-collision or an "
                         "obstacle); move the key pose or the obstacle."
                     )
-        solution = solve_geodesic(metric, q_start, q_goal, settings)
+        from geodesic_transfer.progress import ProgressBar
+
+        with ProgressBar(f"  {name}: {G} geodesic(s)", settings.max_iterations, enabled=progress) as bar:
+            solution = solve_geodesic(
+                metric,
+                q_start,
+                q_goal,
+                settings,
+                callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
+            )
         durations = torch.diff(keys.times)
         timed = [time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd = _concatenate(timed, keys.times[:-1])
@@ -293,7 +303,9 @@ def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
     return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
 
 
-def run_experiment(config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print) -> ExperimentResult:
+def run_experiment(
+    config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
+) -> ExperimentResult:
     """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
     started = time.perf_counter()
     arm = build_arm(config)
@@ -325,6 +337,7 @@ def run_experiment(config: ExperimentConfig, *, data_dir=None, log: Callable[[st
             obstacle_provider,
             mesh_checker,
             config.evaluation.mesh_check_stride,
+            progress=progress,
         )
         sc = result.scores
         log(

@@ -158,6 +158,7 @@ def run_many(
     log=print,
     record: bool = True,
     title: str = "Reproduction of Tables I and II",
+    progress: bool = False,
 ) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
     from geodesic_transfer.pipeline.experiment import run_experiment
@@ -173,7 +174,7 @@ def run_many(
         try:
             if config.scene.motion is not None:
                 config.motion_path(data_dir)
-            result = run_experiment(config, data_dir=data_dir, log=log)
+            result = run_experiment(config, data_dir=data_dir, log=log, progress=progress)
         except GeodesicTransferError as error:
             failures[name] = str(error)
             log(f"[{i}/{len(configs)}] {name} skipped: {error}")
@@ -201,10 +202,12 @@ def run_many(
     return 0 if not failures else 2
 
 
-def reproduce(out: Path, *, data_dir=None, overwrite=False, only=None, log=print, record: bool = True) -> int:
+def reproduce(
+    out: Path, *, data_dir=None, overwrite=False, only=None, log=print, record: bool = True, progress: bool = False
+) -> int:
     names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
     configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
-    return run_many(configs, out, data_dir=data_dir, overwrite=overwrite, log=log, record=record)
+    return run_many(configs, out, data_dir=data_dir, overwrite=overwrite, log=log, record=record, progress=progress)

@@ -1,0 +1,47 @@
+"""Progress reporting for long work (experiments, variants, geodesic solves): one clear line
+per stage, and a progress bar that redraws in place on a terminal (plain lines otherwise)."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+class ProgressBar:
+    """``with ProgressBar("solving", total=150) as bar: bar.update(i, "E=1.23")``.
+
+    Draws to stderr; silent when ``enabled`` is False (``--quiet``). On a non-terminal stream
+    it prints only the final line, so logs stay readable.
+    """
+
+    def __init__(self, label: str, total: int, *, enabled: bool = True, stream=None, width: int = 28):
+        self.label, self.total, self.enabled, self.width = label, max(int(total), 1), enabled, width
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.started = time.perf_counter()
+        self.value, self.note = 0, ""
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _line(self) -> str:
+        filled = int(self.width * min(self.value, self.total) / self.total)
+        bar = "#" * filled + "-" * (self.width - filled)
+        elapsed = time.perf_counter() - self.started
+        return f"{self.label} [{bar}] {self.value}/{self.total} {elapsed:5.1f}s {self.note}".rstrip()
+
+    def update(self, value: int, note: str = "") -> None:
+        self.value, self.note = value, note
+        if self.enabled and self.tty:
+            self.stream.write("\r" + self._line()[:120].ljust(120))
+            self.stream.flush()
+
+    def close(self) -> None:
+        if not self.enabled:
+            return
+        self.stream.write(("\r" if self.tty else "") + self._line()[:120].ljust(120 if self.tty else 0) + "\n")
+        self.stream.flush()
+        self.enabled = False
