@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 
@@ -298,19 +298,27 @@ def solve_geodesic(
         weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
 
         def energy(c: torch.Tensor, idx: torch.Tensor):
-            c = c.detach().requires_grad_(True)
-            with torch.enable_grad():
-                n = len(idx)
-                knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
-                q = A0 @ knots
-                E = metric.curve_energy(q, A1 @ knots, weights)
-                (g,) = torch.autograd.grad(E.sum(), c)
-            E = E.detach()
+            n = len(idx)
+            E = torch.full((n,), torch.inf, dtype=c.dtype)
+            g = torch.zeros_like(c)
+            go = torch.ones(n, dtype=torch.bool)
             if strict.checks:
-                # interior line search: a feasible path may not step into a strict region
+                # interior line search: a feasible path may not step into a strict region; the
+                # check comes first, so rejected trial steps cost no energy gradient
                 with torch.no_grad():
-                    clear = strict.clearance(q.detach().reshape(-1, d)).reshape(n, N).min(-1).values
-                E = torch.where(feasible[idx] & (clear <= settings.guard_margin), torch.inf, E)
+                    knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
+                    clear = strict.clearance((A0 @ knots).reshape(-1, d)).reshape(n, N).min(-1).values
+                go = ~(feasible[idx] & (clear <= settings.guard_margin))
+            if bool(go.any()):
+                sel = torch.nonzero(go).flatten()
+                c_go = c[sel].detach().requires_grad_(True)
+                with torch.enable_grad():
+                    m = len(sel)
+                    knots = torch.cat([q_i[idx[sel], None], c_go.reshape(m, K, d), q_f[idx[sel], None]], 1)
+                    E_go = metric.curve_energy(A0 @ knots, A1 @ knots, weights)
+                    (g_go,) = torch.autograd.grad(E_go.sum(), c_go)
+                E[sel] = E_go.detach()
+                g[sel] = g_go
             return E, g
 
         return energy
@@ -351,13 +359,17 @@ def solve_geodesic(
         return clear
 
     def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> torch.Tensor:
-        sub = torch.nonzero(which).flatten()
-        if len(sub) == 0 or not strict.checks:
-            return x_all
-        penalty = make_restoration(N)
-        run = _minimise(lambda c, idx: penalty(c, sub[idx]), x_all[sub], settings, None, 0)
+        """Phase 1 in chunks of 10 iterations, stopping as soon as every sample clears."""
         x_all = x_all.clone()
-        x_all[sub] = run.x
+        penalty = make_restoration(N)
+        chunk = replace(settings, max_iterations=10)
+        for _ in range(max(1, settings.max_iterations // 10)):
+            sub = torch.nonzero(which).flatten()
+            if len(sub) == 0 or not strict.checks:
+                break
+            run = _minimise(lambda c, idx, sub=sub: penalty(c, sub[idx]), x_all[sub], chunk, None, 0)
+            x_all[sub] = run.x
+            which = which & (strict_clearance(x_all, N) <= settings.restoration_margin / 2)
         return x_all
 
     N = settings.num_samples
