@@ -42,7 +42,7 @@ class SolverSettings:
     num_control_points: int = 6  # K
     num_samples: int = 32  # N energy samples
     max_iterations: int = 150
-    energy_tolerance: float = 1e-7  # stop when |dE| <= tol * max(1, E)
+    energy_tolerance: float = 1e-6  # stop when |dE| <= tol * max(1, E)
     gradient_tolerance: float = 1e-8  # or when max |dE/dc| <= tol
     history: int = 8  # L-BFGS memory
     max_line_search: int = 25
