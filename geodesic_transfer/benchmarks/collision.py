@@ -26,7 +26,7 @@ TARGETS_MS = {"batch_64": 5.0, "batch_1000": 30.0}
 
 
 def run(
-    batches=(64, 1000), threads=(2,), robot: str = "armar6", arm: str = "right", repeats: int = 30, model_path=None
+    batches=(64, 1000), threads=(1, 2), robot: str = "armar6", arm: str = "right", repeats: int = 30, model_path=None
 ) -> dict:
     model = load_collision_model(model_path)
     chain = load_robot(robot, arm)
@@ -43,12 +43,17 @@ def run(
                 u = torch.rand(B, chain.dof, generator=g, dtype=torch.float64)
                 q = chain.lower + (chain.upper - chain.lower) * u
 
-                def all_distances(q=q):
+                def with_points(q=q):
                     frames = chain.joint_frames(q)
                     return (self_provider.distances(q, frames), obstacle_provider.distances(q, frames))
 
+                def distances_only(q=q):
+                    frames = chain.joint_frames(q)
+                    return (self_provider.signed_distances(q, frames), obstacle_provider.signed_distances(q, frames))
+
                 with torch.no_grad():
-                    timing = time_call(all_distances, repeats=repeats)
+                    timing = time_call(distances_only, repeats=repeats)
+                    timing["with_closest_points"] = time_call(with_points, repeats=repeats)
                 timing["target_ms"] = TARGETS_MS.get(f"batch_{B}")
                 per_batch[f"batch_{B}"] = timing
             results[f"threads_{n_threads}"] = per_batch

@@ -416,9 +416,10 @@ class _PairEvaluator:
             self.sph_center = torch.stack(centers, 1)[..., None]
             self.sph_radius = col(torch.stack([s.radius.to(F64).reshape(()) for s in spheres]))
 
-    def evaluate(self, frames):
+    def evaluate(self, frames, distance_only: bool = False):
         """(distance (B, R), normal (B, R, 3), point_a (B, R, 3) in link_a frames,
-        point_b (B, R, 3): link_b frame for moving bodies, else base frame)."""
+        point_b (B, R, 3): link_b frame for moving bodies, else base frame); with
+        ``distance_only`` just the distances (B, R), skipping the link-frame conversions."""
         caps = self.capsules
         pose = caps.pose(frames)
         A, D = pose["A"], pose["D"]
@@ -437,7 +438,8 @@ class _PairEvaluator:
                 self.r_b_moving.to(X),
                 self.len2_b_moving.to(X),
             )
-            pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
+            if not distance_only:
+                pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
         if self.counts["capsule"]:
             ia = self.idx["capsule"].to(dev)
@@ -480,6 +482,8 @@ class _PairEvaluator:
                     self.sph_radius.to(X),
                 )
             )
+        if distance_only:
+            return (parts[0][0] if len(parts) == 1 else torch.cat([p[0] for p in parts], 0)).T
         if len(parts) == 1:
             dist, pa, pb, n = parts[0]
         else:
@@ -564,6 +568,11 @@ class SelfCollisionProvider:
         d, n, pa, pb = self._eval.evaluate(frames)
         return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
 
+    def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
+        """Only the signed distances (B, R): cheaper, for checks and scores."""
+        q2 = self.arm.check_configuration(q)
+        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)
+
 
 class ObstacleProvider:
     """Obstacle distances of one arm: one region per (moving arm link, obstacle).
@@ -618,3 +627,10 @@ class ObstacleProvider:
         frames = frames or self.arm.joint_frames(q2)
         d, n, pa, pb = self._eval.evaluate(frames)
         return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
+
+    def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
+        """Only the signed distances (B, R): cheaper, for checks and scores."""
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None:
+            return q2.new_zeros(q2.shape[0], 0)
+        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)

@@ -62,9 +62,9 @@ def score_trajectory(
         margins = torch.minimum(q - lower, upper - q)  # (T, d)
         beyond = (margins < 0).any(-1)
         series = {"joint_margin": margins}
-        d_self = self_provider.distances(q).distance if self_provider is not None else q.new_zeros(len(q), 0)
+        d_self = self_provider.signed_distances(q) if self_provider is not None else q.new_zeros(len(q), 0)
         d_obst = (
-            obstacle_provider.distances(q).distance
+            obstacle_provider.signed_distances(q)
             if obstacle_provider is not None and obstacle_provider.num_regions
             else q.new_zeros(len(q), 0)
         )

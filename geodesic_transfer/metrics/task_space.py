@@ -109,7 +109,8 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         self.kind = provider.kind
 
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
-        return self.provider.distances(q).distance
+        fast = getattr(self.provider, "signed_distances", None)
+        return fast(q) if fast is not None else self.provider.distances(q).distance
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
