@@ -284,23 +284,25 @@ def _one(spline, g):
     return CubicSpline(spline.q_i[g : g + 1], spline.q_f[g : g + 1], spline.control_points[g : g + 1])
 
 
-def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
-    if keys.hand_reference is not None and keys.reference_times is not None:
-        from geodesic_transfer.geodesics.timing import _interp
-
-        return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
-    targets = keys.hand_targets if keys.hand_targets is not None else arm.link_pose(keys.q)[:, :3, 3]
+def _points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Piecewise-linear interpolation of points (N, 3) given at times xp (N,) -> (T, 3)."""
     from geodesic_transfer.geodesics.timing import _interp
 
-    return torch.stack([_interp(times, keys.times, targets[:, i]) for i in range(3)], -1)
+    return torch.stack([_interp(times, xp, points[:, i]) for i in range(points.shape[1])], -1)
+
+
+def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
+    """Hand targets for CollisionIK: the scaled human hand path, else the key poses."""
+    if keys.hand_reference is not None and keys.reference_times is not None:
+        return _points_at(times, keys.reference_times, keys.hand_reference)
+    targets = keys.hand_targets if keys.hand_targets is not None else arm.link_pose(keys.q)[:, :3, 3]
+    return _points_at(times, keys.times, targets)
 
 
 def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
     if keys.hand_reference is None or keys.reference_times is None:
         return None
-    from geodesic_transfer.geodesics.timing import _interp
-
-    return torch.stack([_interp(times, keys.reference_times, keys.hand_reference[:, i]) for i in range(3)], -1)
+    return _points_at(times, keys.reference_times, keys.hand_reference)
 
 
 def run_experiment(
