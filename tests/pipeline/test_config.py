@@ -20,11 +20,13 @@ def base():
 
 
 def test_every_shipped_config_loads():
-    for name in (*EXPERIMENTS, "transfer") if (CONFIG_DIR / "waving_long_obstacle.yaml").exists() else EXPERIMENTS[:-1]:
-        if name == "transfer":
-            continue
+    for name in EXPERIMENTS:
         config = load_experiment(CONFIG_DIR / f"{name}.yaml")
         assert config.name == name and config.variants
+        kinds = {v.metric for v in config.variants.values()}
+        assert {"kinetic", "barrier"} <= kinds
+    motion_configs = [n for n in EXPERIMENTS if load_experiment(CONFIG_DIR / f"{n}.yaml").scene.motion]
+    assert motion_configs == ["reaching", "waving_short", "waving_long", "hand_to_mouth", "waving_long_obstacle"]
 
 
 @pytest.mark.parametrize(
