@@ -52,5 +52,6 @@ def run_demo(
         log=log,
         record=record,
         progress=progress,
+        paper_only_rows=False,
         title="geodesic-transfer demo: table, arms crossing and a transfer",
     )

@@ -64,7 +64,7 @@ def _cell(ours, paper) -> str:
     return f"{_fmt(ours)} ({_fmt(paper)})" if paper is not None else _fmt(ours)
 
 
-def report_markdown(results: dict, paper: dict, failures: dict) -> str:
+def report_markdown(results: dict, paper: dict, failures: dict, paper_only_rows: bool = True) -> str:
     lines = [
         "# Reproduction of Tables I and II",
         "",
@@ -100,7 +100,7 @@ def report_markdown(results: dict, paper: dict, failures: dict) -> str:
                     for v in VARIANTS
                 ]
                 lines.append(f"| {name} | " + " | ".join(row) + " |")
-            if key in TABLE_I:
+            if key in TABLE_I and paper_only_rows:
                 for name, numbers in PAPER_ONLY.items():
                     row = [f"- ({_fmt(numbers[key].get(v))})" if v in numbers[key] else "-" for v in VARIANTS]
                     lines.append(f"| {name} (paper only) | " + " | ".join(row) + " |")
@@ -159,6 +159,7 @@ def run_many(
     record: bool = True,
     title: str = "Reproduction of Tables I and II",
     progress: bool = False,
+    paper_only_rows: bool = True,
 ) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
     from geodesic_transfer.pipeline.experiment import run_experiment
@@ -184,7 +185,9 @@ def run_many(
         if record:
             record_experiment(result, run_dir)
         results[name] = {v: r.scores for v, r in result.variants.items()}
-    text = report_markdown(results, paper, failures).replace("# Reproduction of Tables I and II", f"# {title}", 1)
+    text = report_markdown(results, paper, failures, paper_only_rows).replace(
+        "# Reproduction of Tables I and II", f"# {title}", 1
+    )
     write_atomic(out / "report.md", text)
     write_atomic(
         out / "scores.json",

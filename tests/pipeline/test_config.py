@@ -94,3 +94,19 @@ def test_start_inside_an_obstacle_is_refused_before_solving():
     raw["scene"]["obstacles"] = []
     with pytest.raises(ConfigFileError, match=r"scene.start: joint 'arm_t12_joint_r1' = 3 is outside its limits"):
         run_experiment(load_experiment(raw), log=lambda m: None)
+
+
+def test_report_puts_ours_beside_the_paper():
+    from geodesic_transfer.pipeline.reproduce import report_markdown
+
+    results = {
+        "table": {
+            "kinetic": {"obstacle_collision_pct": 68.2, "length_kinetic": 2.4},
+            "inv": {"obstacle_collision_pct": 0.0, "length_kinetic": 4.3, "certified": True},
+        }
+    }
+    paper = {"table": {"obstacle_collision_pct": {"kinetic": 64, "inv": 0}}}
+    text = report_markdown(results, paper, {"waving_long": "motion file not found"})
+    assert "| table | 68.20 (64) | n/a | 0.00 (0) | n/a |" in text
+    assert "| throwing (paper only) |" in text and "**waving_long**: motion file not found" in text
+    assert "(paper only)" not in report_markdown(results, paper, {}, paper_only_rows=False)
