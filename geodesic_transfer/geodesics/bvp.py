@@ -373,7 +373,6 @@ def solve_geodesic(
         return x_all
 
     N = settings.num_samples
-    precondition = _preconditioner(metric, q_i, q_f, K, N)
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
     energy = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
@@ -382,6 +381,10 @@ def solve_geodesic(
         x = restore(x, clear <= 0, N)
         clear = strict_clearance(x, N)
     feasible = clear > settings.guard_margin
+    # the preconditioner's G0 is taken at the midpoint of the (restored) initial path, never
+    # inside a region, where the barrier extension would dominate it
+    q_mid = CubicSpline(q_i, q_f, x.reshape(B, K, d)).positions(torch.tensor([0.5], dtype=torch.float64))[:, 0]
+    precondition = _preconditioner(metric, q_mid, K, N)
     history: list[torch.Tensor] = []
     iterations = torch.zeros(B, dtype=torch.long)
     todo = torch.ones(B, dtype=torch.bool)
@@ -446,8 +449,8 @@ def solve_geodesic(
     )
 
 
-def _preconditioner(metric: Metric, q_i, q_f, K: int, N: int):
-    """Inverse energy Hessian of a CONSTANT metric G0 = G(midpoint of the straight line):
+def _preconditioner(metric: Metric, q_mid: torch.Tensor, K: int, N: int):
+    """Inverse energy Hessian of a CONSTANT metric G0 = G(q_mid), q_mid the path's midpoint:
     E = 1/2 sum_k w zeta'^T G0 zeta' is quadratic in the control points with Hessian
     L (x) G0, L the interior block of A1^T W A1; H0 = L^-1 (x) G0^-1 per problem."""
     times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
@@ -455,9 +458,9 @@ def _preconditioner(metric: Metric, q_i, q_f, K: int, N: int):
     L = (A1.T @ A1 / N)[1:-1, 1:-1]
     L_inv = torch.linalg.inv(L)
     with torch.no_grad():
-        G0 = metric.metric_tensor(0.5 * (q_i + q_f))
+        G0 = metric.metric_tensor(q_mid)
     G0_inv = torch.linalg.inv(G0 + 1e-9 * torch.eye(G0.shape[-1], dtype=G0.dtype))
-    B, d = q_i.shape
+    B, d = q_mid.shape
 
     def apply(v: torch.Tensor) -> torch.Tensor:
         V = v.reshape(v.shape[0], K, d)
