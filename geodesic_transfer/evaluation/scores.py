@@ -35,6 +35,14 @@ SCORE_KEYS = (
 )
 
 
+def _distances(provider, q: torch.Tensor) -> torch.Tensor:
+    """Signed distances (T, R) of a distance provider (the distance-only query if it has one)."""
+    if provider is None or not provider.num_regions:
+        return q.new_zeros(len(q), 0)
+    fast = getattr(provider, "signed_distances", None)
+    return fast(q) if fast is not None else provider.distances(q).distance
+
+
 def _pct(mask: torch.Tensor) -> float:
     return round(100.0 * float(mask.double().mean()), 2) if mask.numel() else 0.0
 
@@ -62,12 +70,8 @@ def score_trajectory(
         margins = torch.minimum(q - lower, upper - q)  # (T, d)
         beyond = (margins < 0).any(-1)
         series = {"joint_margin": margins}
-        d_self = self_provider.signed_distances(q) if self_provider is not None else q.new_zeros(len(q), 0)
-        d_obst = (
-            obstacle_provider.signed_distances(q)
-            if obstacle_provider is not None and obstacle_provider.num_regions
-            else q.new_zeros(len(q), 0)
-        )
+        d_self = _distances(self_provider, q)
+        d_obst = _distances(obstacle_provider, q)
         min_self = d_self.min(-1).values if d_self.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
         min_obst = d_obst.min(-1).values if d_obst.shape[-1] else torch.full((len(q),), math.inf, dtype=q.dtype)
         series["min_self_distance"] = min_self
