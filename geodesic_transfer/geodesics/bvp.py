@@ -99,10 +99,6 @@ class GeodesicSolution:
     def positions(self, t: torch.Tensor) -> torch.Tensor:
         return self.spline.positions(t)
 
-    def dense_times(self) -> torch.Tensor:
-        n = self.settings.dense_factor * self.settings.num_samples + 1
-        return torch.linspace(0.0, 1.0, n, dtype=torch.float64)
-
 
 def _validate_endpoints(metric: Metric, q_i: torch.Tensor, q_f: torch.Tensor, constraints: Constraints):
     for name, q in (("start", q_i), ("goal", q_f)):
@@ -449,31 +445,22 @@ def solve_geodesic(
     )
 
 
-def _preconditioner(metric: Metric, q_mid: torch.Tensor, K: int, N: int):
+def _preconditioner(metric: Metric, q_mid: torch.Tensor, K: int, N: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Inverse energy Hessian of a CONSTANT metric G0 = G(q_mid), q_mid the path's midpoint:
     E = 1/2 sum_k w zeta'^T G0 zeta' is quadratic in the control points with Hessian
-    L (x) G0, L the interior block of A1^T W A1; H0 = L^-1 (x) G0^-1 per problem."""
+    L (x) G0, L the interior block of A1^T W A1; H0 = L^-1 (x) G0^-1 per problem.
+    Returns (L^-1 (K, K), G0^-1 (B, d, d))."""
     times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
     _, A1, _ = spline_basis(K, times)
-    L = (A1.T @ A1 / N)[1:-1, 1:-1]
-    L_inv = torch.linalg.inv(L)
+    L_inv = torch.linalg.inv((A1.T @ A1 / N)[1:-1, 1:-1])
     with torch.no_grad():
         G0 = metric.metric_tensor(q_mid)
-    G0_inv = torch.linalg.inv(G0 + 1e-9 * torch.eye(G0.shape[-1], dtype=G0.dtype))
-    B, d = q_mid.shape
-
-    def apply(v: torch.Tensor) -> torch.Tensor:
-        V = v.reshape(v.shape[0], K, d)
-        return (L_inv @ V @ G0_inv.transpose(-1, -2)).reshape(v.shape)
-
-    apply.G_inv = G0_inv
-    apply.L_inv = L_inv
-    return apply
+    return L_inv, torch.linalg.inv(G0 + 1e-9 * torch.eye(G0.shape[-1], dtype=G0.dtype))
 
 
-def _subset(precondition, sub: torch.Tensor):
-    """The preconditioner of problems ``sub`` (indices into the batch)."""
-    G_inv, L_inv = precondition.G_inv[sub], precondition.L_inv
+def _subset(precondition: tuple[torch.Tensor, torch.Tensor], sub: torch.Tensor):
+    """H0 v for the problems ``sub`` (indices into the batch), v (len(sub), K d)."""
+    L_inv, G_inv = precondition[0], precondition[1][sub]
     K = L_inv.shape[0]
 
     def apply(v: torch.Tensor) -> torch.Tensor:

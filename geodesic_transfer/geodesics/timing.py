@@ -72,7 +72,7 @@ def time_parameterize(
     seg = 0.5 * (speed[:, 1:] + speed[:, :-1]) * (fine[1] - fine[0])
     arc = torch.cat([torch.zeros(B, 1, dtype=torch.float64), seg.cumsum(-1)], -1)
     arc = arc / arc[:, -1:].clamp(min=1e-300)
-    taus = torch.stack([_interp(s, arc[b], fine) for b in range(B)])  # (B, T)
+    taus = torch.stack([interpolate(s, arc[b], fine) for b in range(B)])  # (B, T)
     positions, velocities, accelerations = [], [], []
     for b in range(B):
         one = CubicSpline(spline.q_i[b : b + 1], spline.q_f[b : b + 1], spline.control_points[b : b + 1])
@@ -85,7 +85,7 @@ def time_parameterize(
     return TimedTrajectory(times, torch.stack(positions), torch.stack(velocities), torch.stack(accelerations))
 
 
-def _interp(x: torch.Tensor, xp: torch.Tensor, fp: torch.Tensor) -> torch.Tensor:
+def interpolate(x: torch.Tensor, xp: torch.Tensor, fp: torch.Tensor) -> torch.Tensor:
     """Piecewise-linear interpolation (numpy.interp) for increasing xp."""
     idx = torch.searchsorted(xp, x.clamp(float(xp[0]), float(xp[-1]))).clamp(1, len(xp) - 1)
     x0, x1 = xp[idx - 1], xp[idx]

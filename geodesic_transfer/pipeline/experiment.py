@@ -25,6 +25,7 @@ from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
 from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.robot import load_robot
+from geodesic_transfer.robot.chain import transform_points
 
 RATE_SINGLE = 100.0  # Hz, sampling of single-geodesic scenes
 
@@ -99,15 +100,10 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     return self_provider, obstacle_provider, mesh
 
 
-def _world_to_base(arm) -> tuple[torch.Tensor, torch.Tensor]:
-    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[
-        0, arm.link_index(arm.urdf.root_link)
-    ]
-    return T_base_world, torch.linalg.inv(T_base_world)
-
-
 def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
-    T_base_world, _ = _world_to_base(arm)
+    from geodesic_transfer.collision.obstacles import base_from_world
+
+    T_base_world = base_from_world(arm)
     qs, hands = [], []
     q_prev = None
     for name in ("start", "goal"):
@@ -123,7 +119,7 @@ def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
         else:
             from geodesic_transfer.retarget.ik import solve_ik
 
-            target = (T_base_world[:3, :3] @ torch.tensor(end.hand, dtype=torch.float64)) + T_base_world[:3, 3]
+            target = transform_points(T_base_world, torch.tensor(end.hand, dtype=torch.float64))
             q = solve_ik(arm, target[None], q_prev=q_prev).q[0]
             hands.append(target)
         qs.append(q)
@@ -217,6 +213,7 @@ def run_variant(
     G = len(keys.q) - 1
     energy_history = None
     reasons: tuple[str, ...] = ()
+    barriers: dict = {}
     if variant.metric == "collision_ik":
         from geodesic_transfer.baselines.collision_ik import solve_collision_ik
 
@@ -228,27 +225,21 @@ def run_variant(
     else:
         metric = build_metric(arm, variant, self_provider, obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
-        q_start, q_goal = keys.q[:-1], keys.q[1:]
-        if strict.checks:
-            for label, qs in (("start", q_start), ("goal", q_goal)):
-                clearance = strict.clearance(qs)
-                if bool((clearance <= 0).any()):
-                    bad = torch.nonzero(clearance <= 0).flatten().tolist()
-                    raise SolverError(
-                        f"variant '{name}': key configuration(s) {bad} ({label} of a segment) lie "
-                        "inside a region the barriers avoid (joint limits, self-collision or an "
-                        "obstacle); move the key pose or the obstacle."
-                    )
         from geodesic_transfer.progress import ProgressBar
 
+        # solve_geodesic refuses end points inside a region (naming the problems); the variant
+        # name is added here, where it is known
         with ProgressBar(f"  {name}: {G} geodesic(s)", settings.max_iterations, enabled=progress) as bar:
-            solution = solve_geodesic(
-                metric,
-                q_start,
-                q_goal,
-                settings,
-                callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
-            )
+            try:
+                solution = solve_geodesic(
+                    metric,
+                    keys.q[:-1],
+                    keys.q[1:],
+                    settings,
+                    callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
+                )
+            except SolverError as error:
+                raise SolverError(f"variant '{name}': {error}") from None
         durations = torch.diff(keys.times)
         timed = [time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd = _concatenate(timed, keys.times[:-1])
@@ -256,6 +247,7 @@ def run_variant(
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
+        barriers = _barrier_series(metric, q)
     seconds = time.perf_counter() - started
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
@@ -275,7 +267,28 @@ def run_variant(
         certified=certified,
         solve_seconds=seconds,
     )
+    if barriers:
+        series["barrier"] = barriers
     return VariantResult(name, times, q, qd, scores, series, energy_history, reasons)
+
+
+def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Per time step, the largest barrier value of each barrier term (for logging)."""
+    from geodesic_transfer.metrics import JointLimitMetric, SumMetric
+    from geodesic_transfer.metrics.regions import RegionAvoidingMetric
+
+    out = {}
+    with torch.no_grad():
+        for term in metric.terms if isinstance(metric, SumMetric) else (metric,):
+            if isinstance(term, JointLimitMetric):
+                out["joint_limits"] = (
+                    term.barrier.evaluate_clamped(term.margins(q), term.floor).flatten(1).max(-1).values
+                )
+            elif isinstance(term, RegionAvoidingMetric):
+                values = term.barrier_values(q)
+                if values.shape[-1]:
+                    out[term.kind] = values.max(-1).values
+    return out
 
 
 def _one(spline, g):
@@ -286,9 +299,9 @@ def _one(spline, g):
 
 def _points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """Piecewise-linear interpolation of points (N, 3) given at times xp (N,) -> (T, 3)."""
-    from geodesic_transfer.geodesics.timing import _interp
+    from geodesic_transfer.geodesics.timing import interpolate
 
-    return torch.stack([_interp(times, xp, points[:, i]) for i in range(points.shape[1])], -1)
+    return torch.stack([interpolate(times, xp, points[:, i]) for i in range(points.shape[1])], -1)
 
 
 def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
@@ -348,5 +361,7 @@ def run_experiment(
             f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)"
         )
         results[name] = result
-    T_base_world, T_world_base = _world_to_base(arm)
+    from geodesic_transfer.collision.obstacles import base_from_world
+
+    T_world_base = torch.linalg.inv(base_from_world(arm))
     return ExperimentResult(config, arm, keys, results, obstacles, T_world_base, time.perf_counter() - started)

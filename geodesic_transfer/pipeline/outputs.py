@@ -19,6 +19,7 @@ import yaml
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
+from geodesic_transfer.robot.chain import transform_points
 
 
 def prepare_output_dir(out_dir: Path, overwrite: bool) -> Path:
@@ -50,7 +51,7 @@ def write_atomic(path: Path, data: bytes | str) -> None:
 
 
 def _world(points: torch.Tensor, T_world_base: torch.Tensor) -> np.ndarray:
-    return (points @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+    return transform_points(T_world_base, points).numpy()
 
 
 def write_outputs(result, out_dir: Path) -> dict:

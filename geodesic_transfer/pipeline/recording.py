@@ -13,11 +13,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.rerun_log import RunRecorder, robot_link_meshes
 
 
 def _world(T_world_base: torch.Tensor, x: torch.Tensor) -> np.ndarray:
-    return (x @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+    return transform_points(T_world_base, x).numpy()
 
 
 def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | None:

@@ -53,6 +53,11 @@ class LinkPoses(Mapping):
         return len(self.names)
 
 
+def transform_points(T: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """Points x (..., 3) mapped by the homogeneous transform T (4, 4): R x + p."""
+    return x @ T[:3, :3].T + T[:3, 3]
+
+
 _SHARING: list[list] = []
 
 

@@ -10,8 +10,10 @@ import numpy as np
 import torch
 import yaml
 
+from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.pipeline.experiment import build_arm
+from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.render import render_robot_png
 from geodesic_transfer.visualization.rerun_log import robot_link_meshes
 
@@ -24,10 +26,7 @@ def render_run(
     run_dir = Path(run_dir)
     config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))
     arm = build_arm(config)
-    T_base_world = arm.link_transforms(torch.zeros(1, arm.dof, dtype=torch.float64))[
-        0, arm.link_index(arm.urdf.root_link)
-    ]
-    T_world_base = torch.linalg.inv(T_base_world)
+    T_world_base = torch.linalg.inv(base_from_world(arm))
     trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
     data = trajectories[variant]
     q = torch.tensor(data["q"], dtype=torch.float64)
@@ -39,7 +38,7 @@ def render_run(
     for name, traj in trajectories.items():
         with torch.no_grad():
             x = arm.link_pose(torch.tensor(traj["q"], dtype=torch.float64))[:, :3, 3]
-        hands[LABELS.get(name, name)] = (x @ T_world_base[:3, :3].T + T_world_base[:3, 3]).numpy()
+        hands[LABELS.get(name, name)] = transform_points(T_world_base, x).numpy()
     obstacles = {"boxes": [], "spheres": [], "capsules": []}
     for ob in config.scene.obstacles:
         if ob.type == "box":

@@ -92,5 +92,8 @@ def test_recording_of_a_run_reads_back(table_run):
     assert summary.entities["metric/inv/min_obstacle_distance"].frames["motion_time"] == steps
     assert summary.entities["metric/inv/joint_margin/arm_t12_joint_r1"].frames["motion_time"] == steps
     assert summary.entities["solver/inv/energy"].frames["iteration"] >= 2
+    for term in ("joint_limits", "self", "obstacle"):  # barrier values of every term per step
+        assert summary.entities[f"metric/inv/barrier/{term}"].frames["motion_time"] == steps
+    assert not any(path.startswith("metric/kinetic/barrier") for path in summary.entities)
     assert "world/obstacles/boxes" in summary.entities and "scores" in summary.entities
     assert "robot/inv/links/arm_t56_r1/capsules" in summary.entities
