@@ -416,10 +416,11 @@ class _PairEvaluator:
             self.sph_center = torch.stack(centers, 1)[..., None]
             self.sph_radius = col(torch.stack([s.radius.to(F64).reshape(()) for s in spheres]))
 
-    def evaluate(self, frames, distance_only: bool = False):
+    def evaluate(self, frames, distance_only: bool = False, link_frames: bool = True):
         """(distance (B, R), normal (B, R, 3), point_a (B, R, 3) in link_a frames,
         point_b (B, R, 3): link_b frame for moving bodies, else base frame); with
-        ``distance_only`` just the distances (B, R), skipping the link-frame conversions."""
+        ``link_frames=False`` both points stay in the base frame; with ``distance_only``
+        just the distances (B, R)."""
         caps = self.capsules
         pose = caps.pose(frames)
         A, D = pose["A"], pose["D"]
@@ -438,7 +439,7 @@ class _PairEvaluator:
                 self.r_b_moving.to(X),
                 self.len2_b_moving.to(X),
             )
-            if not distance_only:
+            if link_frames and not distance_only:
                 pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
         if self.counts["capsule"]:
@@ -489,7 +490,8 @@ class _PairEvaluator:
         else:
             dist = torch.cat([p[0] for p in parts], 0)
             pa, pb, n = (torch.cat([p[i] for p in parts], 1) for i in (1, 2, 3))
-        pa = caps.to_link(pose, self.k_a, pa)
+        if link_frames:
+            pa = caps.to_link(pose, self.k_a, pa)
         return dist.T, n.permute(2, 1, 0), pa.permute(2, 1, 0), pb.permute(2, 1, 0)
 
 
@@ -568,6 +570,13 @@ class SelfCollisionProvider:
         d, n, pa, pb = self._eval.evaluate(frames)
         return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
 
+    def witnesses(self, q: torch.Tensor, frames=None) -> RegionDistances:
+        """As :meth:`distances` with both points in the base frame (``position_a``,
+        ``position_b``; ``point_a = point_b = None``): what the region metric needs."""
+        q2 = self.arm.check_configuration(q)
+        d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
+        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
+
     def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
         """Only the signed distances (B, R): cheaper, for checks and scores."""
         q2 = self.arm.check_configuration(q)
@@ -627,6 +636,18 @@ class ObstacleProvider:
         frames = frames or self.arm.joint_frames(q2)
         d, n, pa, pb = self._eval.evaluate(frames)
         return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
+
+    def witnesses(self, q: torch.Tensor, frames=None) -> RegionDistances:
+        """As :meth:`distances` with both points in the base frame (see
+        :meth:`SelfCollisionProvider.witnesses`)."""
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None:
+            result = self.distances(q2)
+            return RegionDistances(
+                result.distance, result.normal, self.link_a, None, self.link_b, None, result.point_a, result.point_b
+            )
+        d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
+        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
 
     def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
         """Only the signed distances (B, R): cheaper, for checks and scores."""

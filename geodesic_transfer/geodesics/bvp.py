@@ -298,13 +298,14 @@ def solve_geodesic(
             E = torch.full((n,), torch.inf, dtype=c.dtype)
             g = torch.zeros_like(c)
             go = torch.ones(n, dtype=torch.bool)
-            if strict.checks:
+            guarded = torch.nonzero(feasible[idx]).flatten() if strict.checks else idx[:0]
+            if len(guarded):
                 # interior line search: a feasible path may not step into a strict region; the
                 # check comes first, so rejected trial steps cost no energy gradient
                 with torch.no_grad():
-                    knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
-                    clear = strict.clearance((A0 @ knots).reshape(-1, d)).reshape(n, N).min(-1).values
-                go = ~(feasible[idx] & (clear <= settings.guard_margin))
+                    b = idx[guarded]
+                    knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
+                    go[guarded] = strict.all_clear(A0 @ knots, settings.guard_margin)
             if bool(go.any()):
                 sel = torch.nonzero(go).flatten()
                 c_go = c[sel].detach().requires_grad_(True)

@@ -26,6 +26,7 @@ DistanceFn = Callable[[torch.Tensor], torch.Tensor]
 class Check:
     kind: str  # "joint_limits", "self", "obstacle", "configuration", ...
     distances: DistanceFn  # q (M, d) -> (M, R) exact signed distances
+    cost: float = 1.0  # relative cost of one evaluation (cheap checks run first in all_clear)
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,21 @@ class Constraints:
             out[check.kind] = torch.minimum(out[check.kind], m) if check.kind in out else m
         return out
 
+    def all_clear(self, q: torch.Tensor, margin: float) -> torch.Tensor:
+        """Whether every distance of every configuration of a group exceeds ``margin``, for
+        groups q (n, N, d) -> (n,) bool. Cheap checks run first, and a group that already
+        fails one is not evaluated by the others (a rejected line-search step costs little)."""
+        n, N, d = q.shape
+        ok = torch.ones(n, dtype=torch.bool, device=q.device)
+        for check in sorted(self.checks, key=lambda c: c.cost):
+            todo = torch.nonzero(ok).flatten()
+            if len(todo) == 0:
+                break
+            dist = check.distances(q[todo].reshape(-1, d))
+            if dist.shape[-1]:
+                ok[todo] = (dist.reshape(len(todo), -1) > margin).all(-1)
+        return ok
+
     def clearance(self, q: torch.Tensor) -> torch.Tensor:
         """Smallest distance over all checks, (M,); +inf without checks."""
         values = list(self.clearances(q).values())
@@ -75,7 +91,8 @@ def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constr
         if strict_only and not getattr(barrier, "is_strict", False):
             continue
         if isinstance(term, JointLimitMetric):
-            checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2)))
+            checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2), cost=0.0))
         elif isinstance(term, RegionAvoidingMetric):
-            checks.append(Check(term.kind, lambda q, t=term: t.region_distances(q)))
+            regions = getattr(getattr(term, "provider", None), "num_regions", 1)
+            checks.append(Check(term.kind, lambda q, t=term: t.region_distances(q), cost=float(regions)))
     return Constraints(tuple(checks))

@@ -45,9 +45,11 @@ class RegionDistances:
     distance: torch.Tensor
     normal: torch.Tensor
     link_a: torch.Tensor
-    point_a: torch.Tensor
+    point_a: torch.Tensor | None
     link_b: torch.Tensor
-    point_b: torch.Tensor
+    point_b: torch.Tensor | None
+    position_a: torch.Tensor | None = None  # (B, R, 3) base-frame robot points, when known
+    position_b: torch.Tensor | None = None  # (B, R, 3) base-frame region points, when known
 
 
 class DistanceProvider(Protocol):
@@ -59,21 +61,61 @@ class DistanceProvider(Protocol):
     def distances(self, q: torch.Tensor) -> RegionDistances: ...
 
 
+def base_positions(arm, q: torch.Tensor, result: RegionDistances) -> tuple[torch.Tensor, torch.Tensor]:
+    """Base-frame positions (B, R, 3) of the robot points and the region points."""
+    if result.position_a is not None and result.position_b is not None:
+        return result.position_a, result.position_b
+    x_a = arm.point_positions(q, result.link_a, result.point_a)
+    moving = torch.nonzero(result.link_b >= 0).flatten()
+    x_b = result.point_b
+    if len(moving):
+        x_b = x_b.index_copy(1, moving, arm.point_positions(q, result.link_b[moving], result.point_b[:, moving]))
+    return x_a, x_b
+
+
+def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tensor, x_b: torch.Tensor):
+    """The three rows (B, R, d) each of J_r = J_a(x_a) - J_b(x_b), from the joint axes alone.
+
+    With lo = min(anchor_a, anchor_b), hi = max(...) (anchor -1 for base-fixed points),
+    column k of J_r is  z_k x (x_a - x_b)  for k <= lo (both points move with joint k) and
+    s (z_k x x_t - C_k)  for lo < k <= hi, where x_t is the point on the longer chain and
+    s = +1 if that is the robot point, -1 otherwise (:meth:`KinematicChain.jacobian_columns`
+    gives z_k and C_k). The (B, R, 3, d) Jacobian is never stacked.
+    """
+    Z, C = arm.jacobian_columns(frames)  # (B, d, 3)
+    anchors = arm._anchor.to(x_a.device)
+    anchor_a = anchors[result.link_a]
+    anchor_b = torch.where(result.link_b >= 0, anchors[result.link_b.clamp(min=0)], -1)
+    lo, hi = torch.minimum(anchor_a, anchor_b), torch.maximum(anchor_a, anchor_b)
+    robot_longer = anchor_a >= anchor_b
+    joints = torch.arange(arm.dof, device=x_a.device)
+    m_lo = (joints <= lo[:, None]).to(x_a.dtype)  # (R, d)
+    m_tail = ((joints > lo[:, None]) & (joints <= hi[:, None])).to(x_a.dtype)
+    m_tail = m_tail * torch.where(robot_longer, 1.0, -1.0).to(x_a.dtype)[:, None]  # s included
+    delta = x_a - x_b
+    x_t = torch.where(robot_longer[None, :, None], x_a, x_b)
+    V = [delta[..., i, None] * m_lo + x_t[..., i, None] * m_tail for i in range(3)]  # (B, R, d)
+    z = [Z[:, None, :, i] for i in range(3)]  # (B, 1, d)
+    c = [C[:, None, :, i] for i in range(3)]
+    return (
+        z[1] * V[2] - z[2] * V[1] - m_tail * c[0],
+        z[2] * V[0] - z[0] * V[2] - m_tail * c[1],
+        z[0] * V[1] - z[1] * V[0] - m_tail * c[2],
+    )
+
+
 def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=None) -> torch.Tensor:
     """J_a - J_b (B, R, 3, d) of the closest robot point relative to the region point."""
     frames = frames or arm.joint_frames(q)
-    _, J_a = arm.point_jacobians(q, result.link_a, result.point_a, frames)
-    moving = torch.nonzero(result.link_b >= 0).flatten()
-    if len(moving) == 0:
-        return J_a
-    _, J_b = arm.point_jacobians(q, result.link_b[moving], result.point_b[:, moving], frames)
-    return J_a.index_add(1, moving, -J_b)
+    x_a, x_b = base_positions(arm, q, result)
+    return torch.stack(relative_jacobian_rows(arm, frames, result, x_a, x_b), -2)
 
 
-def _solve_spd3(J: torch.Tensor, mu2: float, b: torch.Tensor) -> torch.Tensor:
-    """y = (J J^T + mu2 I)^-1 b for batches of J (..., 3, d), by the adjugate of the
-    symmetric 3x3 matrix (element-wise products: much faster than tiny batched matmuls)."""
-    r0, r1, r2 = J[..., 0, :], J[..., 1, :], J[..., 2, :]
+def _solve_spd3(rows, mu2: float, b: torch.Tensor) -> torch.Tensor:
+    """y = (J J^T + mu2 I)^-1 b for batches of J given by its rows (..., d) each, by the
+    adjugate of the symmetric 3x3 matrix (element-wise products: much faster than tiny
+    batched matmuls)."""
+    r0, r1, r2 = rows
     a, b_, c = (r0 * r0).sum(-1) + mu2, (r0 * r1).sum(-1), (r0 * r2).sum(-1)
     d, e, f = (r1 * r1).sum(-1) + mu2, (r1 * r2).sum(-1), (r2 * r2).sum(-1) + mu2
     c00, c01, c02 = d * f - e * e, c * e - b_ * f, b_ * e - c * d
@@ -114,14 +156,15 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
-            result = self.provider.distances(q)
-            J = relative_jacobians(self.arm, q, result)  # (B, R, 3, d)
+            frames = self.arm.joint_frames(q)
+            witnesses = getattr(self.provider, "witnesses", None)
+            result = witnesses(q, frames) if witnesses is not None else self.provider.distances(q)
+            x_a, x_b = base_positions(self.arm, q, result)
+            rows = relative_jacobian_rows(self.arm, frames, result, x_a, x_b)
         n = result.normal
-        if self.direction == "gradient":
-            w = torch.einsum("brxi,brx->bri", J, n)
-        else:
-            y = _solve_spd3(J, self.damping**2, n)
-            w = (J * y[..., None]).sum(-2)
+        y = n if self.direction == "gradient" else _solve_spd3(rows, self.damping**2, n)
+        w = rows[0] * y[..., 0, None] + rows[1] * y[..., 1, None] + rows[2] * y[..., 2, None]
+        J = torch.stack(rows, -2) if self.form == "pullback" else None
         return RegionGeometry(result.distance, w, J)
 
     def __repr__(self) -> str:

@@ -425,13 +425,18 @@ class KinematicChain:
         x, anchor = self._points(frames, links, points.to(q2.dtype), q2.dtype, q2.device)
         return x, self._jacobian_at(frames, x, anchor)
 
-    def _jacobian_at(self, frames: JointFrames, x: torch.Tensor, anchor: torch.Tensor):
-        """Columns z_k x (x - o_k) = -[x]_x z_k - z_k x o_k (revolute) or z_k (prismatic),
-        as one (3 x 3) @ (3 x d) product per point; zero beyond the point's anchor joint."""
+    def jacobian_columns(self, frames: JointFrames) -> tuple[torch.Tensor, torch.Tensor]:
+        """(Z, C), both (B, d, 3), such that column k of the positional Jacobian of a point x
+        moved by joint k is ``z_k x x - C_k``: Z holds the revolute axes z_k (0 for prismatic
+        joints), C_k = z_k x o_k (revolute) or -z_k (prismatic)."""
         z, o = frames.axis, frames.origin  # (B, d, 3)
-        revolute = torch.tensor(self._revolute, dtype=x.dtype, device=x.device)
-        C = torch.linalg.cross(z, o) * revolute[:, None] - z * (1 - revolute[:, None])  # (B, d, 3)
-        zr = z * revolute[:, None]
+        revolute = torch.tensor(self._revolute, dtype=z.dtype, device=z.device)[:, None]
+        return z * revolute, torch.linalg.cross(z, o) * revolute - z * (1 - revolute)
+
+    def _jacobian_at(self, frames: JointFrames, x: torch.Tensor, anchor: torch.Tensor):
+        """Columns z_k x (x - o_k) = z_k x x - z_k x o_k (revolute) or z_k (prismatic), see
+        :meth:`jacobian_columns`; zero beyond the point's anchor joint."""
+        zr, C = self.jacobian_columns(frames)
         x0, x1, x2 = (x[..., i, None] for i in range(3))  # (B, P, 1)
         z0, z1, z2 = (zr[:, None, :, i] for i in range(3))  # (B, 1, d)
         J = torch.stack(
