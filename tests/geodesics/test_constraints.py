@@ -17,8 +17,8 @@ def test_all_clear_matches_clearance_and_skips_failed_groups():
     q = torch.tensor([[[0.0], [0.2]], [[0.0], [0.7]], [[0.0], [0.45]]], dtype=torch.float64)  # (3, 2, 1)
     ok = constraints.all_clear(q, margin=0.1)
     assert ok.tolist() == [True, False, False]
+    # the cheap joint-limit check ran first: the expensive one saw only the group left
+    assert calls == [2]
     # the same answer as the full clearance
     full = constraints.clearance(q.reshape(-1, 1)).reshape(3, 2).min(-1).values > 0.1
     assert ok.tolist() == full.tolist()
-    # the cheap joint-limit check ran first: the expensive one saw only the group left
-    assert calls == [2]
