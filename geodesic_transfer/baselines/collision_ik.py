@@ -10,9 +10,17 @@ solution:
          + w_l sum_i relu(m_l - margin_i(q))^2 / m_l^2          joint limits
     (then clamp q to the joint limits).
 
-The original uses groove losses and a neural collision estimate; the weighted-sum structure,
-terms and sequential warm-started solve are kept. Like the original it is greedy per
-waypoint and can get stuck in front of obstacles (local minima), which the paper notes.
+Every term is a squared residual, so each waypoint is solved by damped Gauss-Newton
+(Levenberg-Marquardt) with exact residual Jacobians: the hand Jacobian, the identity for
+the smoothness terms, grad d_r = -J_r^T n_r for the collision terms of the regions within
+the margin (:func:`~geodesic_transfer.metrics.task_space.relative_jacobians`' rows) and
++-1 for the joint limits. No autograd graph is built, which makes a waypoint a few
+forward passes.
+
+The original uses groove losses, a neural collision estimate and its own optimiser; the
+weighted-sum structure, terms and sequential warm-started solve are kept. Like the original
+it is greedy per waypoint and can get stuck in front of obstacles (local minima), which the
+paper notes.
 """
 
 from __future__ import annotations
@@ -20,6 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+
+from geodesic_transfer.metrics.task_space import base_positions, relative_jacobian_rows
+from geodesic_transfer.robot.chain import shared_kinematics
 
 
 @dataclass(frozen=True)
@@ -32,7 +43,8 @@ class CollisionIKWeights:
     joint_limits: float = 5.0
     collision_margin: float = 0.05  # m
     limit_margin: float = 0.05  # rad
-    iterations: int = 8
+    iterations: int = 8  # Levenberg-Marquardt steps per waypoint (at most)
+    step_tolerance: float = 1e-5  # rad: stop when a step is smaller (10 um at 1 m)
 
 
 def solve_collision_ik(
@@ -40,39 +52,100 @@ def solve_collision_ik(
 ) -> torch.Tensor:
     """Joint trajectory (T, d) tracking ``hand_targets`` (T, 3) (base frame) from ``q_start``."""
     w = weights or CollisionIKWeights()
-    q_prev = [q_start.to(torch.float64).clone()] * 3
+    problem = _WaypointProblem(arm, [p for p in providers if p is not None and p.num_regions], w)
+    q_prev = [q_start.to(torch.float64).detach().clone()] * 3
     out = []
-    for target in hand_targets:
-        q_new = _solve_waypoint(arm, target, q_prev, providers, w)
-        out.append(q_new)
-        q_prev = [q_prev[-2], q_prev[-1], q_new]
+    with torch.no_grad():
+        for target in hand_targets.to(torch.float64):
+            q_new = problem.solve(target, q_prev)
+            out.append(q_new)
+            q_prev = [q_prev[-2], q_prev[-1], q_new]
     return torch.stack(out)
 
 
-def _solve_waypoint(arm, target, q_prev, providers, w: CollisionIKWeights) -> torch.Tensor:
-    """One weighted-sum IK solve from the previous waypoint, clamped to the joint limits."""
-    q = q_prev[-1].clone().requires_grad_(True)
-    optimizer = torch.optim.LBFGS([q], lr=1.0, max_iter=w.iterations, line_search_fn="strong_wolfe")
-    p1, p2, p3 = q_prev[-1], q_prev[-2], q_prev[-3]
-    lower, upper = arm.lower, arm.upper
+class _WaypointProblem:
+    """Residuals r(q) and their Jacobian of one waypoint's weighted sum, and its LM solve."""
 
-    def closure():
-        optimizer.zero_grad()
-        x = arm.link_pose(q[None])[0, :3, 3]
-        cost = w.end_effector * (x - target).pow(2).sum()
-        cost = cost + w.velocity * (q - p1).pow(2).sum()
-        cost = cost + w.acceleration * (q - 2 * p1 + p2).pow(2).sum()
-        cost = cost + w.jerk * (q - 3 * p1 + 3 * p2 - p3).pow(2).sum()
-        for provider in providers:
-            if provider is None or not provider.num_regions:
-                continue
-            d = provider.distances(q[None]).distance[0]
-            cost = cost + w.collision * (torch.relu(w.collision_margin - d) / w.collision_margin).pow(2).sum()
-        margin = torch.minimum(q - lower, upper - q)
-        cost = cost + w.joint_limits * (torch.relu(w.limit_margin - margin) / w.limit_margin).pow(2).sum()
-        cost.backward()
-        return cost
+    def __init__(self, arm, providers, w: CollisionIKWeights):
+        self.arm, self.providers, self.w = arm, providers, w
+        self.end_link = torch.tensor([arm.link_index(arm.end_link)])
+        self.origin = torch.zeros(1, 3, dtype=torch.float64)
+        self.eye = torch.eye(arm.dof, dtype=torch.float64)
+        self._cached = None  # (q, geometry): a waypoint starts where the previous one ended
 
-    optimizer.step(closure)
-    with torch.no_grad():
-        return torch.minimum(torch.maximum(q.detach(), lower), upper)
+    def geometry(self, q: torch.Tensor):
+        """Hand position and Jacobian, and per provider the distances d_r within the margin
+        with their gradients grad d_r = -J_r^T n_r, at q (d,)."""
+        if self._cached is not None and torch.equal(self._cached[0], q):
+            return self._cached[1]
+        arm, margin = self.arm, self.w.collision_margin
+        q2 = q[None]
+        with shared_kinematics():  # one forward-kinematics pass for the hand and all distances
+            frames = arm.joint_frames(q2)
+            x, J_hand = arm.point_jacobians(q2, self.end_link, self.origin, frames)
+            near = []
+            for provider in self.providers:
+                result = provider.witnesses(q2, frames)
+                active = torch.nonzero(result.distance[0] < margin).flatten()
+                if len(active) == 0:
+                    continue
+                result = result.select(active)
+                x_a, x_b = base_positions(arm, q2, result)
+                rows = relative_jacobian_rows(arm, frames, result, x_a, x_b)
+                n = result.normal
+                grad = -(rows[0] * n[..., 0, None] + rows[1] * n[..., 1, None] + rows[2] * n[..., 2, None])
+                near.append((result.distance[0], grad[0]))
+        geometry = (x[0, 0], J_hand[0, 0], near)
+        self._cached = (q.clone(), geometry)
+        return geometry
+
+    def residuals(self, q: torch.Tensor, target, q_prev):
+        """(r (n,), J (n, d)); cost = |r|^2 is the objective of the module docstring."""
+        w, arm = self.w, self.arm
+        p1, p2, p3 = q_prev[-1], q_prev[-2], q_prev[-3]
+        x, J_hand, near = self.geometry(q)
+        s = w.end_effector**0.5
+        parts, jacs = [s * (x - target)], [s * J_hand]
+        for weight, value in (
+            (w.velocity, q - p1),
+            (w.acceleration, q - 2 * p1 + p2),
+            (w.jerk, q - 3 * p1 + 3 * p2 - p3),
+        ):
+            parts.append(weight**0.5 * value)
+            jacs.append(weight**0.5 * self.eye)
+        s = w.collision**0.5 / w.collision_margin
+        for d, grad in near:  # r = s (m - d) for d < m
+            parts.append(s * (w.collision_margin - d))
+            jacs.append(-s * grad)
+        lower_side = (q - arm.lower) <= (arm.upper - q)
+        margin = torch.where(lower_side, q - arm.lower, arm.upper - q)
+        s = w.joint_limits**0.5 / w.limit_margin
+        near_limit = margin < w.limit_margin
+        parts.append(s * torch.relu(w.limit_margin - margin))
+        # d margin / dq_i = +1 on the lower side, -1 on the upper side
+        jacs.append(torch.diag(torch.where(near_limit, -s * torch.where(lower_side, 1.0, -1.0), 0.0).to(q)))
+        return torch.cat(parts), torch.cat(jacs, 0)
+
+    def solve(self, target, q_prev) -> torch.Tensor:
+        """Levenberg-Marquardt from the previous waypoint, then clamped to the joint limits."""
+        q = q_prev[-1].clone()
+        r, J = self.residuals(q, target, q_prev)
+        cost = float(r @ r)
+        damping = 1e-3
+        for _ in range(self.w.iterations):
+            g = J.T @ r
+            H = J.T @ J
+            while True:
+                step = -torch.linalg.solve(H + damping * torch.diag(H.diagonal().clamp(min=1e-9)), g)
+                if float(step.abs().max()) < self.w.step_tolerance:
+                    break  # converged: the next step would be negligible
+                r_new, J_new = self.residuals(q + step, target, q_prev)
+                cost_new = float(r_new @ r_new)
+                if cost_new < cost or damping > 1e8:
+                    break
+                damping *= 10.0
+            if float(step.abs().max()) < self.w.step_tolerance or cost_new >= cost:
+                break  # converged, or no descent step left
+            q, r, J, cost = q + step, r_new, J_new, cost_new
+            damping = max(damping / 10.0, 1e-9)
+        return torch.minimum(torch.maximum(q, self.arm.lower), self.arm.upper)

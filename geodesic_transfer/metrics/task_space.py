@@ -51,6 +51,20 @@ class RegionDistances:
     position_a: torch.Tensor | None = None  # (B, R, 3) base-frame robot points, when known
     position_b: torch.Tensor | None = None  # (B, R, 3) base-frame region points, when known
 
+    def select(self, regions: torch.Tensor) -> RegionDistances:
+        """The same for the regions ``regions`` (indices) only."""
+        cut = lambda t: None if t is None else t.index_select(1, regions)  # noqa: E731
+        return RegionDistances(
+            cut(self.distance),
+            cut(self.normal),
+            self.link_a[regions],
+            cut(self.point_a),
+            self.link_b[regions],
+            cut(self.point_b),
+            cut(self.position_a),
+            cut(self.position_b),
+        )
+
 
 class DistanceProvider(Protocol):
     """Computes :class:`RegionDistances` for a batch of configurations of one arm."""
