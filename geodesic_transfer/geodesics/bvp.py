@@ -150,13 +150,16 @@ class _LbfgsResult:
 def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None) -> _LbfgsResult:
     """Batched L-BFGS: independent histories and Armijo backtracking per problem.
 
-    ``precondition(v)`` applies the initial inverse-Hessian H0 (default: identity), scaled
-    each iteration by s.y / (y.H0 y).
+    ``energy(x, idx)`` returns the energies (n,) of the problems ``idx`` at x (n, dim) and a
+    function that gives their gradients (n, dim); it is called only when a trial step is
+    accepted, so rejected steps cost no backward pass. ``precondition(v)`` applies the
+    initial inverse-Hessian H0 (default: identity), scaled each iteration by s.y / (y.H0 y).
     """
     precondition = precondition or (lambda v: v)
     B, n = x.shape
     everyone = torch.arange(B)
-    f, g = energy(x, everyone)
+    f, gradient = energy(x, everyone)
+    g = gradient()
     if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
         bad = torch.nonzero(~torch.isfinite(f) | ~torch.isfinite(g).all(-1)).flatten().tolist()
         raise SolverError(
@@ -205,15 +208,17 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
             trial = x + step[:, None] * p
             idx = torch.nonzero(pending).flatten()  # evaluate only the problems still searching
             f_t, g_t = torch.full_like(f, torch.inf), torch.zeros_like(g)
-            f_t[idx], g_t[idx] = energy(trial[idx], idx)
-            nan = pending & (torch.isnan(f_t) | torch.isnan(g_t).any(-1))
+            f_t[idx], gradient = energy(trial[idx], idx)
+            ok = pending & torch.isfinite(f_t) & (f_t <= f + 1e-4 * step * slope)
+            if bool(ok.any()):
+                g_t[idx] = gradient()
+            nan = pending & torch.isnan(f_t) | ok & torch.isnan(g_t).any(-1)
             if bool(nan.any()):
                 raise SolverError(
                     f"NaN energy or gradient at iteration {iteration_offset + it} for problem(s) "
                     f"{torch.nonzero(nan).flatten().tolist()}; the metric produced NaN (check the "
                     "barrier parameters and the distance provider)."
                 )
-            ok = pending & torch.isfinite(f_t) & (f_t <= f + 1e-4 * step * slope)
             x_new = torch.where(ok[:, None], trial, x_new)
             f_new = torch.where(ok, f_t, f_new)
             g_new = torch.where(ok[:, None], g_t, g_new)
@@ -296,7 +301,6 @@ def solve_geodesic(
         def energy(c: torch.Tensor, idx: torch.Tensor):
             n = len(idx)
             E = torch.full((n,), torch.inf, dtype=c.dtype)
-            g = torch.zeros_like(c)
             go = torch.ones(n, dtype=torch.bool)
             guarded = torch.nonzero(feasible[idx]).flatten() if strict.checks else idx[:0]
             if len(guarded):
@@ -306,17 +310,22 @@ def solve_geodesic(
                     b = idx[guarded]
                     knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
                     go[guarded] = strict.all_clear(A0 @ knots, settings.guard_margin)
-            if bool(go.any()):
-                sel = torch.nonzero(go).flatten()
+            sel = torch.nonzero(go).flatten()
+            if len(sel):
                 c_go = c[sel].detach().requires_grad_(True)
                 with torch.enable_grad():
                     m = len(sel)
                     knots = torch.cat([q_i[idx[sel], None], c_go.reshape(m, K, d), q_f[idx[sel], None]], 1)
                     E_go = metric.curve_energy(A0 @ knots, A1 @ knots, weights)
-                    (g_go,) = torch.autograd.grad(E_go.sum(), c_go)
                 E[sel] = E_go.detach()
-                g[sel] = g_go
-            return E, g
+
+            def gradient() -> torch.Tensor:  # the backward pass, only for accepted steps
+                g = torch.zeros_like(c)
+                if len(sel):
+                    (g[sel],) = torch.autograd.grad(E_go.sum(), c_go)
+                return g
+
+            return E, gradient
 
         return energy
 
@@ -341,8 +350,7 @@ def solve_geodesic(
                     .sum(-1)
                 )
                 P = P + 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
-                (g,) = torch.autograd.grad(P.sum(), c)
-            return P.detach(), g
+            return P.detach(), lambda: torch.autograd.grad(P.sum(), c)[0]
 
         return penalty
 
