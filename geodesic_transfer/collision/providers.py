@@ -500,7 +500,102 @@ def _static_primitives(shape, T: torch.Tensor) -> list:
     return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64))) for part in body_parts(shape)]
 
 
-class SelfCollisionProvider:
+class _PairProvider:
+    """What the two providers share: evaluation by a :class:`_PairEvaluator` (``_eval``,
+    None without regions) of regions ``_regions`` on ``capsules``, optionally through a
+    :class:`SharedEvaluation` with other providers of the same arm."""
+
+    arm: object
+    capsules: ArmCapsules
+    link_a: torch.Tensor
+    link_b: torch.Tensor
+    _regions: list
+    _eval: _PairEvaluator | None
+    _shared: tuple | None = None  # (SharedEvaluation, this provider's columns of its output)
+
+    def _empty(self, q2: torch.Tensor) -> RegionDistances:
+        z = q2.new_zeros(q2.shape[0], 0, 3)
+        return RegionDistances(q2.new_zeros(q2.shape[0], 0), z, self.link_a, z, self.link_b, z, z, z)
+
+    def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None:
+            return self._empty(q2)
+        d, n, pa, pb = self._eval.evaluate(frames or self.arm.joint_frames(q2))
+        return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
+
+    def witnesses(self, q: torch.Tensor, frames=None) -> RegionDistances:
+        """As :meth:`distances` with both points in the base frame (``position_a``,
+        ``position_b``; ``point_a = point_b = None``): what the region metric needs. With
+        ``frames`` given and a :class:`SharedEvaluation`, all its providers' regions are
+        evaluated once for these frames."""
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None:
+            return self._empty(q2)
+        if frames is not None and self._shared is not None:
+            shared, columns = self._shared
+            d, n, xa, xb = (t.index_select(1, columns) for t in shared.evaluate(frames))
+        else:
+            d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
+        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
+
+    def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
+        """Only the signed distances (B, R): cheaper, for checks and scores."""
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None:
+            return q2.new_zeros(q2.shape[0], 0)
+        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)
+
+
+class SharedEvaluation:
+    """One batched evaluation of the regions of several providers of the same arm (e.g. self
+    collision and obstacles): their capsules are posed once and each primitive kernel runs
+    once over all their regions (the robot's platform boxes and a table share one box
+    kernel). Created by :func:`share_evaluation`; the last result is kept for the frames
+    object it was computed for, so the metric terms of one energy evaluation (which share
+    one forward-kinematics pass) share it too."""
+
+    def __init__(self, providers):
+        providers = [p for p in providers if p is not None and p._eval is not None]
+        arms = {id(p.arm) for p in providers}
+        if len(arms) > 1:
+            raise CollisionModelError("share_evaluation: the providers belong to different arm objects.")
+        links: list[str] = []
+        for p in providers:
+            links += [n for n in p.capsules.links if n not in links]
+        self.providers = tuple(providers)
+        self.capsules = ArmCapsules(providers[0].arm, providers[0].model, links) if providers else None
+        index = {n: i for i, n in enumerate(links)}
+        regions, offsets = [], []
+        for p in providers:
+            offsets.append(len(regions))
+            remap = [index[n] for n in p.capsules.links]
+            for ka, (kind, other) in p._regions:
+                regions.append((remap[ka], (kind, remap[other] if kind == "moving" else other)))
+        self._eval = _PairEvaluator(self.capsules, regions) if regions else None
+        position = torch.empty(len(regions), dtype=torch.long)
+        if regions:
+            position[torch.tensor(self._eval.order)] = torch.arange(len(regions))
+        self.columns = [position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets)]
+        self._last = None
+
+    def evaluate(self, frames):
+        """(distance, normal, position_a, position_b) of all regions, base frame."""
+        if self._last is None or self._last[0] is not frames:
+            self._last = (frames, self._eval.evaluate(frames, link_frames=False))
+        return self._last[1]
+
+
+def share_evaluation(*providers) -> SharedEvaluation:
+    """Let ``providers`` (of one arm; None entries are skipped) evaluate their regions
+    together in :meth:`_PairProvider.witnesses`. Values are unchanged."""
+    shared = SharedEvaluation(providers)
+    for provider, columns in zip(shared.providers, shared.columns):
+        provider._shared = (shared, columns)
+    return shared
+
+
+class SelfCollisionProvider(_PairProvider):
     """Self-collision distances of one arm: one region per kept pair of ``model`` (per part
     of a compound body). ``pairs[r]``, ``region_parts[r]`` and ``region_names[r]`` describe
     region r.
@@ -550,6 +645,7 @@ class SelfCollisionProvider:
                 for j, prim in enumerate(parts):
                     regions.append((k[p.link_a], prim))
                     region_pairs.append((p, j if len(parts) > 1 else None))
+        self._regions = regions
         self._eval = _PairEvaluator(self.capsules, regions)
         # regions come in the evaluator's group order (moving bodies, static capsules, boxes);
         # a compound body (e.g. the platform) gives one region per part
@@ -564,26 +660,8 @@ class SelfCollisionProvider:
         )
         self.region_names = tuple(f"{p.link_a}|{p.link_b}" + ("" if j is None else f"#{j}") for p, j in region_pairs)
 
-    def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:
-        q2 = self.arm.check_configuration(q)
-        frames = frames or self.arm.joint_frames(q2)
-        d, n, pa, pb = self._eval.evaluate(frames)
-        return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
 
-    def witnesses(self, q: torch.Tensor, frames=None) -> RegionDistances:
-        """As :meth:`distances` with both points in the base frame (``position_a``,
-        ``position_b``; ``point_a = point_b = None``): what the region metric needs."""
-        q2 = self.arm.check_configuration(q)
-        d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
-        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
-
-    def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
-        """Only the signed distances (B, R): cheaper, for checks and scores."""
-        q2 = self.arm.check_configuration(q)
-        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)
-
-
-class ObstacleProvider:
+class ObstacleProvider(_PairProvider):
     """Obstacle distances of one arm: one region per (moving arm link, obstacle).
 
     Args:
@@ -615,6 +693,7 @@ class ObstacleProvider:
             for k in range(len(self.links)):
                 regions.append((k, (ob.kind, prim)))
         self.num_regions = len(regions)
+        self._regions = regions
         self._eval = _PairEvaluator(self.capsules, regions) if regions else None
         order = self._eval.order if regions else []
         # output region r: link region_links[r] against obstacle region_obstacles[r]
@@ -626,32 +705,3 @@ class ObstacleProvider:
             f"{n}|{self.obstacles[o].name or f'obstacle[{o}]'}"
             for n, o in zip(self.region_links, self.region_obstacles, strict=True)
         )
-
-    def distances(self, q: torch.Tensor, frames=None) -> RegionDistances:
-        q2 = self.arm.check_configuration(q)
-        if self._eval is None:
-            B = q2.shape[0]
-            z = q2.new_zeros(B, 0, 3)
-            return RegionDistances(q2.new_zeros(B, 0), z, self.link_a, z, self.link_b, z)
-        frames = frames or self.arm.joint_frames(q2)
-        d, n, pa, pb = self._eval.evaluate(frames)
-        return RegionDistances(d, n, self.link_a, pa, self.link_b, pb)
-
-    def witnesses(self, q: torch.Tensor, frames=None) -> RegionDistances:
-        """As :meth:`distances` with both points in the base frame (see
-        :meth:`SelfCollisionProvider.witnesses`)."""
-        q2 = self.arm.check_configuration(q)
-        if self._eval is None:
-            result = self.distances(q2)
-            return RegionDistances(
-                result.distance, result.normal, self.link_a, None, self.link_b, None, result.point_a, result.point_b
-            )
-        d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
-        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
-
-    def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
-        """Only the signed distances (B, R): cheaper, for checks and scores."""
-        q2 = self.arm.check_configuration(q)
-        if self._eval is None:
-            return q2.new_zeros(q2.shape[0], 0)
-        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)

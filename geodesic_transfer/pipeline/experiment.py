@@ -87,13 +87,14 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     if arm.robot != "armar6":
         return None, None, None
     from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
-    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
+    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
     from geodesic_transfer.collision.robot_geometry import load_collision_model
 
     model = load_collision_model()
     other = config.robot.other_arm
     self_provider = SelfCollisionProvider(arm, model, other_arm_q=other)
     obstacle_provider = ObstacleProvider(arm, model, obstacles=obstacles) if obstacles else None
+    share_evaluation(self_provider, obstacle_provider)  # one kernel pass per energy evaluation
     mesh = None
     if config.evaluation.mesh_check:
         mesh = MeshCollisionChecker(arm, model, obstacles=obstacles, other_arm_q=other)

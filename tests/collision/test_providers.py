@@ -317,3 +317,25 @@ def test_signed_distances_equal_the_full_query():
     )
     for provider in (SelfCollisionProvider(arm), ObstacleProvider(arm, obstacles=[table()])):
         assert torch.equal(provider.signed_distances(q), provider.distances(q).distance)
+
+
+def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
+    """Self collision and a table evaluated in one kernel pass: same values and gradients
+    as each provider alone; the result is reused only for the same frames object."""
+    from geodesic_transfer.collision.providers import share_evaluation
+
+    alone = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
+    together = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
+    shared = share_evaluation(*together)
+    q = random_q(right, 12, seed=3).requires_grad_(True)
+    frames = right.joint_frames(q)
+    for a, b in zip(alone, together, strict=True):
+        ra, rb = a.witnesses(q, frames), b.witnesses(q, frames)
+        for field in ("distance", "normal", "position_a", "position_b"):
+            assert torch.equal(getattr(ra, field), getattr(rb, field)), field
+        ga = torch.autograd.grad((ra.distance * ra.position_a.sum(-1)).sum(), q, retain_graph=True)[0]
+        gb = torch.autograd.grad((rb.distance * rb.position_a.sum(-1)).sum(), q, retain_graph=True)[0]
+        assert torch.allclose(ga, gb, rtol=1e-12, atol=1e-12)
+    first = shared.evaluate(frames)
+    assert shared.evaluate(frames) is first  # memo for the same frames
+    assert shared.evaluate(right.joint_frames(q)) is not first  # new frames, new pass
