@@ -576,7 +576,9 @@ class SharedEvaluation:
         position = torch.empty(len(regions), dtype=torch.long)
         if regions:
             position[torch.tensor(self._eval.order)] = torch.arange(len(regions))
-        self.columns = [position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets)]
+        self.columns = [
+            position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets, strict=True)
+        ]
         self._last = None
 
     def evaluate(self, frames):
@@ -590,7 +592,7 @@ def share_evaluation(*providers) -> SharedEvaluation:
     """Let ``providers`` (of one arm; None entries are skipped) evaluate their regions
     together in :meth:`_PairProvider.witnesses`. Values are unchanged."""
     shared = SharedEvaluation(providers)
-    for provider, columns in zip(shared.providers, shared.columns):
+    for provider, columns in zip(shared.providers, shared.columns, strict=True):
         provider._shared = (shared, columns)
     return shared
 
