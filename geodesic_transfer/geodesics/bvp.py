@@ -44,6 +44,12 @@ class SolverSettings:
     max_iterations: int = 150
     energy_tolerance: float = 1e-6  # stop when |dE| <= tol * max(1, E)
     gradient_tolerance: float = 1e-8  # or when max |dE/dc| <= tol
+    # or when two steps in a row needed 6 or more halvings and each gained less than
+    # stall_tolerance x E: the energy is not smooth there (a crease where the closest features
+    # of two bodies switch) and further progress costs many evaluations for little; the
+    # energy can end up to ~10 x stall_tolerance higher (measured: 3.5e-4 on a creased
+    # quadratic, 7e-6 on the table scene's exponential-barrier path); 0 disables the rule
+    stall_tolerance: float = 1e-4
     history: int = 8  # L-BFGS memory
     max_line_search: int = 25
     dense_factor: int = 10  # certification samples = dense_factor * num_samples
@@ -176,6 +182,7 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
     iterations = torch.zeros(B, dtype=torch.long)
     reasons = ["max_iterations"] * B
     history = [f.clone()]
+    stalling = torch.zeros(B, dtype=torch.bool)
     slot = 0
     for it in range(settings.max_iterations):
         # two-loop recursion, vectorised over problems; empty slots have rho = 0
@@ -238,10 +245,19 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
         iterations += active.long()
         small_change = moved & (change <= settings.energy_tolerance * f.abs().clamp(min=1.0))
         small_grad = active & (g.abs().max(-1).values <= settings.gradient_tolerance)
-        done = active & (small_change | small_grad | failed)
+        short_gain = moved & (step <= 1.0 / 64) & (change <= settings.stall_tolerance * f.abs().clamp(min=1.0))
+        stalled = short_gain & stalling  # twice in a row
+        stalling = short_gain
+        done = active & (small_change | small_grad | stalled | failed)
         for b in torch.nonzero(done).flatten().tolist():
             converged[b] = True
-            reasons[b] = "converged" if not failed[b] else "converged (no further descent step)"
+            reasons[b] = (
+                "converged (no further descent step)"
+                if failed[b]
+                else "converged"
+                if small_change[b] or small_grad[b]
+                else "converged (stalled: tiny gains from short steps)"
+            )
         history.append(torch.where(active, f, torch.nan))
         active &= ~done
         if callback is not None:

@@ -67,7 +67,7 @@ class RegionAvoidingMetric(Metric):
 
     def barrier_values(self, q: torch.Tensor) -> torch.Tensor:
         """b(d_r(q)) with the solver extension, (B, R)."""
-        return self.barrier.evaluate_clamped(self.region_geometry(q).distance, self.floor)
+        return self.barrier.evaluate_clamped(self.region_distances(q), self.floor)
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
         geometry = self.region_geometry(q)

@@ -248,8 +248,9 @@ def run_variant(
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
+    seconds = time.perf_counter() - started  # the trajectory is ready: solve + timing
+    if variant.metric != "collision_ik":
         barriers = _barrier_series(metric, q)
-    seconds = time.perf_counter() - started
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
     scores, series = score_trajectory(

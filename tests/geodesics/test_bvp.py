@@ -152,3 +152,35 @@ def test_bad_input_and_non_convergence(planar):
     assert few.reasons[0].startswith("not converged after 2 iterations")
     with pytest.raises(SolverError, match="dense_factor=5: certification needs at least 10x"):
         SolverSettings(dense_factor=5)
+
+
+def test_stall_rule_stops_at_a_kink_with_a_small_loss():
+    """On an energy whose minimum lies on a crease L-BFGS backtracks ever more; the stall
+    rule stops it after two short steps (<= 1/64) in a row that each gained less than
+    stall_tolerance x E, with fewer evaluations and an energy within 10 x stall_tolerance
+    of the run without the rule (3.5e-4 here)."""
+    from geodesic_transfer.geodesics.bvp import _minimise
+
+    scale = torch.logspace(0, 2, 12, dtype=torch.float64)
+    evaluations = {}
+
+    def make(key):
+        evaluations[key] = 0
+
+        def energy(x, idx):
+            evaluations[key] += 1
+            f = 0.5 * (scale * x * x).sum(-1) + 5.0 * (x[:, 0] - 0.3).abs() + 1.0  # minimum on the crease
+            g = scale * x
+            g[:, 0] += 5.0 * torch.sign(x[:, 0] - 0.3)
+            return f, lambda: g
+
+        return energy
+
+    x0 = torch.linspace(-1.0, 1.3, 12, dtype=torch.float64)[None]
+    strict = _minimise(make("off"), x0, SolverSettings(stall_tolerance=0.0), None, 0)
+    stalled = _minimise(make("on"), x0, SolverSettings(), None, 0)
+    assert strict.reasons[0] == "converged"
+    assert stalled.reasons[0].startswith("converged (stalled")
+    assert evaluations["on"] < evaluations["off"]
+    loss = (float(stalled.f[0]) - float(strict.f[0])) / float(strict.f[0])
+    assert 0.0 <= loss <= 10 * SolverSettings().stall_tolerance
