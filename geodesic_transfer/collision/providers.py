@@ -252,15 +252,9 @@ def _segment_box_parameter(al, dl, half):
     # stays one, so f' is still linear between neighbouring candidates there; a root
     # outside [0, 1] only needs its side)
     T = torch.cat([lo, hi], dim=0).clamp(-1.0, 2.0)  # (6, ...)
-    # f'(T_k) / 2 per candidate and axis on contiguous slices (keeps the working set small)
-    L, H, Wt = lo.unbind(0), hi.unbind(0), w.unbind(0)
-    fp = []
-    for t in T.unbind(0):
-        f = Wt[0] * (t - t.clamp(L[0], H[0]))
-        for i in (1, 2):
-            f = torch.addcmul(f, Wt[i], t - t.clamp(L[i], H[i]))
-        fp.append(f)
-    fp = torch.stack(fp)
+    # f'(T_k) / 2 per candidate k and axis i, as one broadcast (6, 3, ...) expression
+    Tk = T[:, None]
+    fp = (w[None] * (Tk - torch.clamp(Tk, lo[None], hi[None]))).sum(1)  # (6, ...)
     neg = fp < 0
     # f' is non-decreasing in t: the last candidate with f' < 0 has the largest f' < 0,
     # the first with f' >= 0 the smallest f' >= 0

@@ -313,6 +313,9 @@ def solve_geodesic(
         times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
         A0, A1, _ = spline_basis(K, times)
         weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
+        # the guard samples twice as densely as the energy, so that a step rarely tunnels
+        # into a region between energy samples (which the dense check would then refine)
+        A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64))[0]
 
         def energy(c: torch.Tensor, idx: torch.Tensor):
             n = len(idx)
@@ -325,7 +328,7 @@ def solve_geodesic(
                 with torch.no_grad():
                     b = idx[guarded]
                     knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
-                    go[guarded] = strict.all_clear(A0 @ knots, settings.guard_margin)
+                    go[guarded] = strict.all_clear(A_guard @ knots, settings.guard_margin)
             sel = torch.nonzero(go).flatten()
             if len(sel):
                 c_go = c[sel].detach().requires_grad_(True)
@@ -352,21 +355,32 @@ def solve_geodesic(
         A0, A1, _ = spline_basis(K, times)
 
         def penalty(c: torch.Tensor, idx: torch.Tensor):
-            c = c.detach().requires_grad_(True)
-            with torch.enable_grad():
-                n = len(idx)
-                knots = torch.cat([q_i[idx, None], c.reshape(n, K, d), q_f[idx, None]], 1)
-                q = (A0 @ knots).reshape(-1, d)
-                P = (
-                    sum(
-                        torch.relu(settings.restoration_margin - check.distances(q)).pow(2).sum(-1)
-                        for check in strict.checks
-                    )
-                    .reshape(n, -1)
-                    .sum(-1)
-                )
-                P = P + 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
-            return P.detach(), lambda: torch.autograd.grad(P.sum(), c)[0]
+            n, margin = len(idx), settings.restoration_margin
+
+            def spline(c_):
+                knots = torch.cat([q_i[idx, None], c_.reshape(n, K, d), q_f[idx, None]], 1)
+                smooth = 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
+                return (A0 @ knots).reshape(-1, d), smooth
+
+            with torch.no_grad():
+                q, smooth = spline(c)
+                depth = [torch.relu(margin - check.distances(q)) for check in strict.checks]
+                P = sum(v.pow(2).sum(-1) for v in depth).reshape(n, -1).sum(-1) + smooth
+
+            def gradient() -> torch.Tensor:
+                """Through the samples with a region within the margin only (the others
+                contribute nothing), for accepted steps only."""
+                c_ = c.detach().requires_grad_(True)
+                with torch.enable_grad():
+                    q_, smooth_ = spline(c_)
+                    total = smooth_.sum()
+                    for check, v in zip(strict.checks, depth, strict=True):
+                        rows = torch.nonzero((v > 0).any(-1)).flatten()
+                        if len(rows):
+                            total = total + torch.relu(margin - check.distances(q_[rows])).pow(2).sum()
+                    return torch.autograd.grad(total, c_)[0]
+
+            return P, gradient
 
         return penalty
 
