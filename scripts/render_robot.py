@@ -10,8 +10,8 @@ import numpy as np
 import torch
 
 from geodesic_transfer.robot import load_robot
+from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
-from geodesic_transfer.visualization.rerun_log import robot_link_meshes
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--out", default="runs/render/armar6.png")

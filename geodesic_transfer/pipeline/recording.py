@@ -14,7 +14,8 @@ import numpy as np
 import torch
 
 from geodesic_transfer.robot.chain import transform_points
-from geodesic_transfer.visualization.rerun_log import RunRecorder, robot_link_meshes
+from geodesic_transfer.visualization.meshes import robot_link_meshes
+from geodesic_transfer.visualization.rerun_log import RunRecorder
 
 
 def _world(T_world_base: torch.Tensor, x: torch.Tensor) -> np.ndarray:

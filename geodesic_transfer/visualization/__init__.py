@@ -1,5 +1,6 @@
-"""Visualisation: all Rerun logging (:mod:`.rerun_log`), replay of recordings (:mod:`.replay`)
-and matplotlib snapshots of the robot (:mod:`.render`).
+"""Visualisation: all Rerun logging (:mod:`.rerun_log`; its timelines and entity paths in
+:mod:`.entities`, link meshes in :mod:`.meshes`), replay of recordings (:mod:`.replay`) and
+matplotlib snapshots of the robot (:mod:`.render`).
 
 Only this package imports ``rerun``; import the submodules explicitly, e.g.
 ``from geodesic_transfer.visualization.rerun_log import RunRecorder``.

@@ -16,10 +16,7 @@ from typing import Any
 import numpy as np
 
 from geodesic_transfer.errors import RecordingError
-from geodesic_transfer.visualization.rerun_log import (
-    as_link_mesh,
-    decimate_mesh,
-)
+from geodesic_transfer.visualization.meshes import as_link_mesh, decimate_mesh
 
 PATH_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#17becf")
 
@@ -139,7 +136,7 @@ def render_robot_png(
 
     Args:
         link_meshes: link -> LinkMesh or ``(vertices (V,3), faces (F,3), color)`` in the LINK
-            frame (:func:`~geodesic_transfer.visualization.rerun_log.load_link_meshes`).
+            frame (:func:`~geodesic_transfer.visualization.meshes.load_link_meshes`).
         link_transforms: link -> ``T_world_link`` (4, 4); a sequence of such dicts draws one
             panel per configuration, side by side.
         capsules: link -> ``[(p0 (3,), p1 (3,), radius), ...]`` in the link frame (wireframes).

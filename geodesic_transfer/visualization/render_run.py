@@ -14,8 +14,8 @@ from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
-from geodesic_transfer.visualization.rerun_log import robot_link_meshes
 
 LABELS = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "CollisionIK"}
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from geodesic_transfer.errors import RecordingError
-from geodesic_transfer.visualization.rerun_log import RECORDING_FILENAME
+from geodesic_transfer.visualization.entities import RECORDING_FILENAME
 
 PROPERTIES_ENTITY = "__properties"
 _ROW_ID = "rerun.controls.RowId"

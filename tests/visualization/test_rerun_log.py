@@ -11,18 +11,16 @@ import numpy as np
 import pytest
 
 from geodesic_transfer.errors import RecordingError
-from geodesic_transfer.visualization.replay import read_recording
-from geodesic_transfer.visualization.rerun_log import (
+from geodesic_transfer.visualization.entities import (
     ENTITY_PATHS,
     ITERATION,
     MOTION_TIME,
-    RunRecorder,
-    decimate_mesh,
     entity_path,
-    load_link_meshes,
     rotation_to_quaternion,
-    scores_markdown,
 )
+from geodesic_transfer.visualization.meshes import decimate_mesh, load_link_meshes
+from geodesic_transfer.visualization.replay import read_recording
+from geodesic_transfer.visualization.rerun_log import RunRecorder, scores_markdown
 from tests.visualization import (
     JOINTS,
     LINKS,
