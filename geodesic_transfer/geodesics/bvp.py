@@ -156,15 +156,17 @@ class _LbfgsResult:
 def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None) -> _LbfgsResult:
     """Batched L-BFGS: independent histories and Armijo backtracking per problem.
 
-    ``energy(x, idx)`` returns the energies (n,) of the problems ``idx`` at x (n, dim) and a
-    function that gives their gradients (n, dim); it is called only when a trial step is
-    accepted, so rejected steps cost no backward pass. ``precondition(v)`` applies the
-    initial inverse-Hessian H0 (default: identity), scaled each iteration by s.y / (y.H0 y).
+    ``energy(x, idx)`` returns the energies (n,) of the problems ``idx`` at x (n, dim), a
+    function that gives their gradients (n, dim) (called only when a trial step is accepted,
+    so rejected steps cost no backward pass) and per-problem auxiliary data (n, ...) or None.
+    ``precondition(v, aux)`` applies the initial inverse-Hessian H0 at the current iterate,
+    whose auxiliary data it gets (default: identity); H0 is scaled each iteration by
+    s.y / (y.H0 y).
     """
-    precondition = precondition or (lambda v: v)
+    precondition = precondition or (lambda v, aux: v)
     B, n = x.shape
     everyone = torch.arange(B)
-    f, gradient = energy(x, everyone)
+    f, gradient, aux = energy(x, everyone)
     g = gradient()
     if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
         bad = torch.nonzero(~torch.isfinite(f) | ~torch.isfinite(g).all(-1)).flatten().tolist()
@@ -195,9 +197,9 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
             alphas.append(a)
         newest = order[0]
         sy = (S[:, newest] * Y[:, newest]).sum(-1)
-        yHy = (Y[:, newest] * precondition(Y[:, newest])).sum(-1)
+        yHy = (Y[:, newest] * precondition(Y[:, newest], aux)).sum(-1)
         gamma = torch.where(rho[:, newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
-        r = gamma[:, None] * precondition(q)
+        r = gamma[:, None] * precondition(q, aux)
         for j, a in zip(reversed(order), reversed(alphas), strict=True):
             b = rho[:, j] * (Y[:, j] * r).sum(-1)
             r = r + S[:, j] * (a - b)[:, None]
@@ -209,16 +211,20 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
         step = torch.ones(B, dtype=x.dtype)
         pending = active.clone()
         x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
+        aux_new = None if aux is None else aux.clone()
         for _ in range(settings.max_line_search):
             if not bool(pending.any()):
                 break
             trial = x + step[:, None] * p
             idx = torch.nonzero(pending).flatten()  # evaluate only the problems still searching
             f_t, g_t = torch.full_like(f, torch.inf), torch.zeros_like(g)
-            f_t[idx], gradient = energy(trial[idx], idx)
+            f_t[idx], gradient, aux_t = energy(trial[idx], idx)
             ok = pending & torch.isfinite(f_t) & (f_t <= f + 1e-4 * step * slope)
             if bool(ok.any()):
                 g_t[idx] = gradient()
+                if aux_new is not None:
+                    take = torch.nonzero(ok[idx]).flatten()
+                    aux_new[idx[take]] = aux_t[take]
             nan = pending & torch.isnan(f_t) | ok & torch.isnan(g_t).any(-1)
             if bool(nan.any()):
                 raise SolverError(
@@ -241,7 +247,7 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
         rho[:, slot] = torch.where(good, 1.0 / sy_new.clamp(min=1e-300), rho[:, slot])
         slot = (slot + 1) % m
         change = (f - f_new).abs()
-        x, f, g = x_new, f_new, g_new
+        x, f, g, aux = x_new, f_new, g_new, aux_new
         iterations += active.long()
         small_change = moved & (change <= settings.energy_tolerance * f.abs().clamp(min=1.0))
         small_grad = active & (g.abs().max(-1).values <= settings.gradient_tolerance)
@@ -330,13 +336,15 @@ def solve_geodesic(
                     knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
                     go[guarded] = strict.all_clear(A_guard @ knots, settings.guard_margin)
             sel = torch.nonzero(go).flatten()
+            G = torch.zeros(n, N, d, d, dtype=c.dtype)  # G at the samples: the preconditioner's
             if len(sel):
                 c_go = c[sel].detach().requires_grad_(True)
                 with torch.enable_grad():
                     m = len(sel)
                     knots = torch.cat([q_i[idx[sel], None], c_go.reshape(m, K, d), q_f[idx[sel], None]], 1)
-                    E_go = metric.curve_energy(A0 @ knots, A1 @ knots, weights)
+                    E_go, G_go = metric.curve_energy(A0 @ knots, A1 @ knots, weights, return_metric=True)
                 E[sel] = E_go.detach()
+                G[sel] = G_go.detach()
 
             def gradient() -> torch.Tensor:  # the backward pass, only for accepted steps
                 g = torch.zeros_like(c)
@@ -344,7 +352,7 @@ def solve_geodesic(
                     (g[sel],) = torch.autograd.grad(E_go.sum(), c_go)
                 return g
 
-            return E, gradient
+            return E, gradient, G
 
         return energy
 
@@ -380,7 +388,7 @@ def solve_geodesic(
                             total = total + torch.relu(margin - check.distances(q_[rows])).pow(2).sum()
                     return torch.autograd.grad(total, c_)[0]
 
-            return P, gradient
+            return P, gradient, None
 
         return penalty
 
@@ -416,10 +424,7 @@ def solve_geodesic(
         x = restore(x, clear <= 0, N)
         clear = strict_clearance(x, N)
     feasible = clear > settings.guard_margin
-    # the preconditioner's G0 is taken at the midpoint of the (restored) initial path, never
-    # inside a region, where the barrier extension would dominate it
-    q_mid = CubicSpline(q_i, q_f, x.reshape(B, K, d)).positions(torch.tensor([0.5], dtype=torch.float64))[:, 0]
-    precondition = _preconditioner(metric, q_mid, K, N)
+    precondition = _gauss_newton_preconditioner(K)
     history: list[torch.Tensor] = []
     iterations = torch.zeros(B, dtype=torch.long)
     todo = torch.ones(B, dtype=torch.bool)
@@ -435,7 +440,7 @@ def solve_geodesic(
             settings,
             callback,
             int(iterations.max()),
-            precondition=_subset(precondition, sub),
+            precondition=precondition,
         )
         x[sub] = run.x
         final_energy[sub] = run.f
@@ -484,27 +489,24 @@ def solve_geodesic(
     )
 
 
-def _preconditioner(metric: Metric, q_mid: torch.Tensor, K: int, N: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Inverse energy Hessian of a CONSTANT metric G0 = G(q_mid), q_mid the path's midpoint:
-    E = 1/2 sum_k w zeta'^T G0 zeta' is quadratic in the control points with Hessian
-    L (x) G0, L the interior block of A1^T W A1; H0 = L^-1 (x) G0^-1 per problem.
-    Returns (L^-1 (K, K), G0^-1 (B, d, d))."""
-    times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
-    _, A1, _ = spline_basis(K, times)
-    L_inv = torch.linalg.inv((A1.T @ A1 / N)[1:-1, 1:-1])
-    with torch.no_grad():
-        G0 = metric.metric_tensor(q_mid)
-    return L_inv, torch.linalg.inv(G0 + 1e-9 * torch.eye(G0.shape[-1], dtype=G0.dtype))
+def _gauss_newton_preconditioner(K: int):
+    """H0 v = H^-1 v with H the energy Hessian for a metric frozen at the current samples:
+    E = 1/2 sum_k w_k zeta'_k^T G_k zeta'_k is quadratic in the control points for constant
+    G_k, with Hessian H = sum_k w_k (a_k a_k^T) (x) G_k, a_k the interior part of row k of
+    the spline's derivative basis A1 (Gauss-Newton: the curvature of G itself is left to
+    the L-BFGS pairs). The G_k come with every energy evaluation (the ``aux`` of
+    :func:`_minimise`), so H0 follows the iterate: (B, N, d, d) -> v (B, K d)."""
+    cache: dict = {}
 
-
-def _subset(precondition: tuple[torch.Tensor, torch.Tensor], sub: torch.Tensor):
-    """H0 v for the problems ``sub`` (indices into the batch), v (len(sub), K d)."""
-    L_inv, G_inv = precondition[0], precondition[1][sub]
-    K = L_inv.shape[0]
-
-    def apply(v: torch.Tensor) -> torch.Tensor:
-        V = v.reshape(v.shape[0], K, -1)
-        return (L_inv @ V @ G_inv.transpose(-1, -2)).reshape(v.shape)
+    def apply(v: torch.Tensor, G: torch.Tensor) -> torch.Tensor:
+        if cache.get("key") is not G:
+            B, N, d, _ = G.shape
+            times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
+            a = spline_basis(K, times)[1][:, 1:-1]  # (N, K)
+            H = torch.einsum("k,ki,kj,bkxy->bixjy", torch.full((N,), 1.0 / N, dtype=G.dtype), a, a, G)
+            H = H.reshape(B, K * d, K * d)
+            cache["key"], cache["L"] = G, torch.linalg.cholesky(H + 1e-10 * torch.eye(K * d, dtype=G.dtype))
+        return torch.cholesky_solve(v[..., None], cache["L"])[..., 0]
 
     return apply
 

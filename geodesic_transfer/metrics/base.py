@@ -56,12 +56,14 @@ class Metric(ABC):
         """|v|_q = sqrt(v^T G(q) v), (B,)."""
         return torch.sqrt(torch.clamp(self.inner(q, v, v), min=0.0))
 
-    def curve_energy(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,)."""
+    def curve_energy(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor, return_metric: bool = False):
+        """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,);
+        with ``return_metric`` also G(q_k) (B, N, d, d)."""
         B, N, d = q.shape
         G = self.metric_tensor(q.reshape(B * N, d)).reshape(B, N, d, d)
         quadratic = (qd * (G @ qd[..., None])[..., 0]).sum(-1)  # (B, N)
-        return 0.5 * (quadratic * weights).sum(-1)
+        energy = 0.5 * (quadratic * weights).sum(-1)
+        return (energy, G) if return_metric else energy
 
     def curve_length(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """L = sum_k |qd_k|_{q_k} w_k for q, qd (B, N, d), weights (N,) -> (B,)."""

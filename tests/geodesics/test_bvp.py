@@ -172,7 +172,7 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
             f = 0.5 * (scale * x * x).sum(-1) + 5.0 * (x[:, 0] - 0.3).abs() + 1.0  # minimum on the crease
             g = scale * x
             g[:, 0] += 5.0 * torch.sign(x[:, 0] - 0.3)
-            return f, lambda: g
+            return f, lambda: g, None
 
         return energy
 
