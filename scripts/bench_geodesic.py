@@ -3,5 +3,8 @@
 import json
 
 from geodesic_transfer.benchmarks.geodesic import run
+from geodesic_transfer.runtime import configure_threads
+
+configure_threads()  # as the CLI: one torch thread unless GEODESIC_TRANSFER_THREADS says otherwise
 
 print(json.dumps(run(), indent=2))
