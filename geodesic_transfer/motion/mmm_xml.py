@@ -89,6 +89,13 @@ class MotionWarning(UserWarning):
 
 
 def _parse_xml(path: Path) -> etree._Element:
+    if path.suffix.lower() == ".c3d":
+        xml = path.with_suffix(".xml")
+        raise MotionError(
+            f"{path} is a C3D marker file, not an MMM motion; pass the MMM XML motion of the same "
+            f"recording{f' ({xml})' if xml.exists() else ' (KIT converts C3D markers to an MMM XML file)'}. "
+            "The markers themselves are read by geodesic_transfer.motion.c3d (validation only)."
+        )
     parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=True)
     try:
         tree = etree.parse(str(path), parser)

@@ -312,6 +312,16 @@ def test_malformed_xml_reports_parser_line(tmp_path, legacy_lines):
     assert "RootPositio" in msg and "well-formed" in msg
 
 
+def test_c3d_file_names_the_xml_motion(tmp_path):
+    (tmp_path / "take.c3d").write_bytes(b"\x02\x50" + bytes(510))
+    with pytest.raises(MotionError, match=r"is a C3D marker file, not an MMM motion; pass the MMM XML") as err:
+        load_motion(tmp_path / "take.c3d")
+    assert "take.xml" not in str(err.value)  # no XML beside it: not suggested
+    (tmp_path / "take.xml").write_text("<MMM/>")
+    with pytest.raises(MotionError, match=r"take\.xml"):
+        load_motion(tmp_path / "take.c3d")
+
+
 def test_truncated_file_is_malformed(tmp_path, legacy_lines):
     p = _write(tmp_path, legacy_lines[:100])
     with pytest.raises(MotionError, match=r"malformed XML at line \d+"):
