@@ -51,10 +51,11 @@ def _run_config(config, out: Path, args) -> int:
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
     from geodesic_transfer.pipeline.recording import record_experiment
 
-    out = prepare_output_dir(out, args.overwrite)
+    prepare_output_dir(out, args.overwrite, create=False)  # refused before any work
     if config.scene.motion is not None:
         config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
     result = run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
+    out = prepare_output_dir(out, args.overwrite)  # created only once there is something to write
     scores = write_outputs(result, out)
     if not args.no_record:
         record_experiment(result, out)

@@ -22,8 +22,9 @@ from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_traje
 from geodesic_transfer.robot.chain import transform_points
 
 
-def prepare_output_dir(out_dir: Path, overwrite: bool) -> Path:
-    """Create ``out_dir``; refuse a non-empty one unless ``overwrite``."""
+def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> Path:
+    """Create ``out_dir`` (only check it with ``create=False``); refuse a non-empty one unless
+    ``overwrite``."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigFileError(f"--out '{out_dir}' exists and is not a directory.")
@@ -32,7 +33,8 @@ def prepare_output_dir(out_dir: Path, overwrite: bool) -> Path:
             f"output directory '{out_dir}' exists and is not empty; pass --overwrite to replace "
             "its files or choose another --out."
         )
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if create:
+        out_dir.mkdir(parents=True, exist_ok=True)
     return out_dir
 
 

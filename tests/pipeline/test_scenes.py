@@ -66,6 +66,10 @@ def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     assert "config file 'configs/nope.yaml' does not exist" in capsys.readouterr().err
     assert main(["transfer", str(tmp_path / "missing.xml"), "--out", str(tmp_path / "t")]) == 2
     assert "motion file" in capsys.readouterr().err
+    (tmp_path / "take.c3d").write_bytes(bytes(512))
+    assert main(["transfer", str(tmp_path / "take.c3d"), "--out", str(tmp_path / "c")]) == 2
+    assert "is a C3D marker file" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists() and not (tmp_path / "c").exists()  # bad input writes nothing
     assert main(["replay", str(tmp_path / "nothing")]) == 2
 
 
