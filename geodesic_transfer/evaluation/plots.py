@@ -77,29 +77,36 @@ def _box_edges(center, size, R=None):
 
 
 def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "") -> None:
-    """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D and top view, with obstacles
-    (config dicts) and the scaled human hand path as reference."""
-    fig = plt.figure(figsize=(11, 4.8))
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax2 = fig.add_subplot(1, 2, 2)
+    """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D, side view (x-z) and top view
+    (x-y), with obstacles (config dicts) and the scaled human hand path as reference."""
+    fig = plt.figure(figsize=(15, 4.8))
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    views = (
+        (fig.add_subplot(1, 3, 2), 2, "side view", "z (up) [m]"),
+        (fig.add_subplot(1, 3, 3), 1, "top view", "y (left) [m]"),
+    )
     if reference is not None:
         ax3.plot(*np.asarray(reference).T, color="gray", linewidth=1.0, label="human (scaled)")
-        ax2.plot(reference[:, 0], reference[:, 2], color="gray", linewidth=1.0)
+        for ax, j, _, _ in views:
+            ax.plot(reference[:, 0], reference[:, j], color="gray", linewidth=1.0)
     for i, (name, xyz) in enumerate(hand_paths.items()):
         xyz = np.asarray(xyz)
         style = _style(name, i)
         ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], linewidth=1.6, **style)
-        ax2.plot(xyz[:, 0], xyz[:, 2], linewidth=1.6, color=style["color"], linestyle=style["linestyle"])
+        for ax, j, _, _ in views:
+            ax.plot(xyz[:, 0], xyz[:, j], linewidth=1.6, color=style["color"], linestyle=style["linestyle"])
     if keyposes is not None:
         k = np.asarray(keyposes)
         ax3.scatter(k[:, 0], k[:, 1], k[:, 2], color="black", s=12, label="key poses")
-        ax2.scatter(k[:, 0], k[:, 2], color="black", s=12)
+        for ax, j, _, _ in views:
+            ax.scatter(k[:, 0], k[:, j], color="black", s=12)
     for ob in obstacles:
         if ob["type"] == "box":
             for a, b in _box_edges(ob["center"], ob["size"]):
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
             c, s = np.asarray(ob["center"]), np.asarray(ob["size"])
-            ax2.add_patch(plt.Rectangle((c[0] - s[0] / 2, c[2] - s[2] / 2), s[0], s[2], color="0.6", alpha=0.6))
+            for ax, j, _, _ in views:
+                ax.add_patch(plt.Rectangle((c[0] - s[0] / 2, c[j] - s[j] / 2), s[0], s[j], color="0.6", alpha=0.6))
         elif ob["type"] == "sphere":
             c = np.asarray(ob["center"])
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]
@@ -111,18 +118,22 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
                 color="0.5",
                 linewidth=0.4,
             )
-            ax2.add_patch(plt.Circle((c[0], c[2]), r, color="0.6", alpha=0.6))
+            for ax, j, _, _ in views:
+                ax.add_patch(plt.Circle((c[0], c[j]), r, color="0.6", alpha=0.6))
         elif ob["type"] == "capsule":
             a, b = np.asarray(ob["a"]), np.asarray(ob["b"])
             ax3.plot(*np.stack([a, b]).T, color="0.5", linewidth=4)
-            ax2.plot([a[0], b[0]], [a[2], b[2]], color="0.6", linewidth=6, alpha=0.6)
+            for ax, j, _, _ in views:
+                ax.plot([a[0], b[0]], [a[j], b[j]], color="0.6", linewidth=6, alpha=0.6)
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
+    ax3.set_box_aspect(None, zoom=0.85)  # room for the axis labels beside the tick labels
     ax3.legend(fontsize=7, loc="upper left")
-    ax2.set_xlabel("x (forward) [m]")
-    ax2.set_ylabel("z (up) [m]")
-    ax2.set_aspect("equal", adjustable="datalim")
-    ax2.set_title("side view", fontsize=9)
+    for ax, _, name, label in views:
+        ax.set_xlabel("x (forward) [m]")
+        ax.set_ylabel(label)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(name, fontsize=9)
     fig.suptitle(title)
     _save(fig, path)

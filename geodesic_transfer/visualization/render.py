@@ -19,6 +19,7 @@ from geodesic_transfer.errors import RecordingError
 from geodesic_transfer.visualization.meshes import as_link_mesh, decimate_mesh
 
 PATH_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#17becf")
+OBSTACLE_RGBA = (0.62, 0.55, 0.45, 0.5)  # a neutral wood tone: hand paths stay readable on it
 
 
 def _world_triangles(link_meshes, transforms, budget: int):
@@ -122,6 +123,7 @@ def render_robot_png(
     *,
     capsules: Mapping[str, Sequence[tuple]] | None = None,
     hand_paths: Mapping[str, Any] | None = None,
+    path_colors: Mapping[str, Any] | None = None,
     obstacles: Mapping[str, Sequence[tuple]] | None = None,
     view: tuple[float, float] = (15.0, 30.0),
     title: str | None = None,
@@ -141,6 +143,7 @@ def render_robot_png(
             panel per configuration, side by side.
         capsules: link -> ``[(p0 (3,), p1 (3,), radius), ...]`` in the link frame (wireframes).
         hand_paths: label -> (T, 3) world points, drawn as lines with a legend.
+        path_colors: label -> matplotlib colour of a hand path (default: a fixed cycle).
         obstacles: ``{"boxes": [(center, half_size, R or None)], "spheres": [(center, r)],
             "capsules": [(p0, p1, r)]}`` in the world frame.
         view: (elevation, azimuth) in degrees of the camera.
@@ -167,7 +170,7 @@ def render_robot_png(
             R = np.eye(3) if len(box) < 3 or box[2] is None else box[2]
             t = _box_triangles(box[0], box[1], R)
             obstacle_tris.append(t)
-            obstacle_colors.append(np.tile((0.85, 0.3, 0.3, 0.45), (len(t), 1)))
+            obstacle_colors.append(np.tile(OBSTACLE_RGBA, (len(t), 1)))
         pts = [tris.reshape(-1, 3)] + [p for p in hand_paths.values()]
         pts += [t.reshape(-1, 3) for t in obstacle_tris]
         allp = np.concatenate(pts)
@@ -202,7 +205,7 @@ def render_robot_png(
                 c[0] + r * np.cos(u) * np.sin(v),
                 c[1] + r * np.sin(u) * np.sin(v),
                 c[2] + r * np.cos(v),
-                color=(0.8, 0.25, 0.25, 0.6),
+                color=OBSTACLE_RGBA[:3] + (0.7,),
                 linewidth=0.6,
                 zorder=2,
             )
@@ -220,7 +223,7 @@ def render_robot_png(
         if lines:
             ax.add_collection3d(Line3DCollection(lines, colors=[(1.0, 0.55, 0.0, 0.75)], linewidths=0.7, zorder=2))
         for i, (label, p) in enumerate(hand_paths.items()):
-            color = PATH_COLORS[i % len(PATH_COLORS)]
+            color = (path_colors or {}).get(label, PATH_COLORS[i % len(PATH_COLORS)])
             ax.plot(p[:, 0], p[:, 1], p[:, 2], color=color, linewidth=2.2, label=label, zorder=3)
             ax.scatter(*p[0], color=color, s=22, marker="o", zorder=4, depthshade=False)
             ax.scatter(*p[-1], color=color, s=30, marker="s", zorder=4, depthshade=False)

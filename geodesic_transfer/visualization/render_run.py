@@ -12,12 +12,11 @@ import yaml
 
 from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.evaluation.plots import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
-
-LABELS = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "CollisionIK"}
 
 
 def render_run(
@@ -38,7 +37,7 @@ def render_run(
     for name, traj in trajectories.items():
         with torch.no_grad():
             x = arm.link_pose(torch.tensor(traj["q"], dtype=torch.float64))[:, :3, 3]
-        hands[LABELS.get(name, name)] = transform_points(T_world_base, x).numpy()
+        hands[STYLE[name]["label"] if name in STYLE else name] = transform_points(T_world_base, x).numpy()
     obstacles = {"boxes": [], "spheres": [], "capsules": []}
     for ob in config.scene.obstacles:
         if ob.type == "box":
@@ -53,9 +52,10 @@ def render_run(
         robot_link_meshes(arm, max_faces_per_link=2500),
         poses,
         hand_paths=hands,
+        path_colors={style["label"]: style["color"] for style in STYLE.values()},  # as in the plots
         obstacles=obstacles,
         view=view,
         size=size,
-        title=f"{config.name}: ARMAR-6 along the {LABELS.get(variant, variant)} geodesic",
+        title=f"{config.name}: ARMAR-6 along the {STYLE[variant]['label'] if variant in STYLE else variant} geodesic",
         panel_titles=[f"t = {t:.2f} s" for t in times],
     )
