@@ -135,9 +135,15 @@ DIFFERENCES = """\
   tolerance, arm-length scaling); the number of geodesics differs from the paper's.
 - **Exponential barrier.** The paper tuned it per experiment; we use sigma = 1, lambda = 5 cm /
   5 cm-rad for every scene.
-- **CollisionIK** is our torch re-implementation of its weighted-sum structure, not the
-  original code. Greedy per waypoint, it gets stuck under the table (see `keypose_error_m`):
-  its 0 % collisions there come with a hand that never reaches the goal.
+- **CollisionIK** is our torch re-implementation of its weighted-sum structure (solved per
+  waypoint by Levenberg-Marquardt), not the original code (groove losses, a neural collision
+  estimate). Greedy per waypoint, it gets stuck under the table (see `keypose_error_m`): its
+  0 % collisions there come with a hand that never reaches the goal, while the paper's
+  reached it (l_M 6.14); the paper does not say which hand path its CollisionIK tracked.
+- **Inverse-barrier optima touch the guard.** The rank-one barrier b(d) u u^T penalises only
+  motion towards a region, and the metric distance to a boundary is finite for b = sigma/d,
+  so an energy minimiser may run along a region at the solver's guard margin (2 mm; see
+  `min_distance_m`); the table path, for one, goes around the table's side.
 - **Key poses moved out of collision.** IK places the hand without regard to collisions; key
   configurations in self-collision are moved out before solving (`keypose_error_m` is the
   hand error this costs), because a barrier geodesic cannot start inside a region.
