@@ -504,8 +504,10 @@ def _gauss_newton_preconditioner(K: int):
             times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
             a = spline_basis(K, times)[1][:, 1:-1]  # (N, K)
             H = torch.einsum("k,ki,kj,bkxy->bixjy", torch.full((N,), 1.0 / N, dtype=G.dtype), a, a, G)
-            H = H.reshape(B, K * d, K * d)
-            cache["key"], cache["L"] = G, torch.linalg.cholesky(H + 1e-10 * torch.eye(K * d, dtype=G.dtype))
+            eye = torch.eye(K * d, dtype=G.dtype)
+            L, info = torch.linalg.cholesky_ex(H.reshape(B, K * d, K * d) + 1e-10 * eye)
+            # a problem whose H is not numerically positive definite gets H0 = I
+            cache["key"], cache["L"] = G, torch.where((info > 0)[:, None, None], eye, L)
         return torch.cholesky_solve(v[..., None], cache["L"])[..., 0]
 
     return apply

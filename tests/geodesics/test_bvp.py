@@ -184,3 +184,30 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
     assert evaluations["on"] < evaluations["off"]
     loss = (float(stalled.f[0]) - float(strict.f[0])) / float(strict.f[0])
     assert 0.0 <= loss <= 10 * SolverSettings().stall_tolerance
+
+
+def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():
+    """H0^-1 of the preconditioner equals the autograd Hessian of the energy with G frozen
+    at the samples; a problem with a non-positive-definite G falls back to H0 = I."""
+    from geodesic_transfer.geodesics.bvp import _gauss_newton_preconditioner
+    from geodesic_transfer.geodesics.spline import spline_basis
+
+    K, d, N = 4, 3, 16
+    g = torch.Generator().manual_seed(0)
+    A = torch.randn(N, d, d, generator=g, dtype=torch.float64)
+    G = (A @ A.transpose(-1, -2) + 0.5 * torch.eye(d, dtype=torch.float64))[None]  # (1, N, d, d)
+    _, A1, _ = spline_basis(K, (torch.arange(N, dtype=torch.float64) + 0.5) / N)
+    ends = torch.randn(2, d, generator=g, dtype=torch.float64)
+
+    def energy(c):
+        knots = torch.cat([ends[:1], c.reshape(K, d), ends[1:]], 0)
+        qd = A1 @ knots
+        return 0.5 * torch.einsum("ki,kij,kj->", qd, G[0], qd) / N
+
+    H = torch.autograd.functional.hessian(energy, torch.zeros(K * d, dtype=torch.float64))
+    apply = _gauss_newton_preconditioner(K)
+    v = torch.randn(1, K * d, generator=g, dtype=torch.float64)
+    assert torch.allclose(apply(v, G)[0], torch.linalg.solve(H, v[0]), rtol=1e-9, atol=1e-12)
+    bad = torch.cat([G, -G])  # the second problem's "metric" is negative definite
+    out = apply(torch.cat([v, v]), bad)
+    assert torch.allclose(out[1], v[0])
