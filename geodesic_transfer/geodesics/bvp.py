@@ -7,7 +7,9 @@ fixed ends) minimises
 
 by a batched L-BFGS with one history and one backtracking (Armijo) line search per problem,
 so B independent problems solve in one call exactly as they would alone. Energies and
-gradients come from torch autograd in float64.
+gradients come from torch autograd in float64; the backward pass runs only for accepted
+trial steps. The initial inverse Hessian is the Gauss-Newton one of the metric frozen at the
+current samples, H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
 
 Infeasible initial guesses (the straight line through a table) are first restored: a rank-one
 barrier metric only penalises velocity TOWARDS a region, so a path lying inside a region and
