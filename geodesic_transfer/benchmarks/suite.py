@@ -58,5 +58,16 @@ def run_suite(*, data_dir=None, log=print) -> dict:
             scenes[name] = {"error": str(error)}
         log(f"benchmark: {name} done")
     report["scenes"] = scenes
-    report["targets"] = {"reaching_transfer_all_variants_s": 30, "table_per_variant_s": 1}
+    targets = {"reaching_transfer_all_variants_s": 30.0, "table_per_variant_s": 1.0}
+    report["targets"] = targets
+    met: dict = {}
+    if "transfer_seconds_median" in scenes.get("reaching", {}):
+        met["reaching_transfer_all_variants"] = (
+            scenes["reaching"]["transfer_seconds_median"] < targets["reaching_transfer_all_variants_s"]
+        )
+    if "variant_seconds_median" in scenes.get("table", {}):
+        met["table_per_variant"] = {
+            v: t < targets["table_per_variant_s"] for v, t in scenes["table"]["variant_seconds_median"].items()
+        }
+    report["targets_met"] = met  # measured medians against the targets, on this machine
     return report

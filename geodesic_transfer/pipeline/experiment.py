@@ -142,8 +142,8 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
     from geodesic_transfer.retarget.keyposes import map_key_poses
 
     every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)))
-    reference = torch.tensor(np.array(every_frame.positions_robot), dtype=torch.float64)
-    reference_times = torch.tensor(np.array(motion.timestamps), dtype=torch.float64)
+    reference = torch.as_tensor(every_frame.positions_robot, dtype=torch.float64).clone()
+    reference_times = torch.tensor(np.array(motion.timestamps, dtype=np.float64))
     reference_times = reference_times - reference_times[0]
     times = torch.as_tensor(robot_keys.times, dtype=torch.float64)
     times = times - times[0]
