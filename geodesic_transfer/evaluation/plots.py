@@ -128,7 +128,8 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
-    ax3.set_box_aspect(None, zoom=0.85)  # room for the axis labels beside the tick labels
+    ax3.set_box_aspect(None, zoom=0.8)  # room for the axis labels beside the tick labels
+    ax3.zaxis.labelpad = 6
     ax3.legend(fontsize=7, loc="upper left")
     for ax, _, name, label in views:
         ax.set_xlabel("x (forward) [m]")
