@@ -67,7 +67,12 @@ class RegionDistances:
 
 
 class DistanceProvider(Protocol):
-    """Computes :class:`RegionDistances` for a batch of configurations of one arm."""
+    """Computes :class:`RegionDistances` for a batch of configurations of one arm.
+
+    Optional, used when present: ``witnesses(q, frames)`` (the same with base-frame
+    ``position_a``/``position_b`` instead of link-frame points; what the metric needs) and
+    ``signed_distances(q)`` (distances only, for checks).
+    """
 
     kind: str  # "self", "obstacle", ...
     num_regions: int
