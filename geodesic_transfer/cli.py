@@ -46,7 +46,8 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _run_config(config, out: Path, args) -> int:
+def _run_config(config, out: Path, args, keep: list | None = None) -> int:
+    """Run one experiment into ``out``; its result is appended to ``keep`` when given."""
     from geodesic_transfer.pipeline.experiment import run_experiment
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
     from geodesic_transfer.pipeline.recording import record_experiment
@@ -55,6 +56,8 @@ def _run_config(config, out: Path, args) -> int:
     if config.scene.motion is not None:
         config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
     result = run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
+    if keep is not None:
+        keep.append(result)
     out = prepare_output_dir(out, args.overwrite)  # created only once there is something to write
     scores = write_outputs(result, out)
     if not args.no_record:
@@ -101,8 +104,59 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
             print(f"error: --variants: unknown {unknown}; the config defines {sorted(known)}.", file=sys.stderr)
             return EXIT_BAD_INPUT
         base["variants"] = {v: known[v] for v in wanted}
-    base.setdefault("robot", {})["arm"] = args.arm
-    return _run_config(load_experiment(base), Path(args.out), args)
+    if args.arm != "both":
+        base.setdefault("robot", {})["arm"] = args.arm
+        return _run_config(load_experiment(base), Path(args.out), args)
+    return _transfer_both_arms(base, Path(args.out), args)
+
+
+def _transfer_both_arms(base: dict, out: Path, args) -> int:
+    """``--arm both``: each arm is transferred on its own (the other held at its rest
+    configuration, as in a single-arm run) into OUT/right and OUT/left; then the two
+    executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
+    import copy
+
+    import torch
+
+    from geodesic_transfer.collision.providers import two_arm_distances
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic
+
+    prepare_output_dir(out, args.overwrite, create=False)
+    results, codes = [], []
+    for side in ("right", "left"):
+        config = copy.deepcopy(base)
+        config["robot"] = dict(config.get("robot") or {}, arm=side)
+        config["scene"]["motion"]["arm"] = side
+        config["name"] = f"{base['name']}_{side}"
+        codes.append(_run_config(load_experiment(config), out / side, args, keep=results))
+    right, left = results
+    report = {"note": _TWO_ARMS_NOTE, "variants": {}}
+    for name in right.variants.keys() & left.variants.keys():
+        a, b = right.variants[name], left.variants[name]
+        n = min(len(a.times), len(b.times))
+        if n == 0 or not torch.allclose(a.times[:n], b.times[:n]):
+            report["variants"][name] = {"error": "the two trajectories are not sampled at the same instants"}
+            continue
+        with torch.no_grad():
+            d, _ = two_arm_distances(right.arm, a.q[:n], left.arm, b.q[:n])
+        report["variants"][name] = {
+            "arm_arm_collision_pct": round(100.0 * float((d.min(-1).values <= 0).double().mean()), 2),
+            "arm_arm_min_distance_m": round(float(d.min()), 5),
+            "instants": n,
+        }
+    write_atomic(prepare_output_dir(out, True) / "two_arms.json", json.dumps(report, indent=2) + "\n")
+    if not args.quiet:
+        print(json.dumps(report["variants"], indent=2))
+    return max(codes)
+
+
+_TWO_ARMS_NOTE = (
+    "Each arm was solved with the other arm held at its rest configuration; these are the "
+    "capsule distances between the two arms along both executed trajectories at once (the "
+    "model's self-collision pairs between the arms). A barrier variant's guarantee covers the "
+    "regions it was solved with, not these."
+)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -185,7 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
     transfer.add_argument("motion", help="MMM XML motion file")
-    transfer.add_argument("--arm", choices=("right", "left"), default="right")
+    transfer.add_argument(
+        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
+    )
     transfer.add_argument("--variants", help="comma-separated variant names (default: all of the config)")
     transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
     transfer.add_argument("--tolerance", type=float, help="segmentation tolerance (rad)")

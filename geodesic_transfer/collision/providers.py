@@ -489,6 +489,44 @@ class _PairEvaluator:
         return dist.T, n.permute(2, 1, 0), pa.permute(2, 1, 0), pb.permute(2, 1, 0)
 
 
+def two_arm_distances(arm_a, q_a: torch.Tensor, arm_b, q_b: torch.Tensor, model=None):
+    """Capsule distances (T, P) of the model's self-collision pairs between ``arm_a`` and
+    ``arm_b`` (two arms of one robot, shared base frame) with BOTH arms moving: ``q_a`` and
+    ``q_b`` (T, d) are configurations at the same instants. The providers above hold the
+    other arm still; this checks two executed trajectories together. Returns the distances
+    and the P pair names ``"link_a|link_b"`` (the pairs the model keeps, see
+    :mod:`~geodesic_transfer.collision.self_collision`)."""
+    model = model or load_collision_model()
+    if arm_a.base_link != arm_b.base_link:
+        raise CollisionModelError(
+            f"two_arm_distances: the arms have different base links ({arm_a.base_link}, {arm_b.base_link})."
+        )
+    q_a, q_b = arm_a.check_configuration(q_a, "q_a"), arm_b.check_configuration(q_b, "q_b")
+    if q_a.shape[0] != q_b.shape[0]:
+        raise CollisionModelError(
+            f"q_a has {q_a.shape[0]} configurations and q_b {q_b.shape[0]}; give the same instants."
+        )
+    moving_b = set(arm_b.moving_links())
+    pairs = [(p.link_a, p.link_b) for p in model.self_pairs(arm_a.arm) if p.link_b in moving_b]
+    links = [list(dict.fromkeys(pair[i] for pair in pairs)) for i in (0, 1)]
+    caps = [ArmCapsules(arm, model, names) for arm, names in zip((arm_a, arm_b), links, strict=True)]
+    pa, pb = (c.pose(arm.joint_frames(q)) for c, arm, q in zip(caps, (arm_a, arm_b), (q_a, q_b), strict=True))
+    ka = torch.tensor([links[0].index(a) for a, _ in pairs], dtype=torch.long)
+    kb = torch.tensor([links[1].index(b) for _, b in pairs], dtype=torch.long)
+    col = lambda v: v.reshape(-1, 1).to(pa["A"])  # noqa: E731
+    dist, *_ = _capsule_capsule_lean(
+        pa["A"].index_select(1, ka),
+        pa["D"].index_select(1, ka),
+        col(caps[0].radius[ka]),
+        col(caps[0].len2[ka]),
+        pb["A"].index_select(1, kb),
+        pb["D"].index_select(1, kb),
+        col(caps[1].radius[kb]),
+        col(caps[1].len2[kb]),
+    )
+    return dist.T, tuple(f"{a}|{b}" for a, b in pairs)
+
+
 def _static_primitives(shape, T: torch.Tensor) -> list:
     """(kind, base-frame primitive) of each part of a static body at pose T (4, 4)."""
     return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64))) for part in body_parts(shape)]

@@ -339,3 +339,22 @@ def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     first = shared.evaluate(frames)
     assert shared.evaluate(frames) is first  # memo for the same frames
     assert shared.evaluate(right.joint_frames(q)) is not first  # new frames, new pass
+
+
+def test_two_arm_distances_equal_the_self_provider_with_the_other_arm_posed(right, left, model):
+    """Both arms moving: at each instant the distances equal those of the right arm's
+    self-collision provider with the left arm held at that instant's configuration."""
+    from geodesic_transfer.collision.providers import two_arm_distances
+
+    q_r, q_l = random_q(right, 4, seed=5), random_q(left, 4, seed=6)
+    d, names = two_arm_distances(right, q_r, left, q_l, model)
+    assert d.shape == (4, len(names)) and len(names) > 50
+    for t in range(4):
+        provider = SelfCollisionProvider(right, model, other_arm_q=q_l[t])
+        ref = provider.signed_distances(q_r[t : t + 1])[0]
+        index = {name: i for i, name in enumerate(provider.region_names)}
+        assert all(n in index for n in names)
+        expected = torch.stack([ref[index[n]] for n in names])
+        assert torch.allclose(d[t], expected, atol=1e-12)
+    with pytest.raises(CollisionModelError, match="same instants"):
+        two_arm_distances(right, q_r, left, q_l[:2], model)

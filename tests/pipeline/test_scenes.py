@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 from geodesic_transfer.cli import main
 from geodesic_transfer.evaluation.scores import SCORE_KEYS
@@ -101,3 +102,21 @@ def test_recording_of_a_run_reads_back(table_run):
     assert not any(path.startswith("metric/kinetic/barrier") for path in summary.entities)
     assert "world/obstacles/boxes" in summary.entities and "scores" in summary.entities
     assert "robot/inv/links/arm_t56_r1/capsules" in summary.entities
+
+
+@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
+def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
+    out = tmp_path / "both"
+    code = main(["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--variants", "kinetic",
+                 "--out", str(out), "--no-record"])  # fmt: skip
+    assert code == 0
+    for side in ("right", "left"):
+        scores = json.loads((out / side / "scores.json").read_text())
+        assert set(scores["variants"]) == {"kinetic"}
+        assert (out / side / "trajectory_kinetic.npz").exists()
+        assert yaml.safe_load((out / side / "config.yaml").read_text())["robot"]["arm"] == side
+    two = json.loads((out / "two_arms.json").read_text())
+    check = two["variants"]["kinetic"]
+    assert check["instants"] > 100 and 0.0 <= check["arm_arm_collision_pct"] <= 100.0
+    assert check["arm_arm_min_distance_m"] > 0  # the synthetic reach keeps the arms apart
+    assert "held at its rest configuration" in two["note"]
