@@ -44,7 +44,7 @@ class CollisionIKWeights:
     collision_margin: float = 0.05  # m
     limit_margin: float = 0.05  # rad
     iterations: int = 8  # Levenberg-Marquardt steps per waypoint (at most)
-    step_tolerance: float = 1e-4  # rad: stop when a step is smaller (0.1 mm at 1 m)
+    step_tolerance: float = 3e-4  # rad: stop when a step is smaller (0.3 mm at 1 m)
 
 
 def solve_collision_ik(
