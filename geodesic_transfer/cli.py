@@ -46,19 +46,28 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _run_config(config, out: Path, args, keep: list | None = None) -> int:
-    """Run one experiment into ``out``; its result is appended to ``keep`` when given."""
+def _run_config(config, out: Path, args) -> int:
+    """Run one experiment into ``out``."""
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir
+
+    prepare_output_dir(out, args.overwrite, create=False)  # refused before any work
+    return _write_run(config, _solve(config, args), out, args)
+
+
+def _solve(config, args):
     from geodesic_transfer.pipeline.experiment import run_experiment
+
+    if config.scene.motion is not None:
+        config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
+    return run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
+
+
+def _write_run(config, result, out: Path, args) -> int:
+    """Write a finished run into ``out`` (created only now that there is something to write)."""
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
     from geodesic_transfer.pipeline.recording import record_experiment
 
-    prepare_output_dir(out, args.overwrite, create=False)  # refused before any work
-    if config.scene.motion is not None:
-        config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
-    result = run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
-    if keep is not None:
-        keep.append(result)
-    out = prepare_output_dir(out, args.overwrite)  # created only once there is something to write
+    out = prepare_output_dir(out, args.overwrite)
     scores = write_outputs(result, out)
     if not args.no_record:
         record_experiment(result, out)
@@ -123,14 +132,17 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic
 
     prepare_output_dir(out, args.overwrite, create=False)
-    results, codes = [], []
+    configs = {}
     for side in ("right", "left"):
         config = copy.deepcopy(base)
         config["robot"] = dict(config.get("robot") or {}, arm=side)
         config["scene"]["motion"]["arm"] = side
         config["name"] = f"{base['name']}_{side}"
-        codes.append(_run_config(load_experiment(config), out / side, args, keep=results))
-    right, left = results
+        configs[side] = load_experiment(config)
+    # both arms are solved before anything is written: a failure leaves no half a result
+    results = {side: _solve(config, args) for side, config in configs.items()}
+    codes = [_write_run(configs[side], results[side], out / side, args) for side in configs]
+    right, left = results["right"], results["left"]
     report = {"note": _TWO_ARMS_NOTE, "variants": {}}
     for name in right.variants.keys() & left.variants.keys():
         a, b = right.variants[name], left.variants[name]
