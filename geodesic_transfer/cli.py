@@ -144,7 +144,7 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     codes = [_write_run(configs[side], results[side], out / side, args) for side in configs]
     right, left = results["right"], results["left"]
     report = {"note": _TWO_ARMS_NOTE, "variants": {}}
-    for name in right.variants.keys() & left.variants.keys():
+    for name in [v for v in right.variants if v in left.variants]:  # config order
         a, b = right.variants[name], left.variants[name]
         n = min(len(a.times), len(b.times))
         if n == 0 or not torch.allclose(a.times[:n], b.times[:n]):
