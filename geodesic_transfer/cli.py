@@ -12,10 +12,10 @@ import logging
 import sys
 from pathlib import Path
 
+from geodesic_transfer.config.experiment import CONFIG_DIR
 from geodesic_transfer.errors import GeodesicTransferError, SolverError
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 
 def _log(args):
@@ -57,8 +57,6 @@ def _run_config(config, out: Path, args) -> int:
 def _solve(config, args):
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    if config.scene.motion is not None:
-        config.motion_path(args.data_dir)  # a missing motion file is bad input, before any work
     return run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
 
 

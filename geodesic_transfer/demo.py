@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
-from geodesic_transfer.pipeline.reproduce import CONFIG_DIR, run_many
+from geodesic_transfer.pipeline.reproduce import run_many
 
 SYNTHETIC_CLIP = Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
 

@@ -8,9 +8,6 @@ import json
 from pathlib import Path
 
 from geodesic_transfer.benchmarks.collision import run
-from geodesic_transfer.runtime import configure_threads
-
-configure_threads()  # as the CLI: one torch thread unless GEODESIC_TRANSFER_THREADS says otherwise
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--threads", type=int, nargs="+", default=[2])

@@ -3,7 +3,8 @@
 The obstacle is a sphere of 10 cm radius placed at the hand position of the straight-line
 midpoint, offset 15 cm, against a 6 cm sphere around the hand: every problem has to deal
 with it. Reports the median and spread over problems solved one at a time, and the
-throughput of one batched call of 32 problems.
+throughput of one batched call of up to 32 problems (those whose end points clear the
+shared obstacle; 30 of them with the default seed).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def run(single: int = 16, batch: int = 32, settings: SolverSettings | None = Non
         success += int(sol.success[0])
     # batch: one shared obstacle so that the batch is one metric
     metric = metric_for(arm, centers[0])
-    clear = metric.terms[2].region_geometry(torch.cat([q0[:batch], q1[:batch]])).distance.min(-1).values > 0
+    clear = metric.terms[2].region_distances(torch.cat([q0[:batch], q1[:batch]])).min(-1).values > 0
     keep = clear[:batch] & clear[batch:]
     start = time.perf_counter()
     sol = solve_geodesic(metric, q0[:batch][keep], q1[:batch][keep], settings)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import torch
 
+from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
 from geodesic_transfer.motion import load_motion
 from geodesic_transfer.retarget import ReachabilityWarning, map_key_poses, solve_key_configurations
 from geodesic_transfer.robot import load_robot
@@ -25,10 +26,6 @@ from geodesic_transfer.segmentation import segment_motion
 
 MOTION = "take_book_from_shelf_right_arm_01.xml"
 TARGET_S = 5.0
-
-
-def default_data_dir() -> Path:
-    return Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
 
 
 def _one_run(path: Path, arm, tolerance: float, method: str, distance: str, robot_shoulder_link: str | None) -> dict:
@@ -62,7 +59,7 @@ def run(
     distance: str = "joint",
     robot_shoulder_link: str | None = None,
 ) -> dict:
-    path = Path(data_dir or default_data_dir()) / "kit" / MOTION
+    path = Path(data_dir or DEFAULT_DATA_DIR) / "kit" / MOTION
     arm = load_robot("armar6", "right")
     previous = torch.get_num_threads()
     results = {}

@@ -6,13 +6,10 @@ from __future__ import annotations
 import resource
 import statistics
 import time
-from pathlib import Path
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
-from geodesic_transfer.config.experiment import load_experiment
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 
 
 def _peak_mb() -> float:

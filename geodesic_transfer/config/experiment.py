@@ -29,6 +29,7 @@ from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"  # the shipped experiment configs
 
 
 def _require(condition: bool, path: str, message: str) -> None:
@@ -241,6 +242,14 @@ class ExperimentConfig:
 
     def validate(self, path: str) -> None:
         _require(bool(self.variants), "variants", "give at least one variant.")
+        motion = self.scene.motion
+        if motion is not None and self.robot.arm in ("right", "left"):
+            _require(
+                motion.arm == self.robot.arm,
+                "robot.arm",
+                f"is '{self.robot.arm}' but scene.motion.arm is '{motion.arm}'; give both the same arm "
+                "(robot.arm defaults to 'right').",
+            )
         for name in self.variants:
             _require(
                 name.replace("_", "").isalnum(), f"variants.{name}", "variant names use letters, digits and '_' only."

@@ -70,18 +70,14 @@ class SolverSettings:
             "dense_factor",
             "refinements",
         ):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < (0 if name == "refinements" else 1):
-                raise SolverError(f"SolverSettings.{name} must be a positive integer, got {value!r}.")
+            value, least = getattr(self, name), 0 if name == "refinements" else 1
+            if not isinstance(value, int) or value < least:
+                raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
         if self.dense_factor < 10:
             raise SolverError(
                 f"SolverSettings.dense_factor={self.dense_factor}: certification needs at least 10x "
                 "the optimisation samples."
             )
-
-    @property
-    def sample_times(self) -> torch.Tensor:
-        return (torch.arange(self.num_samples, dtype=torch.float64) + 0.5) / self.num_samples
 
 
 @dataclass(frozen=True)
@@ -397,25 +393,26 @@ def solve_geodesic(
     def strict_clearance(x_all: torch.Tensor, N: int) -> torch.Tensor:
         """Smallest distance to a strict region on the dense check, (B,) (+inf without)."""
         t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
-        spline = CubicSpline(q_i, q_f, x_all.reshape(B, K, d))
-        clear = torch.full((B,), torch.inf, dtype=torch.float64)
-        for value in _dense_clearances(spline, strict, t, B, d).values():
-            clear = torch.minimum(clear, value)
-        return clear
+        with torch.no_grad():
+            dense_q = CubicSpline(q_i, q_f, x_all.reshape(B, K, d)).positions(t).reshape(-1, d)
+            return strict.clearance(dense_q).reshape(B, -1).min(-1).values
 
-    def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> torch.Tensor:
-        """Phase 1 in chunks of 10 iterations, stopping as soon as every sample clears."""
+    def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Phase 1 in chunks of 10 iterations, stopping as soon as every sample clears.
+        Returns the control points and their dense strict clearance (B,)."""
         x_all = x_all.clone()
         penalty = make_restoration(N)
         chunk = replace(settings, max_iterations=10)
+        clear = None
         for _ in range(max(1, settings.max_iterations // 10)):
             sub = torch.nonzero(which).flatten()
-            if len(sub) == 0 or not strict.checks:
+            if len(sub) == 0:
                 break
             run = _minimise(lambda c, idx, sub=sub: penalty(c, sub[idx]), x_all[sub], chunk, None, 0)
             x_all[sub] = run.x
-            which = which & (strict_clearance(x_all, N) <= settings.restoration_margin / 2)
-        return x_all
+            clear = strict_clearance(x_all, N)
+            which = which & (clear <= settings.restoration_margin / 2)
+        return x_all, (strict_clearance(x_all, N) if clear is None else clear)
 
     N = settings.num_samples
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
@@ -423,8 +420,7 @@ def solve_geodesic(
     initial_energy = energy(x, torch.arange(B))[0]
     clear = strict_clearance(x, N)
     if bool((clear <= 0).any()):
-        x = restore(x, clear <= 0, N)
-        clear = strict_clearance(x, N)
+        x, clear = restore(x, clear <= 0, N)
     feasible = clear > settings.guard_margin
     precondition = _gauss_newton_preconditioner(K)
     history: list[torch.Tensor] = []
@@ -463,8 +459,8 @@ def solve_geodesic(
             break
         N *= 2
         energy = make_energy(N)
-        x = restore(x, todo, N)
-        feasible = strict_clearance(x, N) > settings.guard_margin
+        x, clear = restore(x, todo, N)
+        feasible = clear > settings.guard_margin
     certified = torch.ones(B, dtype=torch.bool)
     for kind, value in clearances.items():
         violated = value <= 0
@@ -499,13 +495,15 @@ def _gauss_newton_preconditioner(K: int):
     the L-BFGS pairs). The G_k come with every energy evaluation (the ``aux`` of
     :func:`_minimise`), so H0 follows the iterate: (B, N, d, d) -> v (B, K d)."""
     cache: dict = {}
+    basis: dict = {}  # N -> interior derivative basis (N, K): fixed per sample count
 
     def apply(v: torch.Tensor, G: torch.Tensor) -> torch.Tensor:
         if cache.get("key") is not G:
             B, N, d, _ = G.shape
-            times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
-            a = spline_basis(K, times)[1][:, 1:-1]  # (N, K)
-            H = torch.einsum("k,ki,kj,bkxy->bixjy", torch.full((N,), 1.0 / N, dtype=G.dtype), a, a, G)
+            if N not in basis:
+                basis[N] = spline_basis(K, (torch.arange(N, dtype=torch.float64) + 0.5) / N)[1][:, 1:-1]
+            a = basis[N]
+            H = torch.einsum("ki,kj,bkxy->bixjy", a / N, a, G)
             eye = torch.eye(K * d, dtype=G.dtype)
             L, info = torch.linalg.cholesky_ex(H.reshape(B, K * d, K * d) + 1e-10 * eye)
             # a problem whose H is not numerically positive definite gets H0 = I

@@ -274,6 +274,10 @@ class CubicSpline:
         """A new spline with the same end points and the given control points (B, K, d)."""
         return CubicSpline(self.q_i, self.q_f, control_points)
 
+    def problem(self, b: int) -> CubicSpline:
+        """Problem ``b`` of the batch as a batch of one."""
+        return CubicSpline(self.q_i[b : b + 1], self.q_f[b : b + 1], self.control_points[b : b + 1])
+
     # -- properties --------------------------------------------------------------------------
     @property
     def num_control_points(self) -> int:

@@ -53,15 +53,10 @@ def time_parameterize(
     count = int(round(duration * rate)) + 1
     times = torch.linspace(0.0, duration, count, dtype=torch.float64)
     s = times / duration
-    if reparameterize == "spline":
-        tau = s
-        dtau = torch.full_like(s, 1.0 / duration)
-        ddtau = torch.zeros_like(s)
-        q, v, a = spline.evaluate(tau)
-        B = q.shape[0]
-        qd = v * dtau[None, :, None]
-        qdd = a * dtau[None, :, None] ** 2 + v * ddtau[None, :, None]
-        return TimedTrajectory(times, q, qd, qdd)
+    if reparameterize == "spline":  # tau = t / duration: qd = v / duration, qdd = a / duration^2
+        q, v, a = spline.evaluate(s)
+        rate_of_tau = 1.0 / duration
+        return TimedTrajectory(times, q, v * rate_of_tau, a * rate_of_tau**2)
     if metric is None:
         raise SolverError("reparameterize='arclength' needs the metric of the path.")
     B = spline.batch_size
@@ -75,8 +70,7 @@ def time_parameterize(
     taus = torch.stack([interpolate(s, arc[b], fine) for b in range(B)])  # (B, T)
     positions, velocities, accelerations = [], [], []
     for b in range(B):
-        one = CubicSpline(spline.q_i[b : b + 1], spline.q_f[b : b + 1], spline.control_points[b : b + 1])
-        q, v, a = one.evaluate(taus[b].clamp(0.0, 1.0))
+        q, v, a = spline.problem(b).evaluate(taus[b].clamp(0.0, 1.0))
         dtau = torch.gradient(taus[b], spacing=(times,))[0]
         ddtau = torch.gradient(dtau, spacing=(times,))[0]
         positions.append(q[0])

@@ -27,6 +27,7 @@ import numpy as np
 
 from geodesic_transfer.errors import MotionError
 from geodesic_transfer.human.mmm_arm import HumanArm, mmm_arm
+from geodesic_transfer.human.mmm_tables import side_prefix
 from geodesic_transfer.motion.c3d_markers import MarkerTrajectories
 from geodesic_transfer.motion.types import Motion
 
@@ -35,7 +36,7 @@ __all__ = ["model_marker_positions", "validate_against_markers", "hand_marker_na
 
 def hand_marker_name(side: str) -> str:
     """The primary hand marker: 'RHTS' (right) or 'LHTS' (left)."""
-    return ("R" if side == "right" else "L") + "HTS"
+    return side_prefix(side) + "HTS"
 
 
 def model_marker_positions(motion: Motion, arm: HumanArm, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
@@ -97,7 +98,7 @@ def validate_against_markers(
     arm = arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     if arm.side != side:
         raise MotionError(f"arm is the {arm.side} arm but side={side!r} was asked for.")
-    available = set(markers.names)
+    available = {n.rsplit(":", 1)[-1] for n in markers.names}  # labels may carry "Subject:"
     if names is None:
         names = [n for n in arm.marker_points() if n in available]
     else:
@@ -105,7 +106,7 @@ def validate_against_markers(
         if missing:
             raise MotionError(f"{markers.source} has no marker(s) {missing}; it has: {' '.join(markers.names)}.")
     model = model_marker_positions(motion, arm, names)
-    measured = {n: markers.positions[:, markers.names.index(n)] for n in names}
+    measured = {n: markers.marker(n) for n in names}  # resolves the prefix, refuses ambiguity
     p = arm.prefix
     wts, wps = f"{p}WTS", f"{p}WPS"
     if wts in model and wps in model:

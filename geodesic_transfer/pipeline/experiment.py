@@ -65,6 +65,11 @@ class ExperimentResult:
     obstacles: list[dict]
     T_world_base: torch.Tensor
     seconds: float
+    collision_model: object | None = None  # the model the providers used (None for other robots)
+
+    def in_world(self, points: torch.Tensor) -> np.ndarray:
+        """Base-frame points (..., 3) in the world frame, as numpy."""
+        return transform_points(self.T_world_base, points).numpy()
 
 
 def _arm_side(config: ExperimentConfig) -> str:
@@ -230,7 +235,8 @@ def run_variant(
 
         # solve_geodesic refuses end points inside a region (naming the problems); the variant
         # name is added here, where it is known
-        with ProgressBar(f"  {name}: {G} geodesic(s)", settings.max_iterations, enabled=progress) as bar:
+        most = settings.max_iterations * (settings.refinements + 1)  # each refinement may run again
+        with ProgressBar(f"  {name}: {G} geodesic(s)", most, enabled=progress) as bar:
             try:
                 solution = solve_geodesic(
                     metric,
@@ -242,15 +248,13 @@ def run_variant(
             except SolverError as error:
                 raise SolverError(f"variant '{name}': {error}") from None
         durations = torch.diff(keys.times)
-        timed = [time_parameterize(_one(solution.spline, g), float(durations[g]), keys.rate) for g in range(G)]
+        timed = [time_parameterize(solution.spline.problem(g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd = _concatenate(timed, keys.times[:-1])
         certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
     seconds = time.perf_counter() - started  # the trajectory is ready: solve + timing
-    if variant.metric != "collision_ik":
-        barriers = _barrier_series(metric, q)
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
     scores, series = score_trajectory(
@@ -269,13 +273,17 @@ def run_variant(
         certified=certified,
         solve_seconds=seconds,
     )
-    if barriers:
-        series["barrier"] = barriers
+    if variant.metric != "collision_ik":
+        barriers = _barrier_series(metric, q)
+        if barriers:
+            series["barrier"] = barriers
     return VariantResult(name, times, q, qd, scores, series, energy_history, reasons)
 
 
 def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
-    """Per time step, the largest barrier value of each barrier term (for logging)."""
+    """Per time step, the largest barrier value of each barrier term (for logging). Computed
+    from all regions: b(min d) would not do, the exponential barrier is not monotone inside
+    a region."""
     from geodesic_transfer.metrics import JointLimitMetric, SumMetric
     from geodesic_transfer.metrics.regions import RegionAvoidingMetric
 
@@ -293,12 +301,6 @@ def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
     return out
 
 
-def _one(spline, g):
-    from geodesic_transfer.geodesics.spline import CubicSpline
-
-    return CubicSpline(spline.q_i[g : g + 1], spline.q_f[g : g + 1], spline.control_points[g : g + 1])
-
-
 def _points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """Piecewise-linear interpolation of points (N, 3) given at times xp (N,) -> (T, 3)."""
     from geodesic_transfer.geodesics.timing import interpolate
@@ -308,8 +310,9 @@ def _points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> t
 
 def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
     """Hand targets for CollisionIK: the scaled human hand path, else the key poses."""
-    if keys.hand_reference is not None and keys.reference_times is not None:
-        return _points_at(times, keys.reference_times, keys.hand_reference)
+    reference = _reference_on(times, keys)
+    if reference is not None:
+        return reference
     targets = keys.hand_targets if keys.hand_targets is not None else arm.link_pose(keys.q)[:, :3, 3]
     return _points_at(times, keys.times, targets)
 
@@ -325,6 +328,8 @@ def run_experiment(
 ) -> ExperimentResult:
     """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
     started = time.perf_counter()
+    if config.scene.motion is not None:
+        config.motion_path(data_dir)  # a missing motion file is bad input, before any work
     arm = build_arm(config)
     obstacles = [{k: v for k, v in to_plain(o).items() if v is not None} for o in config.scene.obstacles]
     self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
@@ -366,4 +371,5 @@ def run_experiment(
     from geodesic_transfer.collision.obstacles import base_from_world
 
     T_world_base = torch.linalg.inv(base_from_world(arm))
-    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base, time.perf_counter() - started)
+    model = self_provider.model if self_provider is not None else None
+    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base, time.perf_counter() - started, model)

@@ -13,13 +13,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import torch
 import yaml
 
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
-from geodesic_transfer.robot.chain import transform_points
 
 
 def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> Path:
@@ -50,10 +48,6 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-
-
-def _world(points: torch.Tensor, T_world_base: torch.Tensor) -> np.ndarray:
-    return transform_points(T_world_base, points).numpy()
 
 
 def write_outputs(result, out_dir: Path) -> dict:
@@ -87,11 +81,10 @@ def write_outputs(result, out_dir: Path) -> dict:
         {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()},
         title=title,
     )
-    T = result.T_world_base
-    hands = {n: _world(v.series["hand"], T) for n, v in result.variants.items()}
+    hands = {n: result.in_world(v.series["hand"]) for n, v in result.variants.items()}
     reference = None
     if result.keys.hand_reference is not None:
-        reference = _world(result.keys.hand_reference, T)
-    keyposes = _world(result.keys.hand_targets, T) if result.keys.hand_targets is not None else None
+        reference = result.in_world(result.keys.hand_reference)
+    keyposes = result.in_world(result.keys.hand_targets) if result.keys.hand_targets is not None else None
     plot_hand_paths(out_dir / "hand_paths.png", hands, result.obstacles, reference, keyposes, title=title)
     return scores

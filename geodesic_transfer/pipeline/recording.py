@@ -13,13 +13,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.rerun_log import RunRecorder
-
-
-def _world(T_world_base: torch.Tensor, x: torch.Tensor) -> np.ndarray:
-    return transform_points(T_world_base, x).numpy()
 
 
 def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | None:
@@ -29,13 +24,14 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
         _log_human(rec, result)
         keys = result.keys
         if keys.hand_targets is not None:
-            rec.log_keyposes_robot(_world(T_wb, keys.hand_targets))
-            reached = arm.link_pose(keys.q)[:, :3, 3]
+            targets = result.in_world(keys.hand_targets)
+            reached = result.in_world(arm.link_pose(keys.q)[:, :3, 3])
+            rec.log_keyposes_robot(targets)
             for i in range(len(keys.q)):
-                rec.log_ik(i, _world(T_wb, keys.hand_targets[i : i + 1])[0], _world(T_wb, reached[i : i + 1])[0])
+                rec.log_ik(i, targets[i], reached[i])
         _log_obstacles(rec, result.obstacles)
         meshes = robot_link_meshes(arm) if arm.robot == "armar6" else {}
-        capsules = _capsules(arm)
+        capsules = _capsules(arm, result.collision_model)
         for name, v in result.variants.items():
             if meshes:
                 rec.log_robot_meshes(name, meshes)
@@ -46,7 +42,7 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             T_world = (T_wb @ T).numpy()
             links = [n for n in arm.link_names if n in meshes or n in capsules]
             rec.log_robot_trajectory(name, v.times.numpy(), {n: T_world[:, arm.link_index(n)] for n in links})
-            rec.log_robot_hand_path(name, _world(T_wb, v.series["hand"]))
+            rec.log_robot_hand_path(name, result.in_world(v.series["hand"]))
             times = v.times.numpy()
             for key, log in (
                 ("min_self_distance", rec.log_min_self_distance),
@@ -66,12 +62,12 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
     return Path(out_dir) / "recording.rrd" if enabled else None
 
 
-def _capsules(arm) -> dict:
-    if arm.robot != "armar6":
+def _capsules(arm, model) -> dict:
+    """Capsules (a, b, radius) of each link of ``arm`` in ``model`` (the run's collision model)."""
+    if model is None:
         return {}
-    from geodesic_transfer.collision.robot_geometry import body_parts, load_collision_model
+    from geodesic_transfer.collision.robot_geometry import body_parts
 
-    model = load_collision_model()
     out = {}
     for link, body in model.bodies.items():
         parts = [(p.a, p.b, p.radius) for p in body_parts(body) if p.kind == "capsule"]

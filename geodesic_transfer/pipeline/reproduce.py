@@ -11,10 +11,9 @@ import json
 import time
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import GeodesicTransferError
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 EXPERIMENTS = (
     "reaching",
     "waving_short",
@@ -64,9 +63,15 @@ def _cell(ours, paper) -> str:
     return f"{_fmt(ours)} ({_fmt(paper)})" if paper is not None else _fmt(ours)
 
 
-def report_markdown(results: dict, paper: dict, failures: dict, paper_only_rows: bool = True) -> str:
+def report_markdown(
+    results: dict,
+    paper: dict,
+    failures: dict,
+    paper_only_rows: bool = True,
+    title: str = "Reproduction of Tables I and II",
+) -> str:
     lines = [
-        "# Reproduction of Tables I and II",
+        f"# {title}",
         "",
         "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
         "rate; capsule geometry for the percentages, original meshes for `mesh %`.",
@@ -84,17 +89,12 @@ def report_markdown(results: dict, paper: dict, failures: dict, paper_only_rows:
                 "| experiment | " + " | ".join(LABEL[v] for v in VARIANTS) + " |",
                 "|---|" + "---|" * len(VARIANTS),
             ]
-            names = [
-                n
-                for n in results
-                if key in paper.get(n, {}) or key in TABLE_I or n in ("table", "waving_long_obstacle")
-            ]
-            if key in TABLE_II:
-                names = [n for n in results if n in ("table", "waving_long_obstacle")]
+            # Table I rows: every experiment; Table II rows: the obstacle scenes
+            names = [n for n in results if key in TABLE_I or n in ("table", "waving_long_obstacle")]
             for name in names:
                 row = [
                     _cell(
-                        results[name].get(v, {}).get(key) if v in results[name] else None,
+                        results[name].get(v, {}).get(key),
                         paper.get(name, {}).get(key, {}).get(v),
                     )
                     for v in VARIANTS
@@ -179,8 +179,6 @@ def run_many(
         log(f"[{i}/{len(configs)}] {name}")
         paper[name] = config.paper
         try:
-            if config.scene.motion is not None:
-                config.motion_path(data_dir)
             result = run_experiment(config, data_dir=data_dir, log=log, progress=progress)
         except GeodesicTransferError as error:
             failures[name] = str(error)
@@ -191,9 +189,7 @@ def run_many(
         if record:
             record_experiment(result, run_dir)
         results[name] = {v: r.scores for v, r in result.variants.items()}
-    text = report_markdown(results, paper, failures, paper_only_rows).replace(
-        "# Reproduction of Tables I and II", f"# {title}", 1
-    )
+    text = report_markdown(results, paper, failures, paper_only_rows, title)
     write_atomic(out / "report.md", text)
     write_atomic(
         out / "scores.json",

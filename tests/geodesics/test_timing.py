@@ -44,6 +44,7 @@ def test_arclength_reparameterisation_has_constant_metric_speed(solved):
     spline_spread = float((spline_speed.max() - spline_speed.min()) / spline_speed.mean())
     arclength_spread = float((interior.max() - interior.min()) / interior.mean())
     print(f"\nmetric-speed spread: spline parameter {spline_spread:.3%}, arclength {arclength_spread:.3%}")
+    assert arclength_spread < spline_spread / 10  # measured: 0.006 % against 3.5 %
 
 
 def test_bad_timing_input(solved):

@@ -83,3 +83,14 @@ def test_model_positions_and_errors(recordings):
         validate_against_markers(motion.slice_frames(0, 10), markers, "right")
     with pytest.raises(MotionError, match="no marker"):
         validate_against_markers(motion, markers, "right", names=["RHTS", "NOPE"])
+
+
+def test_subject_prefixed_labels_give_the_same_report(recordings):
+    """C3D labels may carry a "Subject:" prefix; the report resolves them like plain names."""
+    from dataclasses import replace
+
+    motion, markers = recordings["take_book_from_shelf_right_arm_01"]
+    prefixed = replace(markers, names=tuple(f"Subject:{n}" for n in markers.names))
+    plain, with_prefix = (validate_against_markers(motion, m, "right") for m in (markers, prefixed))
+    assert with_prefix["markers"].keys() == plain["markers"].keys()
+    assert with_prefix["hand_median_m"] == plain["hand_median_m"]

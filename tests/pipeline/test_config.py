@@ -110,3 +110,12 @@ def test_report_puts_ours_beside_the_paper():
     assert "| table | 68.20 (64) | n/a | 0.00 (0) | n/a |" in text
     assert "| throwing (paper only) |" in text and "**waving_long**: motion file not found" in text
     assert "(paper only)" not in report_markdown(results, paper, {}, paper_only_rows=False)
+
+
+def test_robot_arm_and_motion_arm_must_agree():
+    raw = {"name": "t", "robot": {"arm": "right"}, "variants": {"inv": {"barrier": "inv"}}}
+    raw["scene"] = {"motion": {"file": "kit/wave_left01.xml", "arm": "left"}}
+    with pytest.raises(ConfigFileError, match=r"robot.arm: is 'right' but scene.motion.arm is 'left'"):
+        load_experiment(raw)
+    raw["robot"]["arm"] = "left"
+    assert load_experiment(raw).robot.arm == "left"
