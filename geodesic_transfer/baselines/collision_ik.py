@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import torch
 
-from geodesic_transfer.metrics.task_space import base_positions, relative_jacobian_rows
+from geodesic_transfer.metrics.task_space import base_positions, relative_jacobian_rows, transpose_times
 from geodesic_transfer.robot.chain import shared_kinematics
 
 
@@ -92,8 +92,7 @@ class _WaypointProblem:
                 result = result.select(active)
                 x_a, x_b = base_positions(arm, q2, result)
                 rows = relative_jacobian_rows(arm, frames, result, x_a, x_b)
-                n = result.normal
-                grad = -(rows[0] * n[..., 0, None] + rows[1] * n[..., 1, None] + rows[2] * n[..., 2, None])
+                grad = -transpose_times(rows, result.normal)  # grad d = -J_r^T n_r
                 near.append((result.distance[0], grad[0]))
         geometry = (x[0, 0], J_hand[0, 0], near)
         self._cached = (q.clone(), geometry)

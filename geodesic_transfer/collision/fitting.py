@@ -348,12 +348,6 @@ def fit_split_boxes(
     return tuple(_aabb(p.reshape(-1, 3)) for p in parts)
 
 
-def box_contains(box: BoxFit, points: np.ndarray) -> np.ndarray:
-    """Per point: how far outside the box it lies (<= 0 inside), m."""
-    local = (np.asarray(points) - box.center) @ box.rotation
-    return (np.abs(local) - box.half_size).max(axis=1)
-
-
 # --------------------------------------------------------------------------- choice
 
 

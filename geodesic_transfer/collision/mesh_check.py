@@ -104,6 +104,17 @@ def _obstacle_geometry(coal, obstacle, T_base_world: np.ndarray):
     return geom, T_base_world @ T
 
 
+def _check_pair(coal, g1, tf1, g2, tf2, creq, dreq, distances: bool) -> tuple[bool, float]:
+    """(collide, distance) of two coal geometries at two poses: the distance is <= 0 when they
+    collide (coal reports 0 for meshes that intersect); with ``distances=False`` it is 0 for a
+    collision and NaN otherwise."""
+    hit = bool(coal.collide(g1, tf1, g2, tf2, creq, coal.CollisionResult()))
+    if not distances:
+        return hit, 0.0 if hit else np.nan
+    d = float(coal.distance(g1, tf1, g2, tf2, dreq, coal.DistanceResult()))
+    return hit, min(d, 0.0) if hit else d
+
+
 class MeshPairChecker:
     """coal BVH models of links' original collision meshes, for pairs at explicit poses."""
 
@@ -134,12 +145,9 @@ class MeshPairChecker:
         creq, dreq = coal.CollisionRequest(), coal.DistanceRequest()
         for t in range(n):
             tf_a, tf_b = _transform(coal, T_a[t]), _transform(coal, T_b[t])
-            cres = coal.CollisionResult()
-            coll[t] = bool(coal.collide(ga, tf_a, gb, tf_b, creq, cres))
+            coll[t], d = _check_pair(coal, ga, tf_a, gb, tf_b, creq, dreq, distances)
             if distances:
-                dres = coal.DistanceResult()
-                d = float(coal.distance(ga, tf_a, gb, tf_b, dreq, dres))
-                dist[t] = min(d, 0.0) if coll[t] else d
+                dist[t] = d
         return coll, dist
 
 
@@ -171,12 +179,8 @@ class MeshCollisionChecker:
                 )
         self.obstacle_links = tuple(n for n in arm.moving_links() if arm.urdf.links[n].collisions)
         links = sorted({n for p in self.self_pairs for n in p} | set(self.obstacle_links))
-        self._mesh = {}
-        for link in links:
-            parts = link_mesh_triangles(arm.urdf, link)
-            if not parts:
-                raise CollisionModelError(f"link '{link}' has no collision mesh to check.")
-            self._mesh[link] = _bvh(coal, parts)
+        meshes = MeshPairChecker(arm.urdf)
+        self._mesh = {link: meshes.mesh(link) for link in links}
         q0 = torch.zeros(1, arm.dof, dtype=torch.float64)
         T0 = arm.link_transforms(q0)[0].numpy()
         self._static = {n: T0[arm.link_index(n)] for n in links if n not in moving}
@@ -215,15 +219,15 @@ class MeshCollisionChecker:
 
             k = 0
             for a, b in self.self_pairs:
-                coll[t, k], dist[t, k] = self._pair(
-                    self._mesh[a], pose(a), self._mesh[b], pose(b), creq, dreq, distances
+                coll[t, k], dist[t, k] = _check_pair(
+                    coal, self._mesh[a], pose(a), self._mesh[b], pose(b), creq, dreq, distances
                 )
                 k += 1
             for geom, T in self._obstacles:
                 tf_ob = _transform(coal, T)
                 for link in self.obstacle_links:
-                    coll[t, k], dist[t, k] = self._pair(
-                        self._mesh[link], pose(link), geom, tf_ob, creq, dreq, distances
+                    coll[t, k], dist[t, k] = _check_pair(
+                        coal, self._mesh[link], pose(link), geom, tf_ob, creq, dreq, distances
                     )
                     k += 1
         with np.errstate(all="ignore"):
@@ -248,15 +252,3 @@ class MeshCollisionChecker:
             dist,
             self.pairs,
         )
-
-    def _pair(self, g1, tf1, g2, tf2, creq, dreq, distances):
-        coal = self.coal
-        cres = coal.CollisionResult()
-        hit = bool(coal.collide(g1, tf1, g2, tf2, creq, cres))
-        if not distances:
-            return hit, 0.0 if hit else np.nan
-        dres = coal.DistanceResult()
-        d = float(coal.distance(g1, tf1, g2, tf2, dreq, dres))
-        if hit:
-            d = min(d, 0.0)
-        return hit, d

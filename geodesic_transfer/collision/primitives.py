@@ -86,7 +86,7 @@ def _as_float_tensor(value, name: str, like: torch.Tensor | None = None) -> torc
 
 
 def _check_last(t: torch.Tensor, name: str, tail: tuple[int, ...], what: str) -> None:
-    if tuple(t.shape[t.dim() - len(tail) :]) != tail or t.dim() < len(tail):
+    if tuple(t.shape[t.dim() - len(tail) :]) != tail:
         dims = ", ".join(str(s) for s in tail)
         raise CollisionModelError(
             f"{name} must have shape (..., {dims}) ({what}), got {tuple(t.shape)}; "

@@ -125,21 +125,22 @@ class ArmCapsules:
         self.radius = torch.tensor(radii, dtype=F64)  # (K,)
         self.len2 = (self.ends[:, 1] - self.ends[:, 0]).pow(2).sum(-1)  # (K,) constant
 
-    def pose(self, frames) -> dict[str, torch.Tensor]:
+    def pose(self, frames, link_frames: bool = True) -> dict[str, torch.Tensor]:
         """Region-major capsule geometry: end point ``A`` and axis ``D`` (3, K, B) in the base
-        frame, link rotations ``R`` (3, 3, K, B) and origins ``o`` (3, K, B)."""
+        frame and, with ``link_frames`` (what :meth:`to_link` needs), link rotations ``R``
+        (3, 3, K, B) and origins ``o`` (3, K, B)."""
         anchor = self.anchor.to(frames.rotation.device)
         R = frames.rotation[:, anchor]  # (B, K, 3, 3)
         o = frames.origin[:, anchor]  # (B, K, 3)
         X = torch.einsum("bkij,knj->bkni", R, self.ends.to(R)) + o[:, :, None, :]
-        R_link = R @ self.R_al.to(R)
-        o_link = torch.einsum("bkij,kj->bki", R, self.p_al.to(R)) + o
-        return {
+        pose = {
             "A": X[:, :, 0].permute(2, 1, 0).contiguous(),
             "D": (X[:, :, 1] - X[:, :, 0]).permute(2, 1, 0).contiguous(),
-            "R": R_link.permute(2, 3, 1, 0).contiguous(),
-            "o": o_link.permute(2, 1, 0).contiguous(),
         }
+        if link_frames:
+            pose["R"] = (R @ self.R_al.to(R)).permute(2, 3, 1, 0).contiguous()
+            pose["o"] = (torch.einsum("bkij,kj->bki", R, self.p_al.to(R)) + o).permute(2, 1, 0).contiguous()
+        return pose
 
     @staticmethod
     def to_link(pose, k: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -297,8 +298,9 @@ def _segment_box_penetration(al, dl, half):
 
 
 def _signed_permutation(rot: torch.Tensor):
-    """(perm, sign) with R^T v = sign * v[perm] per region if every rotation (R, 3, 3) is a
-    signed permutation matrix (axis-aligned boxes), else None."""
+    """For rotations (R, 3, 3) that are all signed permutation matrices (axis-aligned boxes):
+    (perm, sign, inv, sign_inv), each (3, R, 1), with R^T v = sign * v[perm] and
+    R v = sign_inv * v[inv] per region (component-first layout); else None."""
     mag = rot.abs()
     if not bool(((mag < 1e-12) | ((mag - 1).abs() < 1e-12)).all()):
         return None
@@ -416,7 +418,7 @@ class _PairEvaluator:
         ``link_frames=False`` both points stay in the base frame; with ``distance_only``
         just the distances (B, R)."""
         caps = self.capsules
-        pose = caps.pose(frames)
+        pose = caps.pose(frames, link_frames=link_frames and not distance_only)
         A, D = pose["A"], pose["D"]
         X = A
         parts = []
@@ -510,7 +512,10 @@ def two_arm_distances(arm_a, q_a: torch.Tensor, arm_b, q_b: torch.Tensor, model=
     pairs = [(p.link_a, p.link_b) for p in model.self_pairs(arm_a.arm) if p.link_b in moving_b]
     links = [list(dict.fromkeys(pair[i] for pair in pairs)) for i in (0, 1)]
     caps = [ArmCapsules(arm, model, names) for arm, names in zip((arm_a, arm_b), links, strict=True)]
-    pa, pb = (c.pose(arm.joint_frames(q)) for c, arm, q in zip(caps, (arm_a, arm_b), (q_a, q_b), strict=True))
+    pa, pb = (
+        c.pose(arm.joint_frames(q), link_frames=False)
+        for c, arm, q in zip(caps, (arm_a, arm_b), (q_a, q_b), strict=True)
+    )
     ka = torch.tensor([links[0].index(a) for a, _ in pairs], dtype=torch.long)
     kb = torch.tensor([links[1].index(b) for _, b in pairs], dtype=torch.long)
     col = lambda v: v.reshape(-1, 1).to(pa["A"])  # noqa: E731

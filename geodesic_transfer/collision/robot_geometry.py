@@ -262,9 +262,7 @@ def _vector(where, name, value, n=3) -> np.ndarray:
 
 
 def _positive(where, name, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _fail(where, name, f"must be a positive number (m), got {value!r}")
-    if value <= 0:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise _fail(where, name, f"must be a positive number (m), got {value!r}")
     return float(value)
 

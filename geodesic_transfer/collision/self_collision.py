@@ -91,8 +91,8 @@ def tree_path(urdf, link_a: str, link_b: str):
 
 def are_adjacent(urdf, link_a: str, link_b: str) -> bool:
     """Parent-child in the tree, across fixed joints (at most one non-fixed joint between)."""
-    path = tree_path(urdf, link_a, link_b)
-    return path is not None and sum(j.type != "fixed" for j in path) <= 1
+    joints = joints_between(urdf, link_a, link_b)
+    return joints is not None and joints <= 1
 
 
 def candidate_pairs(arm, bodies: Sequence[str]) -> list[tuple[str, str]]:
@@ -184,11 +184,11 @@ def pair_distance_matrix(
     box = [c for c, (_, part) in enumerate(columns) if part.kind == "box"]
     owner = torch.tensor([k for k, _ in columns], dtype=torch.long)
     out = torch.full((len(samples), len(pairs)), torch.inf, dtype=torch.float64)
+    robot = {link: model.body(link) for link, _ in pairs}
     with torch.no_grad():
         for start in range(0, len(samples), chunk):
             index = slice(start, min(start + chunk, len(samples)))
             poses = link_poses(arms, links, samples, index)
-            robot = {link: model.body(link) for link, _ in pairs}
             cols = torch.empty(poses[links[0]].shape[0], len(columns), dtype=torch.float64)
             for group in (cap, box):
                 if not group:
@@ -219,9 +219,7 @@ def pair_distance_matrix(
                         ),
                     )
                 cols[:, group] = res.distance
-            block = out[index]
-            block.scatter_reduce_(1, owner.expand_as(cols), cols, reduce="amin")
-            out[index] = block
+            out[index].scatter_reduce_(1, owner.expand_as(cols), cols, reduce="amin")  # a view: in place
     return out
 
 

@@ -123,6 +123,11 @@ def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tens
     )
 
 
+def transpose_times(rows, v: torch.Tensor) -> torch.Tensor:
+    """J^T v (..., d) for J given by its three rows (..., d) and v (..., 3)."""
+    return rows[0] * v[..., 0, None] + rows[1] * v[..., 1, None] + rows[2] * v[..., 2, None]
+
+
 def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=None) -> torch.Tensor:
     """J_a - J_b (B, R, 3, d) of the closest robot point relative to the region point."""
     frames = frames or arm.joint_frames(q)
@@ -182,7 +187,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
             rows = relative_jacobian_rows(self.arm, frames, result, x_a, x_b)
         n = result.normal
         y = n if self.direction == "gradient" else _solve_spd3(rows, self.damping**2, n)
-        w = rows[0] * y[..., 0, None] + rows[1] * y[..., 1, None] + rows[2] * y[..., 2, None]
+        w = transpose_times(rows, y)
         J = torch.stack(rows, -2) if self.form == "pullback" else None
         return RegionGeometry(result.distance, w, J)
 

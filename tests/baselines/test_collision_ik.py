@@ -36,7 +36,6 @@ def _objective(arm, providers, w, q, target, q_prev):
 
 def test_residuals_are_the_objective_with_exact_jacobian(arm, q_home):
     w = CollisionIKWeights()
-    # an obstacle close to the hand so that collision residuals are active
     hand = arm.link_pose(q_home)[:3, 3]
     # an obstacle sphere 9 cm above the hand (given in the world frame), so that collision
     # residuals are active
