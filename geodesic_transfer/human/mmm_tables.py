@@ -49,7 +49,6 @@ __all__ = [
     "ARM_JOINTS",
     "TORSO_JOINTS",
     "CLAVICLE_JOINTS",
-    "ARM_SEGMENT_LENGTHS",
     "TCP_OFFSET",
     "TCP_RPY",
     "side_prefix",
@@ -76,9 +75,6 @@ SEGMENT_LENGTH_FRACTIONS: dict[str, tuple[float, float]] = {
     "lower_neck_to_upper_neck": (0.030, 0.0),
     "upper_neck_to_head_tip": (0.130, 0.0),
 }
-
-#: Shoulder->elbow and elbow->wrist (fractions of height).
-ARM_SEGMENT_LENGTHS = {"upper_arm": 0.188, "forearm": 0.145}
 
 #: ``Hand R TCP`` in the wrist (``Hand R Root`` = RWy) frame of the RIGHT arm, L = 1 m, metres;
 #: followed by a roll of 180 deg about x. The left TCP has x negated.

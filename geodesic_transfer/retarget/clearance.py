@@ -2,12 +2,14 @@
 
 IK places the hand; it knows nothing of collisions, and a barrier-metric geodesic cannot
 start or end inside a region. For each key configuration closer than ``margin`` to a region
-(capsule distances) or a joint limit, minimise
+(capsule distances), minimise
 
-    |x(q) - x*|^2 + w_c sum_r relu(margin - d_r(q))^2 + w_l sum_i relu(m_l - margin_i(q))^2
-    + eps |q - q_ik|^2
+    |x(q) - x*|^2 + 10 sum_r relu(2 margin - d_r(q))^2 + 10 sum_i relu(m_l - margin_i(q))^2
+    + 1e-4 |q - q_ik|^2
 
-from the IK solution (L-BFGS). The hand error this costs is reported per key pose.
+from the IK solution (L-BFGS), margin_i the joint-limit margins and m_l ``limit_margin``;
+the result is clipped 1 mm inside the limits. The hand error this costs is reported per key
+pose.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def clear_key_configurations(
     q = q.detach().clone()
 
     def clearance(qs: torch.Tensor) -> torch.Tensor:
-        values = [p.distances(qs).distance.min(-1).values for p in providers]
+        values = [p.signed_distances(qs).min(-1).values for p in providers]
         return torch.stack(values, 0).min(0).values if values else torch.full(qs.shape[:1], torch.inf)
 
     with torch.no_grad():
@@ -46,7 +48,7 @@ def clear_key_configurations(
             hand = arm.link_pose(x[None])[0, :3, 3]
             cost = (hand - target).pow(2).sum() + 1e-4 * (x - q0).pow(2).sum()
             for p in providers:
-                d = p.distances(x[None]).distance[0]
+                d = p.signed_distances(x[None])[0]
                 cost = cost + 10.0 * torch.relu(2 * margin - d).pow(2).sum()
             limits = torch.minimum(x - arm.lower, arm.upper - x)
             cost = cost + 10.0 * torch.relu(limit_margin - limits).pow(2).sum()

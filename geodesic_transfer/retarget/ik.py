@@ -240,7 +240,6 @@ def solve_ik(
         dq = q - q_prev
         return (r * r).sum(-1) + lam * torch.einsum("si,ij,sj->s", dq, W, dq)
 
-    c = cost(q, r, lam)
     iterations = 0
     while iterations < settings.max_iterations:
         iterations += 1

@@ -25,13 +25,12 @@ Mapping (paper Sec. VI-A: "the hand position is scaled proportionally to the tot
 
 with p_human the TCP in the human shoulder frame, L_human = ``human_arm.arm_length()`` (shoulder
 joint centre to TCP, stretched), p_robot_shoulder the origin of the robot's shoulder link in the
-base frame (default ``robot_arm.shoulder_link`` = ``arm_t12_*``) and L_robot the stretched length
-from that link to the end link (default ``robot_arm.arm_length()``). ARMAR-6's ``arm_t12`` is a
-clavicle-like joint near the torso centre (0.30 m inboard of the shoulder joints t23/t34/t45), and
-its arm length (1.34 m) includes that 0.30 m link while the MMM arm has none (its clavicle joints
-are not recorded), so s = 1.97 for a 1.83 m subject and a hanging human arm maps 1.24 m below
-t12, out of the robot's reach. ``robot_shoulder_link='arm_t23_r1'`` (or ``'..._r0'``) anchors the
-mapping at the robot's shoulder joint centre instead, with L_robot = 1.04 m (s = 1.53).
+base frame (default ``robot_arm.shoulder_link``, for ARMAR-6 ``arm_t23_*``, the shoulder joint
+centre) and L_robot the stretched length from that link to the end link (1.04 m: s = 1.53 for a
+1.83 m subject). ARMAR-6's ``arm_t12`` is a clavicle-like joint near the torso centre (0.30 m
+inboard of t23/t34/t45); anchoring there (``robot_shoulder_link='arm_t12_r1'``) would count that
+link in L_robot (1.34 m, s = 1.97) while the MMM arm has none (its clavicle joints are not
+recorded), and a hanging human arm would map 1.24 m below t12, out of the robot's reach.
 
 Orientation (optional): R_robot = R_base_mmm R_shoulder_tcp C, with C the fixed rotation taking
 the robot hand frame to the MMM TCP frame's role. In both frames z points distally along the hand

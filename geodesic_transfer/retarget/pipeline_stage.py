@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from geodesic_transfer.errors import RetargetingError
 from geodesic_transfer.retarget.ik import IKSettings, solve_key_configurations
-from geodesic_transfer.retarget.keyposes import check_robot_side, map_key_poses
+from geodesic_transfer.retarget.keyposes import check_robot_side, check_side, map_key_poses
 
 __all__ = ["SIDES", "retarget_motion"]
 
@@ -81,8 +81,7 @@ def retarget_motion(
     Returns:
         (Segmentation, KeyPoses, RobotKeyConfigurations), or for 'both' a dict of them.
     """
-    if side not in SIDES:
-        raise RetargetingError(f"unknown arm {side!r}; valid arms are: {', '.join(repr(s) for s in SIDES)}.")
+    check_side(side, SIDES)
     options = dict(
         tolerance=tolerance,
         distance=distance,

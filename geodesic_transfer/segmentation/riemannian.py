@@ -102,17 +102,11 @@ class GeodesicEvaluator:
         K = settings.num_control_points
         self.knot_s = torch.arange(1, K + 1, dtype=torch.float64) / (K + 1)
         self.retry_iterations = 8 * settings.max_iterations
-        self.solves = 0
-        self.solver_seconds = 0.0
 
     def _solve(self, a: int, goals: torch.Tensor, init: torch.Tensor, settings: SolverSettings):
-        started = time.perf_counter()
-        solution = solve_geodesic(
+        return solve_geodesic(
             self.metric, self.q[a].expand(len(goals), -1), goals, settings, initial_control_points=init
         )
-        self.solves += 1
-        self.solver_seconds += time.perf_counter() - started
-        return solution
 
     def _deviation(self, spline, sf: SegmentFrames, rows: torch.Tensor) -> torch.Tensor:
         d = self.q.shape[1]

@@ -169,25 +169,6 @@ class RunRecorder:
         return rr.TimeColumn(ITERATION, sequence=iterations.astype(np.int64))
 
     # -- generic ---------------------------------------------------------------------
-    def log_static(self, path: str, archetype: Any) -> None:
-        """Log any archetype statically at ``path`` (escape hatch; prefer the methods below)."""
-        if self._active():
-            self.rec.log(path, archetype, static=True)
-
-    def log_at(self, path: str, archetype: Any, *, time: float | None = None, iteration: int | None = None) -> None:
-        """Log one archetype at ``motion_time=time`` (s) and/or ``iteration``."""
-        if not self._active():
-            return
-        if time is None and iteration is None:
-            raise RecordingError("log_at needs time= (seconds) or iteration=; use log_static else.")
-        self.rec.reset_time()
-        if time is not None:
-            self.rec.set_time(MOTION_TIME, duration=float(time))
-        if iteration is not None:
-            self.rec.set_time(ITERATION, sequence=int(iteration))
-        self.rec.log(path, archetype)
-        self.rec.reset_time()
-
     def log_scalars(
         self,
         path: str,

@@ -217,7 +217,8 @@ def test_mapping_conventions(robots, side):
     assert kp.scale == pytest.approx(arm.arm_length() / mmm_arm(side, 1.8, 100.0).arm_length())
     # the hand of the matching robot arm really goes there (anchored at the shoulder joint)
     kp23 = map_key_poses(motion, side, arm, (0, 1, 2), robot_shoulder_link=f"arm_t23_{R_SUFFIX[side]}")
-    rk = solve_key_configurations(arm, kp23)
+    assert torch.equal(kp23.positions_robot, kp.positions_robot)  # t23 is the default anchor
+    rk = solve_key_configurations(arm, kp)
     assert all(n.endswith(f"_{R_SUFFIX[side]}") for n in rk.joint_names)
     assert float(rk.residuals_m.max()) < 5e-3, rk.residuals_m
 

@@ -177,7 +177,9 @@ def test_time_parameter_and_dispatch(synthetic):
     s = segment_trajectory(geodesic, arm, tolerance=0.02, method="riemannian", distance="riemannian", parameter="time")
     assert s.parameter == "time" and s.num_segments == 1
     e = segment_trajectory(geodesic, None, tolerance=0.2, method="euclidean")
-    assert e.method == "euclidean" and e.num_segments >= 1
+    assert e.method == "euclidean"
+    direct = segment_euclidean(geodesic, tolerance=0.2)  # the dispatch calls the euclidean segmenter
+    assert e.boundaries == direct.boundaries and e.num_segments == direct.num_segments
 
 
 def test_stationary_trajectory_is_one_segment():
