@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from geodesic_transfer.collision.obstacles import box_rotation  # noqa: E402
+
 STYLE = {
     "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
     "exp": dict(color="#4682b4", linestyle="--", label="G, b_exp"),
@@ -76,6 +78,24 @@ def _box_edges(center, size, R=None):
     return [(corners[a], corners[b]) for a, b in edges]
 
 
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (H, 2) of 2-D points (monotone chain)."""
+    pts = sorted(map(tuple, np.round(points, 12)))
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:  # a left turn: keep
+                    break
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]))
+
+
 def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "") -> None:
     """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D, side view (x-z) and top view
     (x-y), with obstacles (config dicts) and the scaled human hand path as reference."""
@@ -102,11 +122,13 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
             ax.scatter(k[:, 0], k[:, j], color="black", s=12)
     for ob in obstacles:
         if ob["type"] == "box":
-            for a, b in _box_edges(ob["center"], ob["size"]):
+            edges = _box_edges(ob["center"], ob["size"], box_rotation(ob))
+            for a, b in edges:
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
-            c, s = np.asarray(ob["center"]), np.asarray(ob["size"])
-            for ax, j, _, _ in views:
-                ax.add_patch(plt.Rectangle((c[0] - s[0] / 2, c[j] - s[j] / 2), s[0], s[j], color="0.6", alpha=0.6))
+            corners = np.array([a for a, _ in edges] + [b for _, b in edges])
+            for ax, j, _, _ in views:  # the box's outline in the view: the hull of its corners
+                outline = _convex_hull(corners[:, [0, j]])
+                ax.add_patch(plt.Polygon(outline, closed=True, color="0.6", alpha=0.6))
         elif ob["type"] == "sphere":
             c = np.asarray(ob["center"])
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]

@@ -77,13 +77,12 @@ def _capsules(arm, model) -> dict:
 
 
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
-    from geodesic_transfer.collision.obstacles import rpy_matrix
+    from geodesic_transfer.collision.obstacles import box_rotation
 
     boxes, spheres, capsules = [], [], []
     for ob in obstacles:
         if ob["type"] == "box":
-            R = rpy_matrix(ob["rpy"]) if ob.get("rpy") else None
-            boxes.append((np.asarray(ob["center"]), np.asarray(ob["size"]) / 2, R))
+            boxes.append((np.asarray(ob["center"]), np.asarray(ob["size"]) / 2, box_rotation(ob)))
         elif ob["type"] == "sphere":
             spheres.append((np.asarray(ob["center"]), ob["radius"]))
         else:

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 import yaml
 
-from geodesic_transfer.collision.obstacles import base_from_world
+from geodesic_transfer.collision.obstacles import base_from_world, rpy_matrix
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.evaluation.plots import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
@@ -41,7 +41,8 @@ def render_run(
     obstacles = {"boxes": [], "spheres": [], "capsules": []}
     for ob in config.scene.obstacles:
         if ob.type == "box":
-            obstacles["boxes"].append((np.array(ob.center), np.array(ob.size) / 2, None))
+            R = rpy_matrix(ob.rpy) if ob.rpy is not None else None
+            obstacles["boxes"].append((np.array(ob.center), np.array(ob.size) / 2, R))
         elif ob.type == "sphere":
             obstacles["spheres"].append((np.array(ob.center), ob.radius))
         else:

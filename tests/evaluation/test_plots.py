@@ -1,0 +1,55 @@
+"""Hand-path figures draw obstacles where the solver sees them: a rotated box is drawn
+rotated in the 3-D panel and as the outline of its projection in the side and top views."""
+
+import math
+
+import numpy as np
+import pytest
+
+from geodesic_transfer.collision.obstacles import box_rotation, rpy_matrix
+from geodesic_transfer.evaluation import plots
+
+
+def test_box_rotation_reads_rpy_or_rotation():
+    assert box_rotation({"type": "box"}) is None
+    np.testing.assert_allclose(box_rotation({"rpy": [0.0, 0.0, math.pi / 2]}), rpy_matrix([0, 0, math.pi / 2]))
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(box_rotation({"rotation": R.tolist()}), R)
+
+
+def test_convex_hull_of_a_rotated_square():
+    c, s = math.cos(0.3), math.sin(0.3)
+    square = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], dtype=float) @ np.array([[c, -s], [s, c]]).T
+    inner = np.array([[0.1, 0.2], [-0.3, 0.0]])
+    hull = plots._convex_hull(np.concatenate([square, inner, square]))  # duplicates and inner points
+    assert len(hull) == 4
+    x, y = hull[:, 0], hull[:, 1]
+    area = 0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    assert area == pytest.approx(4.0)  # counter-clockwise, the square's area
+
+
+def test_rotated_box_is_drawn_rotated(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    yaw = math.pi / 4
+    box = {"type": "box", "center": [0.7, -0.1, 0.8], "size": [0.4, 0.2, 0.04], "rpy": [0.0, 0.0, yaw]}
+    path = np.array([[0.3, -0.3, 0.6], [0.6, 0.2, 1.0]])
+    plots.plot_hand_paths(tmp_path / "h.png", {"inv": path}, obstacles=[box])
+    (fig,) = figures
+    ax3, side, top = fig.axes
+    # top view (x-y): the outline is the yawed rectangle, its area the box's footprint
+    outline = top.patches[0].get_xy()[:-1]  # matplotlib closes the polygon
+    R = rpy_matrix(box["rpy"])[:2, :2]
+    corners = np.array([[sx * 0.2, sy * 0.1] for sx in (-1, 1) for sy in (-1, 1)]) @ R.T + [0.7, -0.1]
+    assert len(outline) == 4
+    for corner in corners:
+        assert np.min(np.linalg.norm(outline - corner, axis=1)) < 1e-9
+    # side view (x-z): the projection's x extent is that of the rotated box, not 0.4
+    x_side = side.patches[0].get_xy()[:, 0]
+    half_x = 0.2 * math.cos(yaw) + 0.1 * math.sin(yaw)
+    assert x_side.max() - x_side.min() == pytest.approx(2 * half_x)
+    # 3-D panel: 12 edges between the rotated corners
+    edges = [line.get_data_3d() for line in ax3.get_lines() if line.get_color() == "black"]
+    assert len(edges) == 12
+    xs = np.concatenate([e[0] for e in edges])
+    assert xs.max() - xs.min() == pytest.approx(2 * half_x)
