@@ -80,16 +80,6 @@ def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
     return rpy_to_matrix(*[float(v) for v in rpy])
 
 
-def box_rotation(item: Mapping) -> np.ndarray | None:
-    """World rotation (3, 3) of a box config mapping (``rpy`` or ``rotation``), None if
-    axis-aligned: what figures and recordings draw the box with."""
-    if item.get("rpy") is not None:
-        return rpy_matrix(item["rpy"])
-    if item.get("rotation") is not None:
-        return np.asarray(item["rotation"], dtype=float).reshape(3, 3)
-    return None
-
-
 def _name(where: str, name) -> str | None:
     if name is not None and not isinstance(name, str):
         raise CollisionModelError(f"{where}: must be a string, got {name!r}")

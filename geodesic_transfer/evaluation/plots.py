@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from geodesic_transfer.collision.obstacles import box_rotation  # noqa: E402
+from geodesic_transfer.collision.obstacles import obstacle_from_config  # noqa: E402
 
 STYLE = {
     "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
@@ -122,7 +122,8 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
             ax.scatter(k[:, 0], k[:, j], color="black", s=12)
     for ob in obstacles:
         if ob["type"] == "box":
-            edges = _box_edges(ob["center"], ob["size"], box_rotation(ob))
+            box = obstacle_from_config(ob)  # its rotation from rpy or rotation
+            edges = _box_edges(box.center, box.size, box.rotation)
             for a, b in edges:
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
             corners = np.array([a for a, _ in edges] + [b for _, b in edges])

@@ -108,10 +108,11 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
 def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
     from geodesic_transfer.collision.obstacles import base_from_world
+    from geodesic_transfer.retarget.ik import neutral_configuration, solve_ik
 
     T_base_world = base_from_world(arm)
     qs, hands = [], []
-    q_prev = None
+    q_prev = neutral_configuration(arm)  # the first hand target is solved from the neutral pose
     for name in ("start", "goal"):
         end = getattr(config.scene, name)
         if end.joints is not None:
@@ -123,10 +124,15 @@ def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
             q = torch.tensor(end.joints, dtype=torch.float64)
             hands.append(arm.link_pose(q)[:3, 3])
         else:
-            from geodesic_transfer.retarget.ik import solve_ik
-
             target = transform_points(T_base_world, torch.tensor(end.hand, dtype=torch.float64))
-            q = solve_ik(arm, target[None], q_prev=q_prev).q[0]
+            solution = solve_ik(arm, target, q_prev)
+            if not solution.reachable:
+                raise ConfigFileError(
+                    f"scene.{name}.hand: {end.hand} is out of reach of {arm.name}: the nearest "
+                    f"reachable hand position is {1e3 * solution.residual_m:.0f} mm away; move the "
+                    "target or give joints instead."
+                )
+            q = solution.q
             hands.append(target)
         qs.append(q)
         q_prev = q

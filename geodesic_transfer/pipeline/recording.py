@@ -77,12 +77,13 @@ def _capsules(arm, model) -> dict:
 
 
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
-    from geodesic_transfer.collision.obstacles import box_rotation
+    from geodesic_transfer.collision.obstacles import obstacle_from_config
 
     boxes, spheres, capsules = [], [], []
     for ob in obstacles:
         if ob["type"] == "box":
-            boxes.append((np.asarray(ob["center"]), np.asarray(ob["size"]) / 2, box_rotation(ob)))
+            box = obstacle_from_config(ob)
+            boxes.append((box.center, box.size / 2, box.rotation))
         elif ob["type"] == "sphere":
             spheres.append((np.asarray(ob["center"]), ob["radius"]))
         else:

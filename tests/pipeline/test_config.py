@@ -1,6 +1,7 @@
 """Experiment configs are loaded strictly; bad input is refused before any work starts."""
 
 import pytest
+import torch
 
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import ConfigFileError
@@ -119,3 +120,25 @@ def test_robot_arm_and_motion_arm_must_agree():
         load_experiment(raw)
     raw["robot"]["arm"] = "left"
     assert load_experiment(raw).robot.arm == "left"
+
+
+def test_hand_targets_are_solved_by_ik_and_unreachable_ones_refused():
+    """``start``/``goal`` given as world hand positions: the key configurations put the hand
+    there (within the IK's 5 mm reach tolerance); a target out of reach names its YAML path."""
+    from geodesic_transfer.collision.obstacles import base_from_world
+    from geodesic_transfer.pipeline.experiment import build_arm, single_scene_keys
+    from geodesic_transfer.robot.chain import transform_points
+
+    raw = base()
+    hands = {"start": [0.65, -0.30, 0.62], "goal": [0.62, -0.25, 1.02]}  # the table scene's
+    raw["scene"]["start"], raw["scene"]["goal"] = {"hand": hands["start"]}, {"hand": hands["goal"]}
+    config = load_experiment(raw)
+    arm = build_arm(config)
+    keys = single_scene_keys(arm, config)
+    assert keys.q.shape == (2, arm.dof)
+    world = transform_points(torch.linalg.inv(base_from_world(arm)), arm.link_pose(keys.q)[:, :3, 3])
+    reached = torch.linalg.norm(world - torch.tensor([hands["start"], hands["goal"]], dtype=torch.float64), dim=-1)
+    assert float(reached.max()) < 5e-3
+    raw["scene"]["goal"] = {"hand": [3.0, 0.0, 1.0]}
+    with pytest.raises(ConfigFileError, match=r"scene.goal.hand: \[3.0, 0.0, 1.0\] is out of reach"):
+        single_scene_keys(arm, load_experiment(raw))
