@@ -127,7 +127,8 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
 
     from geodesic_transfer.collision.providers import two_arm_distances
     from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic
+    from geodesic_transfer.files import write_atomic
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir
 
     prepare_output_dir(out, args.overwrite, create=False)
     configs = {}
@@ -189,7 +190,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     report = run_suite(data_dir=args.data_dir, log=_log(args))
     text = json.dumps(report, indent=2)
     if args.out:
-        from geodesic_transfer.pipeline.outputs import write_atomic
+        from geodesic_transfer.files import write_atomic
 
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(Path(args.out), text)

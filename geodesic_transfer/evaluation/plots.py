@@ -3,8 +3,7 @@ paths in task space with the obstacles (Figs. 7a, 8a)."""
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from geodesic_transfer.collision.obstacles import obstacle_from_config  # noqa: E402
+from geodesic_transfer.files import write_atomic  # noqa: E402
 
 STYLE = {
     "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
@@ -28,16 +28,14 @@ def _style(name: str, i: int) -> dict:
 
 
 def _save(fig, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
+    """The figure as a PNG at ``path``, written atomically."""
+    buffer = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        os.replace(tmp, path)
+        fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, buffer.getvalue())
 
 
 def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories: dict, title: str = "") -> None:

@@ -45,7 +45,6 @@ most joints.
 from __future__ import annotations
 
 import os
-import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,6 +56,7 @@ import numpy as np
 from lxml import etree
 
 from geodesic_transfer.errors import MotionError
+from geodesic_transfer.files import write_atomic
 from geodesic_transfer.motion.types import (
     Motion,
     matrix_to_root_angles,
@@ -833,19 +833,5 @@ def write_motion_legacy(
             etree.SubElement(fr, "JointPosition").text = _fmt(motion.joint_positions[i])
     data = etree.tostring(mmm, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
-    fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{dst.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        mode = dst.stat().st_mode & 0o777 if dst.exists() else 0o644
-        os.chmod(tmp, mode)
-        os.replace(tmp, dst)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    write_atomic(dst, data)
     return dst

@@ -8,8 +8,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,7 @@ import yaml
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
+from geodesic_transfer.files import write_atomic
 
 
 def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> Path:
@@ -34,20 +33,6 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
     if create:
         out_dir.mkdir(parents=True, exist_ok=True)
     return out_dir
-
-
-def write_atomic(path: Path, data: bytes | str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data.encode() if isinstance(data, str) else data)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be shared
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def write_outputs(result, out_dir: Path) -> dict:

@@ -168,8 +168,9 @@ def run_many(
     paper_only_rows: bool = True,
 ) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
+    from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import run_experiment
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_atomic, write_outputs
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
     from geodesic_transfer.pipeline.recording import record_experiment
 
     out = prepare_output_dir(out, overwrite)

@@ -23,7 +23,6 @@ from geodesic_transfer.retarget.keyposes import (
     map_hand_poses,
     map_key_poses,
     robot_body_axes,
-    stretched_length,
 )
 from geodesic_transfer.retarget.pipeline_stage import retarget_motion
 
@@ -42,5 +41,4 @@ __all__ = [
     "robot_body_axes",
     "solve_ik",
     "solve_key_configurations",
-    "stretched_length",
 ]

@@ -63,7 +63,6 @@ __all__ = [
     "map_hand_poses",
     "map_key_poses",
     "robot_body_axes",
-    "stretched_length",
 ]
 
 ARM_SIDES = ("right", "left")
@@ -127,33 +126,16 @@ def robot_body_axes(robot_arm, forward_world=WORLD_FORWARD, up_world=WORLD_UP) -
     """R_base_mmm (3, 3): columns are the robot's right, forward and up directions in its base
     frame, i.e. the matrix taking MMM (x right, y forward, z up) coordinates to base coordinates.
 
-    Read from the fixed ``'world'`` link when the model has one (ARMAR-6), else the base frame
-    is taken as the world frame.
+    The world frame is the URDF root link's (:func:`base_from_world`; ARMAR-6: ``'world'``).
     """
-    if "world" in robot_arm.link_names:
-        R_base_world = robot_arm.link_pose(_zero(robot_arm), "world")[0, :3, :3]
-    else:
-        R_base_world = torch.eye(3, dtype=torch.float64)
+    from geodesic_transfer.collision.obstacles import base_from_world
+
+    R_base_world = base_from_world(robot_arm)[:3, :3]
     forward = R_base_world @ torch.tensor(forward_world, dtype=torch.float64)
     up = R_base_world @ torch.tensor(up_world, dtype=torch.float64)
     right = torch.linalg.cross(forward, up)
     R = torch.stack([right, forward, up], dim=1)
     return torch.where(R.abs() < 1e-12, torch.zeros_like(R), R)
-
-
-def stretched_length(arm, link: str | None = None) -> float:
-    """Stretched length (m) from ``link``'s origin (default ``arm.shoulder_link``) to the end
-    link: the sum of joint-to-joint offsets beyond the joint nearest to that origin."""
-    link = link or arm.shoulder_link
-    if link == arm.shoulder_link:
-        return arm.arm_length()
-    arm.link_index(link)
-    q0 = _zero(arm)
-    frames = arm.joint_frames(q0)
-    points = torch.cat([frames.origin[0], arm.link_pose(q0, arm.end_link)[0, None, :3, 3]])
-    start = arm.link_pose(q0, link)[0, :3, 3]
-    i0 = int(torch.argmin(torch.linalg.norm(points - start, dim=-1)))
-    return float(torch.linalg.norm(points[i0 + 1 :] - points[i0:-1], dim=-1).sum())
 
 
 def hand_alignment(side: str, robot_arm) -> torch.Tensor:
@@ -241,7 +223,7 @@ def map_hand_poses(
     except Exception as error:
         raise RetargetingError(f"robot_shoulder_link {link!r}: {error}") from error
     L_human = float(human_arm_length)
-    L_robot = float(robot_arm_length) if robot_arm_length is not None else stretched_length(robot_arm, link)
+    L_robot = float(robot_arm_length) if robot_arm_length is not None else robot_arm.arm_length(link)
     for name, value in (("human arm length", L_human), ("robot_arm_length", L_robot)):
         if not (np.isfinite(value) and value > 0):
             raise RetargetingError(f"the {name} must be a positive length in m, got {value!r}.")

@@ -52,11 +52,12 @@ class RobotArm(KinematicChain):
         M = self.mass_matrix(q)
         return 0.5 * torch.einsum("...i,...ij,...j->...", qd, M, qd)
 
-    def arm_length(self) -> float:
-        """Shoulder to end-link distance with the arm stretched: sum of joint-to-joint offsets."""
+    def arm_length(self, link: str | None = None) -> float:
+        """Stretched length (m) from ``link``'s origin (default the shoulder link) to the end
+        link: the sum of the joint-to-joint offsets beyond the joint nearest to that origin."""
         q0 = torch.zeros(1, self.dof, dtype=torch.float64)
         frames = self.joint_frames(q0)
         points = torch.cat([frames.origin[0], self.link_pose(q0, self.end_link)[0, None, :3, 3]])
-        start = self.link_pose(q0, self.shoulder_link)[0, :3, 3]
+        start = self.link_pose(q0, link or self.shoulder_link)[0, :3, 3]
         i0 = int(torch.argmin(torch.linalg.norm(points - start, dim=-1)))
         return float(torch.linalg.norm(points[i0 + 1 :] - points[i0:-1], dim=-1).sum())

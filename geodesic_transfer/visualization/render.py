@@ -8,6 +8,7 @@ Capsules are drawn as wireframes, hand paths as lines on top.
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from geodesic_transfer.errors import RecordingError
+from geodesic_transfer.files import write_atomic
 from geodesic_transfer.visualization.meshes import as_link_mesh, decimate_mesh
 
 PATH_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#17becf")
@@ -241,7 +243,8 @@ def render_robot_png(
     if title:
         fig.suptitle(title, fontsize=14, y=0.97)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.94 if title else 1, wspace=0)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, facecolor=background)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, facecolor=background)
-    return out
+    return write_atomic(out, buffer.getvalue())

@@ -32,14 +32,6 @@ R_SUFFIX = {"right": "r1", "left": "r0"}
 MARGIN = IKSettings().joint_margin
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def robots():
     return {side: load_robot("armar6", side) for side in ("right", "left")}

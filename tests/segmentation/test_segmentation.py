@@ -37,15 +37,6 @@ EXPECTED_EUCLIDEAN = {"take_book": (15, 10, 9), "wave_left": (19, 13, 11)}
 EXPECTED_RIEMANNIAN = {"take_book": (13, 11), "wave_left": (22, 18)}
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """These solves are tiny: one intra-op thread is faster, and much faster on a busy CPU."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def recorded(shared_data):
     out = {}
