@@ -4,24 +4,30 @@ A scene is either one geodesic between ``start`` and ``goal`` (each a joint vect
 position solved by IK) or a ``motion`` file transferred segment by segment. Obstacles are
 given in the robot's WORLD frame (URDF root link 'world'; ARMAR-6 faces +x).
 
-Example (``configs/table.yaml``)::
+Example (``configs/table.yaml``, without its ``paper`` numbers)::
 
     name: table
     robot: {name: armar6, arm: right}
     scene:
-      start: {joints: [...]}
-      goal: {hand: [0.55, -0.25, 1.05]}
-      obstacles: [{type: box, center: [0.6, -0.2, 0.85], size: [0.6, 0.8, 0.04]}]
+      start: {joints: [0.642, 0.286, -0.085, 0.157, 0.095, -0.617, 0.542, -1.295]}
+      goal: {joints: [1.296, 1.529, -0.14, -0.353, 1.873, -0.12, 0.333, 0.836]}
+      duration: 2.0
+      obstacles:
+        - {type: box, center: [0.7, -0.1, 0.8], size: [0.3, 0.8, 0.04]}
     variants:
       kinetic: {metric: kinetic}
       exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
       inv: {metric: barrier, barrier: inv, sigma: 1.0}
+      collision_ik: {metric: collision_ik}
+
+An end point may instead be a hand position in the world, solved by IK from the neutral
+pose (the goal from the start): ``goal: {hand: [0.62, -0.25, 1.02]}``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Literal
 
@@ -40,12 +46,14 @@ def _require(condition: bool, path: str, message: str) -> None:
 @dataclass(frozen=True)
 class RobotConfig:
     name: str = "armar6"
-    arm: Literal["right", "left", "both", "arm"] = "right"
+    arm: Literal["right", "left", "arm"] = "right"  # 'arm': a robot with a single arm
     torso_height: float = 0.0
     limits: dict[str, list[float]] = field(default_factory=dict)
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
 
     def validate(self, path: str) -> None:
+        for i, value in enumerate(self.other_arm or []):
+            _require(math.isfinite(value), f"{path}.other_arm[{i}]", "must be finite.")
         for joint, pair in self.limits.items():
             _require(
                 len(pair) == 2 and pair[0] < pair[1],
@@ -81,39 +89,21 @@ class ObstacleConfig:
     name: str | None = None
 
     def validate(self, path: str) -> None:
-        if self.type == "box":
-            _require(
-                self.center is not None and len(self.center) == 3,
-                f"{path}.center",
-                "a box needs center: [x, y, z] (m).",
-            )
-            _require(
-                self.size is not None and len(self.size) == 3 and min(self.size) > 0,
-                f"{path}.size",
-                "must be 3 positive numbers [sx, sy, sz] (m).",
-            )
-        elif self.type == "sphere":
-            _require(
-                self.center is not None and len(self.center) == 3,
-                f"{path}.center",
-                "a sphere needs center: [x, y, z] (m).",
-            )
-            _require(self.radius is not None and self.radius > 0, f"{path}.radius", "must be a positive number (m).")
-        else:
-            for key in ("a", "b"):
-                value = getattr(self, key)
-                _require(
-                    value is not None and len(value) == 3,
-                    f"{path}.{key}",
-                    "a capsule needs a: [x, y, z] and b: [x, y, z] (m).",
-                )
-            _require(self.radius is not None and self.radius > 0, f"{path}.radius", "must be a positive number (m).")
+        """The obstacle parser's own checks (fields per type, positive sizes, rotations)."""
+        from geodesic_transfer.collision.obstacles import obstacle_from_config
+        from geodesic_transfer.errors import CollisionModelError
+
+        plain = {k: v for k, v in vars(self).items() if v is not None}
+        try:
+            obstacle_from_config(plain, path)
+        except CollisionModelError as error:
+            raise ConfigFileError(str(error)) from None
 
 
 @dataclass(frozen=True)
 class MotionConfig:
     file: str  # relative to data_dir (or absolute)
-    arm: Literal["right", "left", "both"] = "right"
+    arm: Literal["right", "left"] = "right"
     tolerance: float = 0.15  # segmentation tolerance
     distance: Literal["joint", "riemannian"] = "joint"
     method: Literal["riemannian", "euclidean"] = "riemannian"
@@ -160,13 +150,14 @@ class TermConfig:
     enabled: bool = True
 
 
-BARRIER_PARAMS = {
-    "exp": ("sigma", "lam"),
-    "log": ("sigma",),
-    "inv": ("sigma",),
-    "inv_pow": ("sigma", "n"),
-    "compact": ("sigma", "d0", "n"),
-}
+def _barrier_params() -> dict[str, tuple[str, ...]]:
+    """The config parameters of each barrier kind: its fields, less the solver's floor."""
+    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
+
+    return {k: tuple(f.name for f in fields(cls) if f.name != "floor") for k, cls in BARRIER_KINDS.items()}
+
+
+BARRIER_PARAMS = _barrier_params()
 
 
 @dataclass(frozen=True)
@@ -196,6 +187,19 @@ class VariantConfig:
             _require(self.lam is not None and self.lam > 0, f"{path}.lam", "the exp barrier needs lam > 0.")
         if self.barrier == "compact":
             _require(self.d0 is not None and self.d0 > 0, f"{path}.d0", "the compact barrier needs d0 > 0.")
+        from geodesic_transfer.errors import MetricError
+        from geodesic_transfer.metrics.barriers import make_barrier
+
+        for term in ("joint_limits", "self_collision", "obstacles"):  # as build_metric makes them
+            override = getattr(self, term)
+            if not override.enabled:
+                continue
+            try:
+                make_barrier(self.barrier, **self.barrier_params(term))
+            except MetricError as error:
+                own = any(getattr(override, k) is not None for k in BARRIER_PARAMS[self.barrier])
+                where = f"{path}.{term}" if own else path  # the term's override, or the variant's value
+                raise ConfigFileError(f"{where}: {error}") from None
 
     def barrier_params(self, term: str) -> dict:
         override = getattr(self, term)
@@ -243,7 +247,7 @@ class ExperimentConfig:
     def validate(self, path: str) -> None:
         _require(bool(self.variants), "variants", "give at least one variant.")
         motion = self.scene.motion
-        if motion is not None and self.robot.arm in ("right", "left"):
+        if motion is not None and self.robot.arm != "arm":
             _require(
                 motion.arm == self.robot.arm,
                 "robot.arm",
@@ -278,7 +282,4 @@ class ExperimentConfig:
 def load_experiment(source: str | Path | dict) -> ExperimentConfig:
     """Load and validate an experiment from a YAML file or a mapping."""
     data = load_yaml(source) if not isinstance(source, dict) else source
-    config = parse_dataclass(ExperimentConfig, data)
-    for i, value in enumerate(config.robot.other_arm or []):
-        _require(math.isfinite(value), f"robot.other_arm[{i}]", "must be finite.")
-    return config
+    return parse_dataclass(ExperimentConfig, data)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import types
-import typing
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
@@ -43,14 +42,14 @@ def parse(tp, value: Any, path: str):
         args = get_args(tp)
         if value is None and type(None) in args:
             return None
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
+        options = [arg for arg in args if arg is not type(None)]
+        if len(options) == 1:  # X | None: X's own error names the key, rule or element
+            return parse(options[0], value, path)
+        for arg in options:
             try:
                 return parse(arg, value, path)
-            except ConfigFileError as error:
-                errors.append(str(error))
+            except ConfigFileError:
+                continue
         raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
     if origin is Literal:
         if value not in get_args(tp):
@@ -67,7 +66,7 @@ def parse(tp, value: Any, path: str):
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
-        key_t, val_t = get_args(tp)
+        val_t = get_args(tp)[1]
         return {str(k): parse(val_t, v, f"{path}.{k}") for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
@@ -137,4 +136,4 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["load_yaml", "parse", "parse_dataclass", "to_plain", "typing"]
+__all__ = ["load_yaml", "parse", "parse_dataclass", "to_plain"]

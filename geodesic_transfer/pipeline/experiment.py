@@ -73,13 +73,7 @@ class ExperimentResult:
 
 
 def _arm_side(config: ExperimentConfig) -> str:
-    side = config.scene.motion.arm if config.scene.motion is not None else config.robot.arm
-    if side == "both":
-        raise ConfigFileError(
-            "robot.arm / scene.motion.arm: 'both' is not supported yet; transfer each arm in "
-            "its own experiment (arm: right, arm: left)."
-        )
-    return side
+    return config.scene.motion.arm if config.scene.motion is not None else config.robot.arm
 
 
 def build_arm(config: ExperimentConfig):

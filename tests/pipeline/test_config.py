@@ -55,9 +55,29 @@ def test_every_shipped_config_loads():
         (lambda c: c["scene"].pop("goal"), r"scene: a single-geodesic scene needs both 'start' and 'goal'"),
         (lambda c: c["scene"].update(motion={"file": "x.xml"}), r"scene: give either 'start' and 'goal'"),
         (lambda c: c["variants"].update(exp={"barrier": "exp"}), r"variants.exp.lam: the exp barrier needs lam > 0"),
+        (lambda c: c.update(robot={"arm": "middle"}), r"robot.arm: 'middle' is not allowed"),
+        (lambda c: c.update(robot={"other_arm": [0.0] * 7 + [float("nan")]}), r"robot.other_arm\[7\]: must be finite"),
+        # an optional field's own error comes through (it used to be 'expected a mapping or NoneType')
+        (lambda c: c["scene"].update(start={"jionts": [0.0] * 8}), r"scene.start: unknown key\(s\) jionts"),
+        (lambda c: c["scene"]["start"].update(hand=[0.6, -0.3, 0.6]), r"scene.start: give exactly one of 'joints'"),
+        # checked by the obstacle parser and by the barrier constructors, before any work
         (
-            lambda c: c["robot"] if "robot" in c else c.update(robot={"arm": "middle"}),
-            r"robot.arm: 'middle' is not allowed",
+            lambda c: c["scene"]["obstacles"].append(
+                {"type": "sphere", "center": [0, 0, 1], "radius": 0.1, "rpy": [0, 0, 1]}
+            ),
+            r"scene.obstacles\[1\].rpy: unknown field for a sphere",
+        ),
+        (
+            lambda c: c["scene"]["obstacles"][0].update(rpy=[0.0, float("inf"), 0.0]),
+            r"scene.obstacles\[0\].rpy: must be 3 finite numbers",
+        ),
+        (
+            lambda c: c["variants"]["inv"].update(self_collision={"sigma": -1.0}),
+            r"variants.inv.self_collision: .*sigma",
+        ),
+        (
+            lambda c: c["variants"].update(p={"barrier": "inv_pow", "n": 0}),
+            r"variants.p: InversePowerBarrier: parameter 'n'",
         ),
     ],
 )
