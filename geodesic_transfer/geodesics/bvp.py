@@ -50,7 +50,8 @@ class SolverSettings:
     # stall_tolerance x E: the energy is not smooth there (a crease where the closest features
     # of two bodies switch) and further progress costs many evaluations for little; the
     # energy can end up to ~10 x stall_tolerance higher (measured: 3.5e-4 on a creased
-    # quadratic, 7e-6 on the table scene's exponential-barrier path); 0 disables the rule
+    # quadratic, 2.1e-6 on the table scene's exponential-barrier path, 28 instead of 30
+    # iterations); 0 disables the rule
     stall_tolerance: float = 1e-4
     history: int = 8  # L-BFGS memory
     max_line_search: int = 25
@@ -352,7 +353,7 @@ def solve_geodesic(
 
             return E, gradient, G
 
-        return energy
+        return energy, _gauss_newton_preconditioner(A1[:, 1:-1], weights)
 
     def make_restoration(N: int):
         """Phase 1: sum_k sum_r relu(margin - d_r(zeta(t_k)))^2 plus a small Euclidean
@@ -416,13 +417,12 @@ def solve_geodesic(
 
     N = settings.num_samples
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
-    energy = make_energy(N)
+    energy, precondition = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
     clear = strict_clearance(x, N)
     if bool((clear <= 0).any()):
         x, clear = restore(x, clear <= 0, N)
     feasible = clear > settings.guard_margin
-    precondition = _gauss_newton_preconditioner(K)
     history: list[torch.Tensor] = []
     iterations = torch.zeros(B, dtype=torch.long)
     todo = torch.ones(B, dtype=torch.bool)
@@ -436,7 +436,8 @@ def solve_geodesic(
             lambda c, idx, e=energy, sub=sub: e(c, sub[idx]),
             x[sub],
             settings,
-            callback,
+            # the callback sees all B energies, also in a refinement round that solves a subset
+            None if callback is None else (lambda it, f, sub=sub: callback(it, final_energy.index_copy(0, sub, f))),
             int(iterations.max()),
             precondition=precondition,
         )
@@ -458,7 +459,7 @@ def solve_geodesic(
         if not bool(todo.any()) or refinement == settings.refinements:
             break
         N *= 2
-        energy = make_energy(N)
+        energy, precondition = make_energy(N)
         x, clear = restore(x, todo, N)
         feasible = clear > settings.guard_margin
     certified = torch.ones(B, dtype=torch.bool)
@@ -487,23 +488,22 @@ def solve_geodesic(
     )
 
 
-def _gauss_newton_preconditioner(K: int):
+def _gauss_newton_preconditioner(a: torch.Tensor, weights: torch.Tensor):
     """H0 v = H^-1 v with H the energy Hessian for a metric frozen at the current samples:
     E = 1/2 sum_k w_k zeta'_k^T G_k zeta'_k is quadratic in the control points for constant
-    G_k, with Hessian H = sum_k w_k (a_k a_k^T) (x) G_k, a_k the interior part of row k of
-    the spline's derivative basis A1 (Gauss-Newton: the curvature of G itself is left to
-    the L-BFGS pairs). The G_k come with every energy evaluation (the ``aux`` of
-    :func:`_minimise`), so H0 follows the iterate: (B, N, d, d) -> v (B, K d)."""
+    G_k, with Hessian H = sum_k w_k (a_k a_k^T) (x) G_k, a_k row k of ``a`` (N, K), the
+    interior part of the spline's derivative basis A1, and ``weights`` w (N,) those of the
+    energy (Gauss-Newton: the curvature of G itself is left to the L-BFGS pairs). The G_k
+    come with every energy evaluation (the ``aux`` of :func:`_minimise`), so H0 follows the
+    iterate: (B, N, d, d) -> v (B, K d)."""
     cache: dict = {}
-    basis: dict = {}  # N -> interior derivative basis (N, K): fixed per sample count
+    K = a.shape[1]
+    weighted = a * weights[:, None]
 
     def apply(v: torch.Tensor, G: torch.Tensor) -> torch.Tensor:
         if cache.get("key") is not G:
-            B, N, d, _ = G.shape
-            if N not in basis:
-                basis[N] = spline_basis(K, (torch.arange(N, dtype=torch.float64) + 0.5) / N)[1][:, 1:-1]
-            a = basis[N]
-            H = torch.einsum("ki,kj,bkxy->bixjy", a / N, a, G)
+            B, _, d, _ = G.shape
+            H = torch.einsum("ki,kj,bkxy->bixjy", weighted, a, G)
             eye = torch.eye(K * d, dtype=G.dtype)
             L, info = torch.linalg.cholesky_ex(H.reshape(B, K * d, K * d) + 1e-10 * eye)
             # a problem whose H is not numerically positive definite gets H0 = I

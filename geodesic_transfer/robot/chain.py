@@ -67,7 +67,11 @@ def shared_kinematics():
 
     Used by summed metrics: M(q), joint-limit and collision terms evaluate FK once. The
     memo is dropped on exit, so in-place changes of q outside the block are always seen.
+    Nested blocks share the outermost one's memo (an inner block must not drop it).
     """
+    if _SHARING:
+        yield
+        return
     _SHARING.append([])
     try:
         yield
@@ -430,8 +434,9 @@ class KinematicChain:
         moved by joint k is ``z_k x x - C_k``: Z holds the revolute axes z_k (0 for prismatic
         joints), C_k = z_k x o_k (revolute) or -z_k (prismatic)."""
         z, o = frames.axis, frames.origin  # (B, d, 3)
-        revolute = torch.tensor(self._revolute, dtype=z.dtype, device=z.device)[:, None]
-        return z * revolute, torch.linalg.cross(z, o) * revolute - z * (1 - revolute)
+        prismatic = self._constants(z.dtype, z.device)["_prismatic"]  # (d, 1), exact 0 / 1
+        revolute = 1 - prismatic
+        return z * revolute, torch.linalg.cross(z, o) * revolute - z * prismatic
 
     def _jacobian_at(self, frames: JointFrames, x: torch.Tensor, anchor: torch.Tensor):
         """Columns z_k x (x - o_k) = z_k x x - z_k x o_k (revolute) or z_k (prismatic), see

@@ -205,7 +205,7 @@ def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():
         return 0.5 * torch.einsum("ki,kij,kj->", qd, G[0], qd) / N
 
     H = torch.autograd.functional.hessian(energy, torch.zeros(K * d, dtype=torch.float64))
-    apply = _gauss_newton_preconditioner(K)
+    apply = _gauss_newton_preconditioner(A1[:, 1:-1], torch.full((N,), 1.0 / N, dtype=torch.float64))
     v = torch.randn(1, K * d, generator=g, dtype=torch.float64)
     assert torch.allclose(apply(v, G)[0], torch.linalg.solve(H, v[0]), rtol=1e-9, atol=1e-12)
     bad = torch.cat([G, -G])  # the second problem's "metric" is negative definite

@@ -105,3 +105,26 @@ def test_mass_matrix_is_symmetric_positive_definite(arm):
     M = arm.mass_matrix(random_configurations(arm, 50, seed=10))
     assert torch.allclose(M, M.transpose(-1, -2), atol=0)
     assert torch.linalg.eigvalsh(M).min() > 0
+
+
+def test_nested_shared_kinematics_blocks_keep_the_outer_memo(armar, monkeypatch):
+    """A summed metric shares one FK pass among its terms even when a term opens its own
+    block (TaskSpaceRegionMetric.region_geometry does): the inner exit must not drop it."""
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    calls = []
+    original = type(armar)._constants
+
+    def counting(self, dtype, device):
+        calls.append(1)
+        return original(self, dtype, device)
+
+    q = random_configurations(armar, 4)
+    with shared_kinematics():
+        first = armar.joint_frames(q)
+        with shared_kinematics():
+            assert armar.joint_frames(q) is first
+        monkeypatch.setattr(type(armar), "_constants", counting)
+        assert armar.joint_frames(q) is first  # memo kept after the inner block
+    assert calls == []
+    assert armar._frames_cache is None  # dropped on leaving the outer block
