@@ -1,14 +1,13 @@
 """Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only.
 
-Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a barrier
-variant that should be certified is not), 1 unexpected error.
+Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
+error, or a strict-barrier variant that is not certified), 1 unexpected error.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from pathlib import Path
 
@@ -51,7 +50,7 @@ def _run_config(config, out: Path, args) -> int:
     from geodesic_transfer.pipeline.outputs import prepare_output_dir
 
     prepare_output_dir(out, args.overwrite, create=False)  # refused before any work
-    return _write_run(config, _solve(config, args), out, args)
+    return _write_run(_solve(config, args), out, args)
 
 
 def _solve(config, args):
@@ -60,26 +59,22 @@ def _solve(config, args):
     return run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
 
 
-def _write_run(config, result, out: Path, args) -> int:
+def _write_run(result, out: Path, args) -> int:
     """Write a finished run into ``out`` (created only now that there is something to write)."""
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
-    from geodesic_transfer.pipeline.recording import record_experiment
+    from geodesic_transfer.pipeline.outputs import write_run
 
-    out = prepare_output_dir(out, args.overwrite)
-    scores = write_outputs(result, out)
-    if not args.no_record:
-        record_experiment(result, out)
+    scores = write_run(result, out, overwrite=args.overwrite, record=not args.no_record)
     if not args.quiet:
         print(json.dumps(scores["variants"], indent=2))
-    failed = [
-        n
-        for n, v in result.variants.items()
-        if config.variants[n].metric == "barrier" and config.variants[n].barrier != "exp" and not v.scores["certified"]
-    ]
-    if failed:
-        print(f"solver failure: variant(s) {', '.join(failed)} not certified; see scores.json", file=sys.stderr)
-        return EXIT_SOLVER_FAILURE
-    return EXIT_OK
+    return _report_uncertified({result.config.name: result.uncertified()})
+
+
+def _report_uncertified(failed: dict[str, dict[str, str]]) -> int:
+    """Print the uncertified strict-barrier variants per experiment; their exit code."""
+    for experiment, variants in failed.items():
+        for name, why in variants.items():
+            print(f"solver failure: {experiment}: variant '{name}' is not certified: {why}", file=sys.stderr)
+    return EXIT_SOLVER_FAILURE if any(failed.values()) else EXIT_OK
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -140,7 +135,7 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
         configs[side] = load_experiment(config)
     # both arms are solved before anything is written: a failure leaves no half a result
     results = {side: _solve(config, args) for side, config in configs.items()}
-    codes = [_write_run(configs[side], results[side], out / side, args) for side in configs]
+    codes = [_write_run(results[side], out / side, args) for side in configs]
     right, left = results["right"], results["left"]
     report = {"note": _TWO_ARMS_NOTE, "variants": {}}
     for name in [v for v in right.variants if v in left.variants]:  # config order
@@ -211,6 +206,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         Path(args.out),
         Path(args.motion) if args.motion else None,
         arm=args.arm,
+        data_dir=args.data_dir,
         overwrite=args.overwrite,
         log=_log(args),
         record=not args.no_record,
@@ -231,7 +227,6 @@ def build_parser() -> argparse.ArgumentParser:
         description="Human motion to humanoid robot motion as collision-safe geodesics.",
     )
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
-    parser.add_argument("-v", "--verbose", action="store_true", help="print debug messages")
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
@@ -276,7 +271,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING)
     from geodesic_transfer.runtime import configure_threads
 
     configure_threads()

@@ -39,6 +39,7 @@ def run_demo(
     motion: Path | None = None,
     *,
     arm: str = "right",
+    data_dir=None,
     overwrite=False,
     log=print,
     record: bool = True,
@@ -48,6 +49,7 @@ def run_demo(
     return run_many(
         configs,
         out,
+        data_dir=data_dir,
         overwrite=overwrite,
         log=log,
         record=record,

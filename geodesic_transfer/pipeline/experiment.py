@@ -71,6 +71,19 @@ class ExperimentResult:
         """Base-frame points (..., 3) in the world frame, as numpy."""
         return transform_points(self.T_world_base, points).numpy()
 
+    def uncertified(self) -> dict[str, str]:
+        """The variants that promise avoidance (a strict barrier) but are not certified, each
+        with the solver's reasons: a solver failure (exit code 3)."""
+        from geodesic_transfer.metrics.barriers import BARRIER_KINDS
+
+        out = {}
+        for name, result in self.variants.items():
+            variant = self.config.variants[name]
+            strict = variant.metric == "barrier" and BARRIER_KINDS[variant.barrier].is_strict
+            if strict and not result.scores["certified"]:
+                out[name] = "; ".join(dict.fromkeys(result.reasons)) or "not certified"
+        return out
+
 
 def _arm_side(config: ExperimentConfig) -> str:
     return config.scene.motion.arm if config.scene.motion is not None else config.robot.arm

@@ -35,6 +35,18 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
     return out_dir
 
 
+def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = True) -> dict:
+    """Create ``out_dir`` (refusing a non-empty one unless ``overwrite``), write every file of
+    ``result`` and, with ``record``, its ``recording.rrd``; returns the scores."""
+    from geodesic_transfer.pipeline.recording import record_experiment
+
+    out_dir = prepare_output_dir(out_dir, overwrite)
+    scores = write_outputs(result, out_dir)
+    if record:
+        record_experiment(result, out_dir)
+    return scores
+
+
 def write_outputs(result, out_dir: Path) -> dict:
     """Write every file of ``result`` (an ExperimentResult) into ``out_dir``; returns the scores."""
     out_dir = Path(out_dir)

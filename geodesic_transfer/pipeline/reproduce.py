@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
-from geodesic_transfer.errors import GeodesicTransferError
+from geodesic_transfer.errors import GeodesicTransferError, SolverError
 
 EXPERIMENTS = (
     "reaching",
@@ -167,14 +167,17 @@ def run_many(
     progress: bool = False,
     paper_only_rows: bool = True,
 ) -> int:
-    """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``."""
+    """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``. Returns the
+    exit code: 0; 2 when an experiment was refused (bad input: a missing motion file, a
+    refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
+    variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import run_experiment
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_outputs
-    from geodesic_transfer.pipeline.recording import record_experiment
+    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_run
 
     out = prepare_output_dir(out, overwrite)
-    results, paper, failures = {}, {}, {}
+    results, paper, failures, uncertified = {}, {}, {}, {}
+    bad_input = solver_failed = False
     started = time.perf_counter()
     for i, (name, config) in enumerate(configs.items(), start=1):
         log(f"[{i}/{len(configs)}] {name}")
@@ -183,13 +186,13 @@ def run_many(
             result = run_experiment(config, data_dir=data_dir, log=log, progress=progress)
         except GeodesicTransferError as error:
             failures[name] = str(error)
+            solver_failed |= isinstance(error, SolverError)
+            bad_input |= not isinstance(error, SolverError)
             log(f"[{i}/{len(configs)}] {name} skipped: {error}")
             continue
-        run_dir = prepare_output_dir(out / name, True)
-        write_outputs(result, run_dir)
-        if record:
-            record_experiment(result, run_dir)
+        write_run(result, out / name, overwrite=True, record=record)
         results[name] = {v: r.scores for v, r in result.variants.items()}
+        uncertified[name] = result.uncertified()
     text = report_markdown(results, paper, failures, paper_only_rows, title)
     write_atomic(out / "report.md", text)
     write_atomic(
@@ -199,13 +202,19 @@ def run_many(
                 "experiments": results,
                 "paper": paper,
                 "failures": failures,
+                "uncertified": {name: v for name, v in uncertified.items() if v},
                 "seconds": round(time.perf_counter() - started, 1),
             },
             indent=2,
         ),
     )
     log(f"report: {out / 'report.md'}")
-    return 0 if not failures else 2
+    for name, variants in uncertified.items():
+        for variant, why in variants.items():
+            log(f"solver failure: {name}: variant '{variant}' is not certified: {why}")
+    if bad_input:
+        return 2  # a missing motion file, a refused configuration
+    return 3 if solver_failed or any(uncertified.values()) else 0  # 3: solver failure
 
 
 def reproduce(

@@ -74,6 +74,27 @@ def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     assert main(["replay", str(tmp_path / "nothing")]) == 2
 
 
+def test_an_uncertified_strict_barrier_variant_is_a_solver_failure(tmp_path, capsys):
+    """Exit code 3 from ``experiment`` and from ``reproduce``'s runner: one iteration cannot
+    certify the inverse-barrier table path; the reasons are printed and written."""
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.pipeline.reproduce import run_many
+
+    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw["variants"] = {"inv": raw["variants"]["inv"]}
+    raw["solver"] = {"max_iterations": 1, "refinements": 0}
+    raw["evaluation"] = {"mesh_check": False}
+    (tmp_path / "short.yaml").write_text(yaml.safe_dump(raw))
+    code = main(["--quiet", "experiment", str(tmp_path / "short.yaml"), "--out", str(tmp_path / "run"), "--no-record"])
+    assert code == 3
+    err = capsys.readouterr().err
+    assert "solver failure: table: variant 'inv' is not certified: " in err and "iterations" in err
+    assert json.loads((tmp_path / "run" / "scores.json").read_text())["variants"]["inv"]["certified"] is False
+    code = run_many({"table": load_experiment(raw)}, tmp_path / "many", log=lambda m: None, record=False)
+    assert code == 3
+    assert "inv" in json.loads((tmp_path / "many" / "scores.json").read_text())["uncertified"]["table"]
+
+
 @pytest.mark.slow
 def test_recording_of_a_run_reads_back(table_run):
     """The run's recording.rrd verifies headless and holds every stage with the right counts."""
