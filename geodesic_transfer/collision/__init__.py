@@ -2,6 +2,7 @@
 fitted ARMAR-6 collision model (capsules/boxes per link, self-collision pair sets), distance
 providers for the region metrics, obstacles, and the mesh ground truth (coal)."""
 
+from geodesic_transfer.collision.mesh_check import MeshCollisionChecker  # coal is imported on first use
 from geodesic_transfer.collision.obstacles import (
     BoxObstacle,
     CapsuleObstacle,
@@ -63,11 +64,3 @@ __all__ = [
     "save_collision_model",
     "table",
 ]
-
-
-def __getattr__(name):  # the mesh check needs coal: import it on first use
-    if name == "MeshCollisionChecker":
-        from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
-
-        return MeshCollisionChecker
-    raise AttributeError(name)

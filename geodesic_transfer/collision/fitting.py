@@ -400,26 +400,13 @@ def fit_links(
     }
 
 
-def fit_to_body(fit: LinkFit) -> dict:
-    """JSON-ready description of a fitted link (see robot_geometry for the format)."""
+def fit_record(fit: LinkFit) -> dict:
+    """The JSON-ready record of how a link was fitted (mesh, hull and volume ratios, notes):
+    the ``fit`` entry of its body in the model file (the shape itself is the body's
+    ``to_json``)."""
     cap, box = fit.capsule, fit.box
-
-    def box_json(b: BoxFit) -> dict:
-        return {
-            "type": "box",
-            "center": b.center.tolist(),
-            "rotation": b.rotation.tolist(),
-            "half_size": b.half_size.tolist(),
-        }
-
-    if fit.shape == "capsule":
-        body: dict = {"type": "capsule", "a": cap.a.tolist(), "b": cap.b.tolist(), "radius": cap.radius}
-    elif fit.shape == "box":
-        body = box_json(box)
-    else:
-        body = {"type": "compound", "parts": [box_json(b) for b in fit.compound]}
     hull = fit.mesh.hull_volume
-    body["fit"] = {
+    record = {
         "mesh_files": list(fit.mesh.mesh_files),
         "mesh_vertices": int(len(fit.mesh.vertices)),
         "hull_vertices": int(len(fit.mesh.hull_vertices)),
@@ -431,8 +418,8 @@ def fit_to_body(fit: LinkFit) -> dict:
         "notes": list(fit.notes),
     }
     if fit.compound is not None:
-        body["fit"]["compound_volume_ratio_vs_hull"] = sum(b.volume for b in fit.compound) / hull
-    return body
+        record["compound_volume_ratio_vs_hull"] = sum(b.volume for b in fit.compound) / hull
+    return record
 
 
 # --------------------------------------------------------------------------- whole robot
@@ -476,14 +463,14 @@ def build_collision_model(
     fits = fit_links(urdf, links, static, seed=seed, box_factor=box_factor)
     bodies = {}
     for name, fit in fits.items():
-        body = fit_to_body(fit)
+        record = fit_record(fit)
         if fit.shape == "capsule":
-            bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius, body["fit"])
+            bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius, record)
         elif fit.shape == "box":
-            bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size, body["fit"])
+            bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size, record)
         else:
             bodies[name] = CompoundShape(
-                name, tuple(BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound), body["fit"]
+                name, tuple(BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound), record
             )
         say(f"  {name:16s} {fit.shape:8s} volume / hull = {fit.volume_ratio:.3f}")
 
@@ -544,13 +531,6 @@ def _capsule_surface(a, b, r, n=14):
     return np.stack(rows)
 
 
-def _box_edges(center, rotation, half):
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    pts = center + (corners * half) @ rotation.T
-    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(np.abs(corners[i] - corners[j])) == 2]
-    return [(pts[i], pts[j]) for i, j in edges]
-
-
 def render_poses(
     model,
     poses: dict,
@@ -576,6 +556,7 @@ def render_poses(
 
     from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
     from geodesic_transfer.collision.robot_geometry import body_parts
+    from geodesic_transfer.evaluation.plots import box_edges
     from geodesic_transfer.robot.registry import load_robot
 
     out_dir = Path(path)
@@ -620,13 +601,15 @@ def render_poses(
                         c = T[:3, :3] @ part.center + T[:3, 3]
                         ax.add_collection3d(
                             Line3DCollection(
-                                _box_edges(c, T[:3, :3] @ part.rotation, part.half_size), colors=[color], linewidths=1.0
+                                box_edges(c, 2 * part.half_size, T[:3, :3] @ part.rotation),
+                                colors=[color],
+                                linewidths=1.0,
                             )
                         )
             for ob in obstacles:
                 if ob.kind == "box":
                     ax.add_collection3d(
-                        Line3DCollection(_box_edges(ob.center, ob.rotation, ob.size / 2), colors="red", linewidths=1.2)
+                        Line3DCollection(box_edges(ob.center, ob.size, ob.rotation), colors="red", linewidths=1.2)
                     )
                 elif ob.kind == "sphere":
                     S = _capsule_surface(ob.center, ob.center, ob.radius)

@@ -13,7 +13,8 @@ files, in the link frames) and the obstacles as coal primitives:
   meshes (coal reports no penetration depth between two BVH models), and minus the
   penetration depth of the deepest triangle for a mesh against a primitive obstacle.
 
-This is slow (tens of microseconds per pair and sample) and for evaluation only.
+This is slow (measured: about 200 us per pair and sample with distances, 8 us for the
+collision test alone) and for evaluation only.
 """
 
 from __future__ import annotations
@@ -230,15 +231,14 @@ class MeshCollisionChecker:
                         coal, self._mesh[link], pose(link), geom, tf_ob, creq, dreq, distances
                     )
                     k += 1
-        with np.errstate(all="ignore"):
 
-            def masked_min(block):
-                if block.shape[1] == 0:
-                    return np.full(len(q), np.inf)
-                return np.nanmin(np.where(np.isnan(block), np.inf, block), axis=1)
+        def masked_min(block):  # NaN: a pair whose distance was not computed
+            if block.shape[1] == 0:
+                return np.full(len(q), np.inf)
+            return np.where(np.isnan(block), np.inf, block).min(axis=1)
 
-            self_min = masked_min(dist[:, :n_self])
-            obst_min = masked_min(dist[:, n_self:])
+        self_min = masked_min(dist[:, :n_self])
+        obst_min = masked_min(dist[:, n_self:])
         self_coll = coll[:, :n_self].any(1)
         obst_coll = coll[:, n_self:].any(1)
         return MeshCheckResult(

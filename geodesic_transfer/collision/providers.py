@@ -124,6 +124,9 @@ class ArmCapsules:
         self.R_al, self.p_al = T_al[:, :3, :3], T_al[:, :3, 3]  # link in anchor frame
         self.radius = torch.tensor(radii, dtype=F64)  # (K,)
         self.len2 = (self.ends[:, 1] - self.ends[:, 0]).pow(2).sum(-1)  # (K,) constant
+        if bool((self.len2 <= 1e-20).any()):  # the kernels divide by it
+            bad = [n for n, v in zip(self.links, self.len2.tolist(), strict=True) if v <= 1e-20]
+            raise CollisionModelError(f"the capsule(s) of {', '.join(bad)} have zero length; give a > 1e-10 m segment.")
 
     def pose(self, frames, link_frames: bool = True) -> dict[str, torch.Tensor]:
         """Region-major capsule geometry: end point ``A`` and axis ``D`` (3, K, B) in the base
@@ -397,8 +400,6 @@ class _PairEvaluator:
                     "a static or obstacle capsule has zero length; model it as a sphere "
                     "(SphereObstacle) or give it a length > 1e-10 m."
                 )
-        if bool((len2 <= 1e-20).any()):
-            raise CollisionModelError("a robot capsule of the collision model has zero length.")
         boxes = [other for _, _, other in groups["box"]]
         if boxes:
             centers = [b.center.to(F64).reshape(3) for b in boxes]
@@ -420,63 +421,56 @@ class _PairEvaluator:
         caps = self.capsules
         pose = caps.pose(frames, link_frames=link_frames and not distance_only)
         A, D = pose["A"], pose["D"]
-        X = A
+        dev = A.device
+
+        def robot(group: str):  # the robot capsules of a region group: end, axis, radius
+            ia = self.idx[group].to(dev)
+            return A.index_select(1, ia), D.index_select(1, ia), self.r_a[group].to(A)
+
         parts = []
-        dev = X.device
         if self.counts["moving"]:
-            ia, ib = self.idx["moving"].to(dev), self.k_b_moving.to(dev)
+            ib = self.k_b_moving.to(dev)
             dist, pa, pb, n = _capsule_capsule_lean(
-                A.index_select(1, ia),
-                D.index_select(1, ia),
-                self.r_a["moving"].to(X),
-                self.len2_a["moving"].to(X),
+                *robot("moving"),
+                self.len2_a["moving"].to(A),
                 A.index_select(1, ib),
                 D.index_select(1, ib),
-                self.r_b_moving.to(X),
-                self.len2_b_moving.to(X),
+                self.r_b_moving.to(A),
+                self.len2_b_moving.to(A),
             )
             if link_frames and not distance_only:
                 pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
         if self.counts["capsule"]:
-            ia = self.idx["capsule"].to(dev)
             parts.append(
                 _capsule_capsule_lean(
-                    A.index_select(1, ia),
-                    D.index_select(1, ia),
-                    self.r_a["capsule"].to(X),
-                    self.len2_a["capsule"].to(X),
-                    self.cap_a.to(X),
-                    self.cap_d.to(X),
-                    self.cap_r.to(X),
-                    self.cap_len2.to(X),
+                    *robot("capsule"),
+                    self.len2_a["capsule"].to(A),
+                    self.cap_a.to(A),
+                    self.cap_d.to(A),
+                    self.cap_r.to(A),
+                    self.cap_len2.to(A),
                 )
             )
         if self.counts["box"]:
-            ia = self.idx["box"].to(dev)
             parts.append(
                 _capsule_box_lean(
-                    A.index_select(1, ia),
-                    D.index_select(1, ia),
-                    self.r_a["box"].to(X),
-                    self.box_center.to(X),
-                    self.box_rot.to(X),
-                    self.box_half.to(X),
+                    *robot("box"),
+                    self.box_center.to(A),
+                    self.box_rot.to(A),
+                    self.box_half.to(A),
                     None
                     if self.box_signed is None
-                    else tuple(t.to(X) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
+                    else tuple(t.to(A) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
                 )
             )
         if self.counts["sphere"]:
-            ia = self.idx["sphere"].to(dev)
             parts.append(
                 _capsule_sphere_lean(
-                    A.index_select(1, ia),
-                    D.index_select(1, ia),
-                    self.r_a["sphere"].to(X),
-                    self.len2_a["sphere"].to(X),
-                    self.sph_center.to(X),
-                    self.sph_radius.to(X),
+                    *robot("sphere"),
+                    self.len2_a["sphere"].to(A),
+                    self.sph_center.to(A),
+                    self.sph_radius.to(A),
                 )
             )
         if distance_only:
@@ -534,7 +528,7 @@ def two_arm_distances(arm_a, q_a: torch.Tensor, arm_b, q_b: torch.Tensor, model=
 
 def _static_primitives(shape, T: torch.Tensor) -> list:
     """(kind, base-frame primitive) of each part of a static body at pose T (4, 4)."""
-    return [("capsule" if part.kind == "capsule" else "box", part.in_frame(T.to(F64))) for part in body_parts(shape)]
+    return [(part.kind, part.in_frame(T.to(F64))) for part in body_parts(shape)]
 
 
 class _PairProvider:

@@ -72,6 +72,7 @@ from geodesic_transfer.collision.robot_geometry import (
     body_parts,
 )
 from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.robot.registry import ARMAR6_TORSO_RANGE
 
 DEFAULT_SAMPLES = 20000
 DEFAULT_SEED = 0
@@ -131,7 +132,7 @@ def sample_configurations(
     arms: dict,
     samples: int = DEFAULT_SAMPLES,
     seed: int = DEFAULT_SEED,
-    torso_range: tuple[float, float] = (-0.365, 0.0),
+    torso_range: tuple[float, float] = ARMAR6_TORSO_RANGE,
 ) -> Samples:
     """Both arms uniform within their limits, torso height uniform in ``torso_range``."""
     g = torch.Generator().manual_seed(seed)
@@ -362,7 +363,8 @@ def derive_pair_sets(
         "mesh_max_joints": mesh_max_joints,
         "mesh_rule": "mesh_never_close only for pairs depending on <= mesh_max_joints sampled coordinates (pair_dofs)",
         "sampling": "both arms uniform within joint limits (continuous joints [-pi, pi]), "
-        "torso height uniform in [-0.365, 0] m; torch.Generator().manual_seed(seed)",
+        f"torso height uniform in [{ARMAR6_TORSO_RANGE[0]}, {ARMAR6_TORSO_RANGE[1]:g}] m; "
+        "torch.Generator().manual_seed(seed)",
         "distance_model": "fitted capsules/boxes (geodesic_transfer.collision.primitives)",
         "mesh_check": "coal BVHModelOBBRSS of the original collision meshes",
         "adjacency": "ancestor/descendant with at most one non-fixed joint between",

@@ -67,13 +67,20 @@ def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories:
     _save(fig, path)
 
 
-def _box_edges(center, size, R=None):
-    c = np.asarray(center)
-    h = np.asarray(size) / 2
-    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
-    corners = corners @ (np.eye(3) if R is None else np.asarray(R)).T + c
-    edges = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
-    return [(corners[a], corners[b]) for a, b in edges]
+_CUBE = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+_CUBE_EDGES = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
+
+
+def box_corners(center, size, R=None) -> np.ndarray:
+    """The 8 corners (8, 3) of a box with full edge lengths ``size`` and axes ``R``."""
+    corners = _CUBE * (np.asarray(size) / 2)
+    return corners @ (np.eye(3) if R is None else np.asarray(R)).T + np.asarray(center)
+
+
+def box_edges(center, size, R=None) -> list:
+    """Its 12 edges as (start, end) corner pairs."""
+    corners = box_corners(center, size, R)
+    return [(corners[a], corners[b]) for a, b in _CUBE_EDGES]
 
 
 def _convex_hull(points: np.ndarray) -> np.ndarray:
@@ -121,10 +128,9 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
     for ob in obstacles:
         if ob["type"] == "box":
             box = obstacle_from_config(ob)  # its rotation from rpy or rotation
-            edges = _box_edges(box.center, box.size, box.rotation)
-            for a, b in edges:
+            for a, b in box_edges(box.center, box.size, box.rotation):
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
-            corners = np.array([a for a, _ in edges] + [b for _, b in edges])
+            corners = box_corners(box.center, box.size, box.rotation)
             for ax, j, _, _ in views:  # the box's outline in the view: the hull of its corners
                 outline = _convex_hull(corners[:, [0, j]])
                 ax.add_patch(plt.Polygon(outline, closed=True, color="0.6", alpha=0.6))

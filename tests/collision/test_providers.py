@@ -304,18 +304,9 @@ def test_mesh_check_self_collision(right, model):
     assert any(res.pair_collision[0, k] and "_r0" in names[k] for k in range(len(names)))
 
 
-def test_signed_distances_equal_the_full_query():
-    import torch
-
-    from geodesic_transfer.collision.obstacles import table
-    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
-    from geodesic_transfer.robot import load_robot
-
-    arm = load_robot("armar6", "right")
-    q = arm.lower + (arm.upper - arm.lower) * torch.rand(
-        50, 8, generator=torch.Generator().manual_seed(4), dtype=torch.float64
-    )
-    for provider in (SelfCollisionProvider(arm), ObstacleProvider(arm, obstacles=[table()])):
+def test_signed_distances_equal_the_full_query(right, model):
+    q = random_q(right, 50, seed=4)
+    for provider in (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()])):
         assert torch.equal(provider.signed_distances(q), provider.distances(q).distance)
 
 
