@@ -54,6 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geodesic_transfer.collision.robot_geometry import capsule_volume, segment_distances
 from geodesic_transfer.errors import CollisionModelError
 
 ENCLOSURE_PAD = 1e-9  # m added to radii / half sizes after fitting
@@ -116,10 +117,6 @@ class LinkFit:
     @property
     def volume_ratio(self) -> float:
         return self.volume / self.mesh.hull_volume
-
-
-def capsule_volume(length: float, radius: float) -> float:
-    return math.pi * radius**2 * length + 4.0 / 3.0 * math.pi * radius**3
 
 
 # --------------------------------------------------------------------------- meshes
@@ -207,13 +204,6 @@ def _capsule_on_line(points: np.ndarray, u: np.ndarray, c: np.ndarray, surplus: 
     return t_a, t_b, r
 
 
-def _segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    d = b - a
-    dd = float(d @ d)
-    t = np.zeros(len(points)) if dd < 1e-24 else np.clip((points - a) @ d / dd, 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
-
-
 def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6, polish: int = 3) -> CapsuleFit:
     """Minimum-volume enclosing capsule of ``points`` (N, 3) (see the module docstring)."""
     from scipy.optimize import minimize
@@ -263,7 +253,7 @@ def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6, polish:
     _, (u, c, surplus) = best
     t_a, t_b, r = _capsule_on_line(points, u, c, surplus)
     a, b = c + t_a * u, c + t_b * u
-    r = max(r, float(_segment_distances(points, a, b).max())) + ENCLOSURE_PAD
+    r = max(r, float(segment_distances(points, a, b).max())) + ENCLOSURE_PAD
     return CapsuleFit(a, b, r)
 
 

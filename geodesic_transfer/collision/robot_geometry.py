@@ -59,6 +59,19 @@ def default_model_path(robot: str = "armar6") -> Path:
 # --------------------------------------------------------------------------- shapes
 
 
+def capsule_volume(length: float, radius: float) -> float:
+    """pi r^2 L + 4/3 pi r^3 (m^3)."""
+    return math.pi * radius**2 * length + 4.0 / 3.0 * math.pi * radius**3
+
+
+def segment_distances(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (N,) of points (N, 3) to the segment [a, b]."""
+    d = b - a
+    dd = float(d @ d)
+    t = np.zeros(len(points)) if dd < 1e-24 else np.clip((points - a) @ d / dd, 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
+
+
 @dataclass(frozen=True)
 class CapsuleShape:
     """Capsule fixed on ``link``: axis a-b (link frame, m) swept by a ball of ``radius``."""
@@ -72,16 +85,11 @@ class CapsuleShape:
 
     @property
     def volume(self) -> float:
-        L = float(np.linalg.norm(self.b - self.a))
-        return math.pi * self.radius**2 * L + 4.0 / 3.0 * math.pi * self.radius**3
+        return capsule_volume(float(np.linalg.norm(self.b - self.a)), self.radius)
 
     def outside_distance(self, points: np.ndarray) -> np.ndarray:
         """Per point (link frame): distance to the axis minus radius (<= 0 inside), m."""
-        p = np.asarray(points, dtype=np.float64)
-        d = self.b - self.a
-        dd = float(d @ d)
-        t = np.zeros(len(p)) if dd < 1e-24 else np.clip((p - self.a) @ d / dd, 0.0, 1.0)
-        return np.linalg.norm(p - (self.a + t[:, None] * d), axis=1) - self.radius
+        return segment_distances(np.asarray(points, dtype=np.float64), self.a, self.b) - self.radius
 
     def in_frame(self, T: torch.Tensor) -> Capsule:
         """The capsule under the pose(s) ``T`` (..., 4, 4) (link -> target frame)."""
