@@ -1,9 +1,10 @@
 """Timing of all self-collision and obstacle distances of one arm (table obstacle).
 
 For batches of 64 and 1000 random configurations (uniform within the joint limits): the
-joint frames once, then ``SelfCollisionProvider.distances`` and
-``ObstacleProvider.distances`` on those frames (every kept self-collision pair and every
-(arm link, table) pair), forward only, float64. Medians of repeated runs (and min/max) in
+joint frames once, then ``SelfCollisionProvider.signed_distances`` and
+``ObstacleProvider.signed_distances`` on those frames (every kept self-collision pair and
+every (arm link, table) pair; ``with_closest_points``: ``.distances``, with witnesses and
+normals), forward only, float64. Medians of repeated runs (and min/max) in
 milliseconds, for each requested torch thread count. Targets: 5 ms (batch 64) and 30 ms
 (batch 1000) with 2 threads.
 """
@@ -16,7 +17,7 @@ import platform
 
 import torch
 
-from geodesic_transfer.benchmarks.timing import time_call
+from geodesic_transfer.benchmarks.timing import time_call, torch_threads
 from geodesic_transfer.collision.obstacles import table
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
@@ -33,11 +34,9 @@ def run(
     self_provider = SelfCollisionProvider(chain, model)
     obstacle_provider = ObstacleProvider(chain, model, [table()])
     g = torch.Generator().manual_seed(0)
-    previous = torch.get_num_threads()
     results = {}
-    try:
-        for n_threads in threads:
-            torch.set_num_threads(n_threads)
+    for n_threads in threads:
+        with torch_threads(n_threads):
             per_batch = {}
             for B in batches:
                 u = torch.rand(B, chain.dof, generator=g, dtype=torch.float64)
@@ -56,9 +55,7 @@ def run(
                     timing["with_closest_points"] = time_call(with_points, repeats=repeats)
                 timing["target_ms"] = TARGETS_MS.get(f"batch_{B}")
                 per_batch[f"batch_{B}"] = timing
-            results[f"threads_{n_threads}"] = per_batch
-    finally:
-        torch.set_num_threads(previous)
+        results[f"threads_{n_threads}"] = per_batch
     return {
         "benchmark": "collision_distances",
         "robot": chain.name,

@@ -16,8 +16,7 @@ import time
 import warnings
 from pathlib import Path
 
-import torch
-
+from geodesic_transfer.benchmarks.timing import torch_threads
 from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
 from geodesic_transfer.motion import load_motion
 from geodesic_transfer.retarget import ReachabilityWarning, map_key_poses, solve_key_configurations
@@ -61,11 +60,9 @@ def run(
 ) -> dict:
     path = Path(data_dir or DEFAULT_DATA_DIR) / "kit" / MOTION
     arm = load_robot("armar6", "right")
-    previous = torch.get_num_threads()
     results = {}
-    try:
-        for n in threads:
-            torch.set_num_threads(n)
+    for n in threads:
+        with torch_threads(n):
             per_method = {}
             for method in ("riemannian", "euclidean"):
                 _one_run(path, arm, tolerance, method, distance, robot_shoulder_link)  # warm-up
@@ -81,9 +78,7 @@ def run(
                 summary["max_deviation"] = round(runs[-1]["max_deviation"], 5)
                 summary["max_reachable_residual_mm"] = round(runs[-1]["max_reachable_residual_mm"], 5)
                 per_method[method] = summary
-            results[f"threads_{n}"] = per_method
-    finally:
-        torch.set_num_threads(previous)
+        results[f"threads_{n}"] = per_method
     return {
         "benchmark": "retarget_take_book_right",
         "motion": MOTION,

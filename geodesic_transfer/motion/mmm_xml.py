@@ -94,7 +94,7 @@ def _parse_xml(path: Path) -> etree._Element:
         raise MotionError(
             f"{path} is a C3D marker file, not an MMM motion; pass the MMM XML motion of the same "
             f"recording{f' ({xml})' if xml.exists() else ' (KIT converts C3D markers to an MMM XML file)'}. "
-            "The markers themselves are read by geodesic_transfer.motion.c3d (validation only)."
+            "The markers themselves are read by geodesic_transfer.motion.load_c3d_markers (validation only)."
         )
     parser = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=True)
     try:

@@ -2,7 +2,7 @@
 
 ``synthetic_reach``: a right-arm reach forward and up and back, 2 s at 100 Hz, for a 1.80 m
 subject standing still: smooth (minimum-jerk) joint profiles of the MMM right arm between a
-relaxed pose and a reaching pose, all other 44 joints at 0. It is labelled SYNTHETIC in its
+relaxed pose and a reaching pose, the other 37 of the 44 joints at 0. It is labelled SYNTHETIC in its
 name and comment; it is a stand-in for real KIT data in the embedded demo and in tests.
 """
 

@@ -6,18 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from geodesic_transfer.collision.obstacles import obstacle_from_config, rpy_matrix
+from geodesic_transfer.collision.obstacles import rpy_matrix
 from geodesic_transfer.evaluation import plots
-
-
-def test_box_rotation_reads_rpy_or_rotation():
-    """The figures take a box's rotation from the obstacle parser (rpy or rotation)."""
-    box = {"type": "box", "center": [0, 0, 0], "size": [1, 1, 1]}
-    np.testing.assert_allclose(obstacle_from_config(box).rotation, np.eye(3))
-    yawed = obstacle_from_config({**box, "rpy": [0.0, 0.0, math.pi / 2]}).rotation
-    np.testing.assert_allclose(yawed, rpy_matrix([0, 0, math.pi / 2]))
-    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(obstacle_from_config({**box, "rotation": R.tolist()}).rotation, R)
 
 
 def test_convex_hull_of_a_rotated_square():

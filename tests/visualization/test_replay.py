@@ -125,7 +125,6 @@ def test_main_reports_errors_with_exit_code_2(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.skipif(not (Path(sys.executable).parent / "rerun").exists(), reason="no rerun binary in this venv")
 def test_viewer_binary_is_the_venv_one():
-    local = Path(sys.executable).parent / "rerun"
-    if local.exists():
-        assert replay_module.viewer_binary() == str(local)
+    assert replay_module.viewer_binary() == str(Path(sys.executable).parent / "rerun")
