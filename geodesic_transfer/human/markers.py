@@ -98,15 +98,10 @@ def validate_against_markers(
     arm = arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     if arm.side != side:
         raise MotionError(f"arm is the {arm.side} arm but side={side!r} was asked for.")
-    available = {n.rsplit(":", 1)[-1] for n in markers.names}  # labels may carry "Subject:"
     if names is None:
-        names = [n for n in arm.marker_points() if n in available]
-    else:
-        missing = [n for n in names if n not in available]
-        if missing:
-            raise MotionError(f"{markers.source} has no marker(s) {missing}; it has: {' '.join(markers.names)}.")
+        names = [n for n in arm.marker_points() if markers.has_marker(n)]
+    measured = {n: markers.marker(n) for n in names}  # refuses missing and ambiguous names
     model = model_marker_positions(motion, arm, names)
-    measured = {n: markers.marker(n) for n in names}  # resolves the prefix, refuses ambiguity
     p = arm.prefix
     wts, wps = f"{p}WTS", f"{p}WPS"
     if wts in model and wps in model:

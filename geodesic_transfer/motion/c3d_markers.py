@@ -87,10 +87,18 @@ class MarkerTrajectories:
             f"markers={self.num_markers}, rate={self.frame_rate:g} Hz)"
         )
 
-    def _resolve(self, name: str) -> int:
+    def _matches(self, name: str) -> list[int]:
         hits = [i for i, n in enumerate(self.names) if n == name]
         if not hits:  # labels may carry a subject prefix, "Subject:RHTS"
             hits = [i for i, n in enumerate(self.names) if n.rsplit(":", 1)[-1] == name]
+        return hits
+
+    def has_marker(self, name: str) -> bool:
+        """Whether a label is ``name`` (or ``Subject:name``)."""
+        return bool(self._matches(name))
+
+    def _resolve(self, name: str) -> int:
+        hits = self._matches(name)
         if len(hits) == 1:
             return hits[0]
         if not hits:

@@ -125,11 +125,8 @@ def read_header(path: Path) -> tuple[bytes, str | None]:
             f"'{path}' is not a Rerun recording: it does not start with the Rerun file header "
             f"'RRF2' (it starts with {head[:8]!r})."
         )
-    version = None
-    if len(head) >= 8:
-        major, minor, patch = head[4], head[5], head[6]
-        version = f"{major}.{minor}.{patch}"
-    return magic, version
+    major, minor, patch = head[4], head[5], head[6]  # len(head) >= 8, checked above
+    return magic, f"{major}.{minor}.{patch}"
 
 
 def _version_tuple(text: str | None) -> tuple[int, ...] | None:

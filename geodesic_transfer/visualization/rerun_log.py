@@ -41,7 +41,6 @@ from geodesic_transfer.visualization.entities import (
     as_times,
     capsules_from_segments,
     entity_path,
-    path_part,
     rotation_to_quaternion,
 )
 from geodesic_transfer.visualization.meshes import as_link_mesh, vertex_normals
@@ -529,7 +528,7 @@ class RunRecorder:
         if self._active():
             variant = self._variant(variant)
             self.log_scalars(
-                f"metric/{path_part(variant)}/{name}",
+                entity_path("metric", variant=variant, name=name),
                 values,
                 times=times,
                 color=self.variant_color(variant),
@@ -578,7 +577,8 @@ class RunRecorder:
         variant = self._variant(variant)
         v = np.asarray(values, dtype=np.float64).reshape(-1)
         it = np.arange(len(v)) if iterations is None else iterations
-        self.log_scalars(f"solver/{path_part(variant)}/{name}", v, iterations=it, color=self.variant_color(variant))
+        path = entity_path("solver_scalar", variant=variant, name=name)
+        self.log_scalars(path, v, iterations=it, color=self.variant_color(variant))
 
     def log_scores(self, scores: str | Mapping[str, Mapping[str, Any]], *, title: str = "Scores") -> None:
         """The scores table at ``scores``: a markdown string, or variant -> {score: value}."""
