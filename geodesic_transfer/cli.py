@@ -145,7 +145,7 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
             report["variants"][name] = {"error": "the two trajectories are not sampled at the same instants"}
             continue
         with torch.no_grad():
-            d, _ = two_arm_distances(right.arm, a.q[:n], left.arm, b.q[:n])
+            d, _ = two_arm_distances(right.arm, a.q[:n], left.arm, b.q[:n], model=right.collision_model)
         report["variants"][name] = {
             "arm_arm_collision_pct": round(100.0 * float((d.min(-1).values <= 0).double().mean()), 2),
             "arm_arm_min_distance_m": round(float(d.min()), 5),

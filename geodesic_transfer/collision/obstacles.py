@@ -243,6 +243,21 @@ def as_obstacles(obstacles) -> list:
     return out
 
 
+def drawing_shapes(obstacles) -> dict[str, list]:
+    """Obstacles (objects or config mappings) in the form the figures and the recording draw:
+    ``boxes`` (center, half_size, rotation), ``spheres`` (center, radius), ``capsules``
+    (a, b, radius), world frame, numpy."""
+    out: dict[str, list] = {"boxes": [], "spheres": [], "capsules": []}
+    for ob in as_obstacles(obstacles):
+        if ob.kind == "box":
+            out["boxes"].append((ob.center, ob.size / 2, ob.rotation))
+        elif ob.kind == "sphere":
+            out["spheres"].append((ob.center, ob.radius))
+        else:
+            out["capsules"].append((ob.a, ob.b, ob.radius))
+    return out
+
+
 def base_from_world(arm) -> torch.Tensor:
     """Static ``T_base_world`` (4, 4) of an arm: the pose of the URDF root link in its base."""
     q0 = torch.zeros(1, arm.dof, dtype=torch.float64)

@@ -88,14 +88,17 @@ class ObstacleConfig:
     rpy: list[float] | None = None  # box orientation (roll, pitch, yaw) in the world, rad
     name: str | None = None
 
+    def to_mapping(self) -> dict:
+        """The obstacle as the mapping the collision module parses (unset fields left out)."""
+        return {k: v for k, v in vars(self).items() if v is not None}
+
     def validate(self, path: str) -> None:
         """The obstacle parser's own checks (fields per type, positive sizes, rotations)."""
         from geodesic_transfer.collision.obstacles import obstacle_from_config
         from geodesic_transfer.errors import CollisionModelError
 
-        plain = {k: v for k, v in vars(self).items() if v is not None}
         try:
-            obstacle_from_config(plain, path)
+            obstacle_from_config(self.to_mapping(), path)
         except CollisionModelError as error:
             raise ConfigFileError(str(error)) from None
 

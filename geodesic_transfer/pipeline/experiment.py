@@ -17,7 +17,6 @@ import numpy as np
 import torch
 
 from geodesic_transfer.config.experiment import ExperimentConfig
-from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import ConfigFileError, SolverError
 from geodesic_transfer.evaluation.scores import score_trajectory
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
@@ -344,7 +343,7 @@ def run_experiment(
     if config.scene.motion is not None:
         config.motion_path(data_dir)  # a missing motion file is bad input, before any work
     arm = build_arm(config)
-    obstacles = [{k: v for k, v in to_plain(o).items() if v is not None} for o in config.scene.obstacles]
+    obstacles = [o.to_mapping() for o in config.scene.obstacles]
     self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
     if config.scene.motion is not None:
         log(f"[{config.name}] retargeting {config.scene.motion.file} ({config.scene.motion.arm} arm)")

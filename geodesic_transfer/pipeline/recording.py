@@ -77,19 +77,11 @@ def _capsules(arm, model) -> dict:
 
 
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
-    from geodesic_transfer.collision.obstacles import obstacle_from_config
+    from geodesic_transfer.collision.obstacles import drawing_shapes
 
-    boxes, spheres, capsules = [], [], []
-    for ob in obstacles:
-        if ob["type"] == "box":
-            box = obstacle_from_config(ob)
-            boxes.append((box.center, box.size / 2, box.rotation))
-        elif ob["type"] == "sphere":
-            spheres.append((np.asarray(ob["center"]), ob["radius"]))
-        else:
-            capsules.append((np.asarray(ob["a"]), np.asarray(ob["b"]), ob["radius"]))
-    if boxes or spheres or capsules:
-        rec.log_obstacles(boxes=boxes or None, spheres=spheres or None, capsules=capsules or None)
+    shapes = drawing_shapes(obstacles)
+    if any(shapes.values()):
+        rec.log_obstacles(**{kind: items or None for kind, items in shapes.items()})
 
 
 def _log_human(rec, result) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 import yaml
 
-from geodesic_transfer.collision.obstacles import base_from_world, rpy_matrix
+from geodesic_transfer.collision.obstacles import base_from_world, drawing_shapes
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.evaluation.plots import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
@@ -38,15 +38,7 @@ def render_run(
         with torch.no_grad():
             x = arm.link_pose(torch.tensor(traj["q"], dtype=torch.float64))[:, :3, 3]
         hands[STYLE[name]["label"] if name in STYLE else name] = transform_points(T_world_base, x).numpy()
-    obstacles = {"boxes": [], "spheres": [], "capsules": []}
-    for ob in config.scene.obstacles:
-        if ob.type == "box":
-            R = rpy_matrix(ob.rpy) if ob.rpy is not None else None
-            obstacles["boxes"].append((np.array(ob.center), np.array(ob.size) / 2, R))
-        elif ob.type == "sphere":
-            obstacles["spheres"].append((np.array(ob.center), ob.radius))
-        else:
-            obstacles["capsules"].append((np.array(ob.a), np.array(ob.b), ob.radius))
+    obstacles = drawing_shapes([o.to_mapping() for o in config.scene.obstacles])
     times = data["times"][picks]
     return render_robot_png(
         out_png,
