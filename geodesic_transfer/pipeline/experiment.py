@@ -149,6 +149,8 @@ def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
 def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> KeyConfigurations:
     from geodesic_transfer.motion import load_motion
     from geodesic_transfer.retarget import retarget_motion
+    from geodesic_transfer.retarget.clearance import clear_key_configurations
+    from geodesic_transfer.retarget.keyposes import map_key_poses
 
     mc = config.scene.motion
     motion = load_motion(config.motion_path(data_dir))
@@ -156,17 +158,13 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
     motion = motion.slice_frames(mc.start_frame, end)
     result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method)
     segmentation, keyposes, robot_keys = result[:3]
-    from geodesic_transfer.retarget.keyposes import map_key_poses
-
+    # the scaled human hand path at every frame: the reference of hand_path_deviation_m
     every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)))
     reference = torch.as_tensor(every_frame.positions_robot, dtype=torch.float64).clone()
-    reference_times = torch.tensor(np.array(motion.timestamps, dtype=np.float64))
-    reference_times = reference_times - reference_times[0]
+    reference_times = every_frame.times - every_frame.times[0]
     times = torch.as_tensor(robot_keys.times, dtype=torch.float64)
     times = times - times[0]
     targets = torch.as_tensor(keyposes.positions_robot, dtype=torch.float64)
-    from geodesic_transfer.retarget.clearance import clear_key_configurations
-
     q_keys, _ = clear_key_configurations(arm, torch.as_tensor(robot_keys.q, dtype=torch.float64), targets, providers)
     return KeyConfigurations(
         q_keys,
