@@ -118,12 +118,10 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
     import copy
 
-    import torch
-
-    from geodesic_transfer.collision.providers import two_arm_distances
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.outputs import prepare_output_dir
+    from geodesic_transfer.pipeline.two_arms import two_arm_report
 
     prepare_output_dir(out, args.overwrite, create=False)
     configs = {}
@@ -136,33 +134,11 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     # both arms are solved before anything is written: a failure leaves no half a result
     results = {side: _solve(config, args) for side, config in configs.items()}
     codes = [_write_run(results[side], out / side, args) for side in configs]
-    right, left = results["right"], results["left"]
-    report = {"note": _TWO_ARMS_NOTE, "variants": {}}
-    for name in [v for v in right.variants if v in left.variants]:  # config order
-        a, b = right.variants[name], left.variants[name]
-        n = min(len(a.times), len(b.times))
-        if n == 0 or not torch.allclose(a.times[:n], b.times[:n]):
-            report["variants"][name] = {"error": "the two trajectories are not sampled at the same instants"}
-            continue
-        with torch.no_grad():
-            d, _ = two_arm_distances(right.arm, a.q[:n], left.arm, b.q[:n], model=right.collision_model)
-        report["variants"][name] = {
-            "arm_arm_collision_pct": round(100.0 * float((d.min(-1).values <= 0).double().mean()), 2),
-            "arm_arm_min_distance_m": round(float(d.min()), 5),
-            "instants": n,
-        }
+    report = two_arm_report(results["right"], results["left"])
     write_atomic(prepare_output_dir(out, True) / "two_arms.json", json.dumps(report, indent=2) + "\n")
     if not args.quiet:
         print(json.dumps(report["variants"], indent=2))
     return max(codes)
-
-
-_TWO_ARMS_NOTE = (
-    "Each arm was solved with the other arm held at its rest configuration; these are the "
-    "capsule distances between the two arms along both executed trajectories at once (the "
-    "model's self-collision pairs between the arms). A barrier variant's guarantee covers the "
-    "regions it was solved with, not these."
-)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

@@ -19,6 +19,8 @@ import math
 
 import torch
 
+from geodesic_transfer.metrics.task_space import signed_distances
+
 SCORE_KEYS = (
     "joint_limit_violation_pct",
     "self_collision_pct",
@@ -39,8 +41,7 @@ def _distances(provider, q: torch.Tensor) -> torch.Tensor:
     """Signed distances (T, R) of a distance provider (the distance-only query if it has one)."""
     if provider is None or not provider.num_regions:
         return q.new_zeros(len(q), 0)
-    fast = getattr(provider, "signed_distances", None)
-    return fast(q) if fast is not None else provider.distances(q).distance
+    return signed_distances(provider, q)
 
 
 def _pct(mask: torch.Tensor) -> float:

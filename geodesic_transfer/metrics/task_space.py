@@ -80,6 +80,12 @@ class DistanceProvider(Protocol):
     def distances(self, q: torch.Tensor) -> RegionDistances: ...
 
 
+def signed_distances(provider: DistanceProvider, q: torch.Tensor) -> torch.Tensor:
+    """Signed distances (B, R) of a provider: its distance-only query where it has one."""
+    fast = getattr(provider, "signed_distances", None)
+    return fast(q) if fast is not None else provider.distances(q).distance
+
+
 def base_positions(arm, q: torch.Tensor, result: RegionDistances) -> tuple[torch.Tensor, torch.Tensor]:
     """Base-frame positions (B, R, 3) of the robot points and the region points."""
     if result.position_a is not None and result.position_b is not None:
@@ -175,8 +181,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         self.kind = provider.kind
 
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
-        fast = getattr(self.provider, "signed_distances", None)
-        return fast(q) if fast is not None else self.provider.distances(q).distance
+        return signed_distances(self.provider, q)
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
