@@ -46,11 +46,6 @@ def segment_trajectory(
     if method == "riemannian":
         return segment_riemannian(q, metric, tolerance=tolerance, distance=distance, **options)
     if method == "euclidean":
-        options.pop("settings", None)
-        if metric is not None and not hasattr(metric, "metric_tensor"):
-            from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
-
-            metric = KineticEnergyMetric(metric)
         return segment_euclidean(q, tolerance=tolerance, distance=distance, metric=metric, **options)
     raise RetargetingError(
         f"unknown segmentation method {method!r}; valid methods are: {', '.join(repr(m) for m in METHODS)}."

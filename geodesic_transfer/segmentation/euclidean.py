@@ -279,6 +279,34 @@ def max_deviation(dev: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
 Evaluator = Callable[[int, list[int]], tuple[torch.Tensor, torch.Tensor]]
 
 
+def as_metric(metric):
+    """A :class:`Metric` as is; a human or robot arm (anything with a ``mass_matrix``) as its
+    :class:`KineticEnergyMetric`; None stays None."""
+    from geodesic_transfer.metrics.base import Metric
+    from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
+
+    if metric is None or isinstance(metric, Metric):
+        return metric
+    if not hasattr(metric, "mass_matrix"):
+        raise RetargetingError(f"metric must be a Metric or an arm with a mass_matrix, got {type(metric).__name__}.")
+    return KineticEnergyMetric(metric)
+
+
+def run_search(q: torch.Tensor, evaluator: Evaluator, search: SegmentationSearch, method: str, started: float):
+    """Grow the segments of q with ``evaluator`` and package them as a :class:`Segmentation`."""
+    boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
+    return Segmentation(
+        boundaries,
+        deviations,
+        search.tolerance,
+        search.distance,
+        method,
+        search.parameter,
+        evaluations,
+        time.perf_counter() - started,
+    )
+
+
 def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSearch):
     """Greedy segmentation (module docstring); returns (boundaries, max deviations, evaluations)."""
     last = num_frames - 1
@@ -378,6 +406,7 @@ def segment_euclidean(
     Segment lengths in frames; see the module docstring for the search and the deviation.
     """
     started = time.perf_counter()
+    metric = as_metric(metric)
     q = check_trajectory(q, None if metric is None else metric.dof)
     search = SegmentationSearch.from_arguments(
         q.shape[0],
@@ -396,15 +425,4 @@ def segment_euclidean(
             "metric=KineticEnergyMetric(mmm_arm(side, height, mass))."
         )
     G = frame_metrics(metric, q) if distance == "riemannian" else None
-    evaluator = LineEvaluator(q, search, G)
-    boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
-    return Segmentation(
-        boundaries,
-        deviations,
-        search.tolerance,
-        distance,
-        "euclidean",
-        parameter,
-        evaluations,
-        time.perf_counter() - started,
-    )
+    return run_search(q, LineEvaluator(q, search, G), search, "euclidean", started)

@@ -40,17 +40,17 @@ import torch
 from geodesic_transfer.errors import RetargetingError
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.metrics.base import Metric
-from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 from geodesic_transfer.segmentation.euclidean import (
     Segmentation,
     SegmentationSearch,
     SegmentFrames,
+    as_metric,
     check_trajectory,
     cumulative_length,
     frame_deviations,
     frame_metrics,
-    grow_segments,
     max_deviation,
+    run_search,
     segment_frames,
 )
 
@@ -171,12 +171,7 @@ def segment_riemannian(
             "Riemannian segmentation needs the human metric: pass "
             "KineticEnergyMetric(mmm_arm(side, height, mass)) or the HumanArm itself."
         )
-    if not isinstance(metric, Metric):
-        if not hasattr(metric, "mass_matrix"):
-            raise RetargetingError(
-                f"metric must be a Metric or an arm with a mass_matrix, got {type(metric).__name__}."
-            )
-        metric = KineticEnergyMetric(metric)
+    metric = as_metric(metric)
     q = check_trajectory(q, metric.dof)
     search = SegmentationSearch.from_arguments(
         q.shape[0],
@@ -191,14 +186,4 @@ def segment_riemannian(
     )
     settings = settings or SEGMENTATION_SOLVER
     evaluator = GeodesicEvaluator(q, metric, search, settings, frame_metrics(metric, q))
-    boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
-    return Segmentation(
-        boundaries,
-        deviations,
-        search.tolerance,
-        distance,
-        "riemannian",
-        parameter,
-        evaluations,
-        time.perf_counter() - started,
-    )
+    return run_search(q, evaluator, search, "riemannian", started)
