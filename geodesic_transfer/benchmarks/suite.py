@@ -1,5 +1,7 @@
 """The timing suite of ``geodesic-transfer benchmark``: per scene, geodesics solved, median
-wall time per geodesic and for the whole transfer, peak memory (resident set size)."""
+wall time per geodesic and for the whole transfer, peak memory (resident set size); and the
+spread of the table scene's inverse-barrier energy over initial guesses
+(:mod:`~geodesic_transfer.benchmarks.sensitivity`)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import time
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
+from geodesic_transfer.benchmarks import sensitivity
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 
 
@@ -55,6 +58,8 @@ def run_suite(*, data_dir=None, log=print) -> dict:
             scenes[name] = {"error": str(error)}
         log(f"benchmark: {name} done")
     report["scenes"] = scenes
+    report["sensitivity"] = sensitivity.energy_spread("table", "inv")
+    log("benchmark: sensitivity done")
     targets = {"reaching_transfer_all_variants_s": 30.0, "table_per_variant_s": 1.0}
     report["targets"] = targets
     met: dict = {}

@@ -544,6 +544,11 @@ class _PairProvider:
     _eval: _PairEvaluator | None
     _shared: tuple | None = None  # (SharedEvaluation, this provider's columns of its output)
 
+    @property
+    def shared_evaluation(self) -> SharedEvaluation | None:
+        """The :class:`SharedEvaluation` this provider's regions are evaluated in, if any."""
+        return self._shared[0] if self._shared is not None else None
+
     def _empty(self, q2: torch.Tensor) -> RegionDistances:
         z = q2.new_zeros(q2.shape[0], 0, 3)
         return RegionDistances(q2.new_zeros(q2.shape[0], 0), z, self.link_a, z, self.link_b, z, z, z)
@@ -610,7 +615,22 @@ class SharedEvaluation:
         self.columns = [
             position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets, strict=True)
         ]
+        # link_a / link_b of every column, so that all regions can be used in column order
+        self.link_a = torch.full((len(regions),), -1, dtype=torch.long)
+        self.link_b = self.link_a.clone()
+        for p, columns in zip(self.providers, self.columns, strict=True):
+            self.link_a[columns], self.link_b[columns] = p.link_a, p.link_b
         self._last = None
+
+    def covers(self, providers) -> bool:
+        """Whether ``providers`` are exactly this evaluation's providers (in any order)."""
+        return len(providers) == len(self.providers) and {id(p) for p in providers} == {id(p) for p in self.providers}
+
+    def witnesses(self, frames) -> RegionDistances:
+        """All regions of all providers in column order, base-frame points: what a summed
+        region metric of these providers needs (no per-provider column selection)."""
+        d, n, xa, xb = self.evaluate(frames)
+        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
 
     def evaluate(self, frames):
         """(distance, normal, position_a, position_b) of all regions, base frame."""

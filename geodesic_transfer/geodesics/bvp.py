@@ -54,6 +54,11 @@ class SolverSettings:
     # iterations); 0 disables the rule
     stall_tolerance: float = 1e-4
     history: int = 8  # L-BFGS memory
+    # times a problem whose line search failed or stalled starts again from an empty memory
+    # (the preconditioned gradient) before it counts as converged: curvature pairs gathered
+    # across a crease can point the quasi-Newton step into a dead end (measured on the table
+    # scene: "no further descent step" at E = 535 where a fresh step gains 103)
+    restarts: int = 2
     max_line_search: int = 25
     dense_factor: int = 10  # certification samples = dense_factor * num_samples
     initial_perturbation: float = 1e-3  # breaks the symmetry of a path through a region centre
@@ -70,8 +75,9 @@ class SolverSettings:
             "max_line_search",
             "dense_factor",
             "refinements",
+            "restarts",
         ):
-            value, least = getattr(self, name), 0 if name == "refinements" else 1
+            value, least = getattr(self, name), 0 if name in ("refinements", "restarts") else 1
             if not isinstance(value, int) or value < least:
                 raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
         if self.dense_factor < 10:
@@ -184,6 +190,7 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
     reasons = ["max_iterations"] * B
     history = [f.clone()]
     stalling = torch.zeros(B, dtype=torch.bool)
+    restarted = torch.zeros(B, dtype=torch.long)
     slot = 0
     for it in range(settings.max_iterations):
         # two-loop recursion, vectorised over problems; empty slots have rho = 0
@@ -253,6 +260,13 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
         short_gain = moved & (step <= 1.0 / 64) & (change <= settings.stall_tolerance * f.abs().clamp(min=1.0))
         stalled = short_gain & stalling  # twice in a row
         stalling = short_gain
+        # a failed or stalled problem with restarts left forgets its curvature pairs instead
+        retry = active & (stalled | failed) & ~small_change & ~small_grad & (restarted < settings.restarts)
+        if bool(retry.any()):
+            S[retry], Y[retry], rho[retry] = 0.0, 0.0, 0.0
+            restarted += retry.long()
+            stalling &= ~retry
+            stalled, failed = stalled & ~retry, failed & ~retry
         done = active & (small_change | small_grad | stalled | failed)
         for b in torch.nonzero(done).flatten().tolist():
             converged[b] = True
@@ -263,6 +277,8 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
                 if small_change[b] or small_grad[b]
                 else "converged (stalled: tiny gains from short steps)"
             )
+            if restarted[b]:
+                reasons[b] += f" after {int(restarted[b])} restart{'s' if restarted[b] > 1 else ''}"
         history.append(torch.where(active, f, torch.nan))
         active &= ~done
         if callback is not None:

@@ -38,6 +38,12 @@ class Metric(ABC):
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         return self.metric_tensor(q)
 
+    def fusion_key(self):
+        """Terms of a :class:`SumMetric` with equal keys (not None) are evaluated together, by
+        ``type(term).summed_metric_tensor(terms, q)``: the same sum in fewer passes (e.g.
+        self-collision and obstacle regions under one barrier). None: evaluated alone."""
+        return None
+
     def __add__(self, other: Metric) -> SumMetric:
         if not isinstance(other, Metric):
             return NotImplemented
@@ -112,11 +118,22 @@ class SumMetric(Metric):
         self.terms = tuple(flat)
         self.dof = flat[0].dof
 
+    def groups(self) -> list[tuple[Metric, ...]]:
+        """The terms, with terms of equal :meth:`Metric.fusion_key` gathered into one group at
+        the place of the first of them."""
+        groups: dict = {}
+        for i, term in enumerate(self.terms):
+            key = term.fusion_key()
+            groups.setdefault(("alone", i) if key is None else key, []).append(term)
+        return [tuple(group) for group in groups.values()]
+
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        G = None
         with shared_kinematics():  # the terms share one forward-kinematics pass
-            G = self.terms[0].metric_tensor(q)
-            for term in self.terms[1:]:
-                G = G + term.metric_tensor(q)
+            for group in self.groups():
+                term = group[0]
+                G_group = term.metric_tensor(q) if len(group) == 1 else type(term).summed_metric_tensor(group, q)
+                G = G_group if G is None else G + G_group
         return G
 
     def __repr__(self) -> str:

@@ -70,13 +70,16 @@ class RegionAvoidingMetric(Metric):
         return self.barrier.evaluate_clamped(self.region_distances(q), self.floor)
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
-        geometry = self.region_geometry(q)
+        return self.metric_from_geometry(self.region_geometry(q))
+
+    def metric_from_geometry(self, geometry: RegionGeometry) -> torch.Tensor:
+        """G_a of regions given by their geometry (any number R of them), in this term's form."""
         b = self.barrier.evaluate_clamped(geometry.distance, self.floor)  # (B, R)
         if self.form == "rank_one":
             u = safe_normalize(geometry.direction)
             return (u * b[..., None]).transpose(-1, -2) @ u
         if self.form == "isotropic":
-            eye = torch.eye(self.dof, dtype=q.dtype, device=q.device)
+            eye = torch.eye(self.dof, dtype=b.dtype, device=b.device)
             return b.sum(-1)[:, None, None] * eye
         if geometry.jacobian is None:
             raise MetricError("the 'pullback' form needs a task-space region with Jacobians.")

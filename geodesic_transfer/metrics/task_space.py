@@ -157,6 +157,28 @@ def _solve_spd3(rows, mu2: float, b: torch.Tensor) -> torch.Tensor:
     return torch.stack([x0, x1, x2], -1) / det[..., None]
 
 
+def _provider_witnesses(provider, q: torch.Tensor, frames) -> RegionDistances:
+    """A provider's regions at q, with base-frame points where it can give them."""
+    witnesses = getattr(provider, "witnesses", None)
+    return witnesses(q, frames) if witnesses is not None else provider.distances(q)
+
+
+def _concatenate(results: list[RegionDistances], q: torch.Tensor, arm) -> RegionDistances:
+    """The regions of several providers as one :class:`RegionDistances` (base-frame points)."""
+    positions = [base_positions(arm, q, r) for r in results]
+    cat = lambda ts, axis: torch.cat(ts, axis)  # noqa: E731
+    return RegionDistances(
+        cat([r.distance for r in results], 1),
+        cat([r.normal for r in results], 1),
+        cat([r.link_a for r in results], 0),
+        None,
+        cat([r.link_b for r in results], 0),
+        None,
+        cat([p[0] for p in positions], 1),
+        cat([p[1] for p in positions], 1),
+    )
+
+
 class TaskSpaceRegionMetric(RegionAvoidingMetric):
     """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
 
@@ -186,15 +208,38 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             frames = self.arm.joint_frames(q)
-            witnesses = getattr(self.provider, "witnesses", None)
-            result = witnesses(q, frames) if witnesses is not None else self.provider.distances(q)
-            x_a, x_b = base_positions(self.arm, q, result)
-            rows = relative_jacobian_rows(self.arm, frames, result, x_a, x_b)
+            return self._geometry(q, frames, _provider_witnesses(self.provider, q, frames))
+
+    def _geometry(self, q: torch.Tensor, frames, result: RegionDistances) -> RegionGeometry:
+        x_a, x_b = base_positions(self.arm, q, result)
+        rows = relative_jacobian_rows(self.arm, frames, result, x_a, x_b)
         n = result.normal
         y = n if self.direction == "gradient" else _solve_spd3(rows, self.damping**2, n)
         w = transpose_times(rows, y)
         J = torch.stack(rows, -2) if self.form == "pullback" else None
         return RegionGeometry(result.distance, w, J)
+
+    def fusion_key(self):
+        """Terms of one arm object with equal barrier, form, direction, damping and floor sum
+        to the metric of all their regions together (:meth:`summed_metric_tensor`)."""
+        return (TaskSpaceRegionMetric, id(self.arm), self.barrier, self.form, self.direction, self.damping, self.floor)
+
+    @staticmethod
+    def summed_metric_tensor(terms, q: torch.Tensor) -> torch.Tensor:
+        """sum_t G_t(q) of terms with one :meth:`fusion_key`, as ONE region set: the Jacobian
+        rows, directions and barrier of all their regions are computed in one pass instead of
+        one per term (the sum over regions is the same). Providers evaluated together by one
+        shared evaluation (``provider.shared_evaluation``, e.g. self collision and
+        obstacles) hand over all its regions at once; others are concatenated."""
+        first = terms[0]
+        with shared_kinematics():
+            frames = first.arm.joint_frames(q)
+            shared = getattr(first.provider, "shared_evaluation", None)
+            if shared is not None and shared.covers([t.provider for t in terms]):
+                result = shared.witnesses(frames)
+            else:
+                result = _concatenate([_provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
+            return first.metric_from_geometry(first._geometry(q, frames, result))
 
     def __repr__(self) -> str:
         return f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, {self.direction})"

@@ -333,6 +333,17 @@ def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
     return _points_at(times, keys.reference_times, keys.hand_reference)
 
 
+def solver_settings(config: ExperimentConfig) -> SolverSettings:
+    """The geodesic solver settings of a config's ``solver`` section."""
+    s = config.solver
+    return SolverSettings(
+        num_control_points=s.num_control_points,
+        num_samples=s.num_samples,
+        max_iterations=s.max_iterations,
+        refinements=s.refinements,
+    )
+
+
 def run_experiment(
     config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
 ) -> ExperimentResult:
@@ -350,13 +361,7 @@ def run_experiment(
         keys = single_scene_keys(arm, config)
         _check_end_points(arm, keys, self_provider, obstacle_provider)
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
-    s = config.solver
-    settings = SolverSettings(
-        num_control_points=s.num_control_points,
-        num_samples=s.num_samples,
-        max_iterations=s.max_iterations,
-        refinements=s.refinements,
-    )
+    settings = solver_settings(config)
     results = {}
     for name, variant in config.variants.items():
         result = run_variant(

@@ -22,7 +22,7 @@ def test_benchmark_command_writes_the_suite_as_json(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["--quiet", "benchmark", "--out", str(out)]) == 0
     report = json.loads(out.read_text())
-    assert {"robot", "geodesic", "scenes", "targets", "targets_met"} <= set(report)
+    assert {"robot", "geodesic", "scenes", "targets", "targets_met", "sensitivity"} <= set(report)
     scenes = report["scenes"]
     assert set(scenes) == {"table", "arms_crossing", "reaching"}
     reaching = scenes["reaching"]
@@ -33,3 +33,36 @@ def test_benchmark_command_writes_the_suite_as_json(tmp_path):
     assert set(report["targets_met"]["table_per_variant"]) == set(scenes["table"]["variant_seconds_median"])
     assert isinstance(report["targets_met"]["reaching_transfer_all_variants"], bool)
     assert report["geodesic"]["single"]["success"] == report["geodesic"]["single"]["problems"]
+
+
+def test_energy_spread_reports_each_initial_guess():
+    """The arms-crossing inverse-barrier geodesic from two initial perturbations: every run
+    certified, the summary equals the runs, and l_M equals the scores' trapezoid rule on the
+    same spline."""
+    from geodesic_transfer.benchmarks.sensitivity import energy_spread, kinetic_length
+    from geodesic_transfer.errors import ConfigFileError
+
+    report = energy_spread("arms_crossing", "inv", perturbations=(1e-3, 2e-3))
+    runs = report["runs"]
+    assert [r["initial_perturbation"] for r in runs] == [1e-3, 2e-3]
+    assert all(r["certified"] and r["energy"] > 0 and r["length_kinetic"] > 0 for r in runs)
+    energies = sorted(r["energy"] for r in runs)
+    assert (report["energy_min"], report["energy_max"]) == (energies[0], energies[-1])
+    assert report["energy_median"] == pytest.approx(sum(energies) / 2)
+    with pytest.raises(ConfigFileError, match="no geodesic variant 'collision_ik'"):
+        energy_spread("table", "collision_ik", perturbations=(1e-3,))
+    with pytest.raises(ConfigFileError, match="single-geodesic scene"):
+        energy_spread("reaching", "inv", perturbations=(1e-3,))
+
+    import torch
+
+    from geodesic_transfer.evaluation.scores import score_trajectory
+    from geodesic_transfer.geodesics.bvp import solve_geodesic
+    from geodesic_transfer.metrics import KineticEnergyMetric
+    from geodesic_transfer.robot import load_robot
+
+    arm = load_robot("armar6", "right")
+    solution = solve_geodesic(KineticEnergyMetric(arm), arm.lower + 0.3, arm.upper - 0.4)
+    t = torch.linspace(0.0, 1.0, 2001, dtype=torch.float64)
+    scores, _ = score_trajectory(arm, t, solution.spline.positions(t)[0], solution.spline.velocities(t)[0])
+    assert kinetic_length(arm, solution) == pytest.approx(scores["length_kinetic"], abs=1e-4)

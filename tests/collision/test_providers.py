@@ -332,6 +332,37 @@ def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     assert shared.evaluate(right.joint_frames(q)) is not first  # new frames, new pass
 
 
+@pytest.mark.parametrize("form", ["rank_one", "isotropic", "pullback"])
+@pytest.mark.parametrize("shared", [True, False])
+def test_summed_region_terms_equal_the_term_by_term_sum(right, model, form, shared):
+    """Self-collision and obstacle terms with one barrier are evaluated as one region set
+    (all regions of a shared evaluation, or the providers' regions concatenated): G and its
+    gradient equal the sum of the terms evaluated one by one."""
+    from geodesic_transfer.collision.providers import share_evaluation
+    from geodesic_transfer.metrics import KineticEnergyMetric, TaskSpaceRegionMetric, make_barrier
+    from geodesic_transfer.metrics.base import SumMetric
+
+    providers = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
+    if shared:
+        share_evaluation(*providers)
+    barrier = make_barrier("inv", sigma=1.0)
+    terms = [TaskSpaceRegionMetric(right, p, barrier, form=form) for p in providers]
+    metric = KineticEnergyMetric(right) + terms[0] + terms[1]
+    assert [len(g) for g in metric.groups()] == [1, 2]  # the two region terms are one group
+    q = random_q(right, 6, seed=8).requires_grad_(True)
+    G = metric.metric_tensor(q)
+    reference = sum(t.metric_tensor(q) for t in metric.terms)
+    scale = reference.detach().abs().max()
+    assert torch.allclose(G, reference, rtol=0, atol=1e-12 * scale)
+    v = torch.randn(6, right.dof, generator=torch.Generator().manual_seed(1), dtype=F64)
+    g = torch.autograd.grad(torch.einsum("bi,bij,bj->", v, G, v), q)[0]
+    g_ref = torch.autograd.grad(torch.einsum("bi,bij,bj->", v, reference, v), q)[0]
+    assert torch.allclose(g, g_ref, rtol=0, atol=1e-10 * g_ref.abs().max())
+    # a different barrier (or form, damping, arm) is not summed with them
+    other = TaskSpaceRegionMetric(right, providers[1], make_barrier("inv", sigma=2.0), form=form)
+    assert [len(g) for g in SumMetric([terms[0], other]).groups()] == [1, 1]
+
+
 def test_two_arm_distances_equal_the_self_provider_with_the_other_arm_posed(right, left, model):
     """Both arms moving: at each instant the distances equal those of the right arm's
     self-collision provider with the left arm held at that instant's configuration."""

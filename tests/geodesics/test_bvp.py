@@ -177,13 +177,20 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
         return energy
 
     x0 = torch.linspace(-1.0, 1.3, 12, dtype=torch.float64)[None]
-    strict = _minimise(make("off"), x0, SolverSettings(stall_tolerance=0.0), None, 0)
-    stalled = _minimise(make("on"), x0, SolverSettings(), None, 0)
+    strict = _minimise(make("off"), x0, SolverSettings(stall_tolerance=0.0, restarts=0), None, 0)
+    stalled = _minimise(make("on"), x0, SolverSettings(restarts=0), None, 0)
     assert strict.reasons[0] == "converged"
-    assert stalled.reasons[0].startswith("converged (stalled")
+    assert stalled.reasons[0] == "converged (stalled: tiny gains from short steps)"
     assert evaluations["on"] < evaluations["off"]
     loss = (float(stalled.f[0]) - float(strict.f[0])) / float(strict.f[0])
     assert 0.0 <= loss <= 10 * SolverSettings().stall_tolerance
+    # with a restart (the default allows two) the stalled problem forgets its curvature
+    # pairs once and goes on from the preconditioned gradient: a lower energy, and the run
+    # still ends by a stopping rule, not by max_iterations
+    restarted = _minimise(make("restart"), x0, SolverSettings(), None, 0)
+    assert restarted.reasons[0] == "converged after 1 restart"
+    assert float(strict.f[0]) <= float(restarted.f[0]) < float(stalled.f[0]) - 1e-5
+    assert int(restarted.iterations[0]) < SolverSettings().max_iterations
 
 
 def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():

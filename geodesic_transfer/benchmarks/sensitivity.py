@@ -1,0 +1,85 @@
+"""How much a solved geodesic depends on its initial guess.
+
+The energy of a barrier metric is not convex and not smooth everywhere: the rank-one terms
+change direction where the closest features of two bodies switch, the damped pseudo-inverse
+direction J^T (J J^T + mu^2 I)^-1 n turns within ~mu of a singular relative Jacobian, and a
+strict barrier variant runs against the line-search guard. The solver then stops in one of
+several local minima, and which one can depend on a perturbation of the initial guess far
+below anything a user would notice. This benchmark makes that visible: it solves one scene's
+variant from several values of ``SolverSettings.initial_perturbation`` (the size of the bend
+that breaks the symmetry of the straight-line guess, default 1e-3) and reports, per run, the
+final energy, the Riemannian length with respect to M alone (l_M, as in the scores), the
+iterations, certification and time, and the spread of the energies.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import replace
+
+import torch
+
+PERTURBATIONS = (0.5e-3, 0.8e-3, 1e-3, 1.2e-3, 2e-3)
+
+
+def kinetic_length(arm, solution, samples: int = 2001) -> float:
+    """l_M = integral of sqrt(qd^T M(q) qd) dt of the solved spline(s) on [0, 1], summed."""
+    from geodesic_transfer.metrics import KineticEnergyMetric
+
+    t = torch.linspace(0.0, 1.0, samples, dtype=torch.float64)
+    q, qd = solution.spline.positions(t), solution.spline.velocities(t)
+    weights = torch.full((samples,), 1.0 / (samples - 1), dtype=torch.float64)
+    weights[[0, -1]] *= 0.5  # trapezoid rule
+    with torch.no_grad():
+        return float(KineticEnergyMetric(arm).curve_length(q, qd, weights).sum())
+
+
+def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTURBATIONS) -> dict:
+    """Solve variant ``variant`` of the single-geodesic scene ``configs/<name>.yaml`` once per
+    initial perturbation; returns the runs and the min / median / max final energy."""
+    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.errors import ConfigFileError
+    from geodesic_transfer.geodesics.bvp import solve_geodesic
+    from geodesic_transfer.pipeline.experiment import _providers, build_arm, single_scene_keys, solver_settings
+    from geodesic_transfer.pipeline.variants import build_metric
+
+    raw = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    raw.setdefault("evaluation", {})["mesh_check"] = False
+    config = load_experiment(raw)
+    if config.scene.motion is not None:
+        raise ConfigFileError(f"energy_spread needs a single-geodesic scene; '{name}' transfers a motion file.")
+    if variant not in config.variants or config.variants[variant].metric == "collision_ik":
+        raise ConfigFileError(f"'{name}' has no geodesic variant '{variant}' (it has {', '.join(config.variants)}).")
+    arm = build_arm(config)
+    self_provider, obstacle_provider, _ = _providers(arm, config, [o.to_mapping() for o in config.scene.obstacles])
+    keys = single_scene_keys(arm, config)
+    metric = build_metric(arm, config.variants[variant], self_provider, obstacle_provider)
+    base = solver_settings(config)
+    runs = []
+    for perturbation in perturbations:
+        start = time.perf_counter()
+        solution = solve_geodesic(metric, keys.q[:-1], keys.q[1:], replace(base, initial_perturbation=perturbation))
+        seconds = time.perf_counter() - start
+        runs.append(
+            {
+                "initial_perturbation": perturbation,
+                "energy": round(float(solution.energy.sum()), 3),
+                "length_kinetic": round(kinetic_length(arm, solution), 4),
+                "iterations": int(solution.iterations.max()),
+                "certified": bool(solution.certified.all()),
+                "reason": solution.reasons[0],
+                "seconds": round(seconds, 3),
+            }
+        )
+    energies = [r["energy"] for r in runs]
+    return {
+        "scene": name,
+        "variant": variant,
+        "runs": runs,
+        "energy_min": min(energies),
+        "energy_median": statistics.median(energies),
+        "energy_max": max(energies),
+        "seconds_median": round(statistics.median(r["seconds"] for r in runs), 3),
+    }
