@@ -10,6 +10,8 @@ so B independent problems solve in one call exactly as they would alone. Energie
 gradients come from torch autograd in float64; the backward pass runs only for accepted
 trial steps. The initial inverse Hessian is the Gauss-Newton one of the metric frozen at the
 current samples, H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
+A problem whose line search finds no acceptable step, or stalls, starts again from an empty
+memory (up to ``restarts`` times) before it counts as converged.
 
 Infeasible initial guesses (the straight line through a table) are first restored: a rank-one
 barrier metric only penalises velocity TOWARDS a region, so a path lying inside a region and
