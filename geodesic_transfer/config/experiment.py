@@ -220,9 +220,10 @@ class SolverConfig:
     num_samples: int = 32
     max_iterations: int = 150
     refinements: int = 2
+    starts: int = 1  # initial guesses per geodesic, solved as one batch; the best is kept
 
     def validate(self, path: str) -> None:
-        for key in ("num_control_points", "num_samples", "max_iterations"):
+        for key in ("num_control_points", "num_samples", "max_iterations", "starts"):
             _require(getattr(self, key) >= 1, f"{path}.{key}", "must be >= 1.")
         _require(self.refinements >= 0, f"{path}.refinements", "must be >= 0.")
 

@@ -6,8 +6,10 @@ fixed ends) minimises
     E(c) = sum_k 1/2 zeta'(t_k)^T G(zeta(t_k)) zeta'(t_k) / N,   t_k = (k + 1/2) / N,
 
 by a batched L-BFGS with one history and one backtracking (Armijo) line search per problem,
-so B independent problems solve in one call exactly as they would alone. Energies and
-gradients come from torch autograd in float64; the backward pass runs only for accepted
+so B independent problems solve in one call as they would alone: the same steps, up to
+rounding in the batched products (1e-9 on smooth problems; a rough barrier energy can turn a
+last-bit difference into another local minimum: the table scene's inverse-barrier path ends at
+energy 185.5 alone and 184.6 batched with a second copy). Energies and gradients come from torch autograd in float64; the backward pass runs only for accepted
 trial steps. The initial inverse Hessian is the Gauss-Newton one of the metric frozen at the
 current samples, H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
 A problem whose line search finds no acceptable step, or stalls, starts again from an empty
@@ -67,6 +69,11 @@ class SolverSettings:
     refinements: int = 2  # times N is doubled when the dense check finds a violation
     restoration_margin: float = 0.01  # phase-1 target clearance of every sample (m or rad)
     guard_margin: float = 0.002  # phase-2 steps may not bring a sample closer than this
+    # initial guesses per problem, solved as one batch; the best is kept (certified and
+    # converged first, then the lowest energy). Start j bends the straight line by
+    # initial_perturbation x (1, -1, 2, -2, 1/2, -1/2, 4, -4, ...)[j]: the barrier energy has
+    # several local minima and which one a start reaches can hinge on that bend
+    starts: int = 1
 
     def __post_init__(self):
         for name in (
@@ -78,10 +85,16 @@ class SolverSettings:
             "dense_factor",
             "refinements",
             "restarts",
+            "starts",
         ):
             value, least = getattr(self, name), 0 if name in ("refinements", "restarts") else 1
             if not isinstance(value, int) or value < least:
                 raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
+        if self.starts > 1 and self.initial_perturbation == 0:
+            raise SolverError(
+                f"SolverSettings.starts={self.starts} needs initial_perturbation != 0 (the starts "
+                "differ only in the bend of the initial guess)."
+            )
         if self.dense_factor < 10:
             raise SolverError(
                 f"SolverSettings.dense_factor={self.dense_factor}: certification needs at least 10x "
@@ -104,6 +117,7 @@ class GeodesicSolution:
     reasons: tuple[str, ...]  # per problem: why it stopped / why it failed
     settings: SolverSettings
     seconds: float
+    start_energies: torch.Tensor | None = None  # (B, starts) final energy of every start
 
     @property
     def success(self) -> torch.Tensor:
@@ -137,7 +151,7 @@ def _initial_control_points(q_i, q_f, K, perturbation):
     """Straight line, bent by ``perturbation`` x |q_f - q_i| along a fixed generic direction
     orthogonal to it (deterministic per problem, so a batch equals a loop)."""
     c = CubicSpline.from_endpoints(q_i, q_f, K).control_points.clone()
-    if perturbation > 0:
+    if perturbation != 0:
         d = q_i.shape[-1]
         delta = q_f - q_i
         perp = torch.cos(torch.arange(d, dtype=q_i.dtype) * 2.0 + 0.5).expand_as(delta)
@@ -145,7 +159,7 @@ def _initial_control_points(q_i, q_f, K, perturbation):
         perp = perp - (perp * unit).sum(-1, keepdim=True) * unit
         perp = perp / torch.linalg.norm(perp, dim=-1, keepdim=True).clamp(min=1e-12)
         tk = torch.arange(1, K + 1, dtype=q_i.dtype) / (K + 1)
-        scale = perturbation * torch.linalg.norm(delta, dim=-1)  # (B,)
+        scale = perturbation * torch.linalg.norm(delta, dim=-1)  # (B,); < 0 bends the other way
         c = c + scale[:, None, None] * torch.sin(math.pi * tk)[None, :, None] * perp[:, None, :]
     return c
 
@@ -313,6 +327,13 @@ def solve_geodesic(
         callback: called as ``callback(iteration, energy (B,))`` after each iteration.
     """
     settings = settings or SolverSettings()
+    if settings.starts > 1:
+        if initial_control_points is not None:
+            raise SolverError(
+                f"SolverSettings.starts={settings.starts} builds its own initial guesses; pass "
+                "initial_control_points with starts=1."
+            )
+        return _solve_from_several_starts(metric, q_start, q_goal, settings, callback)
     started = time.perf_counter()
     q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
     q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
@@ -503,6 +524,65 @@ def solve_geodesic(
         reasons=tuple(reasons),
         settings=settings,
         seconds=time.perf_counter() - started,
+    )
+
+
+def start_factors(starts: int) -> list[float]:
+    """Bend factors of the initial guesses: 1, -1, 2, -2, 1/2, -1/2, 4, -4, 1/4, ..."""
+    factors, magnitudes = [], [1.0]
+    while len(magnitudes) < starts:
+        k = len(magnitudes)
+        magnitudes.append(2.0 ** ((k + 1) // 2) if k % 2 else 2.0 ** -(k // 2))
+    for m in magnitudes:
+        factors += [m, -m]
+    return factors[:starts]
+
+
+def _solve_from_several_starts(metric, q_start, q_goal, settings: SolverSettings, callback) -> GeodesicSolution:
+    """``settings.starts`` initial guesses per problem as one batch of S x B problems
+    (start-major); per problem the best start is returned: among the certified and
+    converged ones (if any) the lowest energy."""
+    started = time.perf_counter()
+    q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
+    q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
+    B, S, K = q_i.shape[0], settings.starts, settings.num_control_points
+    guesses = torch.cat(
+        [_initial_control_points(q_i, q_f, K, settings.initial_perturbation * f) for f in start_factors(S)]
+    )
+    every = solve_geodesic(
+        metric,
+        q_i.repeat(S, 1),
+        q_f.repeat(S, 1),
+        replace(settings, starts=1),
+        initial_control_points=guesses,
+        callback=None
+        if callback is None
+        else (lambda it, f: callback(it, f.reshape(S, B).nan_to_num(torch.inf).amin(0))),
+    )
+    energy = every.energy.reshape(S, B)
+    good = (every.converged & every.certified).reshape(S, B)
+    eligible = good | ~good.any(0, keepdim=True)  # no good start: the lowest energy of all
+    pick = torch.where(eligible, energy, torch.inf).argmin(0)  # (B,)
+    rows = pick * B + torch.arange(B)
+    reasons = tuple(
+        f"{every.reasons[r]} (start {int(j) + 1} of {S}; start energies "
+        + ", ".join(f"{e:.6g}" for e in energy[:, b].tolist())
+        + ")"
+        for b, (r, j) in enumerate(zip(rows.tolist(), pick.tolist(), strict=True))
+    )
+    return GeodesicSolution(
+        spline=CubicSpline(q_i, q_f, every.spline.control_points[rows]),
+        energy=every.energy[rows],
+        initial_energy=every.initial_energy[rows],
+        energy_history=every.energy_history[:, rows],
+        iterations=every.iterations[rows],
+        converged=every.converged[rows],
+        certified=every.certified[rows],
+        min_clearance={kind: value[rows] for kind, value in every.min_clearance.items()},
+        reasons=reasons,
+        settings=settings,
+        seconds=time.perf_counter() - started,
+        start_energies=energy.T.clone(),
     )
 
 

@@ -341,6 +341,7 @@ def solver_settings(config: ExperimentConfig) -> SolverSettings:
         num_samples=s.num_samples,
         max_iterations=s.max_iterations,
         refinements=s.refinements,
+        starts=s.starts,
     )
 
 

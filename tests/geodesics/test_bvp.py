@@ -106,6 +106,40 @@ def test_energy_end_points_and_batch_equals_loop(planar):
     assert bool(batch.success.all())
 
 
+def test_several_starts_keep_the_best_local_minimum(planar):
+    """A disc on the straight line between the end points: bent one way or the other, the
+    solve goes round it on different sides, into minima of different energy. With starts=2
+    both bends are solved as one batch (the same energies as each alone) and the lower one
+    is kept."""
+    from dataclasses import replace
+
+    from geodesic_transfer.geodesics.bvp import start_factors
+
+    assert start_factors(7) == [1.0, -1.0, 2.0, -2.0, 0.5, -0.5, 4.0]
+    q_start = torch.tensor([-1.0, -0.5], dtype=torch.float64)
+    q_goal = torch.tensor([1.0, 0.7], dtype=torch.float64)
+    disc = ConfigurationSpaceBall((q_start + q_goal) / 2, [0.4], make_barrier("inv", sigma=0.1), floor=1e-3)
+    G = KineticEnergyMetric(planar) + disc
+    settings = SolverSettings()
+    alone = [solve_geodesic(G, q_start, q_goal, replace(settings, initial_perturbation=p)) for p in (1e-3, -1e-3)]
+    energies = [float(s.energy[0]) for s in alone]
+    middle = [s.positions(torch.tensor([0.5], dtype=torch.float64))[0, 0] for s in alone]
+    assert abs(energies[0] - energies[1]) > 0.3  # two different minima ...
+    assert float(torch.linalg.norm(middle[0] - middle[1])) > 1.0  # ... on opposite sides
+    best = solve_geodesic(G, q_start, q_goal, replace(settings, starts=2))
+    assert torch.allclose(best.start_energies[0], torch.tensor(energies, dtype=torch.float64), rtol=1e-9)
+    assert float(best.energy[0]) == pytest.approx(min(energies), rel=1e-9)
+    assert bool(best.success[0]) and "start 2 of 2" in best.reasons[0]
+    chosen = alone[int(torch.tensor(energies).argmin())]
+    assert torch.allclose(best.spline.control_points, chosen.spline.control_points, atol=1e-9)
+    with pytest.raises(SolverError, match="initial_perturbation != 0"):
+        SolverSettings(starts=2, initial_perturbation=0.0)
+    with pytest.raises(SolverError, match="builds its own initial guesses"):
+        solve_geodesic(
+            G, q_start, q_goal, replace(settings, starts=2), initial_control_points=chosen.spline.control_points
+        )
+
+
 def test_joint_limit_barrier_keeps_a_limit_crossing_path_inside(planar):
     """Joints limited to [-1, 1]: the M-geodesic between these end points overshoots joint 2's
     upper limit; the joint-limit barrier path stays inside."""

@@ -52,6 +52,7 @@ def test_every_shipped_config_loads():
             r"scene.obstacles\[1\].type: 'cone' is not allowed",
         ),
         (lambda c: c.update(colour="red"), r"<top level>: unknown key\(s\) colour"),
+        (lambda c: c.update(solver={"starts": 0}), r"solver.starts: must be >= 1"),
         (lambda c: c["scene"].pop("goal"), r"scene: a single-geodesic scene needs both 'start' and 'goal'"),
         (lambda c: c["scene"].update(motion={"file": "x.xml"}), r"scene: give either 'start' and 'goal'"),
         (lambda c: c["variants"].update(exp={"barrier": "exp"}), r"variants.exp.lam: the exp barrier needs lam > 0"),
@@ -162,3 +163,13 @@ def test_hand_targets_are_solved_by_ik_and_unreachable_ones_refused():
     raw["scene"]["goal"] = {"hand": [3.0, 0.0, 1.0]}
     with pytest.raises(ConfigFileError, match=r"scene.goal.hand: \[3.0, 0.0, 1.0\] is out of reach"):
         single_scene_keys(arm, load_experiment(raw))
+
+
+def test_solver_section_sets_the_solver_settings():
+    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.pipeline.experiment import solver_settings
+
+    raw = load_yaml(CONFIG_DIR / "table.yaml")
+    raw["solver"] = {"num_samples": 16, "starts": 3}
+    settings = solver_settings(load_experiment(raw))
+    assert (settings.num_samples, settings.starts, settings.num_control_points) == (16, 3, 6)
