@@ -9,9 +9,10 @@ by a batched L-BFGS with one history and one backtracking (Armijo) line search p
 so B independent problems solve in one call as they would alone: the same steps, up to
 rounding in the batched products (1e-9 on smooth problems; a rough barrier energy can turn a
 last-bit difference into another local minimum: the table scene's inverse-barrier path ends at
-energy 185.5 alone and 184.6 batched with a second copy). Energies and gradients come from torch autograd in float64; the backward pass runs only for accepted
-trial steps. The initial inverse Hessian is the Gauss-Newton one of the metric frozen at the
-current samples, H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
+energy 185.5 alone and 184.6 batched with a second copy). Energies and gradients come from
+torch autograd in float64; the backward pass runs only for accepted trial steps. The
+initial inverse Hessian is the Gauss-Newton one of the metric frozen at the current samples,
+H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
 A problem whose line search finds no acceptable step, or stalls, starts again from an empty
 memory (up to ``restarts`` times) before it counts as converged.
 
@@ -327,19 +328,19 @@ def solve_geodesic(
         callback: called as ``callback(iteration, energy (B,))`` after each iteration.
     """
     settings = settings or SolverSettings()
-    if settings.starts > 1:
-        if initial_control_points is not None:
-            raise SolverError(
-                f"SolverSettings.starts={settings.starts} builds its own initial guesses; pass "
-                "initial_control_points with starts=1."
-            )
-        return _solve_from_several_starts(metric, q_start, q_goal, settings, callback)
     started = time.perf_counter()
     q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
     q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
     constraints = constraints_from_metric(metric)
     strict = constraints_from_metric(metric, strict_only=True)  # restored and guarded
     _validate_endpoints(metric, q_i, q_f, constraints)
+    if settings.starts > 1:
+        if initial_control_points is not None:
+            raise SolverError(
+                f"SolverSettings.starts={settings.starts} builds its own initial guesses; pass "
+                "initial_control_points with starts=1."
+            )
+        return _solve_from_several_starts(metric, q_i, q_f, settings, callback)
     B, d = q_i.shape
     K = settings.num_control_points
 
@@ -538,13 +539,11 @@ def start_factors(starts: int) -> list[float]:
     return factors[:starts]
 
 
-def _solve_from_several_starts(metric, q_start, q_goal, settings: SolverSettings, callback) -> GeodesicSolution:
-    """``settings.starts`` initial guesses per problem as one batch of S x B problems
-    (start-major); per problem the best start is returned: among the certified and
-    converged ones (if any) the lowest energy."""
+def _solve_from_several_starts(metric, q_i, q_f, settings: SolverSettings, callback) -> GeodesicSolution:
+    """``settings.starts`` initial guesses for each of the (checked) problems q_i, q_f (B, d)
+    as one batch of S x B problems (start-major); per problem the best start is returned:
+    among the certified and converged ones (if any) the lowest energy."""
     started = time.perf_counter()
-    q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
-    q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
     B, S, K = q_i.shape[0], settings.starts, settings.num_control_points
     guesses = torch.cat(
         [_initial_control_points(q_i, q_f, K, settings.initial_perturbation * f) for f in start_factors(S)]

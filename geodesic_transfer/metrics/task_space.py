@@ -166,16 +166,15 @@ def _provider_witnesses(provider, q: torch.Tensor, frames) -> RegionDistances:
 def _concatenate(results: list[RegionDistances], q: torch.Tensor, arm) -> RegionDistances:
     """The regions of several providers as one :class:`RegionDistances` (base-frame points)."""
     positions = [base_positions(arm, q, r) for r in results]
-    cat = lambda ts, axis: torch.cat(ts, axis)  # noqa: E731
     return RegionDistances(
-        cat([r.distance for r in results], 1),
-        cat([r.normal for r in results], 1),
-        cat([r.link_a for r in results], 0),
+        torch.cat([r.distance for r in results], 1),
+        torch.cat([r.normal for r in results], 1),
+        torch.cat([r.link_a for r in results]),
         None,
-        cat([r.link_b for r in results], 0),
+        torch.cat([r.link_b for r in results]),
         None,
-        cat([p[0] for p in positions], 1),
-        cat([p[1] for p in positions], 1),
+        torch.cat([p[0] for p in positions], 1),
+        torch.cat([p[1] for p in positions], 1),
     )
 
 
