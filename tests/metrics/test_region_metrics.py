@@ -132,6 +132,20 @@ def test_task_space_metric_gradcheck_and_direction(armar):
     assert torch.allclose(w, -grad[0], atol=1e-10)
 
 
+def test_region_terms_without_witnesses_sum_as_one_region_set(armar):
+    """Two simple providers (link-frame points, no ``witnesses``) under one barrier: the
+    SumMetric evaluates them as one concatenated region set, equal to the terms' sum."""
+    sphere, plane = _providers(armar)
+    barrier = make_barrier("inv", sigma=0.1)
+    terms = [TaskSpaceRegionMetric(armar, p, barrier) for p in (sphere, plane)]
+    G = KineticEnergyMetric(armar) + terms[0] + terms[1]
+    assert [len(group) for group in G.groups()] == [1, 2]
+    q = ((armar.lower + armar.upper) / 2 + torch.linspace(-0.3, 0.3, 8, dtype=torch.float64))[None]
+    q = q.repeat(3, 1) + 0.1 * torch.arange(3, dtype=torch.float64)[:, None]
+    reference = sum(t.metric_tensor(q) for t in G.terms)
+    assert torch.allclose(G(q), reference, rtol=1e-12, atol=1e-12)
+
+
 def test_metric_bad_parameters():
     with pytest.raises(
         MetricError, match="unknown metric form 'diagonal'; valid forms are: rank_one, isotropic, pullback"
