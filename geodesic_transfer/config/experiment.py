@@ -173,6 +173,7 @@ class VariantConfig:
     d0: float | None = None
     form: Literal["rank_one", "isotropic", "pullback"] = "rank_one"
     direction: Literal["pinv", "gradient"] = "pinv"
+    damping: float = 1e-4  # mu (m) of the pinv direction J^T (J J^T + mu^2 I)^-1 n
     joint_limits: TermConfig = field(default_factory=TermConfig)
     self_collision: TermConfig = field(default_factory=TermConfig)
     obstacles: TermConfig = field(default_factory=TermConfig)
@@ -186,6 +187,7 @@ class VariantConfig:
             "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.",
         )
         _require(self.sigma > 0, f"{path}.sigma", "must be > 0.")
+        _require(math.isfinite(self.damping) and self.damping > 0, f"{path}.damping", "must be a finite number > 0.")
         if self.barrier == "exp":
             _require(self.lam is not None and self.lam > 0, f"{path}.lam", "the exp barrier needs lam > 0.")
         if self.barrier == "compact":

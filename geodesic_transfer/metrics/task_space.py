@@ -19,6 +19,7 @@ what must stay positive; both vanish together).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -194,6 +195,8 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     ):
         if direction not in DIRECTIONS:
             raise MetricError(f"unknown pullback direction '{direction}'; valid are: {', '.join(DIRECTIONS)}")
+        if not (isinstance(damping, int | float) and math.isfinite(damping) and damping > 0):
+            raise MetricError(f"damping must be a finite number > 0 (m), got {damping!r}.")
         super().__init__(arm.dof, barrier, form, floor)
         self.arm = arm
         self.provider = provider

@@ -28,6 +28,6 @@ def build_metric(arm, variant: VariantConfig, self_provider=None, obstacle_provi
             continue
         barrier = make_barrier(variant.barrier, **variant.barrier_params(term))
         metric = metric + TaskSpaceRegionMetric(
-            arm, provider, barrier, direction=variant.direction, form=variant.form, floor=FLOOR
+            arm, provider, barrier, direction=variant.direction, form=variant.form, floor=FLOOR, damping=variant.damping
         )
     return metric

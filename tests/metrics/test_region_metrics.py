@@ -156,5 +156,7 @@ def test_metric_bad_parameters():
     arm = load_robot("panda")
     with pytest.raises(MetricError, match="unknown pullback direction 'transpose'"):
         TaskSpaceRegionMetric(arm, None, make_barrier("inv", sigma=1.0), direction="transpose")
+    with pytest.raises(MetricError, match="damping must be a finite number > 0"):
+        TaskSpaceRegionMetric(arm, None, make_barrier("inv", sigma=1.0), damping=0.0)
     with pytest.raises(MetricError, match="lower < upper"):
         JointLimitMetric(torch.ones(2), torch.zeros(2), make_barrier("inv", sigma=1.0))

@@ -53,6 +53,7 @@ def test_every_shipped_config_loads():
         ),
         (lambda c: c.update(colour="red"), r"<top level>: unknown key\(s\) colour"),
         (lambda c: c.update(solver={"starts": 0}), r"solver.starts: must be >= 1"),
+        (lambda c: c["variants"]["inv"].update(damping=0.0), r"variants.inv.damping: must be a finite number > 0"),
         (lambda c: c["scene"].pop("goal"), r"scene: a single-geodesic scene needs both 'start' and 'goal'"),
         (lambda c: c["scene"].update(motion={"file": "x.xml"}), r"scene: give either 'start' and 'goal'"),
         (lambda c: c["variants"].update(exp={"barrier": "exp"}), r"variants.exp.lam: the exp barrier needs lam > 0"),
@@ -173,3 +174,18 @@ def test_solver_section_sets_the_solver_settings():
     raw["solver"] = {"num_samples": 16, "starts": 3}
     settings = solver_settings(load_experiment(raw))
     assert (settings.num_samples, settings.starts, settings.num_control_points) == (16, 3, 6)
+
+
+def test_variant_damping_reaches_the_region_terms():
+    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.pipeline.experiment import _providers, build_arm
+    from geodesic_transfer.pipeline.variants import build_metric
+
+    raw = load_yaml(CONFIG_DIR / "table.yaml")
+    raw["variants"]["inv"]["damping"] = 0.01
+    config = load_experiment(raw)
+    arm = build_arm(config)
+    self_provider, obstacle_provider, _ = _providers(arm, config, [o.to_mapping() for o in config.scene.obstacles])
+    metric = build_metric(arm, config.variants["inv"], self_provider, obstacle_provider)
+    assert [t.damping for t in metric.terms if hasattr(t, "damping")] == [0.01, 0.01]
+    assert config.variants["exp"].damping == 1e-4  # the default
