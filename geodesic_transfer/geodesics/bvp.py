@@ -62,7 +62,9 @@ class SolverSettings:
     # times a problem whose line search failed or stalled starts again from an empty memory
     # (the preconditioned gradient) before it counts as converged: curvature pairs gathered
     # across a crease can point the quasi-Newton step into a dead end (measured on the table
-    # scene: "no further descent step" at E = 535 where a fresh step gains 103)
+    # scene with damping 3e-2: "no further descent step" at E = 535 where a fresh step gains
+    # 103; with the default damping, ten initial guesses ended at median energy 208 instead
+    # of 224 and never higher than without restarts)
     restarts: int = 2
     max_line_search: int = 25
     dense_factor: int = 10  # certification samples = dense_factor * num_samples
