@@ -51,7 +51,7 @@ from geodesic_transfer.collision.robot_geometry import (
 )
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import RegionDistances
-from geodesic_transfer.robot.chain import homogeneous
+from geodesic_transfer.robot.chain import forget_at_block_exit, homogeneous
 
 F64 = torch.float64
 
@@ -544,11 +544,6 @@ class _PairProvider:
     _eval: _PairEvaluator | None
     _shared: tuple | None = None  # (SharedEvaluation, this provider's columns of its output)
 
-    @property
-    def shared_evaluation(self) -> SharedEvaluation | None:
-        """The :class:`SharedEvaluation` this provider's regions are evaluated in, if any."""
-        return self._shared[0] if self._shared is not None else None
-
     def _empty(self, q2: torch.Tensor) -> RegionDistances:
         z = q2.new_zeros(q2.shape[0], 0, 3)
         return RegionDistances(q2.new_zeros(q2.shape[0], 0), z, self.link_a, z, self.link_b, z, z, z)
@@ -615,36 +610,30 @@ class SharedEvaluation:
         self.columns = [
             position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets, strict=True)
         ]
-        # link_a / link_b of every column, so that all regions can be used in column order
-        self.link_a = torch.full((len(regions),), -1, dtype=torch.long)
-        self.link_b = self.link_a.clone()
-        for p, columns in zip(self.providers, self.columns, strict=True):
-            self.link_a[columns], self.link_b[columns] = p.link_a, p.link_b
         self._last = None
 
-    def covers(self, providers) -> bool:
-        """Whether ``providers`` are exactly this evaluation's providers (in any order)."""
-        return len(providers) == len(self.providers) and {id(p) for p in providers} == {id(p) for p in self.providers}
-
-    def witnesses(self, frames) -> RegionDistances:
-        """All regions of all providers in column order, base-frame points: what a summed
-        region metric of these providers needs (no per-provider column selection)."""
-        d, n, xa, xb = self.evaluate(frames)
-        return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
-
     def evaluate(self, frames):
-        """(distance, normal, position_a, position_b) of all regions, base frame."""
+        """(distance, normal, position_a, position_b) of all regions, base frame. The result
+        is kept for the frames object it was computed for, until the next call or, inside a
+        :func:`~geodesic_transfer.robot.chain.shared_kinematics` block, until the block ends
+        (so no autograd graph outlives the energy evaluation that built it)."""
         if self._last is None or self._last[0] is not frames:
             self._last = (frames, self._eval.evaluate(frames, link_frames=False))
+            forget_at_block_exit(self._forget)
         return self._last[1]
+
+    def _forget(self) -> None:
+        self._last = None
 
 
 def share_evaluation(*providers) -> SharedEvaluation:
     """Let ``providers`` (of one arm; None entries are skipped) evaluate their regions
-    together in :meth:`_PairProvider.witnesses`. Values are unchanged."""
+    together in :meth:`_PairProvider.witnesses`. Values are unchanged. With fewer than two
+    providers with regions there is nothing to share and nothing is attached."""
     shared = SharedEvaluation(providers)
-    for provider, columns in zip(shared.providers, shared.columns, strict=True):
-        provider._shared = (shared, columns)
+    if len(shared.providers) >= 2:
+        for provider, columns in zip(shared.providers, shared.columns, strict=True):
+            provider._shared = (shared, columns)
     return shared
 
 

@@ -229,18 +229,13 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     @staticmethod
     def summed_metric_tensor(terms, q: torch.Tensor) -> torch.Tensor:
         """sum_t G_t(q) of terms with one :meth:`fusion_key`, as ONE region set: the Jacobian
-        rows, directions and barrier of all their regions are computed in one pass instead of
-        one per term (the sum over regions is the same). Providers evaluated together by one
-        shared evaluation (``provider.shared_evaluation``, e.g. self collision and
-        obstacles) hand over all its regions at once; others are concatenated."""
+        rows, directions and barrier of all their regions (the providers' results
+        concatenated) are computed in one pass instead of one per term (the sum over regions
+        is the same)."""
         first = terms[0]
         with shared_kinematics():
             frames = first.arm.joint_frames(q)
-            shared = getattr(first.provider, "shared_evaluation", None)
-            if shared is not None and shared.covers([t.provider for t in terms]):
-                result = shared.witnesses(frames)
-            else:
-                result = _concatenate([_provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
+            result = _concatenate([_provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
             return first.metric_from_geometry(first._geometry(q, frames, result))
 
     def __repr__(self) -> str:

@@ -13,7 +13,7 @@ and second derivatives (pytorch-kinematics' default backward returns zero Hessia
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -58,7 +58,7 @@ def transform_points(T: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
     return x @ T[:3, :3].T + T[:3, 3]
 
 
-_SHARING: list[list] = []
+_FORGET: list[Callable[[], None]] | None = None  # while a shared_kinematics block is open
 
 
 @contextmanager
@@ -67,17 +67,29 @@ def shared_kinematics():
 
     Used by summed metrics: M(q), joint-limit and collision terms evaluate FK once. The
     memo is dropped on exit, so in-place changes of q outside the block are always seen.
-    Nested blocks share the outermost one's memo (an inner block must not drop it).
+    Nested blocks share the outermost one's memo (an inner block must not drop it). Other
+    memos keyed by what the block computes register with :func:`forget_at_block_exit`.
     """
-    if _SHARING:
+    global _FORGET
+    if _FORGET is not None:
         yield
         return
-    _SHARING.append([])
+    _FORGET = []
     try:
         yield
     finally:
-        for chain in _SHARING.pop():
-            chain._frames_cache = None
+        forget, _FORGET = _FORGET, None
+        for f in forget:
+            f()
+
+
+def forget_at_block_exit(forget: Callable[[], None]) -> bool:
+    """Inside a :func:`shared_kinematics` block: call ``forget`` when the outermost block
+    ends and return True; outside one: False (nothing is registered)."""
+    if _FORGET is None:
+        return False
+    _FORGET.append(forget)
+    return True
 
 
 def homogeneous(R: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
@@ -357,10 +369,12 @@ class KinematicChain:
         T_all = torch.stack(chained, 1)
         R, p = T_all[..., :3, :3], T_all[..., :3, 3]
         frames = JointFrames(R, p, (R @ c["_axis"][..., None])[..., 0])
-        if _SHARING:
+        if forget_at_block_exit(self._forget_frames):
             self._frames_cache = (q, q._version, frames)
-            _SHARING[-1].append(self)
         return frames
+
+    def _forget_frames(self) -> None:
+        self._frames_cache = None
 
     def link_transforms(self, q: torch.Tensor, frames: JointFrames | None = None) -> torch.Tensor:
         """``T_base_link`` for all links, (B, L, 4, 4)."""

@@ -330,13 +330,22 @@ def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     first = shared.evaluate(frames)
     assert shared.evaluate(frames) is first  # memo for the same frames
     assert shared.evaluate(right.joint_frames(q)) is not first  # new frames, new pass
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    with shared_kinematics():
+        inside = shared.evaluate(right.joint_frames(q))
+        assert shared.evaluate(right.joint_frames(q)) is inside  # one FK pass, one kernel pass
+    assert shared._last is None  # no graph outlives the block
+    alone_self = SelfCollisionProvider(right, model)
+    share_evaluation(alone_self, None)  # nothing to share with
+    assert alone_self._shared is None
 
 
 @pytest.mark.parametrize("form", ["rank_one", "isotropic", "pullback"])
 @pytest.mark.parametrize("shared", [True, False])
 def test_summed_region_terms_equal_the_term_by_term_sum(right, model, form, shared):
     """Self-collision and obstacle terms with one barrier are evaluated as one region set
-    (all regions of a shared evaluation, or the providers' regions concatenated): G and its
+    (the providers' regions concatenated, with or without one shared kernel pass): G and its
     gradient equal the sum of the terms evaluated one by one."""
     from geodesic_transfer.collision.providers import share_evaluation
     from geodesic_transfer.metrics import KineticEnergyMetric, TaskSpaceRegionMetric, make_barrier
