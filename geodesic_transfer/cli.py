@@ -12,9 +12,13 @@ import sys
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR
-from geodesic_transfer.errors import GeodesicTransferError, SolverError
-
-EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
+from geodesic_transfer.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_OK,
+    EXIT_SOLVER_FAILURE,
+    GeodesicTransferError,
+    SolverError,
+)
 
 
 def _log(args):
@@ -71,9 +75,10 @@ def _write_run(result, out: Path, args) -> int:
 
 def _report_uncertified(failed: dict[str, dict[str, str]]) -> int:
     """Print the uncertified strict-barrier variants per experiment; their exit code."""
-    for experiment, variants in failed.items():
-        for name, why in variants.items():
-            print(f"solver failure: {experiment}: variant '{name}' is not certified: {why}", file=sys.stderr)
+    from geodesic_transfer.pipeline.experiment import uncertified_messages
+
+    for line in uncertified_messages(failed):
+        print(line, file=sys.stderr)
     return EXIT_SOLVER_FAILURE if any(failed.values()) else EXIT_OK
 
 
@@ -135,7 +140,7 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     results = {side: _solve(config, args) for side, config in configs.items()}
     codes = [_write_run(results[side], out / side, args) for side in configs]
     report = two_arm_report(results["right"], results["left"])
-    write_atomic(prepare_output_dir(out, True) / "two_arms.json", json.dumps(report, indent=2) + "\n")
+    write_atomic(out / "two_arms.json", json.dumps(report, indent=2) + "\n")
     if not args.quiet:
         print(json.dumps(report["variants"], indent=2))
     return max(codes)
@@ -163,8 +168,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     if args.out:
         from geodesic_transfer.files import write_atomic
 
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(Path(args.out), text)
+        write_atomic(args.out, text)
     print(text)
     return EXIT_OK
 

@@ -5,6 +5,9 @@ Every message says what was wrong, what is allowed, and how to fix it.
 
 from __future__ import annotations
 
+# exit codes of every command: bad input (a refused config or file) vs a solver failure
+EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
+
 
 class GeodesicTransferError(Exception):
     """Base class of every error raised on purpose by geodesic-transfer."""

@@ -36,3 +36,9 @@ def test_figures_are_written_with_the_shared_mode(tmp_path):
     plot_hand_paths(out, {"inv": np.zeros((3, 3))})
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert stat.S_IMODE(out.stat().st_mode) == 0o644
+
+
+def test_missing_parent_directories_are_created(tmp_path):
+    target = tmp_path / "a" / "b" / "out.json"
+    write_atomic(target, "{}")
+    assert target.read_text() == "{}"

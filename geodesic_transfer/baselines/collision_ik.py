@@ -13,7 +13,7 @@ solution:
 Every term is a squared residual, so each waypoint is solved by damped Gauss-Newton
 (Levenberg-Marquardt) with exact residual Jacobians: the hand Jacobian, the identity for
 the smoothness terms, grad d_r = -J_r^T n_r for the collision terms of the regions within
-the margin (:func:`~geodesic_transfer.metrics.task_space.relative_jacobian_rows`) and
+the margin (:func:`~geodesic_transfer.metrics.task_space.distance_gradients`) and
 +-1 for the joint limits. No autograd graph is built, which makes a waypoint a few
 forward passes.
 
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import torch
 
-from geodesic_transfer.metrics.task_space import base_positions, relative_jacobian_rows, transpose_times
+from geodesic_transfer.metrics.task_space import distance_gradients, provider_witnesses
 
 
 @dataclass(frozen=True)
@@ -83,15 +83,12 @@ class _WaypointProblem:
         x, J_hand = arm.point_jacobians(q2, self.end_link, self.origin, frames)
         near = []
         for provider in self.providers:
-            result = provider.witnesses(q2, frames)
+            result = provider_witnesses(provider, q2, frames)
             active = torch.nonzero(result.distance[0] < margin).flatten()
             if len(active) == 0:
                 continue
             result = result.select(active)
-            x_a, x_b = base_positions(arm, q2, result)
-            rows = relative_jacobian_rows(arm, frames, result, x_a, x_b)
-            grad = -transpose_times(rows, result.normal)  # grad d = -J_r^T n_r
-            near.append((result.distance[0], grad[0]))
+            near.append((result.distance[0], distance_gradients(arm, q2, frames, result)[0]))
         geometry = (x[0, 0], J_hand[0, 0], near)
         self._cached = (q.clone(), geometry)
         return geometry

@@ -38,24 +38,20 @@ def kinetic_length(arm, solution, samples: int = 2001) -> float:
 def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTURBATIONS) -> dict:
     """Solve variant ``variant`` of the single-geodesic scene ``configs/<name>.yaml`` once per
     initial perturbation; returns the runs and the min / median / max final energy."""
-    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
-    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.config.experiment import load_shipped_experiment
     from geodesic_transfer.errors import ConfigFileError
     from geodesic_transfer.geodesics.bvp import solve_geodesic
-    from geodesic_transfer.pipeline.experiment import _providers, build_arm, single_scene_keys, solver_settings
+    from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
     from geodesic_transfer.pipeline.variants import build_metric
 
-    raw = load_yaml(CONFIG_DIR / f"{name}.yaml")
-    raw.setdefault("evaluation", {})["mesh_check"] = False
-    config = load_experiment(raw)
+    config = load_shipped_experiment(name, mesh_check=False)
     if config.scene.motion is not None:
         raise ConfigFileError(f"energy_spread needs a single-geodesic scene; '{name}' transfers a motion file.")
     if variant not in config.variants or config.variants[variant].metric == "collision_ik":
         raise ConfigFileError(f"'{name}' has no geodesic variant '{variant}' (it has {', '.join(config.variants)}).")
-    arm = build_arm(config)
-    self_provider, obstacle_provider, _ = _providers(arm, config, [o.to_mapping() for o in config.scene.obstacles])
-    keys = single_scene_keys(arm, config)
-    metric = build_metric(arm, config.variants[variant], self_provider, obstacle_provider)
+    scene = prepare_scene(config, log=lambda message: None)
+    arm, keys = scene.arm, scene.keys
+    metric = build_metric(arm, config.variants[variant], scene.self_provider, scene.obstacle_provider)
     base = solver_settings(config)
     runs = []
     for perturbation in perturbations:

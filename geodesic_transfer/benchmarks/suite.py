@@ -12,7 +12,7 @@ import time
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
 from geodesic_transfer.benchmarks import sensitivity
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_shipped_experiment
 
 
 def _peak_mb() -> float:
@@ -20,12 +20,9 @@ def _peak_mb() -> float:
 
 
 def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool = False) -> dict:
-    from geodesic_transfer.config.strict import load_yaml
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    raw = load_yaml(CONFIG_DIR / f"{name}.yaml")
-    raw.setdefault("evaluation", {})["mesh_check"] = mesh_check
-    config = load_experiment(raw)
+    config = load_shipped_experiment(name, mesh_check=mesh_check)
     totals, per_variant = [], {}
     geodesics = 0
     for _ in range(repeats):
@@ -53,7 +50,8 @@ def run_suite(*, data_dir=None, log=print) -> dict:
     scenes = {}
     for name in ("table", "arms_crossing", "reaching"):
         try:
-            scenes[name] = time_scene(name, data_dir=data_dir)
+            # the table scene's medians decide a target: three runs, not one noisy run
+            scenes[name] = time_scene(name, data_dir=data_dir, repeats=3 if name == "table" else 1)
         except Exception as error:  # noqa: BLE001 - a missing data file must not stop the suite
             scenes[name] = {"error": str(error)}
         log(f"benchmark: {name} done")

@@ -13,8 +13,9 @@ files, in the link frames) and the obstacles as coal primitives:
   meshes (coal reports no penetration depth between two BVH models), and minus the
   penetration depth of the deepest triangle for a mesh against a primitive obstacle.
 
-This is slow (measured: about 200 us per pair and sample with distances, 8 us for the
-collision test alone) and for evaluation only.
+This is slow (measured on the right arm's 135 pairs with the table, 20 random configurations:
+about 200 us per pair and sample with distances, 2.6 us for the collision test alone) and for
+evaluation only.
 """
 
 from __future__ import annotations

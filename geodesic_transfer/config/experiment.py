@@ -289,3 +289,12 @@ def load_experiment(source: str | Path | dict) -> ExperimentConfig:
     """Load and validate an experiment from a YAML file or a mapping."""
     data = load_yaml(source) if not isinstance(source, dict) else source
     return parse_dataclass(ExperimentConfig, data)
+
+
+def load_shipped_experiment(name: str, *, mesh_check: bool | None = None) -> ExperimentConfig:
+    """``configs/<name>.yaml``, with ``evaluation.mesh_check`` set when given (benchmarks
+    leave the slow mesh check out)."""
+    data = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    if mesh_check is not None:
+        data.setdefault("evaluation", {})["mesh_check"] = mesh_check
+    return load_experiment(data)

@@ -34,7 +34,6 @@ def _save(fig, path: Path) -> None:
         fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, buffer.getvalue())
 
 
@@ -84,21 +83,12 @@ def box_edges(center, size, R=None) -> list:
 
 
 def _convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (H, 2) of 2-D points (monotone chain)."""
-    pts = sorted(map(tuple, np.round(points, 12)))
+    """Counter-clockwise convex hull (H, 2) of 2-D points with a positive area (a box's
+    projected corners)."""
+    from scipy.spatial import ConvexHull
 
-    def half(seq):
-        out: list = []
-        for p in seq:
-            while len(out) >= 2:
-                (ax, ay), (bx, by) = out[-2], out[-1]
-                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:  # a left turn: keep
-                    break
-                out.pop()
-            out.append(p)
-        return out[:-1]
-
-    return np.array(half(pts) + half(pts[::-1]))
+    points = np.asarray(points, dtype=float)
+    return points[ConvexHull(points).vertices]
 
 
 def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "") -> None:

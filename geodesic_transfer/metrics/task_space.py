@@ -158,10 +158,17 @@ def _solve_spd3(rows, mu2: float, b: torch.Tensor) -> torch.Tensor:
     return torch.stack([x0, x1, x2], -1) / det[..., None]
 
 
-def _provider_witnesses(provider, q: torch.Tensor, frames) -> RegionDistances:
+def provider_witnesses(provider, q: torch.Tensor, frames) -> RegionDistances:
     """A provider's regions at q, with base-frame points where it can give them."""
     witnesses = getattr(provider, "witnesses", None)
     return witnesses(q, frames) if witnesses is not None else provider.distances(q)
+
+
+def distance_gradients(arm, q: torch.Tensor, frames, result: RegionDistances) -> torch.Tensor:
+    """grad_q d_r = -J_r^T n_r (B, R, d) of the regions of ``result`` (J_r from the rows of
+    :func:`relative_jacobian_rows`)."""
+    x_a, x_b = base_positions(arm, q, result)
+    return -transpose_times(relative_jacobian_rows(arm, frames, result, x_a, x_b), result.normal)
 
 
 def _concatenate(results: list[RegionDistances], q: torch.Tensor, arm) -> RegionDistances:
@@ -210,7 +217,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             frames = self.arm.joint_frames(q)
-            return self._geometry(q, frames, _provider_witnesses(self.provider, q, frames))
+            return self._geometry(q, frames, provider_witnesses(self.provider, q, frames))
 
     def _geometry(self, q: torch.Tensor, frames, result: RegionDistances) -> RegionGeometry:
         x_a, x_b = base_positions(self.arm, q, result)
@@ -235,7 +242,7 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         first = terms[0]
         with shared_kinematics():
             frames = first.arm.joint_frames(q)
-            result = _concatenate([_provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
+            result = _concatenate([provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
             return first.metric_from_geometry(first._geometry(q, frames, result))
 
     def __repr__(self) -> str:

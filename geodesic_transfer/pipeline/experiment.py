@@ -84,6 +84,16 @@ class ExperimentResult:
         return out
 
 
+def uncertified_messages(failed: dict[str, dict[str, str]]) -> list[str]:
+    """One 'solver failure' line per uncertified variant of experiments
+    ``{name: ExperimentResult.uncertified()}``."""
+    return [
+        f"solver failure: {experiment}: variant '{name}' is not certified: {why}"
+        for experiment, variants in failed.items()
+        for name, why in variants.items()
+    ]
+
+
 def _arm_side(config: ExperimentConfig) -> str:
     return config.scene.motion.arm if config.scene.motion is not None else config.robot.arm
 
@@ -229,7 +239,6 @@ def run_variant(
     G = len(keys.q) - 1
     energy_history = None
     reasons: tuple[str, ...] = ()
-    barriers: dict = {}
     if variant.metric == "collision_ik":
         from geodesic_transfer.baselines.collision_ik import solve_collision_ik
 
@@ -345,11 +354,23 @@ def solver_settings(config: ExperimentConfig) -> SolverSettings:
     )
 
 
-def run_experiment(
-    config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
-) -> ExperimentResult:
-    """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
-    started = time.perf_counter()
+@dataclass(frozen=True)
+class Scene:
+    """What every variant of an experiment shares: the arm, the obstacles (world-frame
+    mappings), the distance providers (None for arms without a collision model), the mesh
+    checker (None without ``evaluation.mesh_check``) and the key configurations."""
+
+    arm: object
+    obstacles: list
+    self_provider: object
+    obstacle_provider: object
+    mesh_checker: object
+    keys: KeyConfigurations
+
+
+def prepare_scene(config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print) -> Scene:
+    """The :class:`Scene` of ``config``: a motion is retargeted, a start and goal are checked
+    against the joint limits and the collision model (bad input, before any solve)."""
     if config.scene.motion is not None:
         config.motion_path(data_dir)  # a missing motion file is bad input, before any work
     arm = build_arm(config)
@@ -361,6 +382,17 @@ def run_experiment(
     else:
         keys = single_scene_keys(arm, config)
         _check_end_points(arm, keys, self_provider, obstacle_provider)
+    return Scene(arm, obstacles, self_provider, obstacle_provider, mesh_checker, keys)
+
+
+def run_experiment(
+    config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
+) -> ExperimentResult:
+    """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
+    started = time.perf_counter()
+    scene = prepare_scene(config, data_dir=data_dir, log=log)
+    arm, keys, obstacles = scene.arm, scene.keys, scene.obstacles
+    self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
     settings = solver_settings(config)
     results = {}
@@ -373,7 +405,7 @@ def run_experiment(
             settings,
             self_provider,
             obstacle_provider,
-            mesh_checker,
+            scene.mesh_checker,
             config.evaluation.mesh_check_stride,
             progress=progress,
         )

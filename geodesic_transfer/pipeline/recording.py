@@ -41,9 +41,9 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 T = arm.link_transforms(v.q)  # (T, L, 4, 4)
             T_world = (T_wb @ T).numpy()
             links = [n for n in arm.link_names if n in meshes or n in capsules]
-            rec.log_robot_trajectory(name, v.times.numpy(), {n: T_world[:, arm.link_index(n)] for n in links})
-            rec.log_robot_hand_path(name, result.in_world(v.series["hand"]))
             times = v.times.numpy()
+            rec.log_robot_trajectory(name, times, {n: T_world[:, arm.link_index(n)] for n in links})
+            rec.log_robot_hand_path(name, result.in_world(v.series["hand"]))
             for key, log in (
                 ("min_self_distance", rec.log_min_self_distance),
                 ("min_obstacle_distance", rec.log_min_obstacle_distance),
@@ -59,7 +59,7 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 energy = torch.nansum(v.energy_history, dim=-1).numpy()
                 rec.log_solver_energy(name, energy)
         rec.log_scores({name: v.scores for name, v in result.variants.items()})
-    return Path(out_dir) / "recording.rrd" if enabled else None
+    return rec.path if enabled else None
 
 
 def _capsules(arm, model) -> dict:
@@ -79,9 +79,7 @@ def _capsules(arm, model) -> dict:
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
     from geodesic_transfer.collision.obstacles import drawing_shapes
 
-    shapes = drawing_shapes(obstacles)
-    if any(shapes.values()):
-        rec.log_obstacles(**{kind: items or None for kind, items in shapes.items()})
+    rec.log_obstacles(**drawing_shapes(obstacles))  # it skips kinds without shapes
 
 
 def _log_human(rec, result) -> None:

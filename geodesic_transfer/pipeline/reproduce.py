@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
-from geodesic_transfer.errors import GeodesicTransferError, SolverError
+from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 
 EXPERIMENTS = (
     "reaching",
@@ -177,7 +177,7 @@ def run_many(
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
     variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
     from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.experiment import run_experiment
+    from geodesic_transfer.pipeline.experiment import run_experiment, uncertified_messages
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_run
 
     out = prepare_output_dir(out, overwrite)
@@ -214,12 +214,11 @@ def run_many(
         ),
     )
     log(f"report: {out / 'report.md'}")
-    for name, variants in uncertified.items():
-        for variant, why in variants.items():
-            log(f"solver failure: {name}: variant '{variant}' is not certified: {why}")
+    for line in uncertified_messages(uncertified):
+        log(line)
     if bad_input:
-        return 2  # a missing motion file, a refused configuration
-    return 3 if solver_failed or any(uncertified.values()) else 0  # 3: solver failure
+        return EXIT_BAD_INPUT  # a missing motion file, a refused configuration
+    return EXIT_SOLVER_FAILURE if solver_failed or any(uncertified.values()) else EXIT_OK
 
 
 def reproduce(

@@ -21,12 +21,13 @@ def two_arm_report(right, left) -> dict:
     report: dict = {"note": NOTE, "variants": {}}
     for name in [v for v in right.variants if v in left.variants]:  # config order
         a, b = right.variants[name], left.variants[name]
-        n = min(len(a.times), len(b.times))
-        if n == 0 or not torch.allclose(a.times[:n], b.times[:n]):
+        n = len(a.times)
+        if n == 0 or a.times.shape != b.times.shape or not torch.allclose(a.times, b.times):
+            # a common prefix would check part of the motion and say nothing of the rest
             report["variants"][name] = {"error": "the two trajectories are not sampled at the same instants"}
             continue
         with torch.no_grad():
-            d, _ = two_arm_distances(right.arm, a.q[:n], left.arm, b.q[:n], model=right.collision_model)
+            d, _ = two_arm_distances(right.arm, a.q, left.arm, b.q, model=right.collision_model)
         report["variants"][name] = {
             "arm_arm_collision_pct": round(100.0 * float((d.min(-1).values <= 0).double().mean()), 2),
             "arm_arm_min_distance_m": round(float(d.min()), 5),

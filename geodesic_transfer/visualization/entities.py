@@ -44,7 +44,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import rerun as rr
 
 from geodesic_transfer.errors import RecordingError
 
@@ -52,7 +51,6 @@ APPLICATION_ID = "geodesic-transfer"
 RECORDING_FILENAME = "recording.rrd"
 MOTION_TIME = "motion_time"
 ITERATION = "iteration"
-TIMELINES = (MOTION_TIME, ITERATION)
 
 ENTITY_PATHS: dict[str, str] = {
     "human_skeleton": "human/skeleton",
@@ -97,6 +95,8 @@ def path_part(name: Any) -> str:
     text = str(name)
     if not text:
         raise RecordingError("an entity-path part (variant, link, joint or term name) is empty.")
+    import rerun as rr  # here, so that matplotlib rendering (meshes, render) does not load Rerun
+
     return rr.escape_entity_path_part(text)
 
 

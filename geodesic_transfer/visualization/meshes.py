@@ -205,9 +205,10 @@ def load_link_meshes(
             a primitive instead of a file is ``(link, ("box"|"cylinder"|"sphere", size), ...)``.
             Several entries of one link are merged (per-vertex colours when they differ).
         max_faces_per_link: each link is decimated (vertex clustering) to at most this many
-            triangles, which keeps a recording of the robot small (ARMAR-6: ~270k -> ~100k
-            faces at 5000). Decimated files are cached in memory and on disk
-            (:func:`mesh_cache_dir`), so only the first load of a robot is slow (~3 s).
+            triangles, which keeps a recording of the robot small (measured, ARMAR-6 right
+            arm, 25 links: 311158 -> 102793 faces at 5000). Decimated files are cached in
+            memory and on disk (:func:`mesh_cache_dir`), so only the first load of a robot is
+            slow (1.4 s measured with the cache off).
     """
     entries = [tuple(e) for e in visuals]
     per_link: dict[str, int] = {}

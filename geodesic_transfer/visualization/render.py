@@ -245,6 +245,4 @@ def render_robot_png(
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.94 if title else 1, wspace=0)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi, facecolor=background)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return write_atomic(out, buffer.getvalue())
+    return write_atomic(path, buffer.getvalue())

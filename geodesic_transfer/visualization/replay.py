@@ -113,8 +113,8 @@ def resolve_recording_path(path: str | os.PathLike) -> Path:
     return p
 
 
-def read_header(path: Path) -> tuple[bytes, str | None]:
-    """(magic, writer version 'major.minor.patch' or None) of an .rrd file; raises if not Rerun."""
+def read_header(path: Path) -> tuple[bytes, str]:
+    """(magic, writer version 'major.minor.patch') of an .rrd file; raises if not Rerun."""
     with open(path, "rb") as f:
         head = f.read(12)
     if not head:
