@@ -6,6 +6,7 @@ A :class:`LinkMesh` is in its LINK frame; poses come from the kinematics.
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from geodesic_transfer.errors import RecordingError
+from geodesic_transfer.files import write_atomic
 from geodesic_transfer.visualization.entities import as_array, as_color
 
 
@@ -168,11 +170,10 @@ def _decimated_mesh_file(filename: str, max_faces: int) -> tuple[np.ndarray, np.
     mesh.merge_vertices(merge_tex=True, merge_norm=True)
     v, f, _ = decimate_mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), max_faces)
     if cached is not None:
+        buffer = io.BytesIO()
+        np.savez(buffer, vertices=v, faces=f)
         try:
-            cached.parent.mkdir(parents=True, exist_ok=True)
-            tmp = cached.with_name(f".{cached.name}.{os.getpid()}.tmp.npz")
-            np.savez(tmp, vertices=v, faces=f)
-            os.replace(tmp, cached)
+            write_atomic(cached, buffer.getvalue())
         except OSError:  # read-only home: no cache, no harm
             pass
     return v, f
