@@ -47,3 +47,7 @@ class ConfigFileError(GeodesicTransferError):
 
 class RecordingError(GeodesicTransferError):
     """A Rerun recording is missing, not a Rerun file, or from an incompatible version."""
+
+
+class RunDirectoryError(GeodesicTransferError):
+    """A run's output directory lacks its config.yaml or the trajectory that was asked for."""

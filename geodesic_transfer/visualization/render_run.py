@@ -12,6 +12,7 @@ import yaml
 
 from geodesic_transfer.collision.obstacles import base_from_world, drawing_shapes
 from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.evaluation.plots import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.robot.chain import transform_points
@@ -23,10 +24,22 @@ def render_run(
     run_dir: Path, out_png: Path, *, variant: str = "inv", instants: int = 3, view=(18.0, -60.0), size=(1800, 700)
 ) -> Path:
     run_dir = Path(run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise RunDirectoryError(
+            f"{run_dir} has no config.yaml: pass the output directory of `geodesic-transfer "
+            "experiment` or `transfer` (for `transfer --arm both`, one arm's sub-directory)."
+        )
+    trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
+    if variant not in trajectories:
+        raise RunDirectoryError(
+            f"{run_dir} has no trajectory of variant '{variant}' (trajectory_{variant}.npz); "
+            f"it has: {', '.join(trajectories) or 'none'}."
+        )
+    if instants < 1:
+        raise RunDirectoryError(f"instants must be >= 1, got {instants}.")
     config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))
     arm = build_arm(config)
     T_world_base = torch.linalg.inv(base_from_world(arm))
-    trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
     data = trajectories[variant]
     q = torch.tensor(data["q"], dtype=torch.float64)
     picks = np.linspace(0, len(q) - 1, instants).round().astype(int)

@@ -1,6 +1,7 @@
 """The timing suite of ``geodesic-transfer benchmark``: what it reports per scene."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -8,13 +9,26 @@ from geodesic_transfer.benchmarks.suite import time_scene
 from geodesic_transfer.cli import main
 
 
+def _kernel_peak_rss_mb() -> float:
+    """The process's peak resident set from the kernel's own record (VmHWM), in MiB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmHWM line in /proc/self/status")
+
+
 def test_time_scene_reports_geodesics_times_and_memory():
+    if not Path("/proc/self/status").exists():
+        pytest.skip("the peak-memory cross-check reads Linux's /proc/self/status")
+    before = _kernel_peak_rss_mb()
     report = time_scene("arms_crossing", repeats=2)
+    after = _kernel_peak_rss_mb()
     assert report["geodesics"] == 1 and report["repeats"] == 2
     assert set(report["variant_seconds_median"]) == {"kinetic", "exp", "inv"}
     assert all(t > 0 for t in report["variant_seconds_median"].values())
     assert report["transfer_seconds_median"] >= max(report["variant_seconds_median"].values())
-    assert report["peak_rss_mb"] > 50
+    # the peak from getrusage lies between the kernel's peak before and after the run
+    assert before - 0.1 <= report["peak_rss_mb"] <= after + 0.1
 
 
 @pytest.mark.slow

@@ -141,3 +141,28 @@ def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     assert check["instants"] > 100 and 0.0 <= check["arm_arm_collision_pct"] <= 100.0
     assert check["arm_arm_min_distance_m"] > 0  # the synthetic reach keeps the arms apart
     assert "held at its rest configuration" in two["note"]
+
+
+@pytest.mark.slow
+def test_render_run_draws_the_run_and_refuses_what_it_lacks(table_run, tmp_path):
+    """scripts/render_run.py's renderer: a PNG of the asked size with every variant's hand path
+    in its plot colour; a directory without config.yaml or without the variant is refused."""
+    from PIL import Image
+
+    from geodesic_transfer.errors import RunDirectoryError
+    from geodesic_transfer.evaluation.plots import STYLE
+    from geodesic_transfer.visualization.render_run import render_run
+
+    _, out = table_run
+    png = render_run(out, tmp_path / "run.png", variant="inv", instants=2, size=(900, 400))
+    with Image.open(png) as image:
+        assert image.size == (900, 400)
+        pixels = np.asarray(image.convert("RGB")).reshape(-1, 3).astype(int)
+    for name in ("kinetic", "inv", "collision_ik"):  # each hand path is drawn in its colour
+        rgb = np.array([int(STYLE[name]["color"][i : i + 2], 16) for i in (1, 3, 5)])
+        assert (np.abs(pixels - rgb).max(-1) <= 12).sum() > 50, name
+    with pytest.raises(RunDirectoryError, match="no trajectory of variant 'nope'.*it has: collision_ik, exp"):
+        render_run(out, tmp_path / "x.png", variant="nope")
+    with pytest.raises(RunDirectoryError, match="no config.yaml"):
+        render_run(tmp_path, tmp_path / "x.png")
+    assert not (tmp_path / "x.png").exists()
