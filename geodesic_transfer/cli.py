@@ -99,7 +99,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
         print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
         return EXIT_BAD_INPUT
     base.setdefault("scene", {})
-    base["scene"]["motion"] = dict(base["scene"].get("motion") or {}, file=str(motion.resolve()), arm=args.arm)
+    base["scene"]["motion"] = dict(base["scene"].get("motion") or {}, file=str(motion.resolve()))
     if args.tolerance is not None:
         base["scene"]["motion"]["tolerance"] = args.tolerance
     base["name"] = base.get("name") or motion.stem
@@ -112,30 +112,32 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
         base["variants"] = {v: known[v] for v in wanted}
     if args.arm != "both":
-        base.setdefault("robot", {})["arm"] = args.arm
-        return _run_config(load_experiment(base), Path(args.out), args)
+        return _run_config(load_experiment(_for_arm(base, args.arm, base["name"])), Path(args.out), args)
     return _transfer_both_arms(base, Path(args.out), args)
+
+
+def _for_arm(base: dict, side: str, name: str) -> dict:
+    """A copy of the transfer config ``base`` for one arm: robot and motion arm, run name."""
+    import copy
+
+    config = copy.deepcopy(base)
+    config["robot"] = dict(config.get("robot") or {}, arm=side)
+    config["scene"]["motion"]["arm"] = side
+    config["name"] = name
+    return config
 
 
 def _transfer_both_arms(base: dict, out: Path, args) -> int:
     """``--arm both``: each arm is transferred on its own (the other held at its rest
     configuration, as in a single-arm run) into OUT/right and OUT/left; then the two
     executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
-    import copy
-
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.outputs import prepare_output_dir
     from geodesic_transfer.pipeline.two_arms import two_arm_report
 
     prepare_output_dir(out, args.overwrite, create=False)
-    configs = {}
-    for side in ("right", "left"):
-        config = copy.deepcopy(base)
-        config["robot"] = dict(config.get("robot") or {}, arm=side)
-        config["scene"]["motion"]["arm"] = side
-        config["name"] = f"{base['name']}_{side}"
-        configs[side] = load_experiment(config)
+    configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ("right", "left")}
     # both arms are solved before anything is written: a failure leaves no half a result
     results = {side: _solve(config, args) for side, config in configs.items()}
     codes = [_write_run(results[side], out / side, args) for side in configs]
