@@ -92,20 +92,31 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.errors import ConfigFileError
 
     base = load_yaml(args.config) if args.config else load_yaml(CONFIG_DIR / "transfer.yaml")
+    where = args.config or "configs/transfer.yaml"
+    if not isinstance(base, dict):
+        raise ConfigFileError(f"{where}: a transfer config is a mapping (name, robot, scene, variants, ...).")
+    for key in ("scene", "variants", "robot"):
+        if base.get(key) is not None and not isinstance(base[key], dict):
+            raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
+    if args.variants and not base.get("variants"):
+        raise ConfigFileError(f"{where}: --variants picks from the config's variants, and it defines none.")
     motion = Path(args.motion)
     if not motion.is_file():
         print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
         return EXIT_BAD_INPUT
-    base.setdefault("scene", {})
+    base["scene"] = base.get("scene") or {}
+    if not isinstance(base["scene"].get("motion") or {}, dict):
+        raise ConfigFileError(f"{where}: 'scene.motion' must be a mapping.")
     base["scene"]["motion"] = dict(base["scene"].get("motion") or {}, file=str(motion.resolve()))
     if args.tolerance is not None:
         base["scene"]["motion"]["tolerance"] = args.tolerance
     base["name"] = base.get("name") or motion.stem
     if args.variants:
         wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
-        known = base.get("variants", {})
+        known = base["variants"]
         unknown = [v for v in wanted if v not in known]
         if unknown:
             print(f"error: --variants: unknown {unknown}; the config defines {sorted(known)}.", file=sys.stderr)

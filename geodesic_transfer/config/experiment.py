@@ -36,6 +36,7 @@ from geodesic_transfer.errors import ConfigFileError
 
 DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"  # the shipped experiment configs
+COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle model (collision/)
 
 
 def _require(condition: bool, path: str, message: str) -> None:
@@ -52,6 +53,7 @@ class RobotConfig:
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
 
     def validate(self, path: str) -> None:
+        _require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
         for i, value in enumerate(self.other_arm or []):
             _require(math.isfinite(value), f"{path}.other_arm[{i}]", "must be finite.")
         for joint, pair in self.limits.items():
@@ -75,6 +77,9 @@ class EndPoint:
         )
         if self.hand is not None:
             _require(len(self.hand) == 3, f"{path}.hand", "must be 3 numbers [x, y, z] in m.")
+        for key in ("joints", "hand"):
+            for i, value in enumerate(getattr(self, key) or []):
+                _require(math.isfinite(value), f"{path}.{key}[{i}]", "must be a finite number.")
 
 
 @dataclass(frozen=True)
@@ -114,8 +119,16 @@ class MotionConfig:
     end_frame: int | None = None
 
     def validate(self, path: str) -> None:
-        _require(self.tolerance > 0, f"{path}.tolerance", "must be > 0.")
+        _require(
+            math.isfinite(self.tolerance) and self.tolerance > 0, f"{path}.tolerance", "must be a finite number > 0."
+        )
         _require(self.start_frame >= 0, f"{path}.start_frame", "must be >= 0.")
+        if self.end_frame is not None:
+            _require(
+                self.end_frame > self.start_frame,
+                f"{path}.end_frame",
+                f"must be > start_frame ({self.start_frame}); the frames [start_frame, end_frame) are used.",
+            )
 
 
 @dataclass(frozen=True)
@@ -139,7 +152,9 @@ class SceneConfig:
                 path,
                 "a single-geodesic scene needs both 'start' and 'goal'.",
             )
-        _require(self.duration > 0, f"{path}.duration", "must be > 0 s.")
+        _require(
+            math.isfinite(self.duration) and self.duration > 0, f"{path}.duration", "must be a finite number > 0 s."
+        )
 
 
 @dataclass(frozen=True)
@@ -188,10 +203,21 @@ class VariantConfig:
         )
         _require(self.sigma > 0, f"{path}.sigma", "must be > 0.")
         _require(math.isfinite(self.damping) and self.damping > 0, f"{path}.damping", "must be a finite number > 0.")
-        if self.barrier == "exp":
-            _require(self.lam is not None and self.lam > 0, f"{path}.lam", "the exp barrier needs lam > 0.")
-        if self.barrier == "compact":
-            _require(self.d0 is not None and self.d0 > 0, f"{path}.d0", "the compact barrier needs d0 > 0.")
+        terms = ("joint_limits", "self_collision", "obstacles")
+        _require(
+            any(getattr(self, term).enabled for term in terms),
+            path,
+            "a barrier variant with every term disabled has no barrier; enable a term or use metric: kinetic.",
+        )
+        for key, barrier in (("lam", "exp"), ("d0", "compact")):  # needed where a term does not set its own
+            if self.barrier == barrier and getattr(self, key) is None:
+                for term in terms:
+                    override = getattr(self, term)
+                    _require(
+                        not override.enabled or getattr(override, key) is not None,
+                        f"{path}.{key}",
+                        f"the {barrier} barrier needs {key} > 0 (here or in {path}.{term}.{key}).",
+                    )
         from geodesic_transfer.errors import MetricError
         from geodesic_transfer.metrics.barriers import make_barrier
 
@@ -264,6 +290,19 @@ class ExperimentConfig:
             _require(
                 name.replace("_", "").isalnum(), f"variants.{name}", "variant names use letters, digits and '_' only."
             )
+        _require(
+            not self.scene.obstacles or self.robot.name in COLLISION_MODELS,
+            "scene.obstacles",
+            f"robot '{self.robot.name}' has no collision model (robots with one: "
+            f"{', '.join(COLLISION_MODELS)}), so obstacles would be neither avoided nor scored; "
+            "remove them or use such a robot.",
+        )
+        from geodesic_transfer.evaluation.scores import SCORE_KEYS
+
+        # (the variant names under a score are not checked: a config trimmed to fewer variants,
+        # e.g. by `transfer --variants`, keeps the paper's numbers of the others)
+        for key in self.paper:
+            _require(key in SCORE_KEYS, f"paper.{key}", f"is not a score; scores are: {', '.join(SCORE_KEYS)}.")
 
     def resolve_data_dir(self, override: str | Path | None = None) -> Path:
         return Path(override or self.data_dir or DEFAULT_DATA_DIR).resolve()

@@ -115,12 +115,32 @@ def parse_dataclass(cls, data: Any, path: str = ""):
     return obj
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml's safe loader, refusing a key given twice in one mapping (plain yaml keeps the
+    last one silently, so a second ``variants:`` block would replace the first)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping",
+                    node.start_mark,
+                    f"found the key {key!r} twice (first {seen[key]}); give each key once",
+                    key_node.start_mark,
+                )
+            seen[key] = f"line {key_node.start_mark.line + 1}"
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_yaml(path: str | Path) -> Any:
+    """A YAML file's content; a missing file, invalid YAML or a duplicated key is refused."""
     path = Path(path)
     if not path.is_file():
         raise ConfigFileError(f"config file '{path}' does not exist.")
     try:
-        return yaml.safe_load(path.read_text())
+        return yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as error:
         raise ConfigFileError(f"{path} is not valid YAML: {error}") from None
 

@@ -3,7 +3,8 @@
 For samples q_t (T, d) at times t (T,):
 
 * ``joint_limit_violation_pct``: % of samples with any joint beyond its limit;
-* ``self_collision_pct`` / ``obstacle_collision_pct``: % with any capsule distance < 0;
+* ``self_collision_pct`` / ``obstacle_collision_pct``: % with any capsule distance < 0 (self:
+  null for a robot without a self-collision model);
 * ``mesh_collision_pct``: % of the checked samples colliding on the original meshes;
 * ``length_kinetic``: l_M = sum_t sqrt(qd_t^T M(q_t) qd_t) dt (M alone, whatever the variant);
 * ``min_distance_m``: smallest self or obstacle capsule distance;
@@ -99,7 +100,8 @@ def score_trajectory(
     min_distance = float(torch.minimum(min_self, min_obst).min())
     scores = {
         "joint_limit_violation_pct": _pct(beyond),
-        "self_collision_pct": _pct(min_self < 0),
+        # without a self-collision model (robots other than ARMAR-6) nothing was measured
+        "self_collision_pct": _pct(min_self < 0) if self_provider is not None else None,
         "obstacle_collision_pct": _pct(min_obst < 0),
         "length_kinetic": round(length, 4),
         "mesh_collision_pct": mesh_pct,

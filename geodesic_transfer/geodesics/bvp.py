@@ -24,8 +24,11 @@ keeps a feasible path feasible (the barrier grows without bound at the boundary)
 
 A solution is ``success`` only when the optimiser converged AND a dense check of the final
 path (``dense_factor`` x N samples, default 10x) finds every region of the metric's own
-barrier terms at positive distance: the barrier extension inside regions and the sparse
-energy samples can never make a colliding path look successful.
+barrier terms at positive distance: neither the barrier extension inside regions nor the
+sparse energy samples can make a path that collides AT THOSE SAMPLES look successful. The
+check is still a sampling: a region thinner than the dense spacing can lie between two of
+them (on the table scene's inverse-barrier path no link origin moves more than 9 mm
+between dense samples; the table is 4 cm thick).
 """
 
 from __future__ import annotations
@@ -98,10 +101,11 @@ class SolverSettings:
                 f"SolverSettings.starts={self.starts} needs initial_perturbation != 0 (the starts "
                 "differ only in the bend of the initial guess)."
             )
-        if self.dense_factor < 10:
+        if self.dense_factor < 10 or self.dense_factor % 2:
             raise SolverError(
-                f"SolverSettings.dense_factor={self.dense_factor}: certification needs at least 10x "
-                "the optimisation samples."
+                f"SolverSettings.dense_factor={self.dense_factor}: certification needs an even factor of "
+                "at least 10 x the optimisation samples (even, so that the line-search guard's "
+                "2 N + 1 samples are among the dense check's)."
             )
 
 
@@ -471,6 +475,7 @@ def solve_geodesic(
     converged = torch.zeros(B, dtype=torch.bool)
     reasons = [""] * B
     final_energy = initial_energy.clone()
+    clearances: dict | None = None
     for refinement in range(settings.refinements + 1):
         dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
@@ -493,11 +498,18 @@ def solve_geodesic(
             row = torch.full((B,), torch.nan, dtype=torch.float64)
             row[sub] = h
             history.append(row)
-        spline = CubicSpline(q_i, q_f, x.reshape(B, K, d))
-        clearances = _dense_clearances(spline, constraints, dense_t, B, d)
+        # the dense check of the problems solved in this round, on this round's grid; a problem
+        # certified in an earlier round keeps that round's check (else certifying it would
+        # depend on whether another problem of the batch needed a refinement)
+        spline = CubicSpline(q_i[sub], q_f[sub], x[sub].reshape(len(sub), K, d))
+        checked = _dense_clearances(spline, constraints, dense_t, len(sub), d)
+        if clearances is None:
+            clearances = {kind: value.clone() for kind, value in checked.items()}
+        for kind, value in checked.items():
+            clearances[kind][sub] = value
         todo = torch.zeros(B, dtype=torch.bool)  # refine only where a strict region is violated
         for kind in strict.kinds:
-            todo |= clearances[kind] <= 0
+            todo[sub] |= checked[kind] <= 0
         if not bool(todo.any()) or refinement == settings.refinements:
             break
         N *= 2

@@ -7,6 +7,7 @@ shooting from a spline's start with its initial velocity retraces it) and for fi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -96,7 +97,9 @@ def integrate_adaptive(
 ) -> GeodesicTrajectory:
     """Adaptive Dormand-Prince 5(4); the error norm is the max over the batch."""
     q, qd = _check(metric, q0, qd0, duration)
-    t, h = 0.0, initial_step or duration / 50
+    if initial_step is not None and not (math.isfinite(initial_step) and initial_step > 0):
+        raise SolverError(f"initial_step must be a finite number > 0 (s), got {initial_step!r}; or leave it None.")
+    t, h = 0.0, initial_step if initial_step is not None else duration / 50
     times, qs, qds = [0.0], [q], [qd]
     rejected = accepted = 0
     while t < duration - 1e-15:

@@ -275,7 +275,11 @@ class CubicSpline:
         return CubicSpline(self.q_i, self.q_f, control_points)
 
     def problem(self, b: int) -> CubicSpline:
-        """Problem ``b`` of the batch as a batch of one."""
+        """Problem ``b`` of the batch as a batch of one (negative ``b`` counts from the end)."""
+        B = self.batch_size
+        if not isinstance(b, numbers.Integral) or not -B <= b < B:
+            raise SolverError(f"problem index {b!r} is out of range for a batch of {B} (0 ... {B - 1}).")
+        b = int(b) % B
         return CubicSpline(self.q_i[b : b + 1], self.q_f[b : b + 1], self.control_points[b : b + 1])
 
     # -- properties --------------------------------------------------------------------------

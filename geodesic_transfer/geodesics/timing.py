@@ -1,14 +1,16 @@
 """Time parameterisation of a solved path.
 
 A geodesic has constant metric speed |qd|_G. The spline minimiser of the discretised energy
-is close to that; ``reparameterize="arclength"`` makes it exact on a dense grid: with
-s(tau) the normalised metric arc length, the path is traversed as q(tau) with
-tau = s^-1(t / T), so |dq/dt|_G = L / T. Velocities and accelerations follow from the
-spline derivatives by the chain rule (finite differences of tau).
+is close to that; ``reparameterize="arclength"`` makes it constant: with s(tau) the
+normalised metric arc length (trapezoid rule on a dense grid), the path is traversed as
+q(tau) with tau = s^-1(t / T) and dtau/dt = (L / T) / |zeta'(tau)|_G, so |dq/dt|_G = L / T
+at every sample. Velocities and accelerations follow by the chain rule (d^2 tau / dt^2 by
+finite differences of dtau/dt).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -50,8 +52,13 @@ def time_parameterize(
         raise SolverError(f"duration ({duration}) and rate ({rate}) must be > 0.")
     if reparameterize not in ("spline", "arclength"):
         raise SolverError(f"reparameterize must be 'spline' or 'arclength', got '{reparameterize}'.")
-    count = int(round(duration * rate)) + 1
-    times = torch.linspace(0.0, duration, count, dtype=torch.float64)
+    # samples 1 / rate apart from 0, and the end point (a last, shorter step when duration is
+    # not a multiple of 1 / rate)
+    steps = int(math.floor(duration * rate + 1e-9))
+    times = torch.arange(steps + 1, dtype=torch.float64) / rate
+    if duration - float(times[-1]) > 1e-9 / rate:
+        times = torch.cat([times, torch.tensor([duration], dtype=torch.float64)])
+    times[-1] = duration
     s = times / duration
     if reparameterize == "spline":  # tau = t / duration: qd = v / duration, qdd = a / duration^2
         q, v, a = spline.evaluate(s)
@@ -66,12 +73,15 @@ def time_parameterize(
         speed = metric.norm(qf.reshape(-1, spline.dim), vf.reshape(-1, spline.dim)).reshape(B, grid)
     seg = 0.5 * (speed[:, 1:] + speed[:, :-1]) * (fine[1] - fine[0])
     arc = torch.cat([torch.zeros(B, 1, dtype=torch.float64), seg.cumsum(-1)], -1)
-    arc = arc / arc[:, -1:].clamp(min=1e-300)
+    length = arc[:, -1].clamp(min=1e-300)  # (B,) metric length L
+    arc = arc / length[:, None]
     taus = torch.stack([interpolate(s, arc[b], fine) for b in range(B)])  # (B, T)
     positions, velocities, accelerations = [], [], []
     for b in range(B):
         q, v, a = spline.problem(b).evaluate(taus[b].clamp(0.0, 1.0))
-        dtau = torch.gradient(taus[b], spacing=(times,))[0]
+        with torch.no_grad():
+            speed_at = metric.norm(q[0], v[0]).clamp(min=1e-300)  # |zeta'(tau)|_G
+        dtau = (length[b] / duration) / speed_at  # dtau/dt, so that |dq/dt|_G = L / T exactly
         ddtau = torch.gradient(dtau, spacing=(times,))[0]
         positions.append(q[0])
         velocities.append(v[0] * dtau[:, None])

@@ -140,8 +140,8 @@ class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
         if form == "pullback":
             raise MetricError("the 'pullback' form applies to task-space regions only.")
         super().__init__(normal.numel(), barrier, form, floor)
-        self.normal = normal / norm
-        self.offset = float(offset)
+        self.normal = normal / norm  # the region {n.q <= offset} in unit-normal form
+        self.offset = float(offset) / float(norm)
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         n = self.normal.to(q)

@@ -295,8 +295,11 @@ class PointHalfSpaceProvider:
         self.point = torch.as_tensor(point, dtype=torch.float64).reshape(1, 3)
         self.radius = float(radius)
         n = torch.as_tensor(normal, dtype=torch.float64).reshape(3)
-        self.normal = n / torch.linalg.norm(n)
-        self.offset = float(offset)
+        norm = float(torch.linalg.norm(n))
+        if not norm > 0:
+            raise MetricError("PointHalfSpaceProvider needs a non-zero normal.")
+        self.normal = n / norm  # the half-space {n.x <= offset} in unit-normal form
+        self.offset = float(offset) / norm
         self.num_regions = 1
 
     def distances(self, q: torch.Tensor) -> RegionDistances:

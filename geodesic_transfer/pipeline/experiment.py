@@ -11,13 +11,19 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
 
-from geodesic_transfer.config.experiment import ExperimentConfig
-from geodesic_transfer.errors import ConfigFileError, SolverError
+from geodesic_transfer.config.experiment import COLLISION_MODELS, ExperimentConfig
+from geodesic_transfer.errors import (
+    CollisionModelError,
+    ConfigFileError,
+    ConfigurationError,
+    RobotModelError,
+    SolverError,
+)
 from geodesic_transfer.evaluation.scores import score_trajectory
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
@@ -94,18 +100,27 @@ def uncertified_messages(failed: dict[str, dict[str, str]]) -> list[str]:
     ]
 
 
+def _percent(value) -> str:
+    return "n/a" if value is None else f"{value}%"
+
+
 def _arm_side(config: ExperimentConfig) -> str:
     return config.scene.motion.arm if config.scene.motion is not None else config.robot.arm
 
 
 def build_arm(config: ExperimentConfig):
+    """The arm of ``config.robot``; a robot name, limit or torso height the robot refuses is
+    bad input of the ``robot`` section."""
     limits = {k: (v[0], v[1]) for k, v in config.robot.limits.items()}
     kwargs = {"torso_height": config.robot.torso_height} if config.robot.name == "armar6" else {}
-    return load_robot(config.robot.name, _arm_side(config), limits=limits, **kwargs)
+    try:
+        return load_robot(config.robot.name, _arm_side(config), limits=limits, **kwargs)
+    except (RobotModelError, ConfigurationError) as error:
+        raise ConfigFileError(f"robot: {error}") from None
 
 
 def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
-    if arm.robot != "armar6":
+    if arm.robot not in COLLISION_MODELS:  # the config refuses obstacles for such robots
         return None, None, None
     from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
     from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
@@ -113,7 +128,10 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
     model = load_collision_model()
     other = config.robot.other_arm
-    self_provider = SelfCollisionProvider(arm, model, other_arm_q=other)
+    try:
+        self_provider = SelfCollisionProvider(arm, model, other_arm_q=other)
+    except (CollisionModelError, ConfigurationError) as error:
+        raise ConfigFileError(f"robot.other_arm: {error}") from None
     obstacle_provider = ObstacleProvider(arm, model, obstacles=obstacles) if obstacles else None
     share_evaluation(self_provider, obstacle_provider)  # one kernel pass per energy evaluation
     mesh = None
@@ -388,8 +406,12 @@ def prepare_scene(config: ExperimentConfig, *, data_dir=None, log: Callable[[str
 def run_experiment(
     config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
 ) -> ExperimentResult:
-    """Run every variant of ``config``; returns trajectories and scores (writes nothing)."""
+    """Run every variant of ``config``; returns trajectories and scores (writes nothing).
+    The result's config records the data directory a motion was read from (``--data-dir``
+    included), so its ``config.yaml`` reproduces the run."""
     started = time.perf_counter()
+    if config.scene.motion is not None:
+        config = replace(config, data_dir=str(config.resolve_data_dir(data_dir)))
     scene = prepare_scene(config, data_dir=data_dir, log=log)
     arm, keys, obstacles = scene.arm, scene.keys, scene.obstacles
     self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
@@ -412,7 +434,7 @@ def run_experiment(
         sc = result.scores
         log(
             f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
-            f"{sc['self_collision_pct']}%, obstacle {sc['obstacle_collision_pct']}%, l_M "
+            f"{_percent(sc['self_collision_pct'])}, obstacle {sc['obstacle_collision_pct']}%, l_M "
             f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)"
         )
         results[name] = result

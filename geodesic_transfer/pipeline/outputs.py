@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,11 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigFileError(f"--out '{out_dir}' exists and is not a directory.")
+    existing = next(p for p in (out_dir, *out_dir.parents) if p.exists() or p == Path(p.anchor))
+    if not existing.is_dir():
+        raise ConfigFileError(f"--out '{out_dir}' lies under '{existing}', which is a file, not a directory.")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigFileError(f"--out '{out_dir}': the directory '{existing}' is not writable.")
     if out_dir.exists() and any(out_dir.iterdir()) and not overwrite:
         raise ConfigFileError(
             f"output directory '{out_dir}' exists and is not empty; pass --overwrite to replace "
@@ -44,7 +50,20 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     scores = write_outputs(result, out_dir)
     if record:
         record_experiment(result, out_dir)
+    _remove_stale(out_dir, result.variants, record)
     return scores
+
+
+def _remove_stale(out_dir: Path, variants, record: bool) -> None:
+    """After an ``--overwrite`` run: remove the files of an earlier run in ``out_dir`` that
+    this run did not write (other variants' trajectories, a recording when not recording),
+    so the directory describes one run only."""
+    for path in out_dir.glob("trajectory_*"):
+        name = path.stem.removeprefix("trajectory_")
+        if path.suffix in (".npz", ".csv") and name not in variants:
+            path.unlink()
+    if not record and (out_dir / "recording.rrd").exists():
+        (out_dir / "recording.rrd").unlink()
 
 
 def write_outputs(result, out_dir: Path) -> dict:

@@ -8,6 +8,7 @@ table, waving long with an obstacle. Each runs into ``OUT/<name>/`` like ``exper
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -193,7 +194,8 @@ def run_many(
             failures[name] = str(error)
             solver_failed |= isinstance(error, SolverError)
             bad_input |= not isinstance(error, SolverError)
-            log(f"[{i}/{len(configs)}] {name} skipped: {error}")
+            # an error, printed even with --quiet ("only errors")
+            print(f"error: [{i}/{len(configs)}] {name} skipped: {error}", file=sys.stderr, flush=True)
             continue
         write_run(result, out / name, overwrite=True, record=record)
         results[name] = {v: r.scores for v, r in result.variants.items()}
@@ -215,7 +217,7 @@ def run_many(
     )
     log(f"report: {out / 'report.md'}")
     for line in uncertified_messages(uncertified):
-        log(line)
+        print(line, file=sys.stderr, flush=True)  # a solver failure: printed even with --quiet
     if bad_input:
         return EXIT_BAD_INPUT  # a missing motion file, a refused configuration
     return EXIT_SOLVER_FAILURE if solver_failed or any(uncertified.values()) else EXIT_OK

@@ -184,8 +184,10 @@ def test_bad_input_and_non_convergence(planar):
     few = solve_geodesic(M, ok, torch.tensor([2.0, -1.0], dtype=torch.float64), SolverSettings(max_iterations=2))
     assert not bool(few.converged[0]) and not bool(few.success[0])
     assert few.reasons[0].startswith("not converged after 2 iterations")
-    with pytest.raises(SolverError, match="dense_factor=5: certification needs at least 10x"):
+    with pytest.raises(SolverError, match="dense_factor=5: certification needs an even factor of at least 10"):
         SolverSettings(dense_factor=5)
+    with pytest.raises(SolverError, match=r"dense_factor=11: .*guard.s 2 N \+ 1 samples"):
+        SolverSettings(dense_factor=11)
 
 
 def test_stall_rule_stops_at_a_kink_with_a_small_loss():
@@ -252,3 +254,35 @@ def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():
     bad = torch.cat([G, -G])  # the second problem's "metric" is negative definite
     out = apply(torch.cat([v, v]), bad)
     assert torch.allclose(out[1], v[0])
+
+
+def test_certification_of_a_problem_does_not_depend_on_its_batch():
+    """A problem certified in the first round keeps that round's dense check when another
+    problem of its batch needs a refinement (it used to be re-checked on the refined grid
+    and could then fail, alone certified). Problem A: a straight path through a ball that
+    the N = 4 guard samples miss (refined); problem B: a path through a tiny ball between
+    the first round's dense samples (certified alone)."""
+    from geodesic_transfer.metrics.base import EuclideanMetric
+
+    centers = torch.tensor([[0.0625, 0.0], [1 / 80, 10.0]], dtype=torch.float64)
+    radii = torch.tensor([0.04, 0.005], dtype=torch.float64)
+    metric = EuclideanMetric(2) + ConfigurationSpaceBall(centers, radii, make_barrier("inv", sigma=1e-8), floor=1e-4)
+    a = (torch.tensor([0.0, 0.0], dtype=torch.float64), torch.tensor([1.0, 0.0], dtype=torch.float64))
+    b = (torch.tensor([0.0, 10.0], dtype=torch.float64), torch.tensor([1.0, 10.0], dtype=torch.float64))
+    settings = SolverSettings(num_control_points=3, num_samples=4, initial_perturbation=0.0, refinements=1)
+    alone = solve_geodesic(metric, b[0], b[1], settings)
+    both = solve_geodesic(metric, torch.stack([a[0], b[0]]), torch.stack([a[1], b[1]]), settings)
+    assert "(N = 8)" in both.reasons[0]  # A was refined
+    assert bool(alone.certified[0]) and bool(both.certified[1])
+    assert float(both.energy[1]) == pytest.approx(float(alone.energy[0]), rel=1e-12)
+    assert float(both.min_clearance["configuration"][1]) == pytest.approx(
+        float(alone.min_clearance["configuration"][0]), rel=1e-12
+    )
+
+
+def test_adaptive_integration_refuses_a_bad_initial_step(planar):
+    M = KineticEnergyMetric(planar)
+    q0, qd0 = torch.zeros(1, 2, dtype=torch.float64), torch.ones(1, 2, dtype=torch.float64)
+    for bad in (-0.1, 0.0, float("nan")):
+        with pytest.raises(SolverError, match="initial_step must be a finite number > 0"):
+            integrate_adaptive(M, q0, qd0, duration=1.0, initial_step=bad)

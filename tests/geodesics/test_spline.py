@@ -248,3 +248,13 @@ def test_bad_times():
         spline.positions(torch.tensor(0.5))
     with pytest.raises(SolverError, match="NaN or inf"):
         spline_basis(3, torch.tensor([0.2, float("nan")]))
+
+
+def test_problem_index_is_checked():
+    spline = CubicSpline.from_endpoints(
+        torch.zeros(2, 3, dtype=torch.float64), torch.ones(2, 3, dtype=torch.float64), 2
+    )
+    assert torch.equal(spline.problem(-1).q_f, spline.q_f[1:])
+    for bad in (2, -3, 0.5):
+        with pytest.raises(SolverError, match="out of range for a batch of 2"):
+            spline.problem(bad)

@@ -160,3 +160,17 @@ def test_metric_bad_parameters():
         TaskSpaceRegionMetric(arm, None, make_barrier("inv", sigma=1.0), damping=0.0)
     with pytest.raises(MetricError, match="lower < upper"):
         JointLimitMetric(torch.ones(2), torch.zeros(2), make_barrier("inv", sigma=1.0))
+
+
+def test_half_spaces_with_a_non_unit_normal_keep_their_region(armar):
+    """{n.q <= offset} with |n| = 2: q = (0.75, 0) has n.q = 1.5 > 1, outside, at distance
+    0.25 (the offset is scaled with the normal); the task-space half-space likewise."""
+    barrier = make_barrier("inv", sigma=1.0)
+    region = ConfigurationSpaceHalfSpace(torch.tensor([2.0, 0.0]), 1.0, barrier)
+    q = torch.tensor([[0.75, 0.0]], dtype=torch.float64)
+    assert float(region.region_distances(q)[0, 0]) == pytest.approx(0.25, abs=1e-15)
+    q_arm = ((armar.lower + armar.upper) / 2)[None]
+    unit = PointHalfSpaceProvider(armar, armar.end_link, [0, 0, 0], 0.05, [0, 0, 1], -0.9).distances(q_arm)
+    scaled = PointHalfSpaceProvider(armar, armar.end_link, [0, 0, 0], 0.05, [0, 0, 3], -2.7).distances(q_arm)
+    assert torch.allclose(unit.distance, scaled.distance, atol=1e-14)
+    assert torch.allclose(unit.point_b, scaled.point_b, atol=1e-14)

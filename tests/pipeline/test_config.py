@@ -81,6 +81,42 @@ def test_every_shipped_config_loads():
             lambda c: c["variants"].update(p={"barrier": "inv_pow", "n": 0}),
             r"variants.p: InversePowerBarrier: parameter 'n'",
         ),
+        # obstacles need a collision model: for the Panda they would be neither avoided nor scored
+        (
+            lambda c: c.update(robot={"name": "panda", "arm": "arm"}),
+            r"scene.obstacles: robot 'panda' has no collision model \(robots with one: armar6\)",
+        ),
+        (lambda c: c["scene"].update(duration=float("inf")), r"scene.duration: must be a finite number > 0"),
+        (
+            lambda c: c["scene"]["start"]["joints"].__setitem__(2, float("nan")),
+            r"scene.start.joints\[2\]: must be a finite number",
+        ),
+        (lambda c: c.update(robot={"torso_height": float("nan")}), r"robot.torso_height: must be a finite number"),
+        (
+            lambda c: c["variants"]["inv"].update(
+                joint_limits={"enabled": False}, self_collision={"enabled": False}, obstacles={"enabled": False}
+            ),
+            r"variants.inv: a barrier variant with every term disabled has no barrier",
+        ),
+        (
+            lambda c: c["variants"].update(
+                exp={"barrier": "exp", "joint_limits": {"lam": 0.1}, "self_collision": {"lam": 0.1}}
+            ),
+            r"variants.exp.lam: the exp barrier needs lam > 0 \(here or in variants.exp.obstacles.lam\)",
+        ),
+        (lambda c: c.update(paper={"collisions": {"inv": 0}}), r"paper.collisions: is not a score; scores are:"),
+        (
+            lambda c: c.update(scene={"motion": {"file": "x.xml", "start_frame": 100, "end_frame": 50}}),
+            r"scene.motion.end_frame: must be > start_frame \(100\)",
+        ),
+        (
+            lambda c: c.update(scene={"motion": {"file": "x.xml", "tolerance": float("inf")}}),
+            r"scene.motion.tolerance: must be a finite number > 0",
+        ),
+        (
+            lambda c: c["variants"].update(p={"barrier": "inv_pow"}),
+            r"variants.p: barrier 'inv_pow' is missing required parameter\(s\) n; .* add e.g. n: 1\.$",
+        ),
     ],
 )
 def test_bad_configs_name_the_yaml_path(mutate, message):
@@ -189,3 +225,26 @@ def test_variant_damping_reaches_the_region_terms():
     metric = build_metric(arm, config.variants["inv"], self_provider, obstacle_provider)
     assert [t.damping for t in metric.terms if hasattr(t, "damping")] == [0.01, 0.01]
     assert config.variants["exp"].damping == 1e-4  # the default
+
+
+def test_exp_lam_given_in_every_enabled_term_is_enough():
+    config = base()
+    config["variants"]["exp"] = {
+        "barrier": "exp",
+        "joint_limits": {"lam": 0.1},
+        "self_collision": {"lam": 0.2},
+        "obstacles": {"enabled": False},
+    }
+    variant = load_experiment(config).variants["exp"]
+    assert (
+        variant.barrier_params("joint_limits")["lam"] == 0.1 and variant.barrier_params("self_collision")["lam"] == 0.2
+    )
+
+
+def test_a_key_given_twice_is_refused(tmp_path):
+    from geodesic_transfer.config.strict import load_yaml
+
+    path = tmp_path / "twice.yaml"
+    path.write_text("name: t\nvariants:\n  kinetic: {metric: kinetic}\nvariants:\n  inv: {barrier: inv}\n")
+    with pytest.raises(ConfigFileError, match=r"found the key 'variants' twice \(first line 2\)"):
+        load_yaml(path)

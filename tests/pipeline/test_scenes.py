@@ -166,3 +166,125 @@ def test_render_run_draws_the_run_and_refuses_what_it_lacks(table_run, tmp_path)
     with pytest.raises(RunDirectoryError, match="no config.yaml"):
         render_run(tmp_path, tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
+
+
+def _kinetic_table(tmp_path, variants=("kinetic",)) -> str:
+    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw["variants"] = {name: {"metric": "kinetic"} for name in variants}
+    raw["evaluation"] = {"mesh_check": False}
+    raw.pop("paper")
+    path = tmp_path / f"table_{len(variants)}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+def test_overwrite_leaves_only_the_new_run(tmp_path):
+    """--overwrite of an earlier run with more variants and a recording: the other variants'
+    trajectories and the recording (not written this time) are removed."""
+    out = tmp_path / "run"
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path, ("kinetic", "again")), "--out", str(out)]) == 0
+    assert (out / "trajectory_again.npz").exists() and (out / "recording.rrd").exists()
+    (out / "notes.txt").write_text("mine")
+    args = ["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite", "--no-record"]
+    assert main(args) == 0
+    assert sorted(p.name for p in out.glob("trajectory_*")) == ["trajectory_kinetic.csv", "trajectory_kinetic.npz"]
+    assert not (out / "recording.rrd").exists()
+    assert (out / "notes.txt").read_text() == "mine"  # files the runs do not write stay
+    assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
+
+
+def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    code = main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(tmp_path / "file" / "sub")])
+    err = capsys.readouterr().err
+    assert code == 2 and "lies under" in err and "which is a file, not a directory" in err
+    motion = tmp_path / "m.xml"
+    motion.write_text("<MMM/>")
+    for text, message in (
+        ("", "a transfer config is a mapping"),
+        ("- 1\n- 2\n", "a transfer config is a mapping"),
+        ("scene: [1]\n", "'scene' must be a mapping, got list"),
+    ):
+        (tmp_path / "t.yaml").write_text(text)
+        args = ["transfer", str(motion), "--config", str(tmp_path / "t.yaml"), "--out", str(tmp_path / "o")]
+        assert main(args) == 2
+        assert message in capsys.readouterr().err
+    (tmp_path / "t.yaml").write_text("variants: null\n")
+    args = [
+        "transfer",
+        str(motion),
+        "--config",
+        str(tmp_path / "t.yaml"),
+        "--variants",
+        "inv",
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    assert main(args) == 2 and "defines none" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_robot_section_errors_name_the_section(tmp_path, capsys):
+    raw = yaml.safe_load(open(_kinetic_table(tmp_path)))
+    raw["robot"]["limits"] = {"bogus": [0.0, 1.0]}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(raw))
+    assert main(["--quiet", "experiment", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "error: robot: limits given for 'bogus'" in capsys.readouterr().err
+    raw["robot"] = {"name": "armar6", "arm": "right", "other_arm": [0.0, 0.0]}
+    (tmp_path / "r.yaml").write_text(yaml.safe_dump(raw))
+    assert main(["--quiet", "experiment", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "error: robot.other_arm: other_arm_q has shape (2,)" in capsys.readouterr().err
+
+
+def test_panda_self_collisions_are_not_measured(tmp_path):
+    """A robot without a collision model: self_collision_pct is null (nothing was measured),
+    not 0."""
+    raw = {
+        "name": "panda_line",
+        "robot": {"name": "panda", "arm": "arm"},
+        "scene": {
+            "start": {"joints": [0.0, -0.5, 0.0, -2.0, 0.0, 1.5, 0.5]},
+            "goal": {"joints": [0.5, 0.0, 0.3, -1.5, 0.2, 1.8, 0.9]},
+        },
+        "variants": {"kinetic": {"metric": "kinetic"}},
+        "evaluation": {"mesh_check": False},
+    }
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(raw))
+    assert main(["--quiet", "experiment", str(tmp_path / "p.yaml"), "--out", str(tmp_path / "o"), "--no-record"]) == 0
+    scores = json.loads((tmp_path / "o" / "scores.json").read_text())["variants"]["kinetic"]
+    assert scores["self_collision_pct"] is None and scores["obstacle_collision_pct"] == 0.0
+
+
+def test_written_config_records_the_data_directory(tmp_path, shared_data):
+    """A motion run with --data-dir: the written config.yaml names that directory, so running
+    it again (without --data-dir, from elsewhere) reads the same file and gives the same
+    scores."""
+    raw = {
+        "name": "h2m_short",
+        "scene": {"motion": {"file": "kit/hand_to_mouth_right_arm_01.xml", "end_frame": 120}},
+        "variants": {"kinetic": {"metric": "kinetic"}},
+        "evaluation": {"mesh_check": False},
+    }
+    (tmp_path / "h.yaml").write_text(yaml.safe_dump(raw))
+    first, again = tmp_path / "first", tmp_path / "again"
+    args = ["--quiet", "experiment", str(tmp_path / "h.yaml"), "--out", str(first), "--no-record"]
+    assert main([*args, "--data-dir", str(shared_data)]) == 0
+    written = yaml.safe_load((first / "config.yaml").read_text())
+    assert written["data_dir"] == str(shared_data.resolve())
+    assert main(["--quiet", "experiment", str(first / "config.yaml"), "--out", str(again), "--no-record"]) == 0
+    scores = [json.loads((d / "scores.json").read_text())["variants"]["kinetic"] for d in (first, again)]
+    assert scores[0]["length_kinetic"] == scores[1]["length_kinetic"] and scores[0]["geodesics"] >= 1
+
+
+def test_reproduce_prints_skipped_experiments_even_when_quiet(tmp_path, capsys):
+    """--quiet means "print only errors": an experiment skipped for bad input is one."""
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.pipeline.reproduce import run_many
+
+    config = load_experiment(
+        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}}
+    )
+    code = run_many({"gone": config}, tmp_path / "out", data_dir=tmp_path, log=lambda message: None, record=False)
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "error: [1/1] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
