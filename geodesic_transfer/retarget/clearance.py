@@ -8,8 +8,11 @@ start or end inside a region. For each key configuration closer than ``margin`` 
     + 1e-4 |q - q_ik|^2
 
 from the IK solution (L-BFGS), margin_i the joint-limit margins and m_l ``limit_margin``;
-the result is clipped 1 mm inside the limits. The hand error this costs is reported per key
-pose.
+the result is clipped 1 mm inside the limits. The hand error this costs is returned per key
+pose, and a :class:`~geodesic_transfer.retarget.ik.ReachabilityWarning` names every moved
+key whose hand ends more than ``tolerance`` (5 mm, the IK's reach tolerance) from its
+target (measured on the real motions: up to 46 mm on wave_left01, where the arm is close
+to the torso).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ def clear_key_configurations(
     margin: float = 0.01,
     limit_margin: float = 0.02,
     iterations: int = 60,
+    tolerance: float = 5e-3,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Returns the cleared configurations (G+1, d) and their hand errors (G+1,) m."""
     providers = [p for p in providers if p is not None and p.num_regions]
@@ -62,6 +66,17 @@ def clear_key_configurations(
     with torch.no_grad():
         errors = torch.linalg.norm(arm.link_pose(q)[:, :3, 3] - hand_targets, dim=-1)
         still = torch.nonzero(clearance(q) <= 0).flatten().tolist()
+    off = [i for i in bad if i not in still and float(errors[i]) > tolerance]
+    if off:
+        from geodesic_transfer.retarget.ik import ReachabilityWarning
+
+        listed = ", ".join(f"{i}: {1e3 * float(errors[i]):.1f} mm" for i in off)
+        warnings.warn(
+            f"key configuration(s) moved out of collision now miss their hand target by more "
+            f"than {1e3 * tolerance:.0f} mm ({listed}); keypose_error_m reports the largest.",
+            ReachabilityWarning,
+            stacklevel=2,
+        )
     if still:
         warnings.warn(
             f"key configuration(s) {still} could not be moved out of collision; the barrier "

@@ -19,13 +19,15 @@ strictly inside the region that the joint-limit barrier metrics of the geodesic 
 Seeds: q_prev, the neutral pose, two perturbations of q_prev and a few uniform samples of the
 box (fixed generator: reproducible). The result is the seed with the smallest task residual;
 among seeds within ``equal_residual`` (1 mm) of it, the one nearest to q_prev in W. A target
-that stays further than ``reach_tolerance`` (5 mm) away is out of reach: the closest reachable
+that stays further than ``reach_tolerance`` (5 mm) away, or, with an orientation target,
+turned more than ``orientation_tolerance`` (5 deg), is out of reach: the closest reachable
 configuration is returned and a :class:`ReachabilityWarning` names the key pose and its frame.
 The first key pose starts from the neutral pose (default: q = 0 moved into the box).
 """
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -57,6 +59,7 @@ class IKSettings:
     tolerance: float = 1e-5  # a seed is done when its task residual is below this ...
     nearness_floor: float = 1e-6  # ... and lambda has dropped below this
     reach_tolerance: float = 5e-3
+    orientation_tolerance: float = 0.0873  # rad (5 deg): reachable with an orientation target
     equal_residual: float = 1e-3
     random_seeds: int = 4
     perturbed_seeds: int = 2
@@ -73,6 +76,7 @@ class IKSettings:
             "joint_margin",
             "tolerance",
             "reach_tolerance",
+            "orientation_tolerance",
             "equal_residual",
             "nearness_weight",
             "orientation_weight",
@@ -87,8 +91,9 @@ class IKSettings:
             raise RetargetingError(f"IKSettings.nearness_decay must lie in (0, 1), got {self.nearness_decay!r}.")
         for name in ("max_iterations", "random_seeds", "perturbed_seeds"):
             value = getattr(self, name)
-            if not isinstance(value, int) or value < (1 if name == "max_iterations" else 0):
-                raise RetargetingError(f"IKSettings.{name} must be a non-negative integer.")
+            least = 1 if name == "max_iterations" else 0
+            if not isinstance(value, int) or value < least:
+                raise RetargetingError(f"IKSettings.{name} must be an integer >= {least}, got {value!r}.")
 
 
 @dataclass(frozen=True)
@@ -156,15 +161,26 @@ def _box(arm, margin: float) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def _rotation_error(R_target: torch.Tensor, R: torch.Tensor) -> torch.Tensor:
-    """log(R* R^T) as an axis-angle vector (B, 3) in the base frame."""
+    """log(R* R^T) as an axis-angle vector (B, 3) in the base frame, angle in [0, pi].
+
+    With E = R* R^T = cos(a) I + sin(a) [u]x + (1 - cos(a)) u u^T: away from a = pi the
+    vector is a / (2 sin a) * vee(E - E^T); near pi (sin a -> 0, where E - E^T vanishes) the
+    axis comes from u u^T = (sym(E) - cos(a) I) / (1 - cos(a)), its largest diagonal entry's
+    column, signed like vee(E - E^T)."""
     E = R_target @ R.transpose(-1, -2)
     vee = torch.stack([E[..., 2, 1] - E[..., 1, 2], E[..., 0, 2] - E[..., 2, 0], E[..., 1, 0] - E[..., 0, 1]], -1)
     cos = ((E.diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2).clamp(-1.0, 1.0)
-    angle = torch.acos(cos).clamp(max=torch.pi - 1e-6)
+    angle = torch.acos(cos)
     sin = torch.sin(angle)
-    half = torch.full_like(angle, 0.5)
-    factor = torch.where(angle > 1e-6, angle / (2 * sin.clamp(min=1e-12)), half)
-    return factor[..., None] * vee
+    factor = torch.where(angle > 1e-6, angle / (2 * sin.clamp(min=1e-12)), torch.full_like(angle, 0.5))
+    regular = factor[..., None] * vee
+    eye = torch.eye(3, dtype=E.dtype, device=E.device)
+    uu = (0.5 * (E + E.transpose(-1, -2)) - cos[..., None, None] * eye) / (1 - cos).clamp(min=1e-12)[..., None, None]
+    k = uu.diagonal(dim1=-2, dim2=-1).argmax(-1)
+    column = torch.gather(uu, -1, k[..., None, None].expand(*uu.shape[:-1], 1))[..., 0]
+    axis = column / torch.gather(uu.diagonal(dim1=-2, dim2=-1), -1, k[..., None]).clamp(min=1e-24).sqrt()
+    axis = torch.where(((axis * vee).sum(-1) < 0)[..., None], -axis, axis)
+    return torch.where((angle > torch.pi - 1e-3)[..., None], angle[..., None] * axis, regular)
 
 
 class _Task:
@@ -217,15 +233,15 @@ def solve_ik(
     :func:`solve_key_configurations`)."""
     settings = settings or IKSettings()
     lo, hi = _box(arm, settings.joint_margin)
-    x_target = torch.as_tensor(x_target, dtype=torch.float64).reshape(3)
-    q_prev = torch.clamp(torch.as_tensor(q_prev, dtype=torch.float64).reshape(arm.dof), lo, hi)
+    x_target = _checked(x_target, (3,), "x_target", "the hand position [x, y, z] in m, base frame")
+    q_prev = torch.clamp(_checked(q_prev, (arm.dof,), "q_prev", f"a configuration of {arm.name}"), lo, hi)
     q_neutral = (
         neutral_configuration(arm, settings.joint_margin)
         if q_neutral is None
         else (torch.clamp(torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof), lo, hi))
     )
     if R_target is not None:
-        R_target = torch.as_tensor(R_target, dtype=torch.float64).reshape(3, 3)
+        R_target = _checked(R_target, (3, 3), "R_target", "a rotation matrix, base frame")
     task = _Task(arm, x_target, R_target, settings.orientation_weight)
     W = arm.mass_matrix(q_prev[None])[0]
     W = W + settings.nearness_regularization * torch.eye(arm.dof, dtype=torch.float64)
@@ -282,9 +298,21 @@ def solve_ik(
         residual_m=float(res_pos[pick]),
         orientation_error_rad=float(res_rot[pick]),
         distance_to_previous=float(dist[pick]),
-        reachable=bool(res_pos[pick] <= settings.reach_tolerance),
+        reachable=bool(res_pos[pick] <= settings.reach_tolerance)
+        and (R_target is None or bool(res_rot[pick] <= settings.orientation_tolerance)),
         iterations=iterations,
     )
+
+
+def _checked(value, shape: tuple[int, ...], name: str, what: str) -> torch.Tensor:
+    """``value`` as a float64 tensor of ``shape`` with finite entries, else RetargetingError."""
+    tensor = torch.as_tensor(value, dtype=torch.float64)
+    if tuple(tensor.shape) != shape and tensor.numel() != torch.Size(shape).numel():
+        raise RetargetingError(f"{name} has shape {tuple(tensor.shape)}; expected {shape} ({what}).")
+    tensor = tensor.reshape(shape)
+    if not bool(torch.isfinite(tensor).all()):
+        raise RetargetingError(f"{name} contains NaN or inf; give finite values ({what}).")
+    return tensor
 
 
 def solve_key_configurations(
@@ -314,10 +342,11 @@ def solve_key_configurations(
         R = key_poses.orientations_robot[g] if orientation else None
         sol = solve_ik(arm, key_poses.positions_robot[g], q_prev, R_target=R, q_neutral=q_neutral, settings=settings)
         if not sol.reachable:
+            turned = "" if R is None else f" and {math.degrees(sol.orientation_error_rad):.0f} deg"
             warnings.warn(
                 f"key pose {g} (frame {frame}, t = {float(key_poses.times[g]):.2f} s) is out of "
-                f"reach of {arm.name}: the nearest reachable hand position is "
-                f"{1e3 * sol.residual_m:.0f} mm from the target; using it.",
+                f"reach of {arm.name}: the nearest reachable hand pose is "
+                f"{1e3 * sol.residual_m:.0f} mm{turned} from the target; using it.",
                 ReachabilityWarning,
                 stacklevel=2,
             )

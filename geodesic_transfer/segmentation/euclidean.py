@@ -179,6 +179,12 @@ class SegmentationSearch:
         max_frames = num_frames - 1 if max_segment_frames is None else max_segment_frames
         if isinstance(max_frames, bool) or not isinstance(max_frames, int):
             raise RetargetingError(f"max_segment_frames must be an integer or None, got {max_segment_frames!r}.")
+        if max_segment_frames is None and max_frames < 2 * min_segment_frames:
+            raise RetargetingError(
+                f"the motion has {num_frames} frames; segmenting it with min_segment_frames="
+                f"{min_segment_frames} needs at least {2 * min_segment_frames + 1} (take a longer "
+                "slice of the motion or a smaller min_segment_frames)."
+            )
         if max_frames < 2 * min_segment_frames:
             raise RetargetingError(
                 f"max_segment_frames={max_frames} must be at least twice min_segment_frames="

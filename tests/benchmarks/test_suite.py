@@ -32,6 +32,8 @@ def test_time_scene_reports_geodesics_times_and_memory():
 
 
 @pytest.mark.slow
+# reaching's first two key poses are moved out of self-collision at 9 and 13 mm hand error
+@pytest.mark.filterwarnings("ignore:key configuration.*moved out of collision:UserWarning")
 def test_benchmark_command_writes_the_suite_as_json(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["--quiet", "benchmark", "--out", str(out)]) == 0

@@ -1,6 +1,7 @@
 """End to end on the table and arms-crossing scenes (paper Tables I and II)."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -288,3 +289,20 @@ def test_reproduce_prints_skipped_experiments_even_when_quiet(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "error: [1/1] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
+
+
+def test_key_poses_moved_out_of_collision_warn_about_their_hand_error(shared_data):
+    """wave_left01's key poses near the torso are moved out of self-collision at a hand cost
+    of up to 46 mm; each such key is named with its error (it used to be silent)."""
+    from geodesic_transfer.config.experiment import load_shipped_experiment
+    from geodesic_transfer.pipeline.experiment import prepare_scene
+    from geodesic_transfer.retarget.ik import ReachabilityWarning
+
+    config = load_shipped_experiment("waving_short", mesh_check=False)
+    with pytest.warns(ReachabilityWarning, match=r"moved out of collision now miss their hand target") as caught:
+        scene = prepare_scene(config, data_dir=shared_data, log=lambda message: None)
+    message = str(next(w.message for w in caught if "now miss their hand target" in str(w.message)))
+    errors = [float(value) for value in re.findall(r"\d+: ([\d.]+) mm", message)]
+    hands = scene.arm.link_pose(scene.keys.q)[:, :3, 3]
+    measured = 1e3 * (hands - scene.keys.hand_targets).norm(dim=-1)
+    assert max(errors) == pytest.approx(float(measured.max()), abs=0.06) and min(errors) > 5.0

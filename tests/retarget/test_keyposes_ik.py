@@ -155,6 +155,33 @@ def test_orientation_target(robots):
     T = arm.link_pose(q_goal[None])[0]
     sol = solve_ik(arm, T[:3, 3], neutral_configuration(arm), R_target=T[:3, :3])
     assert sol.residual_m < 1e-4 and sol.orientation_error_rad < 1e-3
+    # a hand turned 90 deg about its own x axis at the same position: on the position it is
+    # reached, the orientation not, so the pose counts as out of reach
+    turn = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]], dtype=torch.float64)
+    settings = IKSettings(orientation_weight=1e-3)  # the position wins the weighted sum
+    turned = solve_ik(arm, T[:3, 3], q_goal, R_target=T[:3, :3] @ turn, settings=settings)
+    assert turned.residual_m < settings.reach_tolerance
+    assert turned.orientation_error_rad > settings.orientation_tolerance and not turned.reachable
+
+
+def test_rotation_error_is_the_rotation_vector_up_to_pi():
+    """|log(R* R^T)| is the rotation angle, also at and next to pi (where E - E^T vanishes
+    and the plain formula gave 0 for exactly pi); checked against scipy's rotation vector."""
+    from scipy.spatial.transform import Rotation
+
+    from geodesic_transfer.retarget.ik import _rotation_error
+
+    g = np.random.default_rng(0)
+    axes = g.normal(size=(6, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    for angle in (0.0, 1e-8, 0.3, 1.5707963, 3.0, np.pi - 1e-4, np.pi - 1e-7, np.pi):
+        vectors = angle * axes
+        E = torch.as_tensor(Rotation.from_rotvec(vectors).as_matrix())
+        got = _rotation_error(E, torch.eye(3, dtype=torch.float64).expand_as(E)).numpy()
+        assert np.allclose(np.linalg.norm(got, axis=1), angle, atol=1e-7), angle
+        # the same rotation: the vector itself, or (at pi) its antipode
+        same = np.allclose(got, vectors, atol=1e-6) or angle > np.pi - 1e-3
+        assert same and np.allclose(Rotation.from_rotvec(got).as_matrix(), E.numpy(), atol=1e-6), angle
 
 
 # ------------------------------------------------------------------------------ mapping
@@ -278,3 +305,11 @@ def test_bad_input_errors(shared_data, robots):
         map_key_poses(motion, "right", robots["right"], (0, 500))
     with pytest.raises(RetargetingError, match="joint_margin 2.0 leaves no room"):
         solve_ik(robots["right"], torch.zeros(3), torch.zeros(8), settings=IKSettings(joint_margin=2.0))
+    with pytest.raises(RetargetingError, match=r"x_target has shape \(2,\); expected \(3,\)"):
+        solve_ik(robots["right"], torch.zeros(2), torch.zeros(8))
+    with pytest.raises(RetargetingError, match=r"q_prev has shape \(7,\); expected \(8,\)"):
+        solve_ik(robots["right"], torch.zeros(3), torch.zeros(7))
+    with pytest.raises(RetargetingError, match="x_target contains NaN or inf"):
+        solve_ik(robots["right"], torch.tensor([0.5, float("nan"), 0.9]), torch.zeros(8))
+    with pytest.raises(RetargetingError, match="IKSettings.max_iterations must be an integer >= 1, got 0"):
+        IKSettings(max_iterations=0)

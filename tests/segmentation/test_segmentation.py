@@ -203,6 +203,9 @@ def test_bad_options_are_rejected():
         segment_euclidean(q, tolerance=0.1, distance="riemannian")
     with pytest.raises(RetargetingError, match="at least twice min_segment_frames"):
         segment_euclidean(q, tolerance=0.1, min_segment_frames=8, max_segment_frames=10)
+    # a motion too short to segment is named as such (not by a parameter the caller never set)
+    with pytest.raises(RetargetingError, match="the motion has 10 frames; .* needs at least 11"):
+        segment_euclidean(q[:10], tolerance=0.1)
     with pytest.raises(MotionError, match="T >= 2 frames"):
         segment_euclidean(q[:1], tolerance=0.1)
     with pytest.raises(MotionError, match="has 6 joints but the metric has 7"):
