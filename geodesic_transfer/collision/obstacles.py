@@ -21,6 +21,7 @@ boxes; ``name`` is optional for all. Errors name the entry and field, e.g.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -33,6 +34,11 @@ from geodesic_transfer.errors import CollisionModelError
 OBSTACLE_TYPES = ("box", "sphere", "capsule")
 
 
+def _real(v) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_)
+
+
 def _numbers(where: str, value, n: int, positive: bool = False) -> np.ndarray:
     what = f"{n} positive numbers (m)" if positive else f"{n} finite numbers"
     if isinstance(value, np.ndarray | torch.Tensor):
@@ -40,7 +46,7 @@ def _numbers(where: str, value, n: int, positive: bool = False) -> np.ndarray:
     ok = (
         isinstance(value, list | tuple)
         and len(value) == n
-        and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        and all(_real(v) and math.isfinite(v) for v in value)
     )
     if ok and positive:
         ok = all(v > 0 for v in value)
@@ -52,7 +58,7 @@ def _numbers(where: str, value, n: int, positive: bool = False) -> np.ndarray:
 def _positive(where: str, value) -> float:
     if isinstance(value, np.ndarray | torch.Tensor) and np.asarray(value).size == 1:
         value = float(np.asarray(value))
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = _real(value) and math.isfinite(value)
     if not ok or value <= 0:
         raise CollisionModelError(f"{where}: must be a positive number (m), got {value!r}")
     return float(value)

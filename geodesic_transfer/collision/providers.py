@@ -721,6 +721,8 @@ class ObstacleProvider(_PairProvider):
 
     def __init__(self, arm, model=None, obstacles=(), links=None):
         model = model or load_collision_model()
+        if model.robot != arm.robot:
+            raise CollisionModelError(f"collision model is for robot '{model.robot}', the arm is {arm.name}")
         self.arm = arm
         self.model = model
         self.obstacles = as_obstacles(obstacles)

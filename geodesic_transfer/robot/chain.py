@@ -170,6 +170,11 @@ class KinematicChain:
                 )
             if joint_name in arm_names:
                 raise RobotModelError(f"joint '{joint_name}' is an arm joint; it cannot be frozen.")
+            if urdf.joints[joint_name].type not in MOVABLE_TYPES:
+                raise RobotModelError(
+                    f"frozen joint '{joint_name}' is a {urdf.joints[joint_name].type} joint; only movable "
+                    "joints take a value."
+                )
         for joint_name in limits:
             if joint_name not in arm_names:
                 raise RobotModelError(
@@ -475,7 +480,7 @@ class KinematicChain:
         default the link origin), rows 3-5 angular velocity, both in the base frame."""
         q2 = self.check_configuration(q)
         i = self.link_index(link or self.end_link)
-        point = torch.zeros(3, dtype=q2.dtype) if point is None else torch.as_tensor(point)
+        point = torch.as_tensor([0.0, 0.0, 0.0] if point is None else point, dtype=q2.dtype, device=q2.device)
         frames = self.joint_frames(q2)
         _, Jv = self.point_jacobians(q2, [i], point.to(q2.dtype)[None], frames)
         revolute = torch.tensor(self._revolute, dtype=q2.dtype, device=q2.device)

@@ -147,21 +147,45 @@ def load_robot(
     if arm not in spec.arms:
         raise RobotModelError(f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}")
     arm_spec = spec.arms[arm]
+    urdf = load_urdf(spec.urdf_path())
+    base, end = base_link or arm_spec.base_link, end_link or arm_spec.end_link
+    on_chain = _chain_joint_names(urdf, base, end)
     if spec.name == "armar6":
         lo, hi = ARMAR6_TORSO_RANGE
         if not lo <= torso_height <= hi:
             raise RobotModelError(f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}].")
-        frozen.setdefault("torso_joint", torso_height)
-    merged_limits = dict(arm_spec.default_limits)
+        if "torso_joint" in frozen and torso_height != 0.0 and frozen["torso_joint"] != torso_height:
+            raise RobotModelError(
+                f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
+                "disagree; give the torso height once."
+            )
+        if "torso_joint" in on_chain:
+            if torso_height != 0.0:
+                raise RobotModelError(
+                    f"torso_height={torso_height}: the torso joint is a joint of the chain "
+                    f"{base} -> {end}, so it moves; drop torso_height."
+                )
+        else:
+            frozen.setdefault("torso_joint", torso_height)
+    # the robot's default limits (of its continuous joints) where the chosen chain has the joint
+    merged_limits = {j: v for j, v in arm_spec.default_limits.items() if j in on_chain}
     merged_limits.update(limits or {})
-    urdf = load_urdf(spec.urdf_path())
     return RobotArm(
         urdf,
-        base_link or arm_spec.base_link,
-        end_link or arm_spec.end_link,
+        base,
+        end,
         robot=spec.name,
         arm=arm,
         shoulder_link=arm_spec.shoulder_link,
         frozen_joints=frozen,
         limits=merged_limits,
     )
+
+
+def _chain_joint_names(urdf, base_link: str, end_link: str) -> set[str]:
+    """Names of the joints between ``base_link`` and ``end_link`` (empty when either is not a
+    link; the arm's own checks then say what is wrong)."""
+    if base_link not in urdf.links or end_link not in urdf.links:
+        return set()
+    base = {j.name for j in urdf.path_to_root(base_link)}
+    return {j.name for j in urdf.path_to_root(end_link) if j.name not in base}

@@ -204,3 +204,20 @@ def test_gradcheck_with_the_hand_inside_the_table(right, model):
     assert d[0, hand] < -model.body("hand_fixed_r1").radius  # the axis is inside the table
     for name in ("distance", "normal", "point_a"):
         assert torch.autograd.gradcheck(lambda x, n=name: getattr(provider.distances(x), n), (q,), eps=1e-6, atol=1e-5)
+
+
+def test_obstacle_fields_accept_numpy_scalars():
+    box = obstacles_from_config(
+        [{"type": "box", "center": [np.float32(0.5), 0.0, 1.0], "size": [0.2, np.int64(1), 0.1]}]
+    )
+    sphere = obstacles_from_config([{"type": "sphere", "center": [0.5, 0.0, 1.0], "radius": np.float64(0.1)}])
+    assert box[0].size.tolist() == pytest.approx([0.2, 1.0, 0.1]) and sphere[0].radius == 0.1
+    with pytest.raises(CollisionModelError, match="must be 3 finite numbers"):
+        obstacles_from_config([{"type": "box", "center": [True, 0.0, 1.0], "size": [0.2, 0.2, 0.2]}])
+
+
+def test_obstacle_provider_refuses_a_model_of_another_robot():
+    from geodesic_transfer.robot import load_robot
+
+    with pytest.raises(CollisionModelError, match="collision model is for robot 'armar6', the arm is panda"):
+        ObstacleProvider(load_robot("panda"), obstacles=[{"type": "sphere", "center": [0.5, 0, 0.5], "radius": 0.1}])

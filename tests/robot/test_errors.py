@@ -78,3 +78,28 @@ def test_bad_configurations():
         arm.mass_matrix([0.0] * 8)
     with pytest.raises(RobotModelError, match=r"torso_height 0.5 m is outside"):
         load_robot("armar6", "right", torso_height=0.5)
+
+
+def test_armar6_sub_chains_and_frozen_joint_conflicts():
+    """A chain chosen with base_link/end_link gets the default limits of its own continuous
+    joints only and may include the torso; a fixed joint cannot be frozen; a torso height
+    given twice with different values is refused."""
+    short = load_robot("armar6", "right", end_link="arm_t34_r1")
+    assert short.dof == 3 and float(short.upper[1]) == pytest.approx(torch.pi)  # t23: [-pi, pi]
+    with_torso = load_robot("armar6", "right", base_link="platform")
+    assert "torso_joint" in with_torso.joint_names and with_torso.dof == 9
+    with pytest.raises(RobotModelError, match="torso joint is a joint of the chain platform -> hand_fixed_r1"):
+        load_robot("armar6", "right", base_link="platform", torso_height=-0.2)
+    with pytest.raises(RobotModelError, match="torso_height=-0.2 and frozen_joints\\['torso_joint'\\]=0.1 disagree"):
+        load_robot("armar6", "right", torso_height=-0.2, frozen_joints={"torso_joint": 0.1})
+    fixed = next(j.name for j in short.urdf.joints.values() if j.type == "fixed")
+    with pytest.raises(RobotModelError, match=f"frozen joint '{fixed}' is a fixed joint"):
+        load_robot("armar6", "right", frozen_joints={fixed: 0.0})
+
+
+def test_jacobian_of_a_point_given_as_a_list_is_float64():
+    arm = load_robot("armar6", "right")
+    q = ((arm.lower + arm.upper) / 2)[None]
+    point = [0.012345678901, -0.0234567890123, 0.0345678901234]
+    exact = arm.jacobian(q, point=torch.tensor(point, dtype=torch.float64))
+    assert torch.equal(arm.jacobian(q, point=point), exact)
