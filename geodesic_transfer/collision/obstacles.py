@@ -43,11 +43,7 @@ def _numbers(where: str, value, n: int, positive: bool = False) -> np.ndarray:
     what = f"{n} positive numbers (m)" if positive else f"{n} finite numbers"
     if isinstance(value, np.ndarray | torch.Tensor):
         value = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
-    ok = (
-        isinstance(value, list | tuple)
-        and len(value) == n
-        and all(_real(v) and math.isfinite(v) for v in value)
-    )
+    ok = isinstance(value, list | tuple) and len(value) == n and all(_real(v) and math.isfinite(v) for v in value)
     if ok and positive:
         ok = all(v > 0 for v in value)
     if not ok:
