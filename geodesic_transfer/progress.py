@@ -3,6 +3,7 @@ per stage, and a progress bar that redraws in place on a terminal (plain lines o
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 
@@ -33,15 +34,26 @@ class ProgressBar:
         elapsed = time.perf_counter() - self.started
         return f"{self.label} [{bar}] {self.value}/{self.total} {elapsed:5.1f}s {self.note}".rstrip()
 
+    @staticmethod
+    def _columns() -> int:
+        """The terminal's width less one: a longer line would wrap, and a carriage return
+        then redraws only its last row (stacking bars on screen)."""
+        return max(20, shutil.get_terminal_size(fallback=(120, 24)).columns - 1)
+
     def update(self, value: int, note: str = "") -> None:
         self.value, self.note = value, note
         if self.enabled and self.tty:
-            self.stream.write("\r" + self._line()[:120].ljust(120))
+            self.stream.write("\r\x1b[K" + self._line()[: self._columns()])  # erase to the line's end
             self.stream.flush()
 
     def close(self) -> None:
+        """The final line; work that ended before ``total`` (a solver that converged early)
+        shows as complete."""
         if not self.enabled:
             return
-        self.stream.write(("\r" if self.tty else "") + self._line()[:120].ljust(120 if self.tty else 0) + "\n")
+        self.total = max(min(self.total, self.value), 1)
+        line = self._line()
+        self.stream.write(("\r\x1b[K" + line[: self._columns()]) if self.tty else line)
+        self.stream.write("\n")
         self.stream.flush()
         self.enabled = False

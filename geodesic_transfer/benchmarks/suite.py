@@ -8,14 +8,32 @@ from __future__ import annotations
 import resource
 import statistics
 import time
+from pathlib import Path
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
 from geodesic_transfer.benchmarks import sensitivity
 from geodesic_transfer.config.experiment import load_shipped_experiment
 
+_STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")
 
-def _peak_mb() -> float:
+
+def _reset_peak() -> bool:
+    """Restart the kernel's peak-RSS record (Linux: VmHWM); False where that is not possible."""
+    try:
+        _CLEAR_REFS.write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_mb(since_reset: bool) -> float:
+    """The process's peak resident memory (MiB): since :func:`_reset_peak` when it worked,
+    else over the whole process (getrusage cannot be reset)."""
+    if since_reset:
+        for line in _STATUS.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return round(int(line.split()[1]) / 1024, 1)
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
 
 
@@ -23,6 +41,7 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
     from geodesic_transfer.pipeline.experiment import run_experiment
 
     config = load_shipped_experiment(name, mesh_check=mesh_check)
+    own_peak = _reset_peak()  # the peak of this scene's runs, not of the process so far
     totals, per_variant = [], {}
     geodesics = 0
     for _ in range(repeats):
@@ -39,7 +58,8 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
         "seconds_per_geodesic_median": {
             v: round(statistics.median(t) / max(geodesics, 1), 4) for v, t in per_variant.items()
         },
-        "peak_rss_mb": _peak_mb(),
+        "peak_rss_mb": _peak_mb(own_peak),
+        "peak_rss_scope": "scene" if own_peak else "process",
         "repeats": repeats,
     }
 

@@ -85,6 +85,19 @@ def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     return {n: T[other.link_index(n)] for n in other.moving_links()}
 
 
+def link_transforms_with_other_arm(arm, q: torch.Tensor, other_arm_q=None) -> torch.Tensor:
+    """``T_base_link`` (B, L, 4, 4) of all links of ``arm`` at q (B, d), with the other arm's
+    moving links at ``other_arm_q`` (d,) instead of the arm's frozen values, as the
+    collision providers place them (None: the frozen values)."""
+    with torch.no_grad():
+        T = arm.link_transforms(q).clone()
+        if other_arm_q is not None:
+            for name, T_other in other_arm_link_poses(arm, other_arm_q).items():
+                if name in arm.link_names:
+                    T[:, arm.link_index(name)] = T_other.to(T)
+    return T
+
+
 class ArmCapsules:
     """Capsules of some moving links of an arm, posed from the arm's joint frames.
 

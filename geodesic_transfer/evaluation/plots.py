@@ -13,14 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from geodesic_transfer.collision.obstacles import obstacle_from_config  # noqa: E402
+from geodesic_transfer.evaluation.style import STYLE  # noqa: E402
 from geodesic_transfer.files import write_atomic  # noqa: E402
-
-STYLE = {
-    "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
-    "exp": dict(color="#4682b4", linestyle="--", label="G, b_exp"),
-    "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv"),
-    "collision_ik": dict(color="#f39c12", linestyle="-", label="CollisionIK"),
-}
 
 
 def _style(name: str, i: int) -> dict:

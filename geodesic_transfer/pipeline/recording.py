@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from geodesic_transfer.collision.providers import link_transforms_with_other_arm
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.rerun_log import RunRecorder
 
@@ -23,6 +24,8 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
     with RunRecorder(out_dir, recording_name=result.config.name, enabled=enabled) as rec:
         _log_human(rec, result)
         keys = result.keys
+        if keys.hand_reference is not None:
+            rec.log_mapped_hand_path(result.in_world(keys.hand_reference))
         if keys.hand_targets is not None:
             targets = result.in_world(keys.hand_targets)
             reached = result.in_world(arm.link_pose(keys.q)[:, :3, 3])
@@ -37,8 +40,8 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 rec.log_robot_meshes(name, meshes)
             if capsules:
                 rec.log_link_capsules(name, capsules)
-            with torch.no_grad():
-                T = arm.link_transforms(v.q)  # (T, L, 4, 4)
+            # (T, L, 4, 4); the held other arm where the collision model puts it
+            T = link_transforms_with_other_arm(arm, v.q, result.config.robot.other_arm)
             T_world = (T_wb @ T).numpy()
             links = [n for n in arm.link_names if n in meshes or n in capsules]
             times = v.times.numpy()
@@ -56,10 +59,18 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             if "barrier" in v.series:
                 rec.log_barriers(name, times, {k: x.numpy() for k, x in v.series["barrier"].items()})
             if v.energy_history is not None:
-                energy = torch.nansum(v.energy_history, dim=-1).numpy()
-                rec.log_solver_energy(name, energy)
+                rec.log_solver_energy(name, total_energy(v.energy_history).numpy())
         rec.log_scores({name: v.scores for name, v in result.variants.items()})
     return rec.path if enabled else None
+
+
+def total_energy(history: torch.Tensor) -> torch.Tensor:
+    """The summed energy of all geodesics per iteration, (I + 1,), from the solver's history
+    (I + 1, G): a geodesic that has stopped (nan from then on) counts with its last energy."""
+    filled = history.clone()
+    for i in range(1, len(filled)):
+        filled[i] = torch.where(torch.isnan(filled[i]), filled[i - 1], filled[i])
+    return torch.nansum(filled, dim=-1)
 
 
 def _capsules(arm, model) -> dict:

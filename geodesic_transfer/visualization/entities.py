@@ -58,6 +58,7 @@ ENTITY_PATHS: dict[str, str] = {
     "human_segment_boundaries": "human/segments/boundaries",
     "human_keyposes": "human/keyposes",
     "mapping_keyposes_robot": "mapping/keyposes_robot",
+    "mapping_hand_path": "mapping/human_hand_path",
     "mapping_ik": "mapping/ik/{i}",
     "mapping_ik_residual": "mapping/ik/{i}/residual",
     "robot_link": "robot/{variant}/links/{link}",
@@ -154,17 +155,27 @@ def as_color(color: Any, default=(200, 200, 200, 255)) -> np.ndarray:
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` as x, y, z, w."""
+    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` as x, y, z, w
+    (Shepperd: from the largest of |w|, |x|, |y|, |z|, so also exact at 180 degrees)."""
     R = np.asarray(R, dtype=np.float64)
     m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    w2 = np.maximum(0.0, 1.0 + m00 + m11 + m22)
-    x2 = np.maximum(0.0, 1.0 + m00 - m11 - m22)
-    y2 = np.maximum(0.0, 1.0 - m00 + m11 - m22)
-    z2 = np.maximum(0.0, 1.0 - m00 - m11 + m22)
-    q = 0.5 * np.sqrt(np.stack([x2, y2, z2, w2], axis=-1))
-    q[..., 0] = np.copysign(q[..., 0], R[..., 2, 1] - R[..., 1, 2])
-    q[..., 1] = np.copysign(q[..., 1], R[..., 0, 2] - R[..., 2, 0])
-    q[..., 2] = np.copysign(q[..., 2], R[..., 1, 0] - R[..., 0, 1])
+    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
+    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
+    squares = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22], -1)
+    k = np.argmax(squares, axis=-1)
+    big = 0.5 * np.sqrt(np.maximum(np.take_along_axis(squares, k[..., None], -1)[..., 0], 1e-300))
+    f = 0.25 / big
+    candidates = np.stack(
+        [
+            np.stack([big, s01 * f, s02 * f, d21 * f], -1),  # x largest
+            np.stack([s01 * f, big, s12 * f, d02 * f], -1),  # y largest
+            np.stack([s02 * f, s12 * f, big, d10 * f], -1),  # z largest
+            np.stack([d21 * f, d02 * f, d10 * f, big], -1),  # w largest
+        ],
+        -2,
+    )
+    q = np.take_along_axis(candidates, k[..., None, None], -2)[..., 0, :]
+    q = np.where(q[..., 3:] < 0, -q, q)  # w >= 0
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 

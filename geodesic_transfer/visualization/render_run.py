@@ -11,9 +11,10 @@ import torch
 import yaml
 
 from geodesic_transfer.collision.obstacles import base_from_world, drawing_shapes
+from geodesic_transfer.collision.providers import link_transforms_with_other_arm
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
-from geodesic_transfer.evaluation.plots import STYLE
+from geodesic_transfer.evaluation.style import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
@@ -43,8 +44,8 @@ def render_run(
     data = trajectories[variant]
     q = torch.tensor(data["q"], dtype=torch.float64)
     picks = np.linspace(0, len(q) - 1, instants).round().astype(int)
-    with torch.no_grad():
-        T = (T_world_base @ arm.link_transforms(q[picks])).numpy()
+    # the held other arm where the collision model put it (robot.other_arm)
+    T = (T_world_base @ link_transforms_with_other_arm(arm, q[picks], config.robot.other_arm)).numpy()
     poses = [{n: T[k, i] for i, n in enumerate(arm.link_names)} for k in range(len(picks))]
     hands = {}
     for name, traj in trajectories.items():

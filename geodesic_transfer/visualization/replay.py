@@ -96,11 +96,13 @@ def resolve_recording_path(path: str | os.PathLike) -> Path:
         candidate = p / RECORDING_FILENAME
         if not candidate.is_file():
             others = sorted(x.name for x in p.glob("*.rrd"))
-            hint = (
-                f" It holds {', '.join(others)}; pass one of them."
-                if others
-                else " Run a transfer with Rerun logging into this directory first."
-            )
+            runs = sorted(str(x.parent) for x in p.glob(f"*/{RECORDING_FILENAME}"))  # demo, --arm both
+            if others:
+                hint = f" It holds {', '.join(others)}; pass one of them."
+            elif runs:
+                hint = f" Its sub-directories hold runs; pass one of: {', '.join(runs)}."
+            else:
+                hint = " Run a transfer with Rerun logging into this directory first."
             raise RecordingError(f"no recording found: '{candidate}' does not exist.{hint}")
         return candidate
     if not p.exists():

@@ -27,6 +27,7 @@ import numpy as np
 import rerun as rr
 
 from geodesic_transfer.errors import RecordingError
+from geodesic_transfer.evaluation.style import rgba as style_rgba
 from geodesic_transfer.visualization.entities import (
     APPLICATION_ID,
     ENTITY_PATHS,
@@ -152,8 +153,13 @@ class RunRecorder:
         return variant
 
     def variant_color(self, variant: str) -> tuple[int, int, int, int]:
-        """Colour of a variant (by order of first use)."""
-        i = self.variants.index(self._variant(variant))
+        """Colour of a variant: the plots' for the known variant names (kinetic, exp, inv,
+        collision_ik), else by order of first use."""
+        variant = self._variant(variant)
+        known = style_rgba(variant)
+        if known is not None:
+            return known
+        i = self.variants.index(variant)
         return VARIANT_COLORS[i % len(VARIANT_COLORS)]
 
     def _send(self, path: str, index: rr.TimeColumn, columns) -> None:
@@ -280,6 +286,12 @@ class RunRecorder:
         self._log_points(ENTITY_PATHS["human_keyposes"], points, labels, color, radius)
 
     # -- mapping ---------------------------------------------------------------------
+    def log_mapped_hand_path(self, points: Any, *, color: Any = HUMAN_COLOR, radius=0.004) -> None:
+        """The human hand path scaled to the robot (T, 3) m, world frame, as one static line
+        at ``mapping/human_hand_path`` (the reference of ``hand_path_deviation_m``; the
+        ``human/`` entities stay in the MMM lab frame)."""
+        self._log_path(ENTITY_PATHS["mapping_hand_path"], points, color, radius, "scaled human hand path")
+
     def log_keyposes_robot(
         self,
         points: Any,

@@ -20,6 +20,10 @@ def _kernel_peak_rss_mb() -> float:
 def test_time_scene_reports_geodesics_times_and_memory():
     if not Path("/proc/self/status").exists():
         pytest.skip("the peak-memory cross-check reads Linux's /proc/self/status")
+    import numpy as np
+
+    big = np.ones(40_000_000)  # 305 MiB before the scene: not the scene's peak
+    del big
     before = _kernel_peak_rss_mb()
     report = time_scene("arms_crossing", repeats=2)
     after = _kernel_peak_rss_mb()
@@ -27,8 +31,10 @@ def test_time_scene_reports_geodesics_times_and_memory():
     assert set(report["variant_seconds_median"]) == {"kinetic", "exp", "inv"}
     assert all(t > 0 for t in report["variant_seconds_median"].values())
     assert report["transfer_seconds_median"] >= max(report["variant_seconds_median"].values())
-    # the peak from getrusage lies between the kernel's peak before and after the run
-    assert before - 0.1 <= report["peak_rss_mb"] <= after + 0.1
+    # the scene's own peak: the kernel's record restarted for the scene, so below the
+    # 305 MiB array allocated before it, and the kernel's record right after the scene
+    assert report["peak_rss_scope"] == "scene"
+    assert report["peak_rss_mb"] == pytest.approx(after, abs=0.2) and report["peak_rss_mb"] < before - 200
 
 
 @pytest.mark.slow

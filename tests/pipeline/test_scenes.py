@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from geodesic_transfer.cli import main
@@ -306,3 +307,25 @@ def test_key_poses_moved_out_of_collision_warn_about_their_hand_error(shared_dat
     hands = scene.arm.link_pose(scene.keys.q)[:, :3, 3]
     measured = 1e3 * (hands - scene.keys.hand_targets).norm(dim=-1)
     assert max(errors) == pytest.approx(float(measured.max()), abs=0.06) and min(errors) > 5.0
+
+
+def test_the_held_other_arm_is_drawn_where_the_collision_model_puts_it():
+    """arms_crossing holds the left hand at about (0.45, -0.05, 0.95) m in the world: the
+    recording's and render_run's link poses place it there (they used the frozen rest pose)."""
+    from geodesic_transfer.collision.obstacles import base_from_world
+    from geodesic_transfer.collision.providers import link_transforms_with_other_arm, other_arm
+    from geodesic_transfer.config.experiment import load_shipped_experiment
+    from geodesic_transfer.pipeline.experiment import build_arm
+
+    config = load_shipped_experiment("arms_crossing", mesh_check=False)
+    arm = build_arm(config)
+    q = torch.tensor([config.scene.start.joints], dtype=torch.float64)
+    T = link_transforms_with_other_arm(arm, q, config.robot.other_arm)
+    left = other_arm(arm)
+    expected = left.link_pose(torch.tensor([config.robot.other_arm], dtype=torch.float64), "hand_fixed_r0")
+    assert torch.allclose(T[0, arm.link_index("hand_fixed_r0")], expected[0], atol=1e-12)
+    world = torch.linalg.inv(base_from_world(arm)) @ T[0, arm.link_index("hand_fixed_r0")]
+    assert torch.allclose(world[:3, 3], torch.tensor([0.45, -0.05, 0.95], dtype=torch.float64), atol=0.01)
+    assert torch.equal(
+        T[0, arm.link_index("hand_fixed_r1")], arm.link_transforms(q)[0, arm.link_index("hand_fixed_r1")]
+    )

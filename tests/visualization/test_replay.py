@@ -38,6 +38,12 @@ def test_missing_file(tmp_path):
 def test_directory_without_recording(tmp_path):
     with pytest.raises(RecordingError, match=r"recording\.rrd' does not exist.*Run a transfer"):
         replay(tmp_path)
+    # a demo or `transfer --arm both` directory: its runs are named
+    for side in ("right", "left"):
+        (tmp_path / side).mkdir()
+        (tmp_path / side / "recording.rrd").write_bytes(b"")
+    with pytest.raises(RecordingError, match=r"Its sub-directories hold runs; pass one of: .*left, .*right\."):
+        replay(tmp_path)
 
 
 def test_text_file_is_not_a_rerun_recording(tmp_path):

@@ -183,6 +183,36 @@ def test_rotation_to_quaternion_matches_known_rotations():
     np.testing.assert_allclose(q[0], [0, 0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(q[1], [0, 0, half, half], atol=1e-12)
     np.testing.assert_allclose(np.abs(q[2]), [1, 0, 0, 0], atol=1e-12)
+    # 180 degrees about axes that are not coordinate axes, and near it (scipy as the oracle)
+    from scipy.spatial.transform import Rotation
+
+    axes = np.random.default_rng(0).normal(size=(500, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    for angle in (np.pi, np.pi - 1e-7, 2.0, 1e-9):
+        R = Rotation.from_rotvec(angle * axes).as_matrix()
+        back = Rotation.from_quat(rotation_to_quaternion(R)).as_matrix()
+        assert np.abs(back - R).max() < 1e-12, angle
+
+
+def test_variants_have_the_plots_colours(tmp_path):
+    from geodesic_transfer.evaluation.style import STYLE
+    from geodesic_transfer.visualization.rerun_log import RunRecorder
+
+    with RunRecorder(tmp_path, enabled=False) as rec:
+        for name, style in STYLE.items():
+            h = style["color"]
+            assert rec.variant_color(name) == (int(h[1:3], 16), int(h[3:5], 16), int(h[5:7], 16), 255)
+        assert rec.variant_color("mine") != rec.variant_color("inv")
+
+
+def test_total_energy_counts_converged_geodesics_with_their_last_energy():
+    import torch
+
+    from geodesic_transfer.pipeline.recording import total_energy
+
+    nan = float("nan")
+    history = torch.tensor([[4.0, 10.0], [3.0, 8.0], [nan, 7.0], [nan, nan]], dtype=torch.float64)
+    assert total_energy(history).tolist() == [14.0, 11.0, 10.0, 10.0]
 
 
 def test_decimate_mesh_respects_the_face_budget():
