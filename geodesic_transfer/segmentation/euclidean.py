@@ -31,7 +31,12 @@ ends inside the bracket (last success, first failure), repeated until the bracke
 Every chosen segment was itself evaluated, so its recorded ``max_deviation`` is exact (w.r.t. the
 reference curve), and it is <= tolerance unless the minimum length already fails (then the
 minimum-length segment is kept and its larger deviation is reported). The last segment is never
-shorter than the minimum: ends b leaving a remainder T - 1 - b in (0, min) are skipped.
+shorter than the minimum: ends b leaving a remainder T - 1 - b in (0, min) are skipped. A
+remainder that fails but is too short to split (< 2 min frames) is the one place where the
+greedy cut can be beaten: the last two segments are then cut again into the fewest segments
+that are all within tolerance, when such a cut exists (a window of at most 6 min frames;
+measured on take_book_from_shelf_right_arm_02 at tolerance 0.03: (322, 328, 337), the last
+at 0.0335, becomes (322, 327, 332, 337) at 0.0239 / 0.0198 / 0.0154).
 
 This module holds the :class:`Segmentation` result, the validation, the search and the
 Euclidean evaluator; :mod:`.riemannian` adds the geodesic evaluator.
@@ -372,7 +377,50 @@ def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSear
         boundaries.append(good)
         deviations.append(cache[good][0])
         a = good
+    if len(deviations) >= 2 and deviations[-1] > search.tolerance and last - boundaries[-2] < 2 * search.min_frames:
+        # the remainder was too short to split and fails: re-split the last two segments
+        resplit = _resplit_tail(boundaries[-3], last, evaluate, search)
+        evaluations += resplit[2]
+        if resplit[0] is not None:
+            boundaries = boundaries[:-2] + list(resplit[0])
+            deviations = deviations[:-2] + list(resplit[1])
     return tuple(boundaries), tuple(deviations), evaluations
+
+
+TAIL_WINDOW = 6  # the tail re-split looks at windows of at most this many x min_segment_frames
+
+
+def _resplit_tail(start: int, last: int, evaluate: Evaluator, search: SegmentationSearch):
+    """The frames start..last (the last two greedy segments, the last one over tolerance and
+    too short to split) cut into the fewest segments of at least ``min_frames`` that are all
+    within tolerance, the earlier segments as long as possible (as the greedy search cuts);
+    (boundaries after ``start``, their deviations, evaluations), or (None, None, evaluations)
+    when there is no such cut or the window is longer than ``TAIL_WINDOW`` x min_frames.
+    Every segment of the window is evaluated once: one batched call per start frame."""
+    lo, tol = search.min_frames, search.tolerance
+    if last - start > TAIL_WINDOW * lo:
+        return None, None, 0
+    ok: dict[tuple[int, int], float] = {}
+    evaluations = 0
+    for a in range(start, last - lo + 1):
+        ends = [b for b in range(a + lo, min(last, a + search.max_frames) + 1) if last - b == 0 or last - b >= lo]
+        if not ends:
+            continue
+        dev, good = evaluate(a, ends)
+        evaluations += len(ends)
+        for b, d, g in zip(ends, dev.tolist(), good.tolist(), strict=True):
+            if g and d <= tol:
+                ok[(a, b)] = d
+    # fewest segments from each frame to `last` (backwards), preferring long first segments
+    best: dict[int, tuple[int, ...] | None] = {last: ()}
+    for a in range(last - 1, start - 1, -1):
+        options = [(b,) + best[b] for (a_, b) in ok if a_ == a and best.get(b) is not None]
+        best[a] = min(options, key=lambda cut: (len(cut), [-x for x in cut])) if options else None
+    cut = best.get(start)
+    if cut is None:
+        return None, None, evaluations
+    starts = (start,) + cut[:-1]
+    return cut, tuple(ok[(a, b)] for a, b in zip(starts, cut, strict=True)), evaluations
 
 
 class LineEvaluator:

@@ -20,7 +20,9 @@ Cost: one segment takes 2-4 batched solves of up to ``refine_candidates`` proble
 small spline (default K = 3 control points, N = 12 energy samples), about 0.1 s per segment
 on one CPU core (take_book_from_shelf_right_arm_01, 13 segments: 1.2 s). Against K = 8,
 N = 64 solves the recorded deviations agree to 3.4 mrad (distance 'joint') and 1 mrad
-(distance 'riemannian') on the KIT motions.
+(distance 'riemannian') on take_book_from_shelf_right_arm_01, and to 5.9 mrad (joint) on
+hand_to_mouth_right_arm_01 at tolerance 0.15, where two segments reported within it lie up
+to 0.154 under the fine solve: the tolerance holds for the small spline's geodesics.
 
 Choice of distance: M gives the light forearm and wrist joints (REz, RWx, RWy: ~0.002-0.007
 kg m^2 against ~0.65 for the shoulder) almost no weight, so human-metric geodesics swing them

@@ -217,3 +217,29 @@ def test_unknown_arm_is_rejected(recorded):
     motion = recorded["take_book"][0]
     with pytest.raises(RetargetingError, match="unknown arm 'both'"):
         segment_motion(motion, "both", tolerance=0.1)
+
+
+def test_a_failing_tail_too_short_to_split_is_cut_again():
+    """Deviation 0.1 per frame, tolerance 1.0, at least 8 frames: the greedy cut (0, 10, 20,
+    35) leaves a last segment of 15 frames at 1.5 that it cannot split (< 2 x 8); the last two
+    segments are cut again into the fewest within tolerance, the first ones longest."""
+    from geodesic_transfer.segmentation.euclidean import SegmentationSearch, grow_segments
+
+    search = SegmentationSearch.from_arguments(36, 1.0, "joint", "arclength", 8, None, 1, 16, 4)
+
+    def linear(a, ends):
+        return torch.tensor([0.1 * (b - a) for b in ends], dtype=torch.float64), torch.ones(len(ends), dtype=torch.bool)
+
+    boundaries, deviations, _ = grow_segments(36, linear, search)
+    assert boundaries == (0, 10, 19, 27, 35)
+    assert deviations == pytest.approx((1.0, 0.9, 0.8, 0.8)) and max(deviations) <= 1.0
+
+    # where no cut helps (every segment fails), the greedy result is kept as it was
+    def failing(a, ends):
+        return (
+            torch.full((len(ends),), 2.0, dtype=torch.float64),
+            torch.ones(len(ends), dtype=torch.bool),
+        )
+
+    kept, _, _ = grow_segments(36, failing, search)
+    assert kept[-1] == 35 and all(b - a >= 8 for a, b in zip(kept[:-1], kept[1:], strict=True))
