@@ -314,6 +314,15 @@ def test_degenerate_capsules_match_coal():
     )
     assert _err(res.distance, ref["distance"]).max() < TOL
     _check_invariants(res)
+    # a zero-length capsule against a capsule, either way round (coal: sphere vs capsule)
+    a2, b2, r2 = _random_capsules(rng, n)
+    ref = _coal_distances(
+        (coal.Sphere(r[i]), _tf(np.eye(3), a[i]), *_coal_capsule(a2[i], b2[i], r2[i])) for i in range(n)
+    )
+    for first, second in ((cap, _capsule(a2, b2, r2)), (_capsule(a2, b2, r2), cap)):
+        res = capsule_capsule(first, second)
+        assert _err(res.distance, ref["distance"]).max() < TOL
+        _check_invariants(res)
     # coincident / intersecting axes: finite values, finite gradients
     pa = torch.tensor([[0.0, 0, 0], [-1, 0, 0], [0, 0, 0]], dtype=F64, requires_grad=True)
     pb = torch.tensor([[1.0, 0, 0], [1, 0, 0], [0, 0, 0]], dtype=F64)

@@ -273,6 +273,10 @@ def test_certification_of_a_problem_does_not_depend_on_its_batch():
     alone = solve_geodesic(metric, b[0], b[1], settings)
     both = solve_geodesic(metric, torch.stack([a[0], b[0]]), torch.stack([a[1], b[1]]), settings)
     assert "(N = 8)" in both.reasons[0]  # A was refined
+    # ... and certified on 10 x the refined N: its clearance is the exact one on 81 samples
+    t81 = torch.linspace(0.0, 1.0, 10 * 8 + 1, dtype=torch.float64)
+    exact = metric.terms[1].region_distances(both.spline.problem(0).positions(t81)[0]).min()
+    assert float(both.min_clearance["configuration"][0]) == pytest.approx(float(exact), abs=1e-12)
     assert bool(alone.certified[0]) and bool(both.certified[1])
     assert float(both.energy[1]) == pytest.approx(float(alone.energy[0]), rel=1e-12)
     assert float(both.min_clearance["configuration"][1]) == pytest.approx(

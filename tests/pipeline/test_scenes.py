@@ -140,8 +140,9 @@ def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
         assert yaml.safe_load((out / side / "config.yaml").read_text())["robot"]["arm"] == side
     two = json.loads((out / "two_arms.json").read_text())
     check = two["variants"]["kinetic"]
-    assert check["instants"] > 100 and 0.0 <= check["arm_arm_collision_pct"] <= 100.0
+    assert check["instants"] > 100
     assert check["arm_arm_min_distance_m"] > 0  # the synthetic reach keeps the arms apart
+    assert check["arm_arm_collision_pct"] == 0.0
     assert "held at its rest configuration" in two["note"]
 
 
@@ -329,3 +330,18 @@ def test_the_held_other_arm_is_drawn_where_the_collision_model_puts_it():
     assert torch.equal(
         T[0, arm.link_index("hand_fixed_r1")], arm.link_transforms(q)[0, arm.link_index("hand_fixed_r1")]
     )
+
+
+@pytest.mark.slow
+def test_the_readme_demo_command_runs_and_reports(tmp_path):
+    """`geodesic-transfer demo --out DIR` (the README's first command, on its embedded
+    default): exit 0, one folder per scene, and a report whose table rows match the scores."""
+    out = tmp_path / "demo"
+    assert main(["--quiet", "demo", "--out", str(out), "--no-record"]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["arms_crossing", "table", "transfer_synthetic_reach"]
+    report = (out / "report.md").read_text()
+    assert "## Table I" in report and "## Table II" in report
+    table = json.loads((out / "table" / "scores.json").read_text())["variants"]
+    assert table["inv"]["certified"] and table["inv"]["obstacle_collision_pct"] == 0.0
+    row = next(line for line in report.splitlines() if line.startswith("| table |") and "(64.00)" in line)
+    assert f"{table['kinetic']['obstacle_collision_pct']:.2f} (64.00)" in row

@@ -37,3 +37,42 @@ def test_scores_of_a_known_trajectory():
     assert scores["length_kinetic"] == pytest.approx(expected, rel=1e-3)
     assert scores["velocity_limit_ratio"] == pytest.approx(float(qd.abs().max()) / 3.0, rel=1e-3)
     assert series["min_obstacle_distance"].shape == (101,)
+
+
+def test_scores_of_an_asymmetric_trajectory_are_exact():
+    """q1 = 1.2 sin(pi t / 2) (slow at the end, fast at the start): the trapezoid rule of l_M,
+    the exact share of samples beyond the limit and inside the obstacle clearance, a key-pose
+    error at one key only (max, not mean), and the hand-path deviation as the mean distance."""
+    arm = planar_arm(limit=1.0)
+    times = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
+    q = torch.stack([1.2 * torch.sin(0.5 * torch.pi * times), torch.zeros_like(times)], -1)
+    qd = torch.stack([0.6 * torch.pi * torch.cos(0.5 * torch.pi * times), torch.zeros_like(times)], -1)
+    obstacle = PointSphereProvider(arm, ["tip"], [[0.0, 0.0, 0.0]], [0.1], [[2.0, 0.0, 0.0]], [0.2])
+    tip = arm.link_pose(q, "tip")[:, :3, 3]
+    targets = torch.stack([tip[0], tip[60] + torch.tensor([0.0, 0.03, 0.04], dtype=torch.float64)])
+    reference = tip + torch.tensor([0.0, 0.0, 0.01], dtype=torch.float64)  # 1 cm above the path
+    scores, _ = score_trajectory(
+        arm,
+        times,
+        q,
+        qd,
+        obstacle_provider=obstacle,
+        keypose_indices=[0, 60],
+        keypose_targets=targets,
+        hand_reference=reference,
+    )
+    M11 = float(arm.mass_matrix(torch.zeros(1, 2, dtype=torch.float64))[0, 0, 0])
+    speed = math.sqrt(M11) * qd[:, 0].abs()
+    trapezoid = float((0.5 * (speed[1:] + speed[:-1]) * torch.diff(times)).sum())
+    one_sided = float((speed[1:] * torch.diff(times)).sum())
+    assert abs(trapezoid - one_sided) > 1e-3  # the rules differ on this path
+    assert scores["length_kinetic"] == pytest.approx(trapezoid, abs=1e-4)
+    beyond = 100.0 * float((q[:, 0] > 1.0).double().mean())
+    assert scores["joint_limit_violation_pct"] == pytest.approx(beyond, abs=0.005)
+    inside = 100.0 * float(
+        ((tip - torch.tensor([2.0, 0.0, 0.0], dtype=torch.float64)).norm(dim=-1) < 0.3).double().mean()
+    )
+    assert 0 < inside < 100 and scores["obstacle_collision_pct"] == pytest.approx(inside, abs=0.005)
+    assert scores["keypose_error_m"] == pytest.approx(0.05, abs=1e-5)
+    assert scores["hand_path_deviation_m"] == pytest.approx(0.01, abs=1e-5)
+    assert scores["self_collision_pct"] is None  # no self provider: nothing measured

@@ -234,6 +234,9 @@ def test_mapping_conventions(robots, side):
     expected_world = torch.tensor([[1.0, 0, 0], [0, 0, 1.0], robot_side], dtype=torch.float64)
     assert bool(((world * expected_world).sum(-1) > 0.95).all()), world
     assert kp.scale == pytest.approx(arm.arm_length() / mmm_arm(side, 1.8, 100.0).arm_length())
+    # and the positions use it: x_robot = p_shoulder + s R_base_mmm p_human (R_base_mmm = I)
+    mapped = kp.robot_shoulder + kp.scale * kp.positions_human @ kp.R_base_mmm.T
+    assert torch.allclose(kp.positions_robot, mapped, atol=1e-12) and abs(kp.scale - 1.0) > 0.1
     # the hand of the matching robot arm really goes there (anchored at the shoulder joint)
     kp23 = map_key_poses(motion, side, arm, (0, 1, 2), robot_shoulder_link=f"arm_t23_{R_SUFFIX[side]}")
     assert torch.equal(kp23.positions_robot, kp.positions_robot)  # t23 is the default anchor

@@ -243,3 +243,19 @@ def test_a_failing_tail_too_short_to_split_is_cut_again():
 
     kept, _, _ = grow_segments(36, failing, search)
     assert kept[-1] == 35 and all(b - a >= 8 for a, b in zip(kept[:-1], kept[1:], strict=True))
+
+
+def test_an_unconverged_solve_is_not_accepted_as_within_tolerance():
+    """A candidate whose geodesic solve did not converge is a failure even when its deviation
+    looks small: ends beyond frame 12 report 0.01 but not converged, so no segment ends there."""
+    from geodesic_transfer.segmentation.euclidean import SegmentationSearch, grow_segments
+
+    search = SegmentationSearch.from_arguments(40, 1.0, "joint", "arclength", 4, None, 1, 16, 4)
+
+    def evaluate(a, ends):
+        ends_t = torch.tensor(ends)
+        return torch.full((len(ends),), 0.01, dtype=torch.float64), (ends_t - a) <= 12
+
+    boundaries, deviations, _ = grow_segments(40, evaluate, search)
+    assert all(b - a <= 12 for a, b in zip(boundaries[:-1], boundaries[1:], strict=True))
+    assert boundaries[1] == 12 and max(deviations) == 0.01
