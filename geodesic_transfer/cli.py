@@ -94,8 +94,8 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.strict import load_yaml
     from geodesic_transfer.errors import ConfigFileError
 
-    base = load_yaml(args.config) if args.config else load_yaml(CONFIG_DIR / "transfer.yaml")
-    where = args.config or "configs/transfer.yaml"
+    where = args.config or CONFIG_DIR / "transfer.yaml"
+    base = load_yaml(where)
     if not isinstance(base, dict):
         raise ConfigFileError(f"{where}: a transfer config is a mapping (name, robot, scene, variants, ...).")
     for key in ("scene", "variants", "robot"):

@@ -503,10 +503,11 @@ def solve_geodesic(
         # depend on whether another problem of the batch needed a refinement)
         spline = CubicSpline(q_i[sub], q_f[sub], x[sub].reshape(len(sub), K, d))
         checked = _dense_clearances(spline, constraints, dense_t, len(sub), d)
-        if clearances is None:
-            clearances = {kind: value.clone() for kind, value in checked.items()}
-        for kind, value in checked.items():
-            clearances[kind][sub] = value
+        if clearances is None:  # the first round solves every problem
+            clearances = checked
+        else:
+            for kind, value in checked.items():
+                clearances[kind][sub] = value
         todo = torch.zeros(B, dtype=torch.bool)  # refine only where a strict region is violated
         for kind in strict.kinds:
             todo[sub] |= checked[kind] <= 0

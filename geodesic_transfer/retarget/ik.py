@@ -307,7 +307,7 @@ def solve_ik(
 def _checked(value, shape: tuple[int, ...], name: str, what: str) -> torch.Tensor:
     """``value`` as a float64 tensor of ``shape`` with finite entries, else RetargetingError."""
     tensor = torch.as_tensor(value, dtype=torch.float64)
-    if tuple(tensor.shape) != shape and tensor.numel() != torch.Size(shape).numel():
+    if tensor.numel() != torch.Size(shape).numel():
         raise RetargetingError(f"{name} has shape {tuple(tensor.shape)}; expected {shape} ({what}).")
     tensor = tensor.reshape(shape)
     if not bool(torch.isfinite(tensor).all()):

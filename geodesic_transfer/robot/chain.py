@@ -151,14 +151,12 @@ class KinematicChain:
         frozen_joints = dict(frozen_joints or {})
         limits = dict(limits or {})
 
-        end_path = urdf.path_to_root(end_link)[::-1]  # root -> end
-        base_path = urdf.path_to_root(base_link)[::-1]
-        if [j.name for j in end_path[: len(base_path)]] != [j.name for j in base_path]:
+        chain_path = urdf.path_between(base_link, end_link)
+        if chain_path is None:
             raise RobotModelError(
                 f"end_link '{end_link}' is not a descendant of base_link '{base_link}' in "
                 f"{urdf.source}; choose an end link below the base."
             )
-        chain_path = end_path[len(base_path) :]
         self.joints: tuple[UrdfJoint, ...] = tuple(j for j in chain_path if j.type in MOVABLE_TYPES)
         if not self.joints:
             raise RobotModelError(f"no movable joint between '{base_link}' and '{end_link}'.")
@@ -203,7 +201,7 @@ class KinematicChain:
         self._velocity = torch.tensor(
             [j.velocity if j.velocity else float("inf") for j in self.joints], dtype=torch.float64
         )
-        self._build_tables(chain_path, base_path)
+        self._build_tables()
 
     # --- construction -------------------------------------------------------------------
     @staticmethod
@@ -216,7 +214,7 @@ class KinematicChain:
             raise RobotModelError(f"frozen joint '{joint.name}' = {value} is outside its limits [{lo}, {hi}].")
         return float(value)
 
-    def _build_tables(self, chain_path: list[UrdfJoint], base_path: list[UrdfJoint]) -> None:
+    def _build_tables(self) -> None:
         urdf = self.urdf
         arm_index = {j.name: i for i, j in enumerate(self.joints)}
         # Static pose of every link in the root frame at q = 0 of the arm joints.
@@ -482,7 +480,7 @@ class KinematicChain:
         i = self.link_index(link or self.end_link)
         point = torch.as_tensor([0.0, 0.0, 0.0] if point is None else point, dtype=q2.dtype, device=q2.device)
         frames = self.joint_frames(q2)
-        _, Jv = self.point_jacobians(q2, [i], point.to(q2.dtype)[None], frames)
+        _, Jv = self.point_jacobians(q2, [i], point[None], frames)
         revolute = torch.tensor(self._revolute, dtype=q2.dtype, device=q2.device)
         mask = (torch.arange(self.dof) <= self.link_anchor[i]).to(q2.dtype)
         Jw = (frames.axis * (revolute * mask)[None, :, None]).transpose(1, 2)

@@ -149,7 +149,8 @@ def load_robot(
     arm_spec = spec.arms[arm]
     urdf = load_urdf(spec.urdf_path())
     base, end = base_link or arm_spec.base_link, end_link or arm_spec.end_link
-    on_chain = _chain_joint_names(urdf, base, end)
+    known = base in urdf.links and end in urdf.links  # else the arm's own checks say what is wrong
+    on_chain = {j.name for j in (urdf.path_between(base, end) if known else None) or []}
     if spec.name == "armar6":
         lo, hi = ARMAR6_TORSO_RANGE
         if not lo <= torso_height <= hi:
@@ -159,13 +160,12 @@ def load_robot(
                 f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
                 "disagree; give the torso height once."
             )
-        if "torso_joint" in on_chain:
-            if torso_height != 0.0:
-                raise RobotModelError(
-                    f"torso_height={torso_height}: the torso joint is a joint of the chain "
-                    f"{base} -> {end}, so it moves; drop torso_height."
-                )
-        else:
+        if "torso_joint" in on_chain and torso_height != 0.0:
+            raise RobotModelError(
+                f"torso_height={torso_height}: the torso joint is a joint of the chain "
+                f"{base} -> {end}, so it moves; drop torso_height."
+            )
+        if "torso_joint" not in on_chain:
             frozen.setdefault("torso_joint", torso_height)
     # the robot's default limits (of its continuous joints) where the chosen chain has the joint
     merged_limits = {j: v for j, v in arm_spec.default_limits.items() if j in on_chain}
@@ -180,12 +180,3 @@ def load_robot(
         frozen_joints=frozen,
         limits=merged_limits,
     )
-
-
-def _chain_joint_names(urdf, base_link: str, end_link: str) -> set[str]:
-    """Names of the joints between ``base_link`` and ``end_link`` (empty when either is not a
-    link; the arm's own checks then say what is wrong)."""
-    if base_link not in urdf.links or end_link not in urdf.links:
-        return set()
-    base = {j.name for j in urdf.path_to_root(base_link)}
-    return {j.name for j in urdf.path_to_root(end_link) if j.name not in base}

@@ -98,6 +98,15 @@ class UrdfModel:
             link = joint.parent
         return path
 
+    def path_between(self, base_link: str, end_link: str) -> list[UrdfJoint] | None:
+        """Joints from ``base_link`` down to ``end_link``, base first; None when ``end_link``
+        is not below ``base_link``."""
+        end_path = self.path_to_root(end_link)[::-1]  # root -> end
+        base_path = self.path_to_root(base_link)[::-1]
+        if [j.name for j in end_path[: len(base_path)]] != [j.name for j in base_path]:
+            return None
+        return end_path[len(base_path) :]
+
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""

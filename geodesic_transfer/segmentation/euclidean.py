@@ -400,7 +400,7 @@ def _resplit_tail(start: int, last: int, evaluate: Evaluator, search: Segmentati
     lo, tol = search.min_frames, search.tolerance
     if last - start > TAIL_WINDOW * lo:
         return None, None, 0
-    ok: dict[tuple[int, int], float] = {}
+    ok: dict[int, dict[int, float]] = {}  # start -> {end: deviation} of the segments within tolerance
     evaluations = 0
     for a in range(start, last - lo + 1):
         ends = [b for b in range(a + lo, min(last, a + search.max_frames) + 1) if last - b == 0 or last - b >= lo]
@@ -408,19 +408,17 @@ def _resplit_tail(start: int, last: int, evaluate: Evaluator, search: Segmentati
             continue
         dev, good = evaluate(a, ends)
         evaluations += len(ends)
-        for b, d, g in zip(ends, dev.tolist(), good.tolist(), strict=True):
-            if g and d <= tol:
-                ok[(a, b)] = d
+        ok[a] = {b: d for b, d, g in zip(ends, dev.tolist(), good.tolist(), strict=True) if g and d <= tol}
     # fewest segments from each frame to `last` (backwards), preferring long first segments
     best: dict[int, tuple[int, ...] | None] = {last: ()}
     for a in range(last - 1, start - 1, -1):
-        options = [(b,) + best[b] for (a_, b) in ok if a_ == a and best.get(b) is not None]
+        options = [(b,) + best[b] for b in ok.get(a, {}) if best.get(b) is not None]
         best[a] = min(options, key=lambda cut: (len(cut), [-x for x in cut])) if options else None
     cut = best.get(start)
     if cut is None:
         return None, None, evaluations
     starts = (start,) + cut[:-1]
-    return cut, tuple(ok[(a, b)] for a, b in zip(starts, cut, strict=True)), evaluations
+    return cut, tuple(ok[a][b] for a, b in zip(starts, cut, strict=True)), evaluations
 
 
 class LineEvaluator:

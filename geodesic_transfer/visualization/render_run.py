@@ -25,6 +25,8 @@ def render_run(
     run_dir: Path, out_png: Path, *, variant: str = "inv", instants: int = 3, view=(18.0, -60.0), size=(1800, 700)
 ) -> Path:
     run_dir = Path(run_dir)
+    if instants < 1:
+        raise RunDirectoryError(f"instants must be >= 1, got {instants}.")
     if not (run_dir / "config.yaml").is_file():
         raise RunDirectoryError(
             f"{run_dir} has no config.yaml: pass the output directory of `geodesic-transfer "
@@ -36,8 +38,6 @@ def render_run(
             f"{run_dir} has no trajectory of variant '{variant}' (trajectory_{variant}.npz); "
             f"it has: {', '.join(trajectories) or 'none'}."
         )
-    if instants < 1:
-        raise RunDirectoryError(f"instants must be >= 1, got {instants}.")
     config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))
     arm = build_arm(config)
     T_world_base = torch.linalg.inv(base_from_world(arm))

@@ -9,22 +9,23 @@ from geodesic_transfer.evaluation.scores import SCORE_KEYS, score_trajectory
 from geodesic_transfer.metrics.task_space import PointSphereProvider
 from geodesic_transfer.robot.planar import planar_arm
 
+ARM = planar_arm(limit=1.0)
+TIMES = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
+
+
+def _scores(q, qd, **kwargs):
+    """Scores of the planar arm's path q (101, 2) over TIMES, with a 0.1 m sphere on its tip
+    against a 0.2 m sphere at (2, 0, 0) (a 0.3 m clearance)."""
+    obstacle = PointSphereProvider(ARM, ["tip"], [[0.0, 0.0, 0.0]], [0.1], [[2.0, 0.0, 0.0]], [0.2])
+    return score_trajectory(ARM, TIMES, q, qd, obstacle_provider=obstacle, **kwargs)
+
 
 def test_scores_of_a_known_trajectory():
-    arm = planar_arm(limit=1.0)
-    times = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
+    arm, times = ARM, TIMES
     q = torch.stack([1.2 * torch.sin(torch.pi * times), torch.zeros_like(times)], -1)  # joint 1 passes its limit
     qd = torch.gradient(q, spacing=(times,), dim=0)[0]
-    obstacle = PointSphereProvider(arm, ["tip"], [[0.0, 0.0, 0.0]], [0.1], [[2.0, 0.0, 0.0]], [0.2])
-    scores, series = score_trajectory(
-        arm,
-        times,
-        q,
-        qd,
-        obstacle_provider=obstacle,
-        keypose_indices=[0, 100],
-        keypose_targets=torch.tensor([[2.0, 0, 0], [2.0, 0, 0]], dtype=torch.float64),
-    )
+    targets = torch.tensor([[2.0, 0, 0], [2.0, 0, 0]], dtype=torch.float64)
+    scores, series = _scores(q, qd, keypose_indices=[0, 100], keypose_targets=targets)
     assert set(scores) == set(SCORE_KEYS)
     beyond = (q[:, 0].abs() > 1.0).double().mean() * 100
     assert scores["joint_limit_violation_pct"] == pytest.approx(float(beyond), abs=0.01)
@@ -43,24 +44,13 @@ def test_scores_of_an_asymmetric_trajectory_are_exact():
     """q1 = 1.2 sin(pi t / 2) (slow at the end, fast at the start): the trapezoid rule of l_M,
     the exact share of samples beyond the limit and inside the obstacle clearance, a key-pose
     error at one key only (max, not mean), and the hand-path deviation as the mean distance."""
-    arm = planar_arm(limit=1.0)
-    times = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
+    arm, times = ARM, TIMES
     q = torch.stack([1.2 * torch.sin(0.5 * torch.pi * times), torch.zeros_like(times)], -1)
     qd = torch.stack([0.6 * torch.pi * torch.cos(0.5 * torch.pi * times), torch.zeros_like(times)], -1)
-    obstacle = PointSphereProvider(arm, ["tip"], [[0.0, 0.0, 0.0]], [0.1], [[2.0, 0.0, 0.0]], [0.2])
     tip = arm.link_pose(q, "tip")[:, :3, 3]
     targets = torch.stack([tip[0], tip[60] + torch.tensor([0.0, 0.03, 0.04], dtype=torch.float64)])
     reference = tip + torch.tensor([0.0, 0.0, 0.01], dtype=torch.float64)  # 1 cm above the path
-    scores, _ = score_trajectory(
-        arm,
-        times,
-        q,
-        qd,
-        obstacle_provider=obstacle,
-        keypose_indices=[0, 60],
-        keypose_targets=targets,
-        hand_reference=reference,
-    )
+    scores, _ = _scores(q, qd, keypose_indices=[0, 60], keypose_targets=targets, hand_reference=reference)
     M11 = float(arm.mass_matrix(torch.zeros(1, 2, dtype=torch.float64))[0, 0, 0])
     speed = math.sqrt(M11) * qd[:, 0].abs()
     trapezoid = float((0.5 * (speed[1:] + speed[:-1]) * torch.diff(times)).sum())
