@@ -1,6 +1,12 @@
 """Write a run's files: resolved ``config.yaml``, ``scores.json``, one ``.npz`` and ``.csv``
-trajectory per variant and the plots. Every file is written to a temporary name in the
-output directory and renamed into place, so an interrupted run leaves no half-written file.
+trajectory per variant, the plots and the recording.
+
+:func:`write_run` writes them all into a hidden staging directory inside the output
+directory first and only then renames them into place, one by one (``scores.json``
+last), and removes an earlier run's files that this run did not write. An interrupted run
+therefore leaves the directory as it was (an earlier run's files stay whole and consistent
+with each other), not a mix of old and new files; a staging directory left by a killed
+process is removed by the next ``--overwrite`` run.
 """
 
 from __future__ import annotations
@@ -9,6 +15,8 @@ import csv
 import io
 import json
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -47,19 +55,36 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     from geodesic_transfer.pipeline.recording import record_experiment
 
     out_dir = prepare_output_dir(out_dir, overwrite)
-    scores = write_outputs(result, out_dir)
-    if record:
-        record_experiment(result, out_dir)
-    _remove_stale(out_dir, result.variants, record)
+    for leftover in out_dir.glob(f"{STAGING_PREFIX}*"):  # from a killed run (only with --overwrite)
+        shutil.rmtree(leftover, ignore_errors=True)
+    stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))
+    try:
+        scores = write_outputs(result, stage)
+        if record:
+            record_experiment(result, stage)
+        _publish(stage, out_dir, result.variants, record)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return scores
 
 
-def _remove_stale(out_dir: Path, variants, record: bool) -> None:
-    """After an ``--overwrite`` run: remove the files of an earlier run in ``out_dir`` that
-    this run did not write (other variants' trajectories, a recording when not recording),
-    so the directory describes one run only."""
-    for path in out_dir.glob("trajectory_*"):
-        name = path.stem.removeprefix("trajectory_")
+STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
+TRAJECTORY_PREFIX = "trajectory_"  # DIR/trajectory_<variant>.npz and .csv
+
+
+def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
+    """Rename the staged files into ``out_dir`` (a replaced file keeps its mode), then remove
+    the files of an earlier run that this run did not write (other variants' trajectories,
+    a recording when not recording), so the directory describes one run only.
+    ``scores.json`` comes last: once it is new, every other file of the run is too."""
+    staged = sorted(stage.iterdir(), key=lambda p: p.name == "scores.json")
+    for path in staged:
+        target = out_dir / path.name
+        if target.exists():
+            os.chmod(path, target.stat().st_mode & 0o777)
+        os.replace(path, target)
+    for path in out_dir.glob(f"{TRAJECTORY_PREFIX}*"):
+        name = path.stem.removeprefix(TRAJECTORY_PREFIX)
         if path.suffix in (".npz", ".csv") and name not in variants:
             path.unlink()
     if not record and (out_dir / "recording.rrd").exists():
@@ -81,13 +106,13 @@ def write_outputs(result, out_dir: Path) -> dict:
     for name, v in result.variants.items():
         buffer = io.BytesIO()
         np.savez(buffer, times=v.times.numpy(), q=v.q.numpy(), qd=v.qd.numpy(), joint_names=np.array(arm.joint_names))
-        write_atomic(out_dir / f"trajectory_{name}.npz", buffer.getvalue())
+        write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
         text = io.StringIO()
         writer = csv.writer(text)
         writer.writerow(["time_s", *arm.joint_names])
         for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
             writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
-        write_atomic(out_dir / f"trajectory_{name}.csv", text.getvalue())
+        write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.csv", text.getvalue())
     title = f"{result.config.name} ({arm.name})"
     plot_joint_trajectories(
         out_dir / "joints.png",

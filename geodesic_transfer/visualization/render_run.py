@@ -16,6 +16,7 @@ from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.evaluation.style import STYLE
 from geodesic_transfer.pipeline.experiment import build_arm
+from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
@@ -32,10 +33,12 @@ def render_run(
             f"{run_dir} has no config.yaml: pass the output directory of `geodesic-transfer "
             "experiment` or `transfer` (for `transfer --arm both`, one arm's sub-directory)."
         )
-    trajectories = {p.stem.removeprefix("trajectory_"): np.load(p) for p in sorted(run_dir.glob("trajectory_*.npz"))}
+    trajectories = {
+        p.stem.removeprefix(TRAJECTORY_PREFIX): np.load(p) for p in sorted(run_dir.glob(f"{TRAJECTORY_PREFIX}*.npz"))
+    }
     if variant not in trajectories:
         raise RunDirectoryError(
-            f"{run_dir} has no trajectory of variant '{variant}' (trajectory_{variant}.npz); "
+            f"{run_dir} has no trajectory of variant '{variant}' ({TRAJECTORY_PREFIX}{variant}.npz); "
             f"it has: {', '.join(trajectories) or 'none'}."
         )
     config = load_experiment(yaml.safe_load((run_dir / "config.yaml").read_text()))

@@ -196,6 +196,38 @@ def test_overwrite_leaves_only_the_new_run(tmp_path):
     assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
 
 
+def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, monkeypatch):
+    """The run is staged in a hidden directory and renamed into place only when complete: an
+    interruption while recording (after every other file was written) changes no file of the
+    earlier run and leaves no staging directory; a staging directory left by a killed
+    process is removed by the next --overwrite run."""
+    import geodesic_transfer.pipeline.recording as recording
+    from geodesic_transfer.pipeline.outputs import STAGING_PREFIX
+
+    out = tmp_path / "run"
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path, ("kinetic", "again")), "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"config.yaml", "scores.json", "joints.png", "recording.rrd", "trajectory_again.csv"} <= set(before)
+
+    def killed(result, out_dir, **kwargs):
+        assert (out_dir / "scores.json").exists() and out_dir.name.startswith(STAGING_PREFIX)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(recording, "record_experiment", killed)
+    with pytest.raises(KeyboardInterrupt):
+        main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    monkeypatch.undo()
+    (out / f"{STAGING_PREFIX}killed").mkdir()
+    (out / f"{STAGING_PREFIX}killed" / "scores.json").write_text("{")
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"]) == 0
+    assert not list(out.glob(f"{STAGING_PREFIX}*"))
+    assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
+    assert (
+        not (out / "trajectory_again.npz").exists() and (out / "recording.rrd").read_bytes() != before["recording.rrd"]
+    )
+
+
 def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     code = main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(tmp_path / "file" / "sub")])
