@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from geodesic_transfer.errors import MotionError
+from geodesic_transfer.rotations import rpy_matrices
 
 __all__ = ["Motion", "root_angles_to_matrix", "matrix_to_root_angles", "JOINT_SUFFIX"]
 
@@ -42,21 +43,7 @@ def root_angles_to_matrix(angles: np.ndarray) -> np.ndarray:
             f"root rotation angles must have a last axis of length 3 (a, b, c), got shape "
             f"{ang.shape}; pass an array of shape (..., 3)."
         )
-    a, b, c = ang[..., 0], ang[..., 1], ang[..., 2]
-    ca, sa = np.cos(a), np.sin(a)
-    cb, sb = np.cos(b), np.sin(b)
-    cc, sc = np.cos(c), np.sin(c)
-    out = np.empty(ang.shape[:-1] + (3, 3), dtype=np.float64)
-    out[..., 0, 0] = cc * cb
-    out[..., 0, 1] = cc * sb * sa - sc * ca
-    out[..., 0, 2] = cc * sb * ca + sc * sa
-    out[..., 1, 0] = sc * cb
-    out[..., 1, 1] = sc * sb * sa + cc * ca
-    out[..., 1, 2] = sc * sb * ca - cc * sa
-    out[..., 2, 0] = -sb
-    out[..., 2, 1] = cb * sa
-    out[..., 2, 2] = cb * ca
-    return out
+    return rpy_matrices(ang)
 
 
 def matrix_to_root_angles(rotation: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ import numpy as np
 from lxml import etree
 
 from geodesic_transfer.errors import RobotModelError
+from geodesic_transfer.rotations import rpy_matrices
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 MOVABLE_TYPES = ("revolute", "continuous", "prismatic")
@@ -110,16 +111,7 @@ class UrdfModel:
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr = np.cos(roll), np.sin(roll)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+    return rpy_matrices(np.array([roll, pitch, yaw], dtype=np.float64))
 
 
 def _where(element) -> str:
