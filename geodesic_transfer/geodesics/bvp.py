@@ -367,6 +367,8 @@ def solve_geodesic(
         # the guard samples twice as densely as the energy, so that a step rarely tunnels
         # into a region between energy samples (which the dense check would then refine)
         A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64))[0]
+        # per problem: the guard sample and check of the last refused step, tried first next time
+        suspect, suspect_check = torch.full((B,), -1, dtype=torch.long), torch.full((B,), -1, dtype=torch.long)
 
         def energy(c: torch.Tensor, idx: torch.Tensor):
             n = len(idx)
@@ -379,7 +381,12 @@ def solve_geodesic(
                 with torch.no_grad():
                     b = idx[guarded]
                     knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
-                    go[guarded] = strict.all_clear(A_guard @ knots, settings.guard_margin)
+                    sample, check = strict.violation(
+                        A_guard @ knots, settings.guard_margin, (suspect[b], suspect_check[b])
+                    )
+                    refused = sample >= 0
+                    suspect[b[refused]], suspect_check[b[refused]] = sample[refused], check[refused]
+                    go[guarded] = ~refused
             sel = torch.nonzero(go).flatten()
             G = torch.zeros(n, N, d, d, dtype=c.dtype)  # G at the samples: the preconditioner's
             if len(sel):

@@ -18,6 +18,7 @@ import torch
 from geodesic_transfer.metrics.base import Metric, SumMetric
 from geodesic_transfer.metrics.joint_limits import JointLimitMetric
 from geodesic_transfer.metrics.regions import RegionAvoidingMetric
+from geodesic_transfer.robot.chain import shared_kinematics
 
 DistanceFn = Callable[[torch.Tensor], torch.Tensor]
 
@@ -57,18 +58,48 @@ class Constraints:
 
     def all_clear(self, q: torch.Tensor, margin: float) -> torch.Tensor:
         """Whether every distance of every configuration of a group exceeds ``margin``, for
-        groups q (n, N, d) -> (n,) bool. Cheap checks run first, and a group that already
-        fails one is not evaluated by the others (a rejected line-search step costs little)."""
+        groups q (n, N, d) -> (n,) bool (see :meth:`violation`)."""
+        return self.violation(q, margin)[0] < 0
+
+    def violation(self, q: torch.Tensor, margin: float, suspects=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """For groups q (n, N, d): per group (sample, check) (n,) each, a configuration with
+        a distance <= ``margin`` (the smallest distance of the first check that fails; checks
+        numbered in the order of ``self.checks``), or -1 where every distance exceeds it.
+
+        Cheap checks run first, and a group that fails one is not evaluated by the others.
+        ``suspects``, a (sample, check) pair as returned (-1: none), names one configuration
+        and check per group to try first: a group whose suspect fails is refused without
+        evaluating anything else. The line-search guard passes the last refusal, which
+        usually still fails after the step is halved. Only the suspects of checks more
+        expensive than the cheapest are tried (the cheapest runs on everything first anyway).
+        The answer (clear or not) never depends on the suspects."""
         n, N, d = q.shape
-        ok = torch.ones(n, dtype=torch.bool, device=q.device)
-        for check in sorted(self.checks, key=lambda c: c.cost):
-            todo = torch.nonzero(ok).flatten()
-            if len(todo) == 0:
-                break
-            dist = check.distances(q[todo].reshape(-1, d))
-            if dist.shape[-1]:
-                ok[todo] = (dist.reshape(len(todo), -1) > margin).all(-1)
-        return ok
+        sample = torch.full((n,), -1, dtype=torch.long, device=q.device)
+        check_of = torch.full_like(sample, -1)
+        order = sorted(range(len(self.checks)), key=lambda i: self.checks[i].cost)
+        if suspects is not None and order:
+            s_sample, s_check = suspects
+            for i in order[1:]:
+                named = torch.nonzero((s_check == i) & (s_sample >= 0)).flatten()
+                if len(named) == 0:
+                    continue
+                dist = self.checks[i].distances(q[named, s_sample[named]])
+                bad = named[(dist <= margin).any(-1)] if dist.shape[-1] else named[:0]
+                sample[bad], check_of[bad] = s_sample[bad], i
+        flat = None
+        with shared_kinematics():  # checks given the same tensor share one FK pass
+            for i in order:
+                todo = torch.nonzero(sample < 0).flatten()
+                if len(todo) == 0:
+                    break
+                if flat is None or len(flat) != len(todo) * N:
+                    flat = q[todo].reshape(-1, d)
+                dist = self.checks[i].distances(flat)
+                if dist.shape[-1]:
+                    value, worst = dist.reshape(len(todo), N, -1).amin(-1).min(-1)
+                    failed = value <= margin
+                    sample[todo[failed]], check_of[todo[failed]] = worst[failed], i
+        return sample, check_of
 
     def clearance(self, q: torch.Tensor) -> torch.Tensor:
         """Smallest distance over all checks, (M,); +inf without checks."""
