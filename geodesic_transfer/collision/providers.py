@@ -51,7 +51,7 @@ from geodesic_transfer.collision.robot_geometry import (
 )
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import RegionDistances
-from geodesic_transfer.robot.chain import forget_at_block_exit, homogeneous
+from geodesic_transfer.robot.chain import forget_at_block_exit, homogeneous, in_shared_kinematics
 
 F64 = torch.float64
 
@@ -588,7 +588,14 @@ class _PairProvider:
         q2 = self.arm.check_configuration(q)
         if self._eval is None:
             return q2.new_zeros(q2.shape[0], 0)
-        return self._eval.evaluate(frames or self.arm.joint_frames(q2), distance_only=True)
+        # FK of q itself (not of the reshaped q2): inside shared_kinematics, the checks of one
+        # tensor (self collision, obstacles) share one FK pass and, with a SharedEvaluation,
+        # one evaluation of all their regions (the same values)
+        frames = frames or self.arm.joint_frames(q)
+        if self._shared is not None and in_shared_kinematics():
+            shared, columns = self._shared
+            return shared.signed_distances(frames).index_select(1, columns)
+        return self._eval.evaluate(frames, distance_only=True)
 
 
 class SharedEvaluation:
@@ -624,6 +631,7 @@ class SharedEvaluation:
             position[offset + torch.tensor(p._eval.order)] for p, offset in zip(providers, offsets, strict=True)
         ]
         self._last = None
+        self._last_distances = None
 
     def evaluate(self, frames):
         """(distance, normal, position_a, position_b) of all regions, base frame. The result
@@ -635,8 +643,19 @@ class SharedEvaluation:
             forget_at_block_exit(self._forget)
         return self._last[1]
 
+    def signed_distances(self, frames) -> torch.Tensor:
+        """The distances (B, R) of all regions, kept for ``frames`` until the enclosing
+        :func:`~geodesic_transfer.robot.chain.shared_kinematics` block ends."""
+        if self._last_distances is None or self._last_distances[0] is not frames:
+            distances = self._eval.evaluate(frames, distance_only=True)
+            if not forget_at_block_exit(self._forget):
+                return distances
+            self._last_distances = (frames, distances)
+        return self._last_distances[1]
+
     def _forget(self) -> None:
         self._last = None
+        self._last_distances = None
 
 
 def share_evaluation(*providers) -> SharedEvaluation:

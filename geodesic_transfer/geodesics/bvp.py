@@ -43,6 +43,7 @@ from geodesic_transfer.errors import SolverError
 from geodesic_transfer.geodesics.constraints import Constraints, constraints_from_metric
 from geodesic_transfer.geodesics.spline import CubicSpline, spline_basis
 from geodesic_transfer.metrics.base import Metric
+from geodesic_transfer.robot.chain import shared_kinematics
 
 
 @dataclass(frozen=True)
@@ -422,7 +423,7 @@ def solve_geodesic(
                 smooth = 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
                 return (A0 @ knots).reshape(-1, d), smooth
 
-            with torch.no_grad():
+            with torch.no_grad(), shared_kinematics():
                 q, smooth = spline(c)
                 depth = [torch.relu(margin - check.distances(q)) for check in strict.checks]
                 P = sum(v.pow(2).sum(-1) for v in depth).reshape(n, -1).sum(-1) + smooth

@@ -50,8 +50,9 @@ class Constraints:
     def clearances(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
         """Smallest distance per kind, (M,) each (inf for a kind without regions)."""
         out: dict[str, torch.Tensor] = {}
-        for check in self.checks:
-            d = check.distances(q)
+        with shared_kinematics():  # the checks share one FK pass (and region evaluation)
+            distances = [check.distances(q) for check in self.checks]
+        for check, d in zip(self.checks, distances, strict=True):
             m = d.min(-1).values if d.shape[-1] else torch.full(q.shape[:1], float("inf"), dtype=q.dtype)
             out[check.kind] = torch.minimum(out[check.kind], m) if check.kind in out else m
         return out

@@ -83,6 +83,11 @@ def shared_kinematics():
             f()
 
 
+def in_shared_kinematics() -> bool:
+    """Whether a :func:`shared_kinematics` block is open (memos made now are dropped at its end)."""
+    return _FORGET is not None
+
+
 def forget_at_block_exit(forget: Callable[[], None]) -> bool:
     """Inside a :func:`shared_kinematics` block: call ``forget`` when the outermost block
     ends and return True; outside one: False (nothing is registered)."""

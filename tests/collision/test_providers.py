@@ -341,6 +341,32 @@ def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     assert alone_self._shared is None
 
 
+def test_shared_signed_distances_inside_a_block_are_one_pass_with_equal_values(right, model):
+    """Inside shared_kinematics, the distance checks of providers that share an evaluation
+    (what the line-search guard and the dense check run) pose the capsules and run each
+    kernel once for all their regions; the values equal each provider alone, bit for bit.
+    Outside a block each provider evaluates its own regions only."""
+    from geodesic_transfer.collision.providers import share_evaluation
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    alone = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
+    together = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
+    shared = share_evaluation(*together)
+    calls = []
+    evaluate = shared._eval.evaluate
+    shared._eval.evaluate = lambda *a, **k: calls.append(1) or evaluate(*a, **k)
+    q = random_q(right, 20, seed=5)
+    with shared_kinematics():
+        inside = [p.signed_distances(q) for p in together]
+    assert len(calls) == 1  # one pass for both providers
+    for a, b in zip(alone, inside, strict=True):
+        assert torch.equal(a.signed_distances(q), b)
+    assert shared._last_distances is None  # dropped with the block
+    outside = [p.signed_distances(q) for p in together]
+    assert len(calls) == 1  # outside a block: the providers' own evaluators
+    assert all(torch.equal(a, b) for a, b in zip(outside, inside, strict=True))
+
+
 @pytest.mark.parametrize("form", ["rank_one", "isotropic", "pullback"])
 @pytest.mark.parametrize("shared", [True, False])
 def test_summed_region_terms_equal_the_term_by_term_sum(right, model, form, shared):

@@ -1,4 +1,4 @@
-"""Constraints.all_clear: the guard of the interior line search."""
+"""Constraints.all_clear and violation: the guard of the interior line search."""
 
 import torch
 
@@ -22,3 +22,34 @@ def test_all_clear_matches_clearance_and_skips_failed_groups():
     # the same answer as the full clearance
     full = constraints.clearance(q.reshape(-1, 1)).reshape(3, 2).min(-1).values > 0.1
     assert ok.tolist() == full.tolist()
+
+
+def test_violation_names_the_worst_sample_and_tries_suspects_first():
+    """violation() returns per group the sample with the smallest distance of the first
+    failing check (or -1); a suspect (sample, check) that still fails refuses its group
+    after evaluating that one configuration; a suspect that passes, or none, changes
+    nothing in the answer."""
+    calls = []
+
+    def expensive(q):
+        calls.append(len(q))
+        return 1.0 - q.abs()
+
+    limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
+    constraints = Constraints((limits, Check("ball", expensive, cost=10.0)))
+    q = torch.tensor([[[0.0], [0.95], [0.2]], [[0.1], [0.0], [0.3]], [[0.99], [0.0], [0.92]]], dtype=torch.float64)
+    sample, check = constraints.violation(q, margin=0.1)
+    assert sample.tolist() == [1, -1, 0] and check.tolist() == [1, -1, 1]
+    assert calls == [9]
+    calls.clear()
+    # group 0 names its failing sample, group 1 a passing one, group 2 a sample that passes
+    # although another fails
+    suspects = (torch.tensor([1, 2, 1]), torch.tensor([1, 1, 1]))
+    again = constraints.violation(q, margin=0.1, suspects=suspects)
+    assert calls == [3, 6]  # the three suspects, then the two groups they did not refuse
+    assert again[0].tolist() == [1, -1, 0] and again[1].tolist() == [1, -1, 1]
+    calls.clear()
+    # suspects of the cheapest check are not tried (it runs on everything first anyway)
+    cheap = constraints.violation(q, margin=0.1, suspects=(torch.tensor([1, 1, 1]), torch.tensor([0, 0, 0])))
+    assert calls == [9] and cheap[0].tolist() == [1, -1, 0]
+    assert constraints.all_clear(q, margin=0.1).tolist() == [False, True, False]
