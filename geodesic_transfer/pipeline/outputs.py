@@ -27,6 +27,9 @@ from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
 from geodesic_transfer.files import write_atomic
 
+STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
+TRAJECTORY_PREFIX = "trajectory_"  # DIR/trajectory_<variant>.npz and .csv
+
 
 def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> Path:
     """Create ``out_dir`` (only check it with ``create=False``); refuse a non-empty one unless
@@ -40,6 +43,11 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ConfigFileError(f"--out '{out_dir}': the directory '{existing}' is not writable.")
     if out_dir.exists() and any(out_dir.iterdir()) and not overwrite:
+        if all(p.name.startswith(STAGING_PREFIX) for p in out_dir.iterdir()):
+            raise ConfigFileError(
+                f"output directory '{out_dir}' holds only the staging directory of an interrupted "
+                "run; pass --overwrite to remove it or choose another --out."
+            )
         raise ConfigFileError(
             f"output directory '{out_dir}' exists and is not empty; pass --overwrite to replace "
             "its files or choose another --out."
@@ -66,10 +74,6 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return scores
-
-
-STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
-TRAJECTORY_PREFIX = "trajectory_"  # DIR/trajectory_<variant>.npz and .csv
 
 
 def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:

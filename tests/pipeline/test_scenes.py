@@ -196,7 +196,7 @@ def test_overwrite_leaves_only_the_new_run(tmp_path):
     assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
 
 
-def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, monkeypatch):
+def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, monkeypatch, capsys):
     """The run is staged in a hidden directory and renamed into place only when complete: an
     interruption while recording (after every other file was written) changes no file of the
     earlier run and leaves no staging directory; a staging directory left by a killed
@@ -220,6 +220,10 @@ def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, mon
     monkeypatch.undo()
     (out / f"{STAGING_PREFIX}killed").mkdir()
     (out / f"{STAGING_PREFIX}killed" / "scores.json").write_text("{")
+    fresh = tmp_path / "fresh"
+    (fresh / f"{STAGING_PREFIX}killed").mkdir(parents=True)
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(fresh)]) == 2
+    assert "only the staging directory of an interrupted run" in capsys.readouterr().err
     assert main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"]) == 0
     assert not list(out.glob(f"{STAGING_PREFIX}*"))
     assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
