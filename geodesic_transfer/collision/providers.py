@@ -377,17 +377,23 @@ class _PairEvaluator:
     Other bodies: ``("moving", k)`` another capsule of the same ArmCapsules, or a static
     base-frame primitive ``("capsule"|"box"|"sphere", primitive)``. Outputs come in the
     group order ``order`` (indices into ``regions``): moving capsules, static capsules,
-    boxes, spheres.
+    axis-aligned boxes, other boxes, spheres.
     """
 
-    GROUPS = ("moving", "capsule", "box", "sphere")
+    # boxes whose rotation is a signed permutation (axis-aligned) and the others are two
+    # groups: each kernel call takes one path for all its boxes, so a box's distance does not
+    # depend on which other boxes are evaluated with it (shared or alone: the same bits)
+    GROUPS = ("moving", "capsule", "box", "tilted_box", "sphere")
+    BOX_GROUPS = ("box", "tilted_box")
 
     def __init__(self, capsules: ArmCapsules, regions):
         self.capsules = capsules
         groups = {g: [] for g in self.GROUPS}
         for r, (ka, (kind, other)) in enumerate(regions):
-            if kind not in groups:  # pragma: no cover - internal
+            if kind not in ("moving", "capsule", "box", "sphere"):  # pragma: no cover - internal
                 raise CollisionModelError(f"unknown body kind {kind}")
+            if kind == "box" and _signed_permutation(other.rotation.to(F64).reshape(1, 3, 3)) is None:
+                kind = "tilted_box"
             groups[kind].append((r, ka, other))
         self.order = [r for g in self.GROUPS for r, _, _ in groups[g]]
         self.counts = {g: len(groups[g]) for g in self.GROUPS}
@@ -413,13 +419,17 @@ class _PairEvaluator:
                     "a static or obstacle capsule has zero length; model it as a sphere "
                     "(SphereObstacle) or give it a length > 1e-10 m."
                 )
-        boxes = [other for _, _, other in groups["box"]]
-        if boxes:
-            centers = [b.center.to(F64).reshape(3) for b in boxes]
-            self.box_center = torch.stack(centers, 1)[..., None]
-            self.box_rot = torch.stack([b.rotation.to(F64).reshape(3, 3) for b in boxes])
-            self.box_half = torch.stack([b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None]
-            self.box_signed = _signed_permutation(self.box_rot)
+        self.boxes = {}  # group -> (center (3, S, 1), rotation (S, 3, 3), half (3, S, 1), signed)
+        for g in self.BOX_GROUPS:
+            boxes = [other for _, _, other in groups[g]]
+            if boxes:
+                rot = torch.stack([b.rotation.to(F64).reshape(3, 3) for b in boxes])
+                self.boxes[g] = (
+                    torch.stack([b.center.to(F64).reshape(3) for b in boxes], 1)[..., None],
+                    rot,
+                    torch.stack([b.half_size.to(F64).expand(3) for b in boxes], 1)[..., None],
+                    _signed_permutation(rot) if g == "box" else None,
+                )
         spheres = [other for _, _, other in groups["sphere"]]
         if spheres:
             centers = [s.center.to(F64).reshape(3) for s in spheres]
@@ -465,16 +475,14 @@ class _PairEvaluator:
                     self.cap_len2.to(A),
                 )
             )
-        if self.counts["box"]:
+        for g, (center, rot, half, signed) in self.boxes.items():
             parts.append(
                 _capsule_box_lean(
-                    *robot("box"),
-                    self.box_center.to(A),
-                    self.box_rot.to(A),
-                    self.box_half.to(A),
-                    None
-                    if self.box_signed is None
-                    else tuple(t.to(A) if t.is_floating_point() else t.to(dev) for t in self.box_signed),
+                    *robot(g),
+                    center.to(A),
+                    rot.to(A),
+                    half.to(A),
+                    None if signed is None else tuple(t.to(A) if t.is_floating_point() else t.to(dev) for t in signed),
                 )
             )
         if self.counts["sphere"]:

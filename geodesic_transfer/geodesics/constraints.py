@@ -64,8 +64,8 @@ class Constraints:
 
     def violation(self, q: torch.Tensor, margin: float, suspects=None) -> tuple[torch.Tensor, torch.Tensor]:
         """For groups q (n, N, d): per group (sample, check) (n,) each, a configuration with
-        a distance <= ``margin`` (the smallest distance of the first check that fails; checks
-        numbered in the order of ``self.checks``), or -1 where every distance exceeds it.
+        a distance <= ``margin`` or NaN (the smallest distance of the first check that fails;
+        checks numbered in the order of ``self.checks``), or -1 where every distance exceeds it.
 
         Cheap checks run first, and a group that fails one is not evaluated by the others.
         ``suspects``, a (sample, check) pair as returned (-1: none), names one configuration
@@ -85,7 +85,7 @@ class Constraints:
                 if len(named) == 0:
                     continue
                 dist = self.checks[i].distances(q[named, s_sample[named]])
-                bad = named[(dist <= margin).any(-1)] if dist.shape[-1] else named[:0]
+                bad = named[(~(dist > margin)).any(-1)] if dist.shape[-1] else named[:0]  # NaN fails
                 sample[bad], check_of[bad] = s_sample[bad], i
         flat = None
         with shared_kinematics():  # checks given the same tensor share one FK pass
@@ -97,8 +97,10 @@ class Constraints:
                     flat = q[todo].reshape(-1, d)
                 dist = self.checks[i].distances(flat)
                 if dist.shape[-1]:
-                    value, worst = dist.reshape(len(todo), N, -1).amin(-1).min(-1)
-                    failed = value <= margin
+                    # a NaN distance fails (as in (dist > margin).all()) and counts as the worst
+                    dist = dist.reshape(len(todo), N, -1).nan_to_num(nan=-torch.inf)
+                    value, worst = dist.amin(-1).min(-1)
+                    failed = ~(value > margin)
                     sample[todo[failed]], check_of[todo[failed]] = worst[failed], i
         return sample, check_of
 

@@ -2,11 +2,14 @@
 trajectory per variant, the plots and the recording.
 
 :func:`write_run` writes them all into a hidden staging directory inside the output
-directory first and only then renames them into place, one by one (``scores.json``
-last), and removes an earlier run's files that this run did not write. An interrupted run
-therefore leaves the directory as it was (an earlier run's files stay whole and consistent
-with each other), not a mix of old and new files; a staging directory left by a killed
-process is removed by the next ``--overwrite`` run.
+directory first and only then renames them into place, and removes an earlier run's files
+that this run did not write. An interrupted run therefore leaves the directory as it was
+(an earlier run's files stay whole and consistent with each other), not a mix of old and
+new files; only an interruption during the final renames (milliseconds) can, and it leaves
+no ``scores.json`` (removed first, renamed in last), so such a directory is visibly
+incomplete. If the recording fails with an error, the rest of the run is kept with the
+recorder's partial recording. A staging directory left by a killed process is removed by
+the next ``--overwrite`` run (:func:`prepare_output_dir`).
 """
 
 from __future__ import annotations
@@ -52,6 +55,9 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
             f"output directory '{out_dir}' exists and is not empty; pass --overwrite to replace "
             "its files or choose another --out."
         )
+    if overwrite and out_dir.is_dir():
+        for leftover in out_dir.glob(f"{STAGING_PREFIX}*"):  # of a killed run
+            shutil.rmtree(leftover, ignore_errors=True)
     if create:
         out_dir.mkdir(parents=True, exist_ok=True)
     return out_dir
@@ -63,13 +69,17 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     from geodesic_transfer.pipeline.recording import record_experiment
 
     out_dir = prepare_output_dir(out_dir, overwrite)
-    for leftover in out_dir.glob(f"{STAGING_PREFIX}*"):  # from a killed run (only with --overwrite)
-        shutil.rmtree(leftover, ignore_errors=True)
     stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))
     try:
         scores = write_outputs(result, stage)
         if record:
-            record_experiment(result, stage)
+            try:
+                record_experiment(result, stage)
+            except Exception:
+                # the run itself is complete: keep it, with the recorder's aborted (valid,
+                # partial) recording, as before staging; an interrupt discards everything
+                _publish(stage, out_dir, result.variants, record)
+                raise
         _publish(stage, out_dir, result.variants, record)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
@@ -77,22 +87,33 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
 
 
 def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
-    """Rename the staged files into ``out_dir`` (a replaced file keeps its mode), then remove
+    """Rename the staged files into ``out_dir`` (a replaced file keeps its mode) and remove
     the files of an earlier run that this run did not write (other variants' trajectories,
     a recording when not recording), so the directory describes one run only.
-    ``scores.json`` comes last: once it is new, every other file of the run is too."""
-    staged = sorted(stage.iterdir(), key=lambda p: p.name == "scores.json")
-    for path in staged:
-        target = out_dir / path.name
-        if target.exists():
-            os.chmod(path, target.stat().st_mode & 0o777)
-        os.replace(path, target)
+
+    An earlier ``scores.json`` is removed first and the new one renamed in last: a directory
+    with a ``scores.json`` holds one whole run, also if these renames are interrupted."""
+    scores = out_dir / "scores.json"
+    mode = scores.stat().st_mode & 0o777 if scores.exists() else None
+    scores.unlink(missing_ok=True)
+    for path in sorted(stage.iterdir()):
+        if path.name != "scores.json":
+            _replace_keeping_mode(path, out_dir / path.name)
     for path in out_dir.glob(f"{TRAJECTORY_PREFIX}*"):
         name = path.stem.removeprefix(TRAJECTORY_PREFIX)
         if path.suffix in (".npz", ".csv") and name not in variants:
             path.unlink()
     if not record and (out_dir / "recording.rrd").exists():
         (out_dir / "recording.rrd").unlink()
+    if mode is not None:
+        os.chmod(stage / "scores.json", mode)
+    os.replace(stage / "scores.json", scores)
+
+
+def _replace_keeping_mode(path: Path, target: Path) -> None:
+    if target.exists():
+        os.chmod(path, target.stat().st_mode & 0o777)
+    os.replace(path, target)
 
 
 def write_outputs(result, out_dir: Path) -> dict:

@@ -367,6 +367,28 @@ def test_shared_signed_distances_inside_a_block_are_one_pass_with_equal_values(r
     assert all(torch.equal(a, b) for a, b in zip(outside, inside, strict=True))
 
 
+def test_a_tilted_box_does_not_change_the_axis_aligned_boxes_evaluated_with_it(right, model):
+    """Axis-aligned and other boxes are separate kernel groups: sharing one evaluation with a
+    rotated table leaves the robot's own (axis-aligned) box regions bit for bit as alone
+    (one tilted box used to send every box of the group down the general rotation path)."""
+    from scipy.spatial.transform import Rotation
+
+    from geodesic_transfer.collision.obstacles import BoxObstacle
+    from geodesic_transfer.collision.providers import share_evaluation
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    tilted = BoxObstacle((0.7, 0.0, 0.8), (0.3, 1.0, 0.04), rotation=Rotation.from_euler("z", 0.3).as_matrix())
+    alone = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table(), tilted]))
+    together = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table(), tilted]))
+    shared = share_evaluation(*together)
+    assert shared._eval.counts["box"] > 0 and shared._eval.counts["tilted_box"] > 0
+    q = random_q(right, 200, seed=6)
+    with shared_kinematics():
+        inside = [p.signed_distances(q) for p in together]
+    for a, b in zip(alone, inside, strict=True):
+        assert torch.equal(a.signed_distances(q), b)
+
+
 @pytest.mark.parametrize("form", ["rank_one", "isotropic", "pullback"])
 @pytest.mark.parametrize("shared", [True, False])
 def test_summed_region_terms_equal_the_term_by_term_sum(right, model, form, shared):

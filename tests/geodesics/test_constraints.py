@@ -53,3 +53,26 @@ def test_violation_names_the_worst_sample_and_tries_suspects_first():
     cheap = constraints.violation(q, margin=0.1, suspects=(torch.tensor([1, 1, 1]), torch.tensor([0, 0, 0])))
     assert calls == [9] and cheap[0].tolist() == [1, -1, 0]
     assert constraints.all_clear(q, margin=0.1).tolist() == [False, True, False]
+
+
+def test_a_nan_distance_fails_the_guard_in_the_cheapest_check():
+    """A non-finite trial sample is refused (as by (d > margin).all()), by the joint limits
+    before any expensive check sees it, with or without suspects."""
+    calls = []
+
+    def expensive(q):
+        calls.append(len(q))
+        return 1.0 - q.abs()
+
+    limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
+    constraints = Constraints((Check("ball", expensive, cost=10.0), limits))
+    q = torch.tensor([[[0.0], [float("nan")], [0.95]], [[0.0], [0.1], [0.2]]], dtype=torch.float64)
+    for suspects in (None, (torch.tensor([2, -1]), torch.tensor([0, -1]))):
+        calls.clear()
+        sample, check = constraints.violation(q, margin=0.1, suspects=suspects)
+        assert check[0] in (0, 1) and sample[0] >= 0 and check[1] == -1
+        assert constraints.all_clear(q, margin=0.1).tolist() == [False, True]
+    calls.clear()
+    sample, check = constraints.violation(q, margin=0.1)
+    assert sample.tolist() == [1, -1] and check.tolist() == [1, -1]  # the joint limits refuse it
+    assert calls == [3]  # the expensive check saw only the clear group

@@ -232,6 +232,50 @@ def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, mon
     )
 
 
+def test_publishing_removes_the_old_scores_first_and_a_failed_recording_keeps_the_run(tmp_path, monkeypatch):
+    """An interruption while the staged files are renamed into place leaves no scores.json
+    (the old one is removed first, the new one renamed in last), so a mixed directory is
+    visibly incomplete; a recording that fails with an error keeps the rest of the run, as
+    before staging; --overwrite of a parent directory removes a staging leftover there."""
+    import os
+    from pathlib import Path
+
+    import geodesic_transfer.pipeline.outputs as outputs
+    import geodesic_transfer.pipeline.recording as recording
+
+    out = tmp_path / "run"
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path, ("kinetic", "old")), "--out", str(out)]) == 0
+    replace, renamed = os.replace, []
+
+    def interrupted(src, dst):  # the fourth rename into the run directory is interrupted
+        if Path(dst).parent == out:
+            if len(renamed) == 3:
+                raise KeyboardInterrupt
+            renamed.append(dst)
+        replace(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite", "--no-record"])
+    monkeypatch.undo()
+    assert renamed and not (out / "scores.json").exists()
+
+    def failing(result, out_dir, **kwargs):
+        raise RuntimeError("recorder failed")
+
+    fresh = tmp_path / "fresh"
+    monkeypatch.setattr(recording, "record_experiment", failing)
+    with pytest.raises(RuntimeError, match="recorder failed"):
+        main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(fresh)])
+    monkeypatch.undo()
+    assert {"scores.json", "config.yaml", "trajectory_kinetic.npz", "joints.png"} <= {p.name for p in fresh.iterdir()}
+    assert not list(fresh.glob(".staging-*"))
+    top = tmp_path / "top"
+    (top / ".staging-killed").mkdir(parents=True)
+    outputs.prepare_output_dir(top, overwrite=True)
+    assert not (top / ".staging-killed").exists()
+
+
 def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
     code = main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(tmp_path / "file" / "sub")])
