@@ -70,16 +70,9 @@ def _write_run(result, out: Path, args) -> int:
     scores = write_run(result, out, overwrite=args.overwrite, record=not args.no_record)
     if not args.quiet:
         print(json.dumps(scores["variants"], indent=2))
-    return _report_uncertified({result.config.name: result.uncertified()})
+    from geodesic_transfer.pipeline.experiment import report_uncertified
 
-
-def _report_uncertified(failed: dict[str, dict[str, str]]) -> int:
-    """Print the uncertified strict-barrier variants per experiment; their exit code."""
-    from geodesic_transfer.pipeline.experiment import uncertified_messages
-
-    for line in uncertified_messages(failed):
-        print(line, file=sys.stderr)
-    return EXIT_SOLVER_FAILURE if any(failed.values()) else EXIT_OK
+    return report_uncertified({result.config.name: result.uncertified()})
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -108,9 +101,10 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
         print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
         return EXIT_BAD_INPUT
     base["scene"] = base.get("scene") or {}
-    if not isinstance(base["scene"].get("motion") or {}, dict):
+    given = base["scene"].get("motion") or {}
+    if not isinstance(given, dict):
         raise ConfigFileError(f"{where}: 'scene.motion' must be a mapping.")
-    base["scene"]["motion"] = dict(base["scene"].get("motion") or {}, file=str(motion.resolve()))
+    base["scene"]["motion"] = dict(given, file=str(motion.resolve()))
     if args.tolerance is not None:
         base["scene"]["motion"]["tolerance"] = args.tolerance
     base["name"] = base.get("name") or motion.stem

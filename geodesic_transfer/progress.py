@@ -3,6 +3,7 @@ per stage, and a progress bar that redraws in place on a terminal (plain lines o
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import time
@@ -34,11 +35,15 @@ class ProgressBar:
         elapsed = time.perf_counter() - self.started
         return f"{self.label} [{bar}] {self.value}/{self.total} {elapsed:5.1f}s {self.note}".rstrip()
 
-    @staticmethod
-    def _columns() -> int:
-        """The terminal's width less one: a longer line would wrap, and a carriage return
-        then redraws only its last row (stacking bars on screen)."""
-        return max(20, shutil.get_terminal_size(fallback=(120, 24)).columns - 1)
+    def _columns(self) -> int:
+        """The width, less one, of the terminal the bar is drawn on (stderr, also when stdout
+        is redirected): a longer line would wrap, and a carriage return then redraws only its
+        last row (stacking bars on screen)."""
+        try:
+            columns = os.get_terminal_size(self.stream.fileno()).columns
+        except (AttributeError, OSError, ValueError):
+            columns = shutil.get_terminal_size(fallback=(120, 24)).columns
+        return max(20, columns - 1)
 
     def update(self, value: int, note: str = "") -> None:
         self.value, self.note = value, note

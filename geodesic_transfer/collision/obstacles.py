@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +30,7 @@ import torch
 
 from geodesic_transfer.collision.primitives import Box, Capsule, Sphere
 from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.rotations import rpy_matrices
 
 OBSTACLE_TYPES = ("box", "sphere", "capsule")
 
@@ -73,13 +74,6 @@ def _rotation(where: str, value) -> np.ndarray:
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) <= 0:
         raise CollisionModelError(f"{where}: must be a proper rotation matrix (R^T R = I within 1e-6, det +1)")
     return R
-
-
-def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
-    """URDF roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    from geodesic_transfer.robot.urdf import rpy_to_matrix
-
-    return rpy_to_matrix(*[float(v) for v in rpy])
 
 
 def _name(where: str, name) -> str | None:
@@ -218,7 +212,7 @@ def obstacle_from_config(item: Mapping, where: str = "obstacle") -> Obstacle:
             raise CollisionModelError(f"{where}.rpy: give either rpy or rotation, not both")
         rotation = item.get("rotation")
         if "rpy" in item:
-            rotation = rpy_matrix(_numbers(f"{where}.rpy", item["rpy"], 3))
+            rotation = rpy_matrices(_numbers(f"{where}.rpy", item["rpy"], 3))
         return BoxObstacle(item["center"], item["size"], rotation, name, where=where)
     if kind == "sphere":
         return SphereObstacle(item["center"], item["radius"], name, where=where)

@@ -383,6 +383,7 @@ class _PairEvaluator:
     # boxes whose rotation is a signed permutation (axis-aligned) and the others are two
     # groups: each kernel call takes one path for all its boxes, so a box's distance does not
     # depend on which other boxes are evaluated with it (shared or alone: the same bits)
+    KINDS = ("moving", "capsule", "box", "sphere")  # of the other bodies given
     GROUPS = ("moving", "capsule", "box", "tilted_box", "sphere")
     BOX_GROUPS = ("box", "tilted_box")
 
@@ -390,7 +391,7 @@ class _PairEvaluator:
         self.capsules = capsules
         groups = {g: [] for g in self.GROUPS}
         for r, (ka, (kind, other)) in enumerate(regions):
-            if kind not in ("moving", "capsule", "box", "sphere"):  # pragma: no cover - internal
+            if kind not in self.KINDS:  # pragma: no cover - internal
                 raise CollisionModelError(f"unknown body kind {kind}")
             if kind == "box" and _signed_permutation(other.rotation.to(F64).reshape(1, 3, 3)) is None:
                 kind = "tilted_box"

@@ -209,24 +209,22 @@ class VariantConfig:
             path,
             "a barrier variant with every term disabled has no barrier; enable a term or use metric: kinetic.",
         )
-        for key, barrier in (("lam", "exp"), ("d0", "compact")):  # needed where a term does not set its own
-            if self.barrier == barrier and getattr(self, key) is None:
-                for term in terms:
-                    override = getattr(self, term)
-                    _require(
-                        not override.enabled or getattr(override, key) is not None,
-                        f"{path}.{key}",
-                        f"the {barrier} barrier needs {key} > 0 (here or in {path}.{term}.{key}).",
-                    )
         from geodesic_transfer.errors import MetricError
         from geodesic_transfer.metrics.barriers import make_barrier
 
-        for term in ("joint_limits", "self_collision", "obstacles"):  # as build_metric makes them
+        for term in terms:  # as build_metric makes them
             override = getattr(self, term)
             if not override.enabled:
                 continue
+            params = self.barrier_params(term)
+            for key, barrier in (("lam", "exp"), ("d0", "compact")):  # the term's own or the variant's
+                _require(
+                    self.barrier != barrier or key in params,
+                    f"{path}.{key}",
+                    f"the {barrier} barrier needs {key} > 0 (here or in {path}.{term}.{key}).",
+                )
             try:
-                make_barrier(self.barrier, **self.barrier_params(term))
+                make_barrier(self.barrier, **params)
             except MetricError as error:
                 own = any(getattr(override, k) is not None for k in BARRIER_PARAMS[self.barrier])
                 where = f"{path}.{term}" if own else path  # the term's override, or the variant's value

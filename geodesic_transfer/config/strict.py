@@ -123,6 +123,10 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         seen = {}
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:  # an unhashable key: the parent loader reports it
+                continue
             if key in seen:
                 raise yaml.constructor.ConstructorError(
                     "while constructing a mapping",

@@ -9,6 +9,7 @@ shared boundary samples.
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -18,6 +19,8 @@ import torch
 
 from geodesic_transfer.config.experiment import COLLISION_MODELS, ExperimentConfig
 from geodesic_transfer.errors import (
+    EXIT_OK,
+    EXIT_SOLVER_FAILURE,
     CollisionModelError,
     ConfigFileError,
     ConfigurationError,
@@ -98,6 +101,14 @@ def uncertified_messages(failed: dict[str, dict[str, str]]) -> list[str]:
         for experiment, variants in failed.items()
         for name, why in variants.items()
     ]
+
+
+def report_uncertified(failed: dict[str, dict[str, str]]) -> int:
+    """Print :func:`uncertified_messages` to stderr (a solver failure: also under --quiet);
+    returns the exit code they mean (EXIT_SOLVER_FAILURE if any, else EXIT_OK)."""
+    for line in uncertified_messages(failed):
+        print(line, file=sys.stderr, flush=True)
+    return EXIT_SOLVER_FAILURE if any(failed.values()) else EXIT_OK
 
 
 def _percent(value) -> str:

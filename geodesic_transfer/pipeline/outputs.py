@@ -94,8 +94,9 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
     An earlier ``scores.json`` is removed first and the new one renamed in last: a directory
     with a ``scores.json`` holds one whole run, also if these renames are interrupted."""
     scores = out_dir / "scores.json"
-    mode = scores.stat().st_mode & 0o777 if scores.exists() else None
-    scores.unlink(missing_ok=True)
+    if scores.exists():  # the new one keeps its mode
+        os.chmod(stage / "scores.json", scores.stat().st_mode & 0o777)
+        scores.unlink()
     for path in sorted(stage.iterdir()):
         if path.name != "scores.json":
             _replace_keeping_mode(path, out_dir / path.name)
@@ -105,8 +106,6 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
             path.unlink()
     if not record and (out_dir / "recording.rrd").exists():
         (out_dir / "recording.rrd").unlink()
-    if mode is not None:
-        os.chmod(stage / "scores.json", mode)
     os.replace(stage / "scores.json", scores)
 
 

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
-from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
+from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 
 EXPERIMENTS = (
     "reaching",
@@ -178,7 +178,7 @@ def run_many(
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
     variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
     from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.experiment import run_experiment, uncertified_messages
+    from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
     from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_run
 
     out = prepare_output_dir(out, overwrite)
@@ -216,11 +216,10 @@ def run_many(
         ),
     )
     log(f"report: {out / 'report.md'}")
-    for line in uncertified_messages(uncertified):
-        print(line, file=sys.stderr, flush=True)  # a solver failure: printed even with --quiet
+    code = report_uncertified(uncertified)
     if bad_input:
         return EXIT_BAD_INPUT  # a missing motion file, a refused configuration
-    return EXIT_SOLVER_FAILURE if solver_failed or any(uncertified.values()) else EXIT_OK
+    return EXIT_SOLVER_FAILURE if solver_failed else code
 
 
 def reproduce(

@@ -21,6 +21,8 @@ import warnings
 
 import torch
 
+from geodesic_transfer.retarget.ik import IKSettings, ReachabilityWarning
+
 
 def clear_key_configurations(
     arm,
@@ -30,7 +32,7 @@ def clear_key_configurations(
     margin: float = 0.01,
     limit_margin: float = 0.02,
     iterations: int = 60,
-    tolerance: float = 5e-3,
+    tolerance: float = IKSettings.reach_tolerance,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Returns the cleared configurations (G+1, d) and their hand errors (G+1,) m."""
     providers = [p for p in providers if p is not None and p.num_regions]
@@ -68,8 +70,6 @@ def clear_key_configurations(
         still = torch.nonzero(clearance(q) <= 0).flatten().tolist()
     off = [i for i in bad if i not in still and float(errors[i]) > tolerance]
     if off:
-        from geodesic_transfer.retarget.ik import ReachabilityWarning
-
         listed = ", ".join(f"{i}: {1e3 * float(errors[i]):.1f} mm" for i in off)
         warnings.warn(
             f"key configuration(s) moved out of collision now miss their hand target by more "

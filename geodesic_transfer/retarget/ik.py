@@ -59,7 +59,7 @@ class IKSettings:
     tolerance: float = 1e-5  # a seed is done when its task residual is below this ...
     nearness_floor: float = 1e-6  # ... and lambda has dropped below this
     reach_tolerance: float = 5e-3
-    orientation_tolerance: float = 0.0873  # rad (5 deg): reachable with an orientation target
+    orientation_tolerance: float = math.radians(5.0)  # reachable with an orientation target
     equal_residual: float = 1e-3
     random_seeds: int = 4
     perturbed_seeds: int = 2
@@ -238,7 +238,7 @@ def solve_ik(
     q_neutral = (
         neutral_configuration(arm, settings.joint_margin)
         if q_neutral is None
-        else (torch.clamp(torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof), lo, hi))
+        else torch.clamp(_checked(q_neutral, (arm.dof,), "q_neutral", f"a configuration of {arm.name}"), lo, hi)
     )
     if R_target is not None:
         R_target = _checked(R_target, (3, 3), "R_target", "a rotation matrix, base frame")
@@ -334,7 +334,7 @@ def solve_key_configurations(
     q_neutral = (
         neutral_configuration(arm, settings.joint_margin)
         if q_neutral is None
-        else (torch.as_tensor(q_neutral, dtype=torch.float64).reshape(arm.dof))
+        else _checked(q_neutral, (arm.dof,), "q_neutral", f"a configuration of {arm.name}")
     )
     q_prev = q_neutral
     qs, res, rot, ok = [], [], [], []

@@ -150,7 +150,7 @@ def load_robot(
     urdf = load_urdf(spec.urdf_path())
     base, end = base_link or arm_spec.base_link, end_link or arm_spec.end_link
     known = base in urdf.links and end in urdf.links  # else the arm's own checks say what is wrong
-    on_chain = {j.name for j in (urdf.path_between(base, end) if known else None) or []}
+    on_chain = {j.name for j in urdf.path_between(base, end) or []} if known else set()
     if spec.name == "armar6":
         lo, hi = ARMAR6_TORSO_RANGE
         if not lo <= torso_height <= hi:

@@ -379,11 +379,11 @@ def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSear
         a = good
     if len(deviations) >= 2 and deviations[-1] > search.tolerance and last - boundaries[-2] < 2 * search.min_frames:
         # the remainder was too short to split and fails: re-split the last two segments
-        resplit = _resplit_tail(boundaries[-3], last, evaluate, search)
-        evaluations += resplit[2]
-        if resplit[0] is not None:
-            boundaries = boundaries[:-2] + list(resplit[0])
-            deviations = deviations[:-2] + list(resplit[1])
+        cut, cut_deviations, spent = _resplit_tail(boundaries[-3], last, evaluate, search)
+        evaluations += spent
+        if cut is not None:
+            boundaries = boundaries[:-2] + list(cut)
+            deviations = deviations[:-2] + list(cut_deviations)
     return tuple(boundaries), tuple(deviations), evaluations
 
 
@@ -396,19 +396,24 @@ def _resplit_tail(start: int, last: int, evaluate: Evaluator, search: Segmentati
     within tolerance, the earlier segments as long as possible (as the greedy search cuts);
     (boundaries after ``start``, their deviations, evaluations), or (None, None, evaluations)
     when there is no such cut or the window is longer than ``TAIL_WINDOW`` x min_frames.
-    Every segment of the window is evaluated once: one batched call per start frame."""
+    Every segment from a frame that a within-tolerance cut from ``start`` reaches is
+    evaluated once: one batched call per such start frame."""
     lo, tol = search.min_frames, search.tolerance
     if last - start > TAIL_WINDOW * lo:
         return None, None, 0
     ok: dict[int, dict[int, float]] = {}  # start -> {end: deviation} of the segments within tolerance
     evaluations = 0
+    reachable = {start}  # frames that segments within tolerance reach from start
     for a in range(start, last - lo + 1):
+        if a not in reachable:
+            continue
         ends = [b for b in range(a + lo, min(last, a + search.max_frames) + 1) if last - b == 0 or last - b >= lo]
         if not ends:
             continue
         dev, good = evaluate(a, ends)
         evaluations += len(ends)
         ok[a] = {b: d for b, d, g in zip(ends, dev.tolist(), good.tolist(), strict=True) if g and d <= tol}
+        reachable.update(ok[a])
     # fewest segments from each frame to `last` (backwards), preferring long first segments
     best: dict[int, tuple[int, ...] | None] = {last: ()}
     for a in range(last - 1, start - 1, -1):

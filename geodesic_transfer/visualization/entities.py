@@ -18,6 +18,8 @@ Entity paths (fixed; ``{variant}`` is e.g. ``baseline``/``ours``, ``{link}`` a U
 ``human/segments/boundaries``               Points3D, hand at segment boundaries (static)
 ``human/keyposes``                          Points3D, key poses (static)
 ``mapping/keyposes_robot``                  Points3D, key poses in the robot world frame (static)
+``mapping/human_hand_path``                 LineStrips3D, the scaled human hand path in the robot
+                                            world frame (static)
 ``mapping/ik/{i}``                          Points3D target+reached, LineStrips3D error (static);
 ``mapping/ik/{i}/residual``                 Scalars over ``iteration``
 ``robot/{variant}/links/{link}``            Transform3D per step (motion_time) + Mesh3D (static,
@@ -44,6 +46,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from geodesic_transfer.errors import RecordingError
 
@@ -79,7 +82,8 @@ ENTITY_PATHS: dict[str, str] = {
     "status": "run/status",
 }
 
-# Colours (RGBA uint8): human, then one per variant in order of first use.
+# Colours (RGBA uint8): human, then one per variant in order of first use, for variant names
+# that evaluation/style.py does not know (the known ones keep the plots' colours).
 HUMAN_COLOR = (230, 140, 40, 255)
 VARIANT_COLORS = (
     (40, 120, 220, 255),
@@ -155,28 +159,11 @@ def as_color(color: Any, default=(200, 200, 200, 255)) -> np.ndarray:
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` as x, y, z, w
-    (Shepperd: from the largest of |w|, |x|, |y|, |z|, so also exact at 180 degrees)."""
+    """Rotation matrices ``(..., 3, 3)`` -> unit quaternions ``(..., 4)`` as x, y, z, w with
+    w >= 0 (scipy's conversion, exact also at 180 degrees)."""
     R = np.asarray(R, dtype=np.float64)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
-    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
-    squares = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22, 1 + m00 + m11 + m22], -1)
-    k = np.argmax(squares, axis=-1)
-    big = 0.5 * np.sqrt(np.maximum(np.take_along_axis(squares, k[..., None], -1)[..., 0], 1e-300))
-    f = 0.25 / big
-    candidates = np.stack(
-        [
-            np.stack([big, s01 * f, s02 * f, d21 * f], -1),  # x largest
-            np.stack([s01 * f, big, s12 * f, d02 * f], -1),  # y largest
-            np.stack([s02 * f, s12 * f, big, d10 * f], -1),  # z largest
-            np.stack([d21 * f, d02 * f, d10 * f, big], -1),  # w largest
-        ],
-        -2,
-    )
-    q = np.take_along_axis(candidates, k[..., None, None], -2)[..., 0, :]
-    q = np.where(q[..., 3:] < 0, -q, q)  # w >= 0
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat(canonical=True)
+    return q.reshape(R.shape[:-2] + (4,))
 
 
 def _z_to_direction_quaternion(d: np.ndarray) -> np.ndarray:

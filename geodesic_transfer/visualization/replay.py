@@ -171,7 +171,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
     )
     if magic != b"RRF2":
         raise RecordingError(
-            f"'{file}' was written by an incompatible Rerun version ({writer or 'unknown'}, "
+            f"'{file}' was written by an incompatible Rerun version ({writer}, "
             f"file format {magic.decode(errors='replace')}); the installed rerun-sdk {installed} "
             f"reads format RRF2. {incompatible_hint}"
         )

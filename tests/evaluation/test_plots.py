@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from geodesic_transfer.collision.obstacles import rpy_matrix
 from geodesic_transfer.evaluation import plots
+from geodesic_transfer.rotations import rpy_matrices
 
 
 def test_convex_hull_of_a_rotated_square():
@@ -32,7 +32,7 @@ def test_rotated_box_is_drawn_rotated(tmp_path, monkeypatch):
     ax3, side, top = fig.axes
     # top view (x-y): the outline is the yawed rectangle, its area the box's footprint
     outline = top.patches[0].get_xy()[:-1]  # matplotlib closes the polygon
-    R = rpy_matrix(box["rpy"])[:2, :2]
+    R = rpy_matrices(box["rpy"])[:2, :2]
     corners = np.array([[sx * 0.2, sy * 0.1] for sx in (-1, 1) for sy in (-1, 1)]) @ R.T + [0.7, -0.1]
     assert len(outline) == 4
     for corner in corners:

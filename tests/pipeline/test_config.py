@@ -214,15 +214,15 @@ def test_solver_section_sets_the_solver_settings():
 
 def test_variant_damping_reaches_the_region_terms():
     from geodesic_transfer.config.strict import load_yaml
-    from geodesic_transfer.pipeline.experiment import _providers, build_arm
+    from geodesic_transfer.pipeline.experiment import prepare_scene
     from geodesic_transfer.pipeline.variants import build_metric
 
     raw = load_yaml(CONFIG_DIR / "table.yaml")
     raw["variants"]["inv"]["damping"] = 0.01
+    raw["evaluation"] = {"mesh_check": False}
     config = load_experiment(raw)
-    arm = build_arm(config)
-    self_provider, obstacle_provider, _ = _providers(arm, config, [o.to_mapping() for o in config.scene.obstacles])
-    metric = build_metric(arm, config.variants["inv"], self_provider, obstacle_provider)
+    scene = prepare_scene(config, log=lambda m: None)
+    metric = build_metric(scene.arm, config.variants["inv"], scene.self_provider, scene.obstacle_provider)
     assert [t.damping for t in metric.terms if hasattr(t, "damping")] == [0.01, 0.01]
     assert config.variants["exp"].damping == 1e-4  # the default
 
@@ -247,4 +247,8 @@ def test_a_key_given_twice_is_refused(tmp_path):
     path = tmp_path / "twice.yaml"
     path.write_text("name: t\nvariants:\n  kinetic: {metric: kinetic}\nvariants:\n  inv: {barrier: inv}\n")
     with pytest.raises(ConfigFileError, match=r"found the key 'variants' twice \(first line 2\)"):
+        load_yaml(path)
+    # an unhashable key is still yaml's own "unhashable key" error (bad input), not a crash
+    path.write_text("? [1, 2]\n: x\n")
+    with pytest.raises(ConfigFileError, match="found unhashable key"):
         load_yaml(path)

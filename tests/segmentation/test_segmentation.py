@@ -243,6 +243,7 @@ def test_a_failing_tail_too_short_to_split_is_cut_again():
 
     kept, _, _ = grow_segments(36, failing, search)
     assert kept[-1] == 35 and all(b - a >= 8 for a, b in zip(kept[:-1], kept[1:], strict=True))
+    assert kept == (0, 8, 16, 24, 35)  # the greedy cut: shortest segments, the rest in the last
 
 
 def test_an_unconverged_solve_is_not_accepted_as_within_tolerance():
