@@ -75,7 +75,7 @@ def report_markdown(
         f"# {title}",
         "",
         "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
-        "rate; capsule geometry for the percentages, original meshes for `mesh %`.",
+        "rate; capsule geometry for the percentages, the original collision meshes for `mesh_collision_pct`.",
         "",
     ]
     for title, keys in (
@@ -108,6 +108,13 @@ def report_markdown(
             lines.append("")
     lines += [
         "## Certification and more",
+        "",
+        "`certified`: the variant converged and every geodesic clears every strict-barrier region "
+        "(joint limits, self-collision, obstacles) on 10x denser samples than it was optimised "
+        "on. Only a variant with a strict barrier (inv, log, inv_pow, compact) can be certified: "
+        "M, the exponential barrier and CollisionIK guarantee nothing, so they read `no` even "
+        "where their percentages are 0. `geodesics` is 0 for CollisionIK, which solves IK per "
+        "waypoint instead.",
         "",
         "| experiment | variant | " + " | ".join(EXTRA) + " |",
         "|---|---|" + "---|" * len(EXTRA),

@@ -22,7 +22,7 @@ def test_time_scene_reports_geodesics_times_and_memory():
         pytest.skip("the peak-memory cross-check reads Linux's /proc/self/status")
     import numpy as np
 
-    big = np.ones(40_000_000)  # 305 MiB before the scene: not the scene's peak
+    big = np.ones(100_000_000)  # 763 MiB before the scene: not the scene's peak
     del big
     before = _kernel_peak_rss_mb()
     report = time_scene("arms_crossing", repeats=2)
@@ -31,10 +31,13 @@ def test_time_scene_reports_geodesics_times_and_memory():
     assert set(report["variant_seconds_median"]) == {"kinetic", "exp", "inv"}
     assert all(t > 0 for t in report["variant_seconds_median"].values())
     assert report["transfer_seconds_median"] >= max(report["variant_seconds_median"].values())
-    # the scene's own peak: the kernel's record restarted for the scene, so below the
-    # 305 MiB array allocated before it, and the kernel's record right after the scene
+    # the scene's own peak: the kernel's record restarted for the scene, so far below the
+    # 763 MiB array allocated before it (the scene itself peaks about 80 MiB above the
+    # process's size when run alone, measured), and the record can only grow up to the read
+    # right after the scene (a background thread may allocate a little in between)
     assert report["peak_rss_scope"] == "scene"
-    assert report["peak_rss_mb"] == pytest.approx(after, abs=0.2) and report["peak_rss_mb"] < before - 200
+    assert after - 5.0 <= report["peak_rss_mb"] <= after + 0.05  # rounded to 0.1 MiB
+    assert report["peak_rss_mb"] < before - 500
 
 
 @pytest.mark.slow

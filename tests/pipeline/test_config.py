@@ -169,6 +169,8 @@ def test_report_puts_ours_beside_the_paper():
     assert "| table | 68.20 (64) | n/a | 0.00 (0) | n/a |" in text
     assert "| throwing (paper only) |" in text and "**waving_long**: motion file not found" in text
     assert "(paper only)" not in report_markdown(results, paper, {}, paper_only_rows=False)
+    # the certified column says why M and the exponential barrier always read "no"
+    assert "Only a variant with a strict barrier (inv, log, inv_pow, compact) can be certified" in text
 
 
 def test_robot_arm_and_motion_arm_must_agree():
