@@ -128,6 +128,16 @@ def test_recording_of_a_run_reads_back(table_run):
 
 
 @pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
+def test_total_energy_counts_converged_geodesics_with_their_last_energy():
+    import torch
+
+    from geodesic_transfer.pipeline.recording import total_energy
+
+    nan = float("nan")
+    history = torch.tensor([[4.0, 10.0], [3.0, 8.0], [nan, 7.0], [nan, nan]], dtype=torch.float64)
+    assert total_energy(history).tolist() == [14.0, 11.0, 10.0, 10.0]
+
+
 def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     out = tmp_path / "both"
     code = main(["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--variants", "kinetic",

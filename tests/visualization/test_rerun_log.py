@@ -205,16 +205,6 @@ def test_variants_have_the_plots_colours(tmp_path):
         assert rec.variant_color("mine") != rec.variant_color("inv")
 
 
-def test_total_energy_counts_converged_geodesics_with_their_last_energy():
-    import torch
-
-    from geodesic_transfer.pipeline.recording import total_energy
-
-    nan = float("nan")
-    history = torch.tensor([[4.0, 10.0], [3.0, 8.0], [nan, 7.0], [nan, nan]], dtype=torch.float64)
-    assert total_energy(history).tolist() == [14.0, 11.0, 10.0, 10.0]
-
-
 def test_decimate_mesh_respects_the_face_budget():
     import trimesh
 
