@@ -107,7 +107,7 @@ def load_robot(
     end_link: str | None = None,
     limits: Mapping[str, tuple[float, float]] | None = None,
     frozen_joints: Mapping[str, float] | None = None,
-    torso_height: float = 0.0,
+    torso_height: float | None = None,
 ) -> RobotArm:
     """Load one arm of a known robot, or of any URDF file.
 
@@ -117,10 +117,16 @@ def load_robot(
         arm: "right" or "left" for ARMAR-6 (default "right"); "arm" for the Panda.
         limits: joint limits overriding the file's (and the defaults for continuous joints).
         frozen_joints: values of movable joints outside the arm (default 0, within limits).
-        torso_height: ARMAR-6 prismatic ``torso_joint`` value in [-0.365, 0] m.
+        torso_height: ARMAR-6 prismatic ``torso_joint`` value in [-0.365, 0] m (default:
+            ``frozen_joints['torso_joint']`` where given, else 0); ARMAR-6 only.
     """
     frozen = dict(frozen_joints or {})
     path = Path(str(name))
+    if torso_height is not None and str(name) != "armar6":
+        raise RobotModelError(
+            f"torso_height={torso_height} applies to ARMAR-6 only; for '{name}' freeze the joint "
+            "with frozen_joints={'joint_name': value}."
+        )
     if str(name) not in ROBOTS:
         if path.suffix.lower() == ".urdf" or path.exists():
             if not path.is_file():
@@ -152,21 +158,24 @@ def load_robot(
     known = base in urdf.links and end in urdf.links  # else the arm's own checks say what is wrong
     on_chain = {j.name for j in urdf.path_between(base, end) or []} if known else set()
     if spec.name == "armar6":
-        lo, hi = ARMAR6_TORSO_RANGE
-        if not lo <= torso_height <= hi:
-            raise RobotModelError(f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}].")
-        if "torso_joint" in frozen and torso_height != 0.0 and frozen["torso_joint"] != torso_height:
-            raise RobotModelError(
-                f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
-                "disagree; give the torso height once."
-            )
-        if "torso_joint" in on_chain and torso_height != 0.0:
-            raise RobotModelError(
-                f"torso_height={torso_height}: the torso joint is a joint of the chain "
-                f"{base} -> {end}, so it moves; drop torso_height."
-            )
+        if torso_height is not None:
+            lo, hi = ARMAR6_TORSO_RANGE
+            if not lo <= torso_height <= hi:
+                raise RobotModelError(
+                    f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}]."
+                )
+            if "torso_joint" in frozen and frozen["torso_joint"] != torso_height:
+                raise RobotModelError(
+                    f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
+                    "disagree; give the torso height once."
+                )
+            if "torso_joint" in on_chain:
+                raise RobotModelError(
+                    f"torso_height={torso_height}: the torso joint is a joint of the chain "
+                    f"{base} -> {end}, so it moves; drop torso_height."
+                )
         if "torso_joint" not in on_chain:
-            frozen.setdefault("torso_joint", torso_height)
+            frozen.setdefault("torso_joint", 0.0 if torso_height is None else torso_height)
     # the robot's default limits (of its continuous joints) where the chosen chain has the joint
     merged_limits = {j: v for j, v in arm_spec.default_limits.items() if j in on_chain}
     merged_limits.update(limits or {})

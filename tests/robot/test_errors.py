@@ -92,6 +92,15 @@ def test_armar6_sub_chains_and_frozen_joint_conflicts():
         load_robot("armar6", "right", base_link="platform", torso_height=-0.2)
     with pytest.raises(RobotModelError, match="torso_height=-0.2 and frozen_joints\\['torso_joint'\\]=0.1 disagree"):
         load_robot("armar6", "right", torso_height=-0.2, frozen_joints={"torso_joint": 0.1})
+    # 0.0 is a height like any other, not "not given": it disagrees with a frozen -0.1 too
+    with pytest.raises(RobotModelError, match="torso_height=0.0 and frozen_joints\\['torso_joint'\\]=-0.1 disagree"):
+        load_robot("armar6", "right", torso_height=0.0, frozen_joints={"torso_joint": -0.1})
+    with pytest.raises(RobotModelError, match="torso joint is a joint of the chain"):
+        load_robot("armar6", "right", base_link="platform", torso_height=0.0)
+    assert load_robot("armar6", "right", frozen_joints={"torso_joint": -0.1}).frozen_values["torso_joint"] == -0.1
+    assert load_robot("armar6", "right").frozen_values["torso_joint"] == 0.0
+    with pytest.raises(RobotModelError, match="torso_height=-0.1 applies to ARMAR-6 only"):
+        load_robot("panda", torso_height=-0.1)
     fixed = next(j.name for j in short.urdf.joints.values() if j.type == "fixed")
     with pytest.raises(RobotModelError, match=f"frozen joint '{fixed}' is a fixed joint"):
         load_robot("armar6", "right", frozen_joints={fixed: 0.0})
