@@ -82,6 +82,11 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return _run_config(config, Path(args.out), args)
 
 
+#: Variants that ``transfer --variants`` offers whatever the config defines: the
+#: parameter-free CollisionIK baseline (the config's own entry of that name wins).
+ALWAYS_AVAILABLE_VARIANTS = {"collision_ik": {"metric": "collision_ik"}}
+
+
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.config.strict import load_yaml
@@ -94,8 +99,6 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     for key in ("scene", "variants", "robot"):
         if base.get(key) is not None and not isinstance(base[key], dict):
             raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
-    if args.variants and not base.get("variants"):
-        raise ConfigFileError(f"{where}: --variants picks from the config's variants, and it defines none.")
     motion = Path(args.motion)
     if not motion.is_file():
         print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
@@ -110,10 +113,15 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     base["name"] = base.get("name") or motion.stem
     if args.variants:
         wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
-        known = base["variants"]
+        defined = base.get("variants") or {}
+        known = {**ALWAYS_AVAILABLE_VARIANTS, **defined}
         unknown = [v for v in wanted if v not in known]
         if unknown:
-            print(f"error: --variants: unknown {unknown}; the config defines {sorted(known)}.", file=sys.stderr)
+            print(
+                f"error: --variants: unknown {unknown}; the config defines {sorted(defined) or 'none'}, "
+                f"and {', '.join(ALWAYS_AVAILABLE_VARIANTS)} is always available.",
+                file=sys.stderr,
+            )
             return EXIT_BAD_INPUT
         base["variants"] = {v: known[v] for v in wanted}
     if args.arm != "both":
@@ -235,7 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
     transfer.add_argument(
         "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
     )
-    transfer.add_argument("--variants", help="comma-separated variant names (default: all of the config)")
+    transfer.add_argument(
+        "--variants",
+        help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
+    )
     transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
     transfer.add_argument("--tolerance", type=float, help="segmentation tolerance (rad)")
     _common(transfer)

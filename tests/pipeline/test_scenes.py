@@ -313,8 +313,24 @@ def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_p
         "--out",
         str(tmp_path / "o"),
     ]
-    assert main(args) == 2 and "defines none" in capsys.readouterr().err
+    assert (
+        main(args) == 2 and "the config defines none, and collision_ik is always available" in capsys.readouterr().err
+    )
     assert not (tmp_path / "o").exists()
+
+
+def test_transfer_offers_the_collision_ik_baseline_without_a_config(tmp_path, capsys):
+    """``--variants`` takes collision_ik although configs/transfer.yaml does not define it; the
+    written config.yaml records it, so the run reproduces."""
+    out = tmp_path / "o"
+    args = ["--quiet", "transfer", "data/synthetic_reach.xml", "--variants", "collision_ik", "--no-record"]
+    assert main([*args, "--out", str(out)]) == 0
+    scores = json.loads((out / "scores.json").read_text())["variants"]
+    assert set(scores) == {"collision_ik"} and scores["collision_ik"]["geodesics"] == 0
+    assert scores["collision_ik"]["keypose_error_m"] < 0.05 and not scores["collision_ik"]["certified"]
+    written = yaml.safe_load((out / "config.yaml").read_text())["variants"]
+    assert set(written) == {"collision_ik"} and written["collision_ik"]["metric"] == "collision_ik"
+    assert (out / "trajectory_collision_ik.npz").is_file()
 
 
 def test_robot_section_errors_name_the_section(tmp_path, capsys):
