@@ -192,6 +192,10 @@ class VariantConfig:
     joint_limits: TermConfig = field(default_factory=TermConfig)
     self_collision: TermConfig = field(default_factory=TermConfig)
     obstacles: TermConfig = field(default_factory=TermConfig)
+    # another geodesic variant of the config, listed before this one: this variant's solve
+    # starts from that variant's geodesics instead of the straight line (a continuation, e.g.
+    # a compact-support barrier from the long-range inverse barrier's paths)
+    initial_guess: str | None = None
 
     def validate(self, path: str) -> None:
         if self.metric != "barrier":
@@ -287,6 +291,29 @@ class ExperimentConfig:
         for name in self.variants:
             _require(
                 name.replace("_", "").isalnum(), f"variants.{name}", "variant names use letters, digits and '_' only."
+            )
+        names = list(self.variants)
+        for i, (name, variant) in enumerate(self.variants.items()):
+            source = variant.initial_guess
+            if source is None:
+                continue
+            where = f"variants.{name}.initial_guess"
+            _require(variant.metric != "collision_ik", where, "CollisionIK solves no geodesics; remove initial_guess.")
+            _require(
+                source in names[:i],
+                where,
+                f"'{source}' is not a variant listed before '{name}' (variants run in the order given: "
+                f"{', '.join(names)}); name an earlier one, or move it up.",
+            )
+            _require(
+                self.variants[source].metric != "collision_ik",
+                where,
+                f"'{source}' is CollisionIK, which solves no geodesics; name a geodesic variant.",
+            )
+            _require(
+                self.solver.starts == 1,
+                where,
+                f"solver.starts = {self.solver.starts} builds its own initial guesses; use one or the other.",
             )
         _require(
             not self.scene.obstacles or self.robot.name in COLLISION_MODELS,

@@ -13,12 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from geodesic_transfer.collision.obstacles import obstacle_from_config  # noqa: E402
-from geodesic_transfer.evaluation.style import STYLE  # noqa: E402
+from geodesic_transfer.evaluation.style import variant_style  # noqa: E402
 from geodesic_transfer.files import write_atomic  # noqa: E402
-
-
-def _style(name: str, i: int) -> dict:
-    return STYLE.get(name, dict(color=f"C{i}", linestyle="-", label=name))
 
 
 def _save(fig, path: Path) -> None:
@@ -41,8 +37,8 @@ def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories:
     axes = np.atleast_1d(axes).ravel()
     for j in range(d):
         ax = axes[j]
-        for i, (name, (t, q)) in enumerate(trajectories.items()):
-            ax.plot(t, q[:, j], linewidth=1.4, **_style(name, i))
+        for name, (t, q) in trajectories.items():
+            ax.plot(t, q[:, j], linewidth=1.4, **variant_style(name, list(trajectories)))
         for limit in (lower[j], upper[j]):
             ax.axhline(float(limit), color="black", linewidth=1.0)
         ax.set_ylabel(joint_names[j].replace("_joint", ""), fontsize=8)
@@ -98,9 +94,9 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
         ax3.plot(*np.asarray(reference).T, color="gray", linewidth=1.0, label="human (scaled)")
         for ax, j, _, _ in views:
             ax.plot(reference[:, 0], reference[:, j], color="gray", linewidth=1.0)
-    for i, (name, xyz) in enumerate(hand_paths.items()):
+    for name, xyz in hand_paths.items():
         xyz = np.asarray(xyz)
-        style = _style(name, i)
+        style = variant_style(name, list(hand_paths))
         ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], linewidth=1.6, **style)
         for ax, j, _, _ in views:
             ax.plot(xyz[:, 0], xyz[:, j], linewidth=1.6, color=style["color"], linestyle=style["linestyle"])

@@ -1,7 +1,11 @@
 """How each metric variant is drawn, in every figure and in the Rerun recording: purple M,
-blue exponential barrier, red inverse barrier, orange CollisionIK."""
+blue exponential barrier, red inverse barrier, orange CollisionIK; any other variant takes
+the next colour of :data:`OTHER_COLORS` (none of them close to those four) in the order the
+run lists its other variants."""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 STYLE = {
     "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
@@ -9,12 +13,20 @@ STYLE = {
     "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv"),
     "collision_ik": dict(color="#f39c12", linestyle="-", label="CollisionIK"),
 }
+#: green, cyan, brown, pink, olive, grey (matplotlib's tab10 without its blue, orange, red, purple)
+OTHER_COLORS = ("#2ca02c", "#17becf", "#8c564b", "#e377c2", "#bcbd22", "#7f7f7f")
 
 
-def rgba(name: str) -> tuple[int, int, int, int] | None:
-    """The RGBA (uint8) colour of a known variant name, None for others."""
-    style = STYLE.get(name)
-    if style is None:
-        return None
-    h = style["color"]
+def variant_style(name: str, names: Sequence[str]) -> dict:
+    """Line style of variant ``name`` among the run's variants ``names`` (matplotlib kwargs)."""
+    if name in STYLE:
+        return STYLE[name]
+    others = [n for n in dict.fromkeys(names) if n not in STYLE]
+    i = others.index(name) if name in others else len(others)
+    return dict(color=OTHER_COLORS[i % len(OTHER_COLORS)], linestyle="-", label=name)
+
+
+def rgba(name: str, names: Sequence[str] = ()) -> tuple[int, int, int, int]:
+    """The RGBA (uint8) colour of :func:`variant_style`."""
+    h = variant_style(name, names)["color"]
     return (int(h[1:3], 16), int(h[3:5], 16), int(h[5:7], 16), 255)

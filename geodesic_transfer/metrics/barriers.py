@@ -16,7 +16,7 @@ class                    b(d), d > 0                         notes
 ``LogarithmicBarrier``   -sigma * log(d)                     strict; NEGATIVE for d > 1
 ``InverseBarrier``       sigma / d                           strict; the paper's (sigma = 1)
 ``InversePowerBarrier``  sigma / d^n                         strict
-``CompactBarrier``       sigma * (1 - d/d0)^3 / d^n, d < d0  strict; exactly 0 for d >= d0
+``CompactBarrier``       sigma * (1 - d/d0)^3 / d^n, d < d0  strict; 0 for d >= d0 (n = 1)
 =======================  ==================================  ==================================
 
 *Strict* barriers tend to +infinity as d -> 0+; only they can give strict region avoidance (paper,
@@ -38,7 +38,12 @@ for d >= d0. The factor (1 - d/d0)^3 makes b, b' and b'' all vanish at d0, so th
 across d0 (its third derivative jumps there); it is positive, decreasing and convex on (0, d0) and
 behaves like sigma / d^n as d -> 0+ (the (1 - d/d0)^3 factor tends to 1), so it keeps the
 strictness of the inverse power barrier with the same sigma and n while having no influence at all
-beyond the influence distance d0. Closed forms, with u = 1 - d/d0:
+beyond the influence distance d0. The default n = 1 gives it the inverse barrier's behaviour near a
+region (finite boundary length); n = 2 makes the boundary infinitely far but the energy far stiffer,
+and the solver then ends in much worse minima (measured, d0 = 0.2, energy from the straight line
+against the energy from the inverse barrier's path as initial guess: table 117 vs 35, arms
+crossing 17.5 vs 11.2, a post on the straight line 619 vs 4.4 (not converged); with n = 1: 8.91 vs
+8.93, 3.28 vs 2.91, 36.5 vs 1.36, all converged). Closed forms, with u = 1 - d/d0:
 
     b'(d)  = -sigma * u^2 * (3 d / d0 + n u) / d^(n+1)
     b''(d) =  sigma * (6 u / (d0^2 d^n) + 6 n u^2 / (d0 d^(n+1)) + n (n+1) u^3 / d^(n+2))
@@ -438,12 +443,13 @@ class InversePowerBarrier(StrictBarrier):
 class CompactBarrier(StrictBarrier):
     """b(d) = sigma (1 - d/d0)^3 / d^n on (0, d0), exactly 0 for d >= d0; C2 at d0.
 
-    Near d = 0 it behaves like sigma / d^n (strict; infinite boundary length for n >= 2).
+    Near d = 0 it behaves like sigma / d^n (strict; infinite boundary length for n >= 2). The
+    default n = 1 keeps the solver out of the far worse minima of n = 2 (module docstring).
     """
 
     sigma: float
     d0: float
-    n: int = 2
+    n: int = 1
 
     name: ClassVar[str] = "compact"
 
@@ -504,7 +510,7 @@ _ALIASES = {"lambda": "lam"}
 
 def make_barrier(kind: str, **params: object) -> Barrier:
     """Build a barrier by kind: 'exp' (sigma, lam), 'log' (sigma), 'inv' (sigma),
-    'inv_pow' (sigma, n), 'compact' (sigma, d0, n=2); strict kinds also take ``floor``.
+    'inv_pow' (sigma, n), 'compact' (sigma, d0, n=1); strict kinds also take ``floor``.
 
     ``lambda`` is accepted as an alias of ``lam`` (for configuration files).
     """

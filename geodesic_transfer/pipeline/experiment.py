@@ -62,6 +62,7 @@ class VariantResult:
     series: dict
     energy_history: torch.Tensor | None  # (I, G) solver energy per iteration
     reasons: tuple[str, ...]
+    control_points: torch.Tensor | None = None  # (G, K, d) of the solved splines (None: CollisionIK)
 
 
 @dataclass(frozen=True)
@@ -263,10 +264,14 @@ def run_variant(
     mesh_checker,
     mesh_stride: int,
     progress: bool = False,
+    initial_control_points: torch.Tensor | None = None,
 ) -> VariantResult:
+    """Solve (or, for CollisionIK, track) one variant and score its executed trajectory;
+    ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line."""
     started = time.perf_counter()
     G = len(keys.q) - 1
     energy_history = None
+    control_points = None
     reasons: tuple[str, ...] = ()
     if variant.metric == "collision_ik":
         from geodesic_transfer.baselines.collision_ik import solve_collision_ik
@@ -291,6 +296,7 @@ def run_variant(
                     keys.q[:-1],
                     keys.q[1:],
                     settings,
+                    initial_control_points=initial_control_points,
                     callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
                 )
             except SolverError as error:
@@ -302,6 +308,7 @@ def run_variant(
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
+        control_points = solution.spline.control_points.detach()
     seconds = time.perf_counter() - started  # the trajectory is ready: solve + timing
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
@@ -325,7 +332,7 @@ def run_variant(
         barriers = _barrier_series(metric, q)
         if barriers:
             series["barrier"] = barriers
-    return VariantResult(name, times, q, qd, scores, series, energy_history, reasons)
+    return VariantResult(name, times, q, qd, scores, series, energy_history, reasons, control_points)
 
 
 def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -441,6 +448,10 @@ def run_experiment(
             scene.mesh_checker,
             config.evaluation.mesh_check_stride,
             progress=progress,
+            # a continuation: the geodesics of an earlier variant (the config checks the order)
+            initial_control_points=None
+            if variant.initial_guess is None
+            else results[variant.initial_guess].control_points,
         )
         sc = result.scores
         log(

@@ -82,16 +82,9 @@ ENTITY_PATHS: dict[str, str] = {
     "status": "run/status",
 }
 
-# Colours (RGBA uint8): human, then one per variant in order of first use, for variant names
-# that evaluation/style.py does not know (the known ones keep the plots' colours).
+# Colours (RGBA uint8) of the human and the obstacles; the variants take the plots' colours
+# (evaluation/style.py)
 HUMAN_COLOR = (230, 140, 40, 255)
-VARIANT_COLORS = (
-    (40, 120, 220, 255),
-    (200, 50, 50, 255),
-    (40, 170, 80, 255),
-    (150, 80, 200, 255),
-    (120, 120, 120, 255),
-)
 OBSTACLE_COLOR = (200, 60, 60, 110)
 
 

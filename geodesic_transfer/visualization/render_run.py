@@ -14,7 +14,7 @@ from geodesic_transfer.collision.obstacles import base_from_world, drawing_shape
 from geodesic_transfer.collision.providers import link_transforms_with_other_arm
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
-from geodesic_transfer.evaluation.style import STYLE
+from geodesic_transfer.evaluation.style import variant_style
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
 from geodesic_transfer.robot.chain import transform_points
@@ -50,11 +50,13 @@ def render_run(
     # the held other arm where the collision model put it (robot.other_arm)
     T = (T_world_base @ link_transforms_with_other_arm(arm, q[picks], config.robot.other_arm)).numpy()
     poses = [{n: T[k, i] for i, n in enumerate(arm.link_names)} for k in range(len(picks))]
+    order = [n for n in config.variants if n in trajectories] + [n for n in trajectories if n not in config.variants]
+    styles = {name: variant_style(name, order) for name in order}  # the plots' colours, in run order
     hands = {}
-    for name, traj in trajectories.items():
+    for name in order:
         with torch.no_grad():
-            x = arm.link_pose(torch.tensor(traj["q"], dtype=torch.float64))[:, :3, 3]
-        hands[STYLE[name]["label"] if name in STYLE else name] = transform_points(T_world_base, x).numpy()
+            x = arm.link_pose(torch.tensor(trajectories[name]["q"], dtype=torch.float64))[:, :3, 3]
+        hands[styles[name]["label"]] = transform_points(T_world_base, x).numpy()
     obstacles = drawing_shapes([o.to_mapping() for o in config.scene.obstacles])
     times = data["times"][picks]
     return render_robot_png(
@@ -62,10 +64,10 @@ def render_run(
         robot_link_meshes(arm, max_faces_per_link=2500),
         poses,
         hand_paths=hands,
-        path_colors={style["label"]: style["color"] for style in STYLE.values()},  # as in the plots
+        path_colors={style["label"]: style["color"] for style in styles.values()},
         obstacles=obstacles,
         view=view,
         size=size,
-        title=f"{config.name}: ARMAR-6 along the {STYLE[variant]['label'] if variant in STYLE else variant} geodesic",
+        title=f"{config.name}: ARMAR-6 along the {styles[variant]['label']} geodesic",
         panel_titles=[f"t = {t:.2f} s" for t in times],
     )

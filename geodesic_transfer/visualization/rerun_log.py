@@ -36,7 +36,6 @@ from geodesic_transfer.visualization.entities import (
     MOTION_TIME,
     OBSTACLE_COLOR,
     RECORDING_FILENAME,
-    VARIANT_COLORS,
     as_array,
     as_color,
     as_times,
@@ -153,14 +152,10 @@ class RunRecorder:
         return variant
 
     def variant_color(self, variant: str) -> tuple[int, int, int, int]:
-        """Colour of a variant: the plots' for the known variant names (kinetic, exp, inv,
-        collision_ik), else by order of first use."""
-        variant = self._variant(variant)
-        known = style_rgba(variant)
-        if known is not None:
-            return known
-        i = self.variants.index(variant)
-        return VARIANT_COLORS[i % len(VARIANT_COLORS)]
+        """Colour of a variant, the plots' (:func:`~geodesic_transfer.evaluation.style.rgba`):
+        fixed for kinetic, exp, inv and collision_ik, else the next other colour by order of
+        first use."""
+        return style_rgba(self._variant(variant), self.variants)
 
     def _send(self, path: str, index: rr.TimeColumn, columns) -> None:
         self.rec.send_columns(path, indexes=[index], columns=columns)

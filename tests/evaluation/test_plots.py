@@ -46,3 +46,29 @@ def test_rotated_box_is_drawn_rotated(tmp_path, monkeypatch):
     assert len(edges) == 12
     xs = np.concatenate([e[0] for e in edges])
     assert xs.max() - xs.min() == pytest.approx(2 * half_x)
+
+
+def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch):
+    """A variant the style table does not know (``compact_from_inv``) gets the next colour of
+    a palette apart from the four known ones (it used to be matplotlib's C3, a red next to
+    the inverse barrier's), in the run's order, and the same in the plots and in Rerun."""
+    from matplotlib.colors import to_hex
+
+    from geodesic_transfer.evaluation.style import OTHER_COLORS, STYLE, rgba, variant_style
+
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    names = ["kinetic", "inv", "compact", "compact_from_inv"]
+    path = np.array([[0.3, -0.3, 0.6], [0.6, 0.2, 1.0]])
+    plots.plot_hand_paths(tmp_path / "h.png", {n: path + i * 0.01 for i, n in enumerate(names)})
+    plots.plot_joint_trajectories(
+        tmp_path / "j.png", ["a"], [-1.0], [1.0], {n: (np.array([0.0, 1.0]), np.zeros((2, 1))) for n in names}
+    )
+    known = {s["color"] for s in STYLE.values()}
+    assert not known & set(OTHER_COLORS)
+    for fig in figures:  # the 3-D panel of the hand paths, the first joint's panel
+        drawn = {line.get_label(): to_hex(line.get_color()) for line in fig.axes[0].get_lines()}
+        assert drawn["M"] == STYLE["kinetic"]["color"] and drawn["G, b_inv"] == STYLE["inv"]["color"]
+        assert drawn["compact"] == OTHER_COLORS[0] and drawn["compact_from_inv"] == OTHER_COLORS[1]
+    assert variant_style("compact_from_inv", names)["color"] == OTHER_COLORS[1]
+    assert rgba("compact", names) == (0x2C, 0xA0, 0x2C, 255)

@@ -386,7 +386,7 @@ def test_make_barrier_builds_every_kind():
     assert make_barrier("log", sigma=1) == LogarithmicBarrier(1.0)
     assert make_barrier("inv", sigma=1.0, floor=1e-3) == InverseBarrier(1.0, floor=1e-3)
     assert make_barrier("inv_pow", sigma=2.0, n=3) == InversePowerBarrier(2.0, 3)
-    assert make_barrier("compact", sigma=1.0, d0=0.1) == CompactBarrier(1.0, 0.1, 2)
+    assert make_barrier("compact", sigma=1.0, d0=0.1) == CompactBarrier(1.0, 0.1, 1)
     assert set(BARRIER_KINDS) == {"exp", "log", "inv", "inv_pow", "compact"}
     for kind, cls in BARRIER_KINDS.items():
         assert cls.name == kind

@@ -28,6 +28,11 @@ def test_every_shipped_config_loads():
         assert {"kinetic", "barrier"} <= kinds
     motion_configs = [n for n in EXPERIMENTS if load_experiment(CONFIG_DIR / f"{n}.yaml").scene.motion]
     assert motion_configs == ["reaching", "waving_short", "waving_long", "hand_to_mouth", "waving_long_obstacle"]
+    # the scenes beyond the paper load too (transfer.yaml is the template of `transfer`)
+    others = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml") if p.stem not in EXPERIMENTS)
+    assert others == ["post", "transfer"]
+    post = load_experiment(CONFIG_DIR / "post.yaml")
+    assert post.variants["compact_from_inv"].initial_guess == "inv" and post.variants["compact"].n is None
 
 
 @pytest.mark.parametrize(
@@ -116,6 +121,35 @@ def test_every_shipped_config_loads():
         (
             lambda c: c["variants"].update(p={"barrier": "inv_pow"}),
             r"variants.p: barrier 'inv_pow' is missing required parameter\(s\) n; .* add e.g. n: 1\.$",
+        ),
+        # a continuation names an earlier geodesic variant, and excludes several starts
+        (
+            lambda c: c["variants"].update(
+                c={"barrier": "compact", "d0": 0.2, "initial_guess": "later"}, later={"metric": "kinetic"}
+            ),
+            r"variants.c.initial_guess: 'later' is not a variant listed before 'c' \(variants run in the order "
+            r"given: inv, c, later\)",
+        ),
+        (
+            lambda c: c["variants"]["inv"].update(initial_guess="inv"),
+            r"variants.inv.initial_guess: 'inv' is not a variant listed before 'inv'",
+        ),
+        (
+            lambda c: c["variants"].update(
+                cik={"metric": "collision_ik"}, c={"barrier": "inv", "initial_guess": "cik"}
+            ),
+            r"variants.c.initial_guess: 'cik' is CollisionIK, which solves no geodesics",
+        ),
+        (
+            lambda c: c["variants"].update(cik={"metric": "collision_ik", "initial_guess": "inv"}),
+            r"variants.cik.initial_guess: CollisionIK solves no geodesics; remove initial_guess",
+        ),
+        (
+            lambda c: (
+                c["variants"].update(c={"barrier": "inv", "initial_guess": "inv"}),
+                c.update(solver={"starts": 2}),
+            ),
+            r"variants.c.initial_guess: solver.starts = 2 builds its own initial guesses",
         ),
     ],
 )

@@ -60,6 +60,41 @@ def test_arms_crossing_m_crosses_limits_and_collides(tmp_path):
     assert inv["certified"] and inv["joint_limit_violation_pct"] == 0 and inv["self_collision_pct"] == 0
 
 
+def test_a_variant_continues_from_an_earlier_variants_geodesics():
+    """``initial_guess: inv``: the compact-support barrier starts from the inverse barrier's
+    certified paths (its first energy is its metric's energy of those paths) instead of the
+    straight line, and ends lower (arms crossing: 2.91 against 3.28, l_M 1.88 against 1.91)."""
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.geodesics.spline import spline_basis
+    from geodesic_transfer.pipeline.experiment import prepare_scene, run_experiment
+    from geodesic_transfer.pipeline.variants import build_metric
+
+    raw = yaml.safe_load(open("configs/arms_crossing.yaml"))
+    compact = {"metric": "barrier", "barrier": "compact", "sigma": 1.0, "d0": 0.2}
+    raw["variants"] = {
+        "inv": raw["variants"]["inv"],
+        "compact": compact,
+        "continued": {**compact, "initial_guess": "inv"},
+    }
+    raw["evaluation"] = {"mesh_check": False}
+    config = load_experiment(raw)
+    result = run_experiment(config, log=lambda m: None)
+    inv, alone, continued = (result.variants[v] for v in ("inv", "compact", "continued"))
+    scene = prepare_scene(config, log=lambda m: None)
+    metric = build_metric(scene.arm, config.variants["continued"], scene.self_provider, scene.obstacle_provider)
+    K, N = config.solver.num_control_points, config.solver.num_samples
+    A0, A1, _ = spline_basis(K, (torch.arange(N, dtype=torch.float64) + 0.5) / N)
+    knots = torch.cat([result.keys.q[:1, None], inv.control_points, result.keys.q[1:, None]], 1)
+    with torch.no_grad():
+        start = metric.curve_energy(A0 @ knots, A1 @ knots, torch.full((N,), 1.0 / N, dtype=torch.float64))
+    assert float(continued.energy_history[0, 0]) == pytest.approx(float(start[0]), rel=1e-12)
+    assert float(continued.energy_history[0, 0]) != pytest.approx(float(alone.energy_history[0, 0]), rel=1e-3)
+    final = lambda r: float(r.energy_history[-1].nan_to_num(nan=torch.inf).min())  # noqa: E731
+    assert final(continued) < 0.95 * final(alone)
+    assert continued.scores["certified"] and continued.scores["self_collision_pct"] == 0
+    assert continued.scores["length_kinetic"] < alone.scores["length_kinetic"]
+
+
 def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("x")
     assert main(["experiment", "configs/table.yaml", "--out", str(tmp_path)]) == 2
@@ -163,7 +198,7 @@ def test_render_run_draws_the_run_and_refuses_what_it_lacks(table_run, tmp_path)
     from PIL import Image
 
     from geodesic_transfer.errors import RunDirectoryError
-    from geodesic_transfer.evaluation.plots import STYLE
+    from geodesic_transfer.evaluation.style import STYLE
     from geodesic_transfer.visualization.render_run import render_run
 
     _, out = table_run

@@ -203,6 +203,8 @@ def test_variants_have_the_plots_colours(tmp_path):
             h = style["color"]
             assert rec.variant_color(name) == (int(h[1:3], 16), int(h[3:5], 16), int(h[5:7], 16), 255)
         assert rec.variant_color("mine") != rec.variant_color("inv")
+        assert rec.variant_color("mine") == (0x2C, 0xA0, 0x2C, 255)  # the plots' first other colour
+        assert rec.variant_color("yours") == (0x17, 0xBE, 0xCF, 255)  # and the next one
 
 
 def test_decimate_mesh_respects_the_face_budget():
