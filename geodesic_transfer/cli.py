@@ -114,7 +114,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     if args.variants:
         wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
         defined = base.get("variants") or {}
-        known = {**ALWAYS_AVAILABLE_VARIANTS, **defined}
+        known = {**defined, **{k: v for k, v in ALWAYS_AVAILABLE_VARIANTS.items() if k not in defined}}
         unknown = [v for v in wanted if v not in known]
         if unknown:
             print(
@@ -123,7 +123,18 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return EXIT_BAD_INPUT
-        base["variants"] = {v: known[v] for v in wanted}
+        # in the config's order (a continuation's initial_guess names an earlier variant)
+        picked = {v: known[v] for v in known if v in wanted}
+        for v, spec in picked.items():
+            source = spec.get("initial_guess") if isinstance(spec, dict) else None
+            if source is not None and source not in picked:
+                print(
+                    f"error: --variants: '{v}' continues from '{source}' (its initial_guess); "
+                    f"add it: --variants {','.join([source, *picked])}.",
+                    file=sys.stderr,
+                )
+                return EXIT_BAD_INPUT
+        base["variants"] = picked
     if args.arm != "both":
         return _run_config(load_experiment(_for_arm(base, args.arm, base["name"])), Path(args.out), args)
     return _transfer_both_arms(base, Path(args.out), args)

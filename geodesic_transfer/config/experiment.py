@@ -27,7 +27,7 @@ pose (the goal from the start): ``goal: {hand: [0.62, -0.25, 1.02]}``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
 
@@ -48,12 +48,18 @@ def _require(condition: bool, path: str, message: str) -> None:
 class RobotConfig:
     name: str = "armar6"
     arm: Literal["right", "left", "arm"] = "right"  # 'arm': a robot with a single arm
-    torso_height: float = 0.0
+    torso_height: float | None = None  # ARMAR-6's torso_joint (m); not given: 0
     limits: dict[str, list[float]] = field(default_factory=dict)
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
 
     def validate(self, path: str) -> None:
-        _require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
+        if self.torso_height is not None:
+            _require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
+            _require(
+                self.name == "armar6",
+                f"{path}.torso_height",
+                f"applies to ARMAR-6 only (its prismatic torso joint); robot '{self.name}' has none, remove it.",
+            )
         for i, value in enumerate(self.other_arm or []):
             _require(math.isfinite(value), f"{path}.other_arm[{i}]", "must be finite.")
         for joint, pair in self.limits.items():
@@ -350,9 +356,25 @@ class ExperimentConfig:
 
 
 def load_experiment(source: str | Path | dict) -> ExperimentConfig:
-    """Load and validate an experiment from a YAML file or a mapping."""
+    """Load and validate an experiment from a YAML file or a mapping. Barrier parameters left
+    out take the barrier's default (the compact barrier's n), written into the config, so a
+    run's config.yaml keeps reproducing it if a default changes."""
     data = load_yaml(source) if not isinstance(source, dict) else source
-    return parse_dataclass(ExperimentConfig, data)
+    config = parse_dataclass(ExperimentConfig, data)
+    return replace(config, variants={name: _with_barrier_defaults(v) for name, v in config.variants.items()})
+
+
+def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
+    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
+
+    if variant.metric != "barrier":
+        return variant
+    defaults = {
+        f.name: f.default
+        for f in fields(BARRIER_KINDS[variant.barrier])
+        if f.name in BARRIER_PARAMS[variant.barrier] and f.default is not MISSING and getattr(variant, f.name) is None
+    }
+    return replace(variant, **defaults) if defaults else variant
 
 
 def load_shipped_experiment(name: str, *, mesh_check: bool | None = None) -> ExperimentConfig:

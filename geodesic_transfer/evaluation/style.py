@@ -1,7 +1,8 @@
 """How each metric variant is drawn, in every figure and in the Rerun recording: purple M,
 blue exponential barrier, red inverse barrier, orange CollisionIK; any other variant takes
-the next colour of :data:`OTHER_COLORS` (none of them close to those four) in the order the
-run lists its other variants."""
+the next colour of :data:`OTHER_COLORS` (none of them close to those four, nor to the grey of
+the human reference) in the order the run lists its other variants, with the next line style
+each time the colours run out."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ STYLE = {
     "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv"),
     "collision_ik": dict(color="#f39c12", linestyle="-", label="CollisionIK"),
 }
-#: green, cyan, brown, pink, olive, grey (matplotlib's tab10 without its blue, orange, red, purple)
-OTHER_COLORS = ("#2ca02c", "#17becf", "#8c564b", "#e377c2", "#bcbd22", "#7f7f7f")
+#: green, cyan, brown, pink, olive (matplotlib's tab10 without its blue, orange, red, purple, grey)
+OTHER_COLORS = ("#2ca02c", "#17becf", "#8c564b", "#e377c2", "#bcbd22")
+OTHER_LINESTYLES = ("-", "-.", ":")
 
 
 def variant_style(name: str, names: Sequence[str]) -> dict:
@@ -23,7 +25,8 @@ def variant_style(name: str, names: Sequence[str]) -> dict:
         return STYLE[name]
     others = [n for n in dict.fromkeys(names) if n not in STYLE]
     i = others.index(name) if name in others else len(others)
-    return dict(color=OTHER_COLORS[i % len(OTHER_COLORS)], linestyle="-", label=name)
+    turn, k = divmod(i, len(OTHER_COLORS))
+    return dict(color=OTHER_COLORS[k], linestyle=OTHER_LINESTYLES[turn % len(OTHER_LINESTYLES)], label=name)
 
 
 def rgba(name: str, names: Sequence[str] = ()) -> tuple[int, int, int, int]:

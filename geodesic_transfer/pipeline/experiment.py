@@ -124,9 +124,8 @@ def build_arm(config: ExperimentConfig):
     """The arm of ``config.robot``; a robot name, limit or torso height the robot refuses is
     bad input of the ``robot`` section."""
     limits = {k: (v[0], v[1]) for k, v in config.robot.limits.items()}
-    kwargs = {"torso_height": config.robot.torso_height} if config.robot.name == "armar6" else {}
     try:
-        return load_robot(config.robot.name, _arm_side(config), limits=limits, **kwargs)
+        return load_robot(config.robot.name, _arm_side(config), limits=limits, torso_height=config.robot.torso_height)
     except (RobotModelError, ConfigurationError) as error:
         raise ConfigFileError(f"robot: {error}") from None
 

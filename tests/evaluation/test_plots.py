@@ -71,4 +71,7 @@ def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch
         assert drawn["M"] == STYLE["kinetic"]["color"] and drawn["G, b_inv"] == STYLE["inv"]["color"]
         assert drawn["compact"] == OTHER_COLORS[0] and drawn["compact_from_inv"] == OTHER_COLORS[1]
     assert variant_style("compact_from_inv", names)["color"] == OTHER_COLORS[1]
+    many = [f"v{i}" for i in range(7)]  # past the palette: the colours come back in another line style
+    styles = [(variant_style(n, many)["color"], variant_style(n, many)["linestyle"]) for n in many]
+    assert len(set(styles)) == 7 and styles[5] == (OTHER_COLORS[0], "-.")
     assert rgba("compact", names) == (0x2C, 0xA0, 0x2C, 255)

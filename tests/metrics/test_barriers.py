@@ -31,8 +31,8 @@ BARRIERS = [
     InversePowerBarrier(sigma=0.5, n=1),
     InversePowerBarrier(sigma=0.5, n=2),
     InversePowerBarrier(sigma=1.5, n=3),
-    CompactBarrier(sigma=1.0, d0=0.4),
-    CompactBarrier(sigma=2.0, d0=1.0, n=1),
+    CompactBarrier(sigma=1.0, d0=0.4, n=2),
+    CompactBarrier(sigma=2.0, d0=1.0),  # the default n = 1
 ]
 IDS = [repr(b) for b in BARRIERS]
 

@@ -32,7 +32,9 @@ def test_every_shipped_config_loads():
     others = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml") if p.stem not in EXPERIMENTS)
     assert others == ["post", "transfer"]
     post = load_experiment(CONFIG_DIR / "post.yaml")
-    assert post.variants["compact_from_inv"].initial_guess == "inv" and post.variants["compact"].n is None
+    assert (
+        post.variants["compact_from_inv"].initial_guess == "inv" and post.variants["compact"].n == 1
+    )  # the default, written out
 
 
 @pytest.mark.parametrize(
@@ -97,6 +99,13 @@ def test_every_shipped_config_loads():
             r"scene.start.joints\[2\]: must be a finite number",
         ),
         (lambda c: c.update(robot={"torso_height": float("nan")}), r"robot.torso_height: must be a finite number"),
+        (
+            lambda c: (
+                c.update(robot={"name": "panda", "arm": "arm", "torso_height": -0.2}),
+                c["scene"].pop("obstacles"),
+            ),
+            r"robot.torso_height: applies to ARMAR-6 only",
+        ),
         (
             lambda c: c["variants"]["inv"].update(
                 joint_limits={"enabled": False}, self_collision={"enabled": False}, obstacles={"enabled": False}

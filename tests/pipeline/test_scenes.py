@@ -162,7 +162,6 @@ def test_recording_of_a_run_reads_back(table_run):
     assert "robot/inv/links/arm_t56_r1/capsules" in summary.entities
 
 
-@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
 def test_total_energy_counts_converged_geodesics_with_their_last_energy():
     import torch
 
@@ -173,6 +172,7 @@ def test_total_energy_counts_converged_geodesics_with_their_last_energy():
     assert total_energy(history).tolist() == [14.0, 11.0, 10.0, 10.0]
 
 
+@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
 def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     out = tmp_path / "both"
     code = main(["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--variants", "kinetic",
@@ -366,6 +366,13 @@ def test_transfer_offers_the_collision_ik_baseline_without_a_config(tmp_path, ca
     written = yaml.safe_load((out / "config.yaml").read_text())["variants"]
     assert set(written) == {"collision_ik"} and written["collision_ik"]["metric"] == "collision_ik"
     assert (out / "trajectory_collision_ik.npz").is_file()
+    # a continuation needs its source among the picked variants, which run in the config's order
+    continued = {"inv": {"barrier": "inv"}, "c": {"barrier": "compact", "d0": 0.2, "initial_guess": "inv"}}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump({"variants": continued}, sort_keys=False))
+    args = ["transfer", "data/synthetic_reach.xml", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "c")]
+    assert main([*args, "--variants", "c"]) == 2
+    assert "'c' continues from 'inv' (its initial_guess); add it: --variants inv,c." in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
 
 
 def test_robot_section_errors_name_the_section(tmp_path, capsys):
