@@ -12,7 +12,9 @@ scene:
 variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
-  inv: {metric: barrier, barrier: inv, sigma: 1.0}
+  # continued from the M geodesic (the barrier bends M's geodesic; from the straight line the solve
+  # ended higher and twice as slowly over 20 initial perturbations: README, Local optima)
+  inv: {metric: barrier, barrier: inv, sigma: 1.0, initial_guess: kinetic}
   collision_ik: {metric: collision_ik}
 paper:
   obstacle_collision_pct: {kinetic: 64, exp: 50, inv: 0, collision_ik: 0}

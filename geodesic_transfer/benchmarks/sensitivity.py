@@ -9,7 +9,8 @@ below anything a user would notice. This benchmark makes that visible: it solves
 variant from several values of ``SolverSettings.initial_perturbation`` (the size of the bend
 that breaks the symmetry of the straight-line guess, default 1e-3) and reports, per run, the
 final energy, the Riemannian length with respect to M alone (l_M, as in the scores), the
-iterations, certification and time, and the spread of the energies.
+iterations, certification and time, and the spread of the energies. A variant that continues
+from another (``initial_guess``) solves that one first from the same perturbation.
 """
 
 from __future__ import annotations
@@ -51,12 +52,22 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
         raise ConfigFileError(f"'{name}' has no geodesic variant '{variant}' (it has {', '.join(config.variants)}).")
     scene = prepare_scene(config, log=lambda message: None)
     arm, keys = scene.arm, scene.keys
-    metric = build_metric(arm, config.variants[variant], scene.self_provider, scene.obstacle_provider)
+    chain = [variant]  # the variant and the variants it continues from (initial_guess), last first
+    while config.variants[chain[-1]].initial_guess is not None:
+        chain.append(config.variants[chain[-1]].initial_guess)
+    metrics = {v: build_metric(arm, config.variants[v], scene.self_provider, scene.obstacle_provider) for v in chain}
     base = solver_settings(config)
     runs = []
     for perturbation in perturbations:
+        settings = replace(base, initial_perturbation=perturbation)
+        guess, source_seconds = None, 0.0
+        for v in reversed(chain[1:]):  # the perturbation bends the first solve's straight line
+            start = time.perf_counter()
+            guess = solve_geodesic(metrics[v], keys.q[:-1], keys.q[1:], settings, initial_control_points=guess)
+            guess = guess.spline.control_points
+            source_seconds += time.perf_counter() - start
         start = time.perf_counter()
-        solution = solve_geodesic(metric, keys.q[:-1], keys.q[1:], replace(base, initial_perturbation=perturbation))
+        solution = solve_geodesic(metrics[variant], keys.q[:-1], keys.q[1:], settings, initial_control_points=guess)
         seconds = time.perf_counter() - start
         runs.append(
             {
@@ -67,6 +78,7 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
                 "certified": bool(solution.certified.all()),
                 "reason": solution.reasons[0],
                 "seconds": round(seconds, 3),
+                "initial_guess_seconds": round(source_seconds, 3),  # the solves it continues from
             }
         )
     energies = [r["energy"] for r in runs]
@@ -78,4 +90,5 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
         "energy_median": statistics.median(energies),
         "energy_max": max(energies),
         "seconds_median": round(statistics.median(r["seconds"] for r in runs), 3),
+        "initial_guess": chain[1:],  # the variants it continues from, nearest first (none: straight line)
     }

@@ -53,6 +53,9 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
             geodesics = max(geodesics, r.scores["geodesics"])
     return {
         "geodesics": geodesics,
+        # a variant with initial_guess starts from that variant's geodesics: its seconds are its
+        # own solve's, the target check adds the source's (variant_seconds_with_initial_guess)
+        "initial_guess": {v: c.initial_guess for v, c in config.variants.items() if c.initial_guess is not None},
         "transfer_seconds_median": round(statistics.median(totals), 3),
         "variant_seconds_median": {v: round(statistics.median(t), 3) for v, t in per_variant.items()},
         "seconds_per_geodesic_median": {
@@ -86,8 +89,22 @@ def run_suite(*, data_dir=None, log=print) -> dict:
             scenes["reaching"]["transfer_seconds_median"] < targets["reaching_transfer_all_variants_s"]
         )
     if "variant_seconds_median" in scenes.get("table", {}):
-        met["table_per_variant"] = {
-            v: t < targets["table_per_variant_s"] for v, t in scenes["table"]["variant_seconds_median"].items()
-        }
+        table = scenes["table"]
+        table["variant_seconds_with_initial_guess"] = with_sources = _with_initial_guess(
+            table["variant_seconds_median"], table["initial_guess"]
+        )
+        met["table_per_variant"] = {v: t < targets["table_per_variant_s"] for v, t in with_sources.items()}
     report["targets_met"] = met  # measured medians against the targets, on this machine
     return report
+
+
+def _with_initial_guess(seconds: dict, sources: dict) -> dict:
+    """Per variant, its seconds plus those of the variants it continues from (initial_guess)."""
+    out = {}
+    for v in seconds:
+        total, u = seconds[v], v
+        while u in sources:
+            u = sources[u]
+            total += seconds[u]
+        out[v] = round(total, 3)
+    return out

@@ -200,7 +200,8 @@ class VariantConfig:
     obstacles: TermConfig = field(default_factory=TermConfig)
     # another geodesic variant of the config, listed before this one: this variant's solve
     # starts from that variant's geodesics instead of the straight line (a continuation, e.g.
-    # a compact-support barrier from the long-range inverse barrier's paths)
+    # a compact-support barrier from the long-range inverse barrier's paths); solver.starts
+    # then applies to the source, whose kept geodesics are this variant's one start
     initial_guess: str | None = None
 
     def validate(self, path: str) -> None:
@@ -315,11 +316,6 @@ class ExperimentConfig:
                 self.variants[source].metric != "collision_ik",
                 where,
                 f"'{source}' is CollisionIK, which solves no geodesics; name a geodesic variant.",
-            )
-            _require(
-                self.solver.starts == 1,
-                where,
-                f"solver.starts = {self.solver.starts} builds its own initial guesses; use one or the other.",
             )
         _require(
             not self.scene.obstacles or self.robot.name in COLLISION_MODELS,

@@ -266,7 +266,8 @@ def run_variant(
     initial_control_points: torch.Tensor | None = None,
 ) -> VariantResult:
     """Solve (or, for CollisionIK, track) one variant and score its executed trajectory;
-    ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line."""
+    ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line
+    (as its one start: ``settings.starts`` bends straight lines)."""
     started = time.perf_counter()
     G = len(keys.q) - 1
     energy_history = None
@@ -294,7 +295,7 @@ def run_variant(
                     metric,
                     keys.q[:-1],
                     keys.q[1:],
-                    settings,
+                    settings if initial_control_points is None else replace(settings, starts=1),
                     initial_control_points=initial_control_points,
                     callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
                 )

@@ -152,11 +152,12 @@ DIFFERENCES = """\
   motion towards a region, and the metric distance to a boundary is finite for b = sigma/d,
   so an energy minimiser may run along a region at the solver's guard margin (2 mm; see
   `min_distance_m`); the table path, for one, goes around the table's side.
-- **Local optima.** The barrier energy is not convex: the table's inverse-barrier solve ends
-  in one of (at least) two minima depending on a tiny change of the initial guess (energies
-  about 184-186 and 208, l_M about 3.93-3.98 and 4.54-4.56; `geodesic-transfer benchmark`,
-  key `sensitivity`). The tables use the default guess; the paper's single numbers may
-  likewise be one of several optima.
+- **Local optima.** The barrier energy is not convex. From the straight line, the table's
+  inverse-barrier solve ended in one of several minima depending on a tiny change of the
+  initial guess (20 perturbations: energies 184.4-1062, median 197). It therefore continues
+  from the M geodesic (`initial_guess: kinetic`): 183.6-245, median 185.3, l_M about 3.90-3.93
+  (`geodesic-transfer benchmark`, key `sensitivity`). The paper's single numbers may likewise
+  be one of several optima.
 - **Key poses moved out of collision.** IK places the hand without regard to collisions; key
   configurations in self-collision are moved out before solving (`keypose_error_m` is the
   hand error this costs), because a barrier geodesic cannot start inside a region.

@@ -74,6 +74,11 @@ def test_energy_spread_reports_each_initial_guess():
     energies = sorted(r["energy"] for r in runs)
     assert (report["energy_min"], report["energy_max"]) == (energies[0], energies[-1])
     assert report["energy_median"] == pytest.approx(sum(energies) / 2)
+    assert report["initial_guess"] == [] and runs[0]["initial_guess_seconds"] == 0
+    # the table's inverse barrier continues from the M geodesic, solved first from the same guess
+    table = energy_spread("table", "inv", perturbations=(1e-3,))
+    assert table["initial_guess"] == ["kinetic"] and table["runs"][0]["initial_guess_seconds"] > 0
+    assert table["runs"][0]["certified"]
     with pytest.raises(ConfigFileError, match="no geodesic variant 'collision_ik'"):
         energy_spread("table", "collision_ik", perturbations=(1e-3,))
     with pytest.raises(ConfigFileError, match="single-geodesic scene"):
@@ -91,3 +96,11 @@ def test_energy_spread_reports_each_initial_guess():
     t = torch.linspace(0.0, 1.0, 2001, dtype=torch.float64)
     scores, _ = score_trajectory(arm, t, solution.spline.positions(t)[0], solution.spline.velocities(t)[0])
     assert kinetic_length(arm, solution) == pytest.approx(scores["length_kinetic"], abs=1e-4)
+
+
+def test_the_table_target_counts_the_variants_a_variant_continues_from():
+    from geodesic_transfer.benchmarks.suite import _with_initial_guess
+
+    seconds = {"kinetic": 0.04, "inv": 0.9, "compact": 2.0, "exp": 0.7}
+    with_sources = _with_initial_guess(seconds, {"inv": "kinetic", "compact": "inv"})
+    assert with_sources == {"kinetic": 0.04, "inv": 0.94, "compact": 2.94, "exp": 0.7}

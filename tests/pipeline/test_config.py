@@ -131,7 +131,7 @@ def test_every_shipped_config_loads():
             lambda c: c["variants"].update(p={"barrier": "inv_pow"}),
             r"variants.p: barrier 'inv_pow' is missing required parameter\(s\) n; .* add e.g. n: 1\.$",
         ),
-        # a continuation names an earlier geodesic variant, and excludes several starts
+        # a continuation names an earlier geodesic variant
         (
             lambda c: c["variants"].update(
                 c={"barrier": "compact", "d0": 0.2, "initial_guess": "later"}, later={"metric": "kinetic"}
@@ -152,13 +152,6 @@ def test_every_shipped_config_loads():
         (
             lambda c: c["variants"].update(cik={"metric": "collision_ik", "initial_guess": "inv"}),
             r"variants.cik.initial_guess: CollisionIK solves no geodesics; remove initial_guess",
-        ),
-        (
-            lambda c: (
-                c["variants"].update(c={"barrier": "inv", "initial_guess": "inv"}),
-                c.update(solver={"starts": 2}),
-            ),
-            r"variants.c.initial_guess: solver.starts = 2 builds its own initial guesses",
         ),
     ],
 )
@@ -253,7 +246,7 @@ def test_solver_section_sets_the_solver_settings():
 
     raw = load_yaml(CONFIG_DIR / "table.yaml")
     raw["solver"] = {"num_samples": 16, "starts": 3}
-    settings = solver_settings(load_experiment(raw))
+    settings = solver_settings(load_experiment(raw))  # inv continues from M: M gets the starts
     assert (settings.num_samples, settings.starts, settings.num_control_points) == (16, 3, 6)
 
 

@@ -95,6 +95,21 @@ def test_a_variant_continues_from_an_earlier_variants_geodesics():
     assert continued.scores["length_kinetic"] < alone.scores["length_kinetic"]
 
 
+def test_several_starts_go_to_the_source_of_a_continuation():
+    """With solver.starts = 2 the table's M geodesic is solved from two bent lines (the better
+    kept) and the inverse barrier, which continues from it, from that one path."""
+    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.pipeline.experiment import run_experiment
+
+    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw["variants"] = {v: raw["variants"][v] for v in ("kinetic", "inv")}
+    raw["solver"] = {"starts": 2, "max_iterations": 3, "refinements": 0}
+    raw["evaluation"] = {"mesh_check": False}
+    result = run_experiment(load_experiment(raw), log=lambda m: None)
+    assert result.variants["inv"].scores["geodesics"] == 1
+    assert result.variants["inv"].control_points.shape == result.variants["kinetic"].control_points.shape
+
+
 def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("x")
     assert main(["experiment", "configs/table.yaml", "--out", str(tmp_path)]) == 2
@@ -118,7 +133,7 @@ def test_an_uncertified_strict_barrier_variant_is_a_solver_failure(tmp_path, cap
     from geodesic_transfer.pipeline.reproduce import run_many
 
     raw = yaml.safe_load(open("configs/table.yaml"))
-    raw["variants"] = {"inv": raw["variants"]["inv"]}
+    raw["variants"] = {"inv": dict(raw["variants"]["inv"], initial_guess=None)}  # from the straight line
     raw["solver"] = {"max_iterations": 1, "refinements": 0}
     raw["evaluation"] = {"mesh_check": False}
     (tmp_path / "short.yaml").write_text(yaml.safe_dump(raw))
