@@ -457,7 +457,8 @@ def run_experiment(
         log(
             f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
             f"{_percent(sc['self_collision_pct'])}, obstacle {sc['obstacle_collision_pct']}%, l_M "
-            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s)"
+            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s"
+            + (f", from {variant.initial_guess}'s geodesics)" if variant.initial_guess else ")")
         )
         results[name] = result
     from geodesic_transfer.collision.obstacles import base_from_world
