@@ -39,7 +39,7 @@ def kinetic_length(arm, solution, samples: int = 2001) -> float:
 def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTURBATIONS) -> dict:
     """Solve variant ``variant`` of the single-geodesic scene ``configs/<name>.yaml`` once per
     initial perturbation; returns the runs and the min / median / max final energy."""
-    from geodesic_transfer.config.experiment import load_shipped_experiment
+    from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
     from geodesic_transfer.errors import ConfigFileError
     from geodesic_transfer.geodesics.bvp import solve_geodesic
     from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
@@ -52,19 +52,20 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
         raise ConfigFileError(f"'{name}' has no geodesic variant '{variant}' (it has {', '.join(config.variants)}).")
     scene = prepare_scene(config, log=lambda message: None)
     arm, keys = scene.arm, scene.keys
-    chain = [variant]  # the variant and the variants it continues from (initial_guess), last first
-    while config.variants[chain[-1]].initial_guess is not None:
-        chain.append(config.variants[chain[-1]].initial_guess)
-    metrics = {v: build_metric(arm, config.variants[v], scene.self_provider, scene.obstacle_provider) for v in chain}
+    sources = continuation_sources(config.initial_guesses, variant)  # nearest first
+    metrics = {
+        v: build_metric(arm, config.variants[v], scene.self_provider, scene.obstacle_provider)
+        for v in (variant, *sources)
+    }
     base = solver_settings(config)
     runs = []
     for perturbation in perturbations:
         settings = replace(base, initial_perturbation=perturbation)
         guess, source_seconds = None, 0.0
-        for v in reversed(chain[1:]):  # the perturbation bends the first solve's straight line
+        for v in reversed(sources):  # the perturbation bends the first solve's straight line
             start = time.perf_counter()
-            guess = solve_geodesic(metrics[v], keys.q[:-1], keys.q[1:], settings, initial_control_points=guess)
-            guess = guess.spline.control_points
+            source = solve_geodesic(metrics[v], keys.q[:-1], keys.q[1:], settings, initial_control_points=guess)
+            guess = source.spline.control_points
             source_seconds += time.perf_counter() - start
         start = time.perf_counter()
         solution = solve_geodesic(metrics[variant], keys.q[:-1], keys.q[1:], settings, initial_control_points=guess)
@@ -90,5 +91,5 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
         "energy_median": statistics.median(energies),
         "energy_max": max(energies),
         "seconds_median": round(statistics.median(r["seconds"] for r in runs), 3),
-        "initial_guess": chain[1:],  # the variants it continues from, nearest first (none: straight line)
+        "initial_guess": sources,  # the variants it continues from, nearest first (none: straight line)
     }

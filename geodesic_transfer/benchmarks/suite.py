@@ -13,7 +13,7 @@ from pathlib import Path
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
 from geodesic_transfer.benchmarks import sensitivity
-from geodesic_transfer.config.experiment import load_shipped_experiment
+from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
 
 _STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")
 
@@ -55,7 +55,7 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
         "geodesics": geodesics,
         # a variant with initial_guess starts from that variant's geodesics: its seconds are its
         # own solve's, the target check adds the source's (variant_seconds_with_initial_guess)
-        "initial_guess": {v: c.initial_guess for v, c in config.variants.items() if c.initial_guess is not None},
+        "initial_guess": config.initial_guesses,
         "transfer_seconds_median": round(statistics.median(totals), 3),
         "variant_seconds_median": {v: round(statistics.median(t), 3) for v, t in per_variant.items()},
         "seconds_per_geodesic_median": {
@@ -100,11 +100,4 @@ def run_suite(*, data_dir=None, log=print) -> dict:
 
 def _with_initial_guess(seconds: dict, sources: dict) -> dict:
     """Per variant, its seconds plus those of the variants it continues from (initial_guess)."""
-    out = {}
-    for v in seconds:
-        total, u = seconds[v], v
-        while u in sources:
-            u = sources[u]
-            total += seconds[u]
-        out[v] = round(total, 3)
-    return out
+    return {v: round(t + sum(seconds[u] for u in continuation_sources(sources, v)), 3) for v, t in seconds.items()}

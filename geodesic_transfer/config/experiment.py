@@ -331,6 +331,11 @@ class ExperimentConfig:
         for key in self.paper:
             _require(key in SCORE_KEYS, f"paper.{key}", f"is not a score; scores are: {', '.join(SCORE_KEYS)}.")
 
+    @property
+    def initial_guesses(self) -> dict[str, str]:
+        """Variant -> the variant it continues from (``initial_guess``), for those that do."""
+        return {v: c.initial_guess for v, c in self.variants.items() if c.initial_guess is not None}
+
     def resolve_data_dir(self, override: str | Path | None = None) -> Path:
         return Path(override or self.data_dir or DEFAULT_DATA_DIR).resolve()
 
@@ -349,6 +354,16 @@ class ExperimentConfig:
                 "or pass --data-dir pointing at your KIT download."
             )
         return path
+
+
+def continuation_sources(initial_guesses: dict[str, str], name: str) -> list[str]:
+    """The variants that ``name`` continues from, nearest first: its ``initial_guess``, that
+    one's, ... (``initial_guesses`` as :attr:`ExperimentConfig.initial_guesses`)."""
+    sources = []
+    while name in initial_guesses:
+        name = initial_guesses[name]
+        sources.append(name)
+    return sources
 
 
 def load_experiment(source: str | Path | dict) -> ExperimentConfig:

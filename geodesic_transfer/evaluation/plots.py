@@ -35,10 +35,11 @@ def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories:
     rows = (d + 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True)
     axes = np.atleast_1d(axes).ravel()
+    styles = {name: variant_style(name, list(trajectories)) for name in trajectories}
     for j in range(d):
         ax = axes[j]
         for name, (t, q) in trajectories.items():
-            ax.plot(t, q[:, j], linewidth=1.4, **variant_style(name, list(trajectories)))
+            ax.plot(t, q[:, j], linewidth=1.4, **styles[name])
         for limit in (lower[j], upper[j]):
             ax.axhline(float(limit), color="black", linewidth=1.0)
         ax.set_ylabel(joint_names[j].replace("_joint", ""), fontsize=8)
