@@ -182,7 +182,9 @@ class _LbfgsResult:
     history: list
 
 
-def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None) -> _LbfgsResult:
+def _minimise(
+    energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None, screen=None
+) -> _LbfgsResult:
     """Batched L-BFGS: independent histories and Armijo backtracking per problem.
 
     ``energy(x, idx)`` returns the energies (n,) of the problems ``idx`` at x (n, dim), a
@@ -190,7 +192,9 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
     so rejected steps cost no backward pass) and per-problem auxiliary data (n, ...) or None.
     ``precondition(v, aux)`` applies the initial inverse-Hessian H0 at the current iterate,
     whose auxiliary data it gets (default: identity); H0 is scaled each iteration by
-    s.y / (y.H0 y).
+    s.y / (y.H0 y). ``screen(x, p, step, idx, limit)``, optional, tells how many of the next
+    trial steps step 2^-j (j < limit) along p the energy would certainly refuse (n,), so the
+    backtracking skips them unevaluated.
     """
     precondition = precondition or (lambda v, aux: v)
     B, n = x.shape
@@ -240,9 +244,17 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
         slope = torch.where(not_descent, -(g * g).sum(-1), slope)
         step = torch.ones(B, dtype=x.dtype)
         pending = active.clone()
+        accepted = torch.zeros(B, dtype=torch.bool)
+        tries = torch.zeros(B, dtype=torch.long)  # trial steps spent, max_line_search each
         x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
         aux_new = None if aux is None else aux.clone()
-        for _ in range(settings.max_line_search):
+        while True:
+            if screen is not None and bool(pending.any()):  # steps certainly refused: skipped
+                idx = torch.nonzero(pending).flatten()
+                skip = screen(x[idx], p[idx], step[idx], idx, settings.max_line_search - tries[idx])
+                step[idx] = step[idx] * torch.pow(2.0, -skip.to(x.dtype))
+                tries[idx] += skip
+                pending &= tries < settings.max_line_search
             if not bool(pending.any()):
                 break
             trial = x + step[:, None] * p
@@ -265,9 +277,12 @@ def _minimise(energy, x, settings: SolverSettings, callback, iteration_offset: i
             x_new = torch.where(ok[:, None], trial, x_new)
             f_new = torch.where(ok, f_t, f_new)
             g_new = torch.where(ok[:, None], g_t, g_new)
+            accepted |= ok
+            tries += pending.long()
             pending = pending & ~ok
             step = torch.where(pending, step * 0.5, step)
-        failed = pending  # no acceptable step: at the precision limit
+            pending &= tries < settings.max_line_search
+        failed = active & ~accepted  # no acceptable step: at the precision limit
         moved = active & ~failed
         s_vec, y_vec = x_new - x, g_new - g
         sy_new = (s_vec * y_vec).sum(-1)
@@ -368,8 +383,17 @@ def solve_geodesic(
         # the guard samples twice as densely as the energy, so that a step rarely tunnels
         # into a region between energy samples (which the dense check would then refine)
         A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64))[0]
-        # per problem: the guard sample and check of the last refused step, tried first next time
+        # per problem: the guard sample and check of the last refused step, tried first next
+        # time, and whether :func:`screen` has already cleared it at the trial evaluated next
         suspect, suspect_check = torch.full((B,), -1, dtype=torch.long), torch.full((B,), -1, dtype=torch.long)
+        cleared = torch.zeros(B, dtype=torch.bool)
+
+        def guard_knots(b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+            """The guard samples (n, [J,] 2N + 1, d) of problems b (n,) at control points c
+            (n, [J,] K d)."""
+            lead = c.shape[:-1]
+            ends = [q[b].reshape(len(b), *(1,) * (len(lead) - 1), 1, d).expand(*lead, 1, d) for q in (q_i, q_f)]
+            return A_guard @ torch.cat([ends[0], c.reshape(*lead, K, d), ends[1]], -2)
 
         def energy(c: torch.Tensor, idx: torch.Tensor):
             n = len(idx)
@@ -381,9 +405,10 @@ def solve_geodesic(
                 # check comes first, so rejected trial steps cost no energy gradient
                 with torch.no_grad():
                     b = idx[guarded]
-                    knots = torch.cat([q_i[b, None], c[guarded].reshape(-1, K, d), q_f[b, None]], 1)
+                    tried_first = torch.where(cleared[b], -1, suspect[b])
+                    cleared[b] = False
                     sample, check = strict.violation(
-                        A_guard @ knots, settings.guard_margin, (suspect[b], suspect_check[b])
+                        guard_knots(b, c[guarded]), settings.guard_margin, (tried_first, suspect_check[b])
                     )
                     refused = sample >= 0
                     suspect[b[refused]], suspect_check[b[refused]] = sample[refused], check[refused]
@@ -407,7 +432,29 @@ def solve_geodesic(
 
             return E, gradient, G
 
-        return energy, _gauss_newton_preconditioner(A1[:, 1:-1], weights)
+        def screen(c: torch.Tensor, p: torch.Tensor, step: torch.Tensor, idx: torch.Tensor, limit: torch.Tensor):
+            """How many of the trial steps step 2^-j (j < limit, (n,)) along p of problems idx
+            their guard's suspect refuses, (n,): a halving line search would refuse each of them
+            after checking just that one configuration (the suspect is tried first), so it may
+            skip them all at the cost of one check of the suspect at every step. The suspect
+            then passes at the first step not skipped, which its guard need not check again."""
+            skip = torch.zeros(len(idx), dtype=torch.long)
+            mine = torch.nonzero(feasible[idx] & (suspect[idx] >= 0)).flatten() if strict.checks else idx[:0]
+            if len(mine) == 0:
+                return skip
+            b, J = idx[mine], int(limit[mine].max())
+            with torch.no_grad():
+                halvings = torch.arange(J, dtype=step.dtype)
+                steps = step[mine, None] * torch.pow(2.0, -halvings)  # exact: as repeated halving
+                trials = c[mine, None] + steps[..., None] * p[mine, None]  # (m, J, K d)
+                at = guard_knots(b, trials)[torch.arange(len(b)), :, suspect[b]]  # (m, J, d)
+                refused = strict.suspect_refusals(at, settings.guard_margin, suspect_check[b])
+            refused &= halvings[None] < limit[mine, None]
+            skip[mine] = refused.long().cumprod(1).sum(1)
+            cleared[b] = skip[mine] < limit[mine]  # (a cheap check's suspect is never tried)
+            return skip
+
+        return energy, screen, _gauss_newton_preconditioner(A1[:, 1:-1], weights)
 
     def make_restoration(N: int):
         """Phase 1: sum_k sum_r relu(margin - d_r(zeta(t_k)))^2 plus a small Euclidean
@@ -471,7 +518,7 @@ def solve_geodesic(
 
     N = settings.num_samples
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
-    energy, precondition = make_energy(N)
+    energy, screen, precondition = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
     clear = strict_clearance(x, N)
     if bool((clear <= 0).any()):
@@ -495,6 +542,7 @@ def solve_geodesic(
             None if callback is None else (lambda it, f, sub=sub: callback(it, final_energy.index_copy(0, sub, f))),
             int(iterations.max()),
             precondition=precondition,
+            screen=lambda c, p, step, idx, limit, s=screen, sub=sub: s(c, p, step, sub[idx], limit),
         )
         x[sub] = run.x
         final_energy[sub] = run.f
@@ -522,7 +570,7 @@ def solve_geodesic(
         if not bool(todo.any()) or refinement == settings.refinements:
             break
         N *= 2
-        energy, precondition = make_energy(N)
+        energy, screen, precondition = make_energy(N)
         x, clear = restore(x, todo, N)
         feasible = clear > settings.guard_margin
     certified = torch.ones(B, dtype=torch.bool)

@@ -77,16 +77,13 @@ class Constraints:
         n, N, d = q.shape
         sample = torch.full((n,), -1, dtype=torch.long, device=q.device)
         check_of = torch.full_like(sample, -1)
-        order = sorted(range(len(self.checks)), key=lambda i: self.checks[i].cost)
+        order = self._cost_order()
         if suspects is not None and order:
             s_sample, s_check = suspects
-            for i in order[1:]:
-                named = torch.nonzero((s_check == i) & (s_sample >= 0)).flatten()
-                if len(named) == 0:
-                    continue
-                dist = self.checks[i].distances(q[named, s_sample[named]])
-                bad = named[(~(dist > margin)).any(-1)] if dist.shape[-1] else named[:0]  # NaN fails
-                sample[bad], check_of[bad] = s_sample[bad], i
+            named = torch.nonzero(s_sample >= 0).flatten()
+            refused = self.suspect_refusals(q[named, s_sample[named]].unsqueeze(1), margin, s_check[named])[:, 0]
+            bad = named[refused]
+            sample[bad], check_of[bad] = s_sample[bad], s_check[bad]
         flat = None
         with shared_kinematics():  # checks given the same tensor share one FK pass
             for i in order:
@@ -103,6 +100,27 @@ class Constraints:
                     failed = ~(value > margin)
                     sample[todo[failed]], check_of[todo[failed]] = worst[failed], i
         return sample, check_of
+
+    def _cost_order(self) -> list[int]:
+        return sorted(range(len(self.checks)), key=lambda i: self.checks[i].cost)
+
+    def suspect_refusals(self, q: torch.Tensor, margin: float, check: torch.Tensor) -> torch.Tensor:
+        """Whether suspects refuse, (n, J) bool, for n suspects at J configurations each,
+        q (n, J, d): check ``check[i]`` (n,) has a distance <= ``margin`` (or NaN) at
+        q[i, j]. As in :meth:`violation`, only suspects of checks more expensive than the
+        cheapest are tried; the others never refuse here. The line search asks this for
+        the suspect sample at its next trial steps, which :meth:`violation` would refuse
+        the same way (the suspect comes first there), and skips those steps."""
+        n, J, d = q.shape
+        refused = torch.zeros(n, J, dtype=torch.bool, device=q.device)
+        for i in self._cost_order()[1:]:
+            named = torch.nonzero(check == i).flatten()
+            if len(named) == 0:
+                continue
+            dist = self.checks[i].distances(q[named].reshape(-1, d))
+            if dist.shape[-1]:  # NaN fails
+                refused[named] = (~(dist > margin)).any(-1).reshape(len(named), J)
+        return refused
 
     def clearance(self, q: torch.Tensor) -> torch.Tensor:
         """Smallest distance over all checks, (M,); +inf without checks."""

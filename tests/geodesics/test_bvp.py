@@ -290,3 +290,56 @@ def test_adaptive_integration_refuses_a_bad_initial_step(planar):
     for bad in (-0.1, 0.0, float("nan")):
         with pytest.raises(SolverError, match="initial_step must be a finite number > 0"):
             integrate_adaptive(M, q0, qd0, duration=1.0, initial_step=bad)
+
+
+def test_line_search_skips_steps_its_suspect_refuses_without_changing_the_path(monkeypatch):
+    """The backtracking skips the trial steps that the guard's last refusal (its suspect)
+    still refuses, found by one check of that configuration at all the next steps at once,
+    instead of evaluating them one by one: the same accepted steps, so the same path bit for
+    bit, with fewer guard calls. The table scene's inverse barrier from the M geodesic
+    presses against the self-collision guard margin, as in use."""
+    from dataclasses import replace
+
+    from geodesic_transfer.benchmarks.suite import load_shipped_experiment
+    from geodesic_transfer.geodesics.constraints import Constraints
+    from geodesic_transfer.pipeline import experiment
+    from geodesic_transfer.pipeline.variants import build_metric
+
+    config = load_shipped_experiment("table", mesh_check=False)
+    scene = experiment.prepare_scene(config, log=lambda message: None)
+    settings = experiment.solver_settings(config)
+    q_start, q_goal = scene.keys.q[:-1], scene.keys.q[1:]
+
+    def metric(name):
+        return build_metric(scene.arm, config.variants[name], scene.self_provider, scene.obstacle_provider)
+
+    start = solve_geodesic(metric("kinetic"), q_start, q_goal, settings).spline.control_points
+    violation, refusals = Constraints.violation, Constraints.suspect_refusals
+
+    def solve(screening: bool):
+        calls = {"guard": 0, "screens": 0}
+
+        def counted_violation(self, *args, **kwargs):
+            calls["guard"] += 1
+            return violation(self, *args, **kwargs)
+
+        def screened(self, q, *args, **kwargs):
+            refused = refusals(self, q, *args, **kwargs)
+            if q.shape[1] == 1:  # the guard's own suspect check (one configuration each)
+                return refused
+            calls["screens"] += 1
+            return refused if screening else torch.zeros_like(refused)  # else: skip nothing
+
+        monkeypatch.setattr(Constraints, "violation", counted_violation)
+        monkeypatch.setattr(Constraints, "suspect_refusals", screened)
+        inv = replace(settings, starts=1)
+        return solve_geodesic(metric("inv"), q_start, q_goal, inv, initial_control_points=start), calls
+
+    fast, with_screening = solve(True)
+    plain, without = solve(False)
+    assert torch.equal(fast.spline.control_points, plain.spline.control_points)
+    assert torch.equal(fast.energy, plain.energy) and torch.equal(fast.iterations, plain.iterations)
+    assert bool(fast.certified.all()) and fast.reasons == plain.reasons
+    print(f"\nguard calls {with_screening['guard']} with screening, {without['guard']} without")
+    assert with_screening["screens"] > 0
+    assert with_screening["guard"] < 0.75 * without["guard"]

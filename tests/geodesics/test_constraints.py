@@ -76,3 +76,26 @@ def test_a_nan_distance_fails_the_guard_in_the_cheapest_check():
     sample, check = constraints.violation(q, margin=0.1)
     assert sample.tolist() == [1, -1] and check.tolist() == [1, -1]  # the joint limits refuse it
     assert calls == [3]  # the expensive check saw only the clear group
+
+
+def test_suspect_refusals_checks_each_suspect_at_several_configurations():
+    """suspect_refusals(q (n, J, d), margin, check (n,)): suspect i's check at q[i, j], in
+    one call per check; suspects of the cheapest check never refuse (violation() does not
+    try them), and the answers agree with violation()'s for the same suspects."""
+    calls = []
+
+    def expensive(q):
+        calls.append(len(q))
+        return 1.0 - q.abs()
+
+    limits = Constraints.joint_limits(torch.tensor([-0.5]), torch.tensor([0.5]))
+    constraints = Constraints((limits, Check("ball", expensive, cost=10.0)))
+    q = torch.tensor([[[0.95], [0.92], [0.5]], [[0.7], [0.7], [0.7]], [[0.0], [float("nan")], [0.99]]])
+    refused = constraints.suspect_refusals(q.double(), 0.1, torch.tensor([1, 0, 1]))
+    assert refused.tolist() == [[True, True, False], [False, False, False], [False, True, True]]
+    assert calls == [6]  # suspects 0 and 2 at their three configurations each
+    for j in range(3):  # violation() refuses by the suspect alone exactly where it says so
+        calls.clear()
+        sample, check = constraints.violation(q[[0, 2]].double(), 0.1, (torch.tensor([j, j]), torch.tensor([1, 1])))
+        by_suspect = (sample == j) & (check == 1)
+        assert by_suspect.tolist() == refused[[0, 2], j].tolist()
