@@ -383,9 +383,9 @@ def solve_geodesic(
         # the guard samples twice as densely as the energy, so that a step rarely tunnels
         # into a region between energy samples (which the dense check would then refine)
         A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64))[0]
-        # per problem: the guard sample and check of the last refused step, tried first next
-        # time, and whether :func:`screen` has already cleared it at the trial evaluated next
-        suspect, suspect_check = torch.full((B,), -1, dtype=torch.long), torch.full((B,), -1, dtype=torch.long)
+        # per problem: the guard sample, check and region of the last refused step, tried first
+        # next time, and whether :func:`screen` has already cleared it at the trial evaluated next
+        suspect, suspect_check, suspect_region = (torch.full((B,), -1, dtype=torch.long) for _ in range(3))
         cleared = torch.zeros(B, dtype=torch.bool)
 
         def guard_knots(b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
@@ -407,11 +407,18 @@ def solve_geodesic(
                     b = idx[guarded]
                     tried_first = torch.where(cleared[b], -1, suspect[b])
                     cleared[b] = False
-                    sample, check = strict.violation(
-                        guard_knots(b, c[guarded]), settings.guard_margin, (tried_first, suspect_check[b])
+                    sample, check, region = strict.violation(
+                        guard_knots(b, c[guarded]),
+                        settings.guard_margin,
+                        (tried_first, suspect_check[b], suspect_region[b]),
                     )
                     refused = sample >= 0
-                    suspect[b[refused]], suspect_check[b[refused]] = sample[refused], check[refused]
+                    new = b[refused]
+                    suspect[new], suspect_check[new], suspect_region[new] = (
+                        sample[refused],
+                        check[refused],
+                        region[refused],
+                    )
                     go[guarded] = ~refused
             sel = torch.nonzero(go).flatten()
             G = torch.zeros(n, N, d, d, dtype=c.dtype)  # G at the samples: the preconditioner's
@@ -435,9 +442,10 @@ def solve_geodesic(
         def screen(c: torch.Tensor, p: torch.Tensor, step: torch.Tensor, idx: torch.Tensor, limit: torch.Tensor):
             """How many of the trial steps step 2^-j (j < limit, (n,)) along p of problems idx
             their guard's suspect refuses, (n,): a halving line search would refuse each of them
-            after checking just that one configuration (the suspect is tried first), so it may
-            skip them all at the cost of one check of the suspect at every step. The suspect
-            then passes at the first step not skipped, which its guard need not check again."""
+            after checking just that one distance (the suspect is tried first), so it may skip
+            them all at the cost of one evaluation of the suspect's region at every step. The
+            suspect then passes at the first step not skipped, which its guard need not check
+            again."""
             skip = torch.zeros(len(idx), dtype=torch.long)
             mine = torch.nonzero(feasible[idx] & (suspect[idx] >= 0)).flatten() if strict.checks else idx[:0]
             if len(mine) == 0:
@@ -448,7 +456,7 @@ def solve_geodesic(
                 steps = step[mine, None] * torch.pow(2.0, -halvings)  # exact: as repeated halving
                 trials = c[mine, None] + steps[..., None] * p[mine, None]  # (m, J, K d)
                 at = guard_knots(b, trials)[torch.arange(len(b)), :, suspect[b]]  # (m, J, d)
-                refused = strict.suspect_refusals(at, settings.guard_margin, suspect_check[b])
+                refused = strict.suspect_refusals(at, settings.guard_margin, suspect_check[b], suspect_region[b])
             refused &= halvings[None] < limit[mine, None]
             skip[mine] = refused.long().cumprod(1).sum(1)
             cleared[b] = skip[mine] < limit[mine]  # (a cheap check's suspect is never tried)

@@ -28,6 +28,15 @@ class Check:
     kind: str  # "joint_limits", "self", "obstacle", "configuration", ...
     distances: DistanceFn  # q (M, d) -> (M, R) exact signed distances
     cost: float = 1.0  # relative cost of one evaluation (cheap checks run first in all_clear)
+    # optional: q (M, d), regions (M,) -> (M,) the distance of region regions[m] at q[m], the
+    # same values as ``distances`` but cheaper (the guard's suspects name one region)
+    region_distances: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None
+
+    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
+        """The distance (M,) of region ``regions[m]`` at configuration ``q[m]``."""
+        if self.region_distances is not None:
+            return self.region_distances(q, regions)
+        return self.distances(q).gather(1, regions[:, None])[:, 0]
 
 
 @dataclass(frozen=True)
@@ -62,31 +71,33 @@ class Constraints:
         groups q (n, N, d) -> (n,) bool (see :meth:`violation`)."""
         return self.violation(q, margin)[0] < 0
 
-    def violation(self, q: torch.Tensor, margin: float, suspects=None) -> tuple[torch.Tensor, torch.Tensor]:
-        """For groups q (n, N, d): per group (sample, check) (n,) each, a configuration with
-        a distance <= ``margin`` or NaN (the smallest distance of the first check that fails;
-        checks numbered in the order of ``self.checks``), or -1 where every distance exceeds it.
+    def violation(
+        self, q: torch.Tensor, margin: float, suspects=None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """For groups q (n, N, d): per group (sample, check, region) (n,) each, a
+        configuration with a distance <= ``margin`` or NaN (the smallest distance of the first
+        check that fails, and its region; checks numbered in the order of ``self.checks``), or
+        -1 where every distance exceeds it.
 
         Cheap checks run first, and a group that fails one is not evaluated by the others.
-        ``suspects``, a (sample, check) pair as returned (-1: none), names one configuration
-        and check per group to try first: a group whose suspect fails is refused without
-        evaluating anything else. The line-search guard passes the last refusal, which
-        usually still fails after the step is halved. Only the suspects of checks more
-        expensive than the cheapest are tried (the cheapest runs on everything first anyway).
-        The answer (clear or not) never depends on the suspects."""
+        ``suspects``, a (sample, check, region) triple as returned (-1: none), names one
+        distance per group to try first: a group whose suspect fails is refused after
+        evaluating just that region at that configuration. The line-search guard passes the
+        last refusal, which usually still fails after the step is halved. Only the suspects
+        of checks more expensive than the cheapest are tried (the cheapest runs on
+        everything first anyway). The answer (clear or not) never depends on the suspects."""
         n, N, d = q.shape
         sample = torch.full((n,), -1, dtype=torch.long, device=q.device)
-        check_of = torch.full_like(sample, -1)
-        order = self._cost_order()
-        if suspects is not None and order:
-            s_sample, s_check = suspects
+        check_of, region_of = torch.full_like(sample, -1), torch.full_like(sample, -1)
+        if suspects is not None:
+            s_sample, s_check, s_region = suspects
             named = torch.nonzero(s_sample >= 0).flatten()
-            refused = self.suspect_refusals(q[named, s_sample[named]].unsqueeze(1), margin, s_check[named])[:, 0]
-            bad = named[refused]
-            sample[bad], check_of[bad] = s_sample[bad], s_check[bad]
+            at = q[named, s_sample[named]].unsqueeze(1)
+            bad = named[self.suspect_refusals(at, margin, s_check[named], s_region[named])[:, 0]]
+            sample[bad], check_of[bad], region_of[bad] = s_sample[bad], s_check[bad], s_region[bad]
         flat = None
         with shared_kinematics():  # checks given the same tensor share one FK pass
-            for i in order:
+            for i in self._cost_order():
                 todo = torch.nonzero(sample < 0).flatten()
                 if len(todo) == 0:
                     break
@@ -96,30 +107,34 @@ class Constraints:
                 if dist.shape[-1]:
                     # a NaN distance fails (as in (dist > margin).all()) and counts as the worst
                     dist = dist.reshape(len(todo), N, -1).nan_to_num(nan=-torch.inf)
-                    value, worst = dist.amin(-1).min(-1)
+                    value, region = dist.min(-1)
+                    value, worst = value.min(-1)
                     failed = ~(value > margin)
-                    sample[todo[failed]], check_of[todo[failed]] = worst[failed], i
-        return sample, check_of
+                    rows = todo[failed]
+                    sample[rows], check_of[rows] = worst[failed], i
+                    region_of[rows] = region[failed, worst[failed]]
+        return sample, check_of, region_of
 
     def _cost_order(self) -> list[int]:
         return sorted(range(len(self.checks)), key=lambda i: self.checks[i].cost)
 
-    def suspect_refusals(self, q: torch.Tensor, margin: float, check: torch.Tensor) -> torch.Tensor:
-        """Whether suspects refuse, (n, J) bool, for n suspects at J configurations each,
-        q (n, J, d): check ``check[i]`` (n,) has a distance <= ``margin`` (or NaN) at
-        q[i, j]. As in :meth:`violation`, only suspects of checks more expensive than the
-        cheapest are tried; the others never refuse here. The line search asks this for
-        the suspect sample at its next trial steps, which :meth:`violation` would refuse
-        the same way (the suspect comes first there), and skips those steps."""
+    def suspect_refusals(
+        self, q: torch.Tensor, margin: float, check: torch.Tensor, region: torch.Tensor
+    ) -> torch.Tensor:
+        """Whether suspects refuse, (n, J) bool, for n suspects (check, region) (n,) each at
+        J configurations q (n, J, d): region ``region[i]`` of check ``check[i]`` has a
+        distance <= ``margin`` (or NaN) at q[i, j]. As in :meth:`violation`, only suspects of
+        checks more expensive than the cheapest are tried; the others never refuse here. The
+        line search asks this for the suspect at its next trial steps and skips those it
+        refuses: :meth:`violation` refuses them too."""
         n, J, d = q.shape
         refused = torch.zeros(n, J, dtype=torch.bool, device=q.device)
         for i in self._cost_order()[1:]:
             named = torch.nonzero(check == i).flatten()
             if len(named) == 0:
                 continue
-            dist = self.checks[i].distances(q[named].reshape(-1, d))
-            if dist.shape[-1]:  # NaN fails
-                refused[named] = (~(dist > margin)).any(-1).reshape(len(named), J)
+            dist = self.checks[i].distances_of(q[named].reshape(-1, d), region[named].repeat_interleave(J))
+            refused[named] = (~(dist > margin)).reshape(len(named), J)  # NaN fails
         return refused
 
     def clearance(self, q: torch.Tensor) -> torch.Tensor:
@@ -146,5 +161,12 @@ def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constr
             checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2), cost=0.0))
         elif isinstance(term, RegionAvoidingMetric):
             regions = getattr(getattr(term, "provider", None), "num_regions", 1)
-            checks.append(Check(term.kind, lambda q, t=term: t.region_distances(q), cost=float(regions)))
+            checks.append(
+                Check(
+                    term.kind,
+                    lambda q, t=term: t.region_distances(q),
+                    cost=float(regions),
+                    region_distances=lambda q, r, t=term: t.distances_of(q, r),
+                )
+            )
     return Constraints(tuple(checks))

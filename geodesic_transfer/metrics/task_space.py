@@ -71,8 +71,9 @@ class DistanceProvider(Protocol):
     """Computes :class:`RegionDistances` for a batch of configurations of one arm.
 
     Optional, used when present: ``witnesses(q, frames)`` (the same with base-frame
-    ``position_a``/``position_b`` instead of link-frame points; what the metric needs) and
-    ``signed_distances(q)`` (distances only, for checks).
+    ``position_a``/``position_b`` instead of link-frame points; what the metric needs),
+    ``signed_distances(q)`` (distances only, for checks) and ``distances_of(q, regions)``
+    (the distance (M,) of region regions[m] at q[m] only, for the line-search guard).
     """
 
     kind: str  # "self", "obstacle", ...
@@ -213,6 +214,10 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
 
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
         return signed_distances(self.provider, q)
+
+    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
+        one_by_one = getattr(self.provider, "distances_of", None)
+        return one_by_one(q, regions) if one_by_one is not None else super().distances_of(q, regions)
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():

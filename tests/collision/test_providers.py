@@ -310,6 +310,29 @@ def test_signed_distances_equal_the_full_query(right, model):
         assert torch.equal(provider.signed_distances(q), provider.distances(q).distance)
 
 
+def test_distances_of_one_region_each_equal_the_full_query(right, model):
+    """distances_of(q, regions): region regions[m] at q[m], evaluated alone (the guard's
+    suspects), the value of the full query to rounding (the forward kinematics of fewer
+    configurations can round differently), also where that is shared with another provider
+    inside one kinematics block."""
+    from geodesic_transfer.collision.providers import share_evaluation
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    q = random_q(right, 40, seed=5)
+    g = torch.Generator().manual_seed(6)
+    self_p, table_p = SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()])
+    share_evaluation(self_p, table_p)
+    for provider in (self_p, table_p):
+        regions = torch.randint(0, provider.num_regions, (len(q),), generator=g)
+        regions[:3] = regions[0]  # a region asked for at several configurations
+        full = provider.signed_distances(q)
+        with shared_kinematics():
+            shared = provider.signed_distances(q)
+        alone = provider.distances_of(q, regions)
+        for reference in (full, shared):
+            torch.testing.assert_close(alone, reference.gather(1, regions[:, None])[:, 0], rtol=0, atol=1e-15)
+
+
 def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     """Self collision and a table evaluated in one kernel pass: same values and gradients
     as each provider alone; the result is reused only for the same frames object."""

@@ -26,32 +26,45 @@ def test_all_clear_matches_clearance_and_skips_failed_groups():
 
 def test_violation_names_the_worst_sample_and_tries_suspects_first():
     """violation() returns per group the sample with the smallest distance of the first
-    failing check (or -1); a suspect (sample, check) that still fails refuses its group
-    after evaluating that one configuration; a suspect that passes, or none, changes
-    nothing in the answer."""
+    failing check and its region (or -1); a suspect (sample, check, region) that still fails
+    refuses its group after evaluating that one distance; a suspect that passes, or none,
+    changes nothing in the answer."""
     calls = []
 
+    def values(q):  # two regions: |q| < 1 and |q - 0.5| < 2
+        return torch.cat([1.0 - q.abs(), 2.0 - (q - 0.5).abs()], -1)
+
     def expensive(q):
-        calls.append(len(q))
-        return 1.0 - q.abs()
+        calls.append(("all", len(q)))
+        return values(q)
+
+    def one_region(q, regions):
+        calls.append(("one", len(q)))
+        return values(q).gather(1, regions[:, None])[:, 0]
 
     limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
-    constraints = Constraints((limits, Check("ball", expensive, cost=10.0)))
+    ball = Check("ball", expensive, cost=10.0, region_distances=one_region)
+    constraints = Constraints((limits, ball))
     q = torch.tensor([[[0.0], [0.95], [0.2]], [[0.1], [0.0], [0.3]], [[0.99], [0.0], [0.92]]], dtype=torch.float64)
-    sample, check = constraints.violation(q, margin=0.1)
-    assert sample.tolist() == [1, -1, 0] and check.tolist() == [1, -1, 1]
-    assert calls == [9]
+    sample, check, region = constraints.violation(q, margin=0.1)
+    assert sample.tolist() == [1, -1, 0] and check.tolist() == [1, -1, 1] and region.tolist() == [0, -1, 0]
+    assert calls == [("all", 9)]
     calls.clear()
-    # group 0 names its failing sample, group 1 a passing one, group 2 a sample that passes
-    # although another fails
-    suspects = (torch.tensor([1, 2, 1]), torch.tensor([1, 1, 1]))
+    # group 0 names its failing distance, group 1 a passing one, group 2 a sample that
+    # passes although another fails, and group 0 again, the other region of its sample
+    suspects = (torch.tensor([1, 2, 1]), torch.tensor([1, 1, 1]), torch.tensor([0, 0, 0]))
     again = constraints.violation(q, margin=0.1, suspects=suspects)
-    assert calls == [3, 6]  # the three suspects, then the two groups they did not refuse
-    assert again[0].tolist() == [1, -1, 0] and again[1].tolist() == [1, -1, 1]
+    assert calls == [("one", 3), ("all", 6)]  # the three suspects, then the two groups left
+    assert [t.tolist() for t in again] == [[1, -1, 0], [1, -1, 1], [0, -1, 0]]
+    calls.clear()
+    other = constraints.violation(q[:1], margin=0.1, suspects=(torch.tensor([1]), torch.tensor([1]), torch.tensor([1])))
+    assert calls == [("one", 1), ("all", 3)] and other[0].tolist() == [1]
     calls.clear()
     # suspects of the cheapest check are not tried (it runs on everything first anyway)
-    cheap = constraints.violation(q, margin=0.1, suspects=(torch.tensor([1, 1, 1]), torch.tensor([0, 0, 0])))
-    assert calls == [9] and cheap[0].tolist() == [1, -1, 0]
+    cheap = constraints.violation(
+        q, 0.1, suspects=(torch.tensor([1, 1, 1]), torch.tensor([0, 0, 0]), torch.zeros(3).long())
+    )
+    assert calls == [("all", 9)] and cheap[0].tolist() == [1, -1, 0]
     assert constraints.all_clear(q, margin=0.1).tolist() == [False, True, False]
 
 
@@ -67,35 +80,47 @@ def test_a_nan_distance_fails_the_guard_in_the_cheapest_check():
     limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
     constraints = Constraints((Check("ball", expensive, cost=10.0), limits))
     q = torch.tensor([[[0.0], [float("nan")], [0.95]], [[0.0], [0.1], [0.2]]], dtype=torch.float64)
-    for suspects in (None, (torch.tensor([2, -1]), torch.tensor([0, -1]))):
+    for suspects in (None, (torch.tensor([2, -1]), torch.tensor([0, -1]), torch.tensor([0, -1]))):
         calls.clear()
-        sample, check = constraints.violation(q, margin=0.1, suspects=suspects)
+        sample, check, _ = constraints.violation(q, margin=0.1, suspects=suspects)
         assert check[0] in (0, 1) and sample[0] >= 0 and check[1] == -1
         assert constraints.all_clear(q, margin=0.1).tolist() == [False, True]
     calls.clear()
-    sample, check = constraints.violation(q, margin=0.1)
+    sample, check, region = constraints.violation(q, margin=0.1)
     assert sample.tolist() == [1, -1] and check.tolist() == [1, -1]  # the joint limits refuse it
+    assert region[0] in (0, 1)  # either limit of the NaN joint
     assert calls == [3]  # the expensive check saw only the clear group
 
 
-def test_suspect_refusals_checks_each_suspect_at_several_configurations():
-    """suspect_refusals(q (n, J, d), margin, check (n,)): suspect i's check at q[i, j], in
-    one call per check; suspects of the cheapest check never refuse (violation() does not
-    try them), and the answers agree with violation()'s for the same suspects."""
+def test_suspect_refusals_checks_one_region_of_each_suspect_at_several_configurations():
+    """suspect_refusals(q (n, J, d), margin, check (n,), region (n,)): region i of check i at
+    q[i, j], one call per check, through its region_distances where it has one (else all its
+    distances, then the one asked for); suspects of the cheapest check never refuse
+    (violation() does not try them), and the answers agree with violation()'s."""
     calls = []
 
+    def values(q):  # two regions: |q| < 1 and |q - 0.5| < 2
+        return torch.cat([1.0 - q.abs(), 2.0 - (q - 0.5).abs()], -1)
+
     def expensive(q):
-        calls.append(len(q))
-        return 1.0 - q.abs()
+        calls.append(("all", len(q)))
+        return values(q)
+
+    def one_region(q, regions):
+        calls.append(("one", len(q)))
+        return values(q).gather(1, regions[:, None])[:, 0]
 
     limits = Constraints.joint_limits(torch.tensor([-0.5]), torch.tensor([0.5]))
-    constraints = Constraints((limits, Check("ball", expensive, cost=10.0)))
-    q = torch.tensor([[[0.95], [0.92], [0.5]], [[0.7], [0.7], [0.7]], [[0.0], [float("nan")], [0.99]]])
-    refused = constraints.suspect_refusals(q.double(), 0.1, torch.tensor([1, 0, 1]))
-    assert refused.tolist() == [[True, True, False], [False, False, False], [False, True, True]]
-    assert calls == [6]  # suspects 0 and 2 at their three configurations each
-    for j in range(3):  # violation() refuses by the suspect alone exactly where it says so
+    q = torch.tensor([[[0.95], [0.92], [0.5]], [[0.7], [0.7], [0.7]], [[0.0], [float("nan")], [2.45]]]).double()
+    expected = [[True, True, False], [False, False, False], [False, True, True]]
+    for ball in (Check("ball", expensive, cost=10.0, region_distances=one_region), Check("ball", expensive, 10.0)):
+        constraints = Constraints((limits, ball))
         calls.clear()
-        sample, check = constraints.violation(q[[0, 2]].double(), 0.1, (torch.tensor([j, j]), torch.tensor([1, 1])))
-        by_suspect = (sample == j) & (check == 1)
-        assert by_suspect.tolist() == refused[[0, 2], j].tolist()
+        refused = constraints.suspect_refusals(q, 0.1, torch.tensor([1, 0, 1]), torch.tensor([0, 0, 1]))
+        assert refused.tolist() == expected
+        assert calls == [("one" if ball.region_distances is not None else "all", 6)]
+        for j in range(3):  # violation() refuses by the suspect alone exactly where it says so
+            suspects = (torch.tensor([j, j]), torch.tensor([1, 1]), torch.tensor([0, 1]))
+            sample, check, region = constraints.violation(q[[0, 2]], 0.1, suspects)
+            by_suspect = (sample == j) & (check == 1) & (region == suspects[2])
+            assert by_suspect.tolist() == refused[[0, 2], j].tolist()
