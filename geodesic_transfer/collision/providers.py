@@ -565,7 +565,6 @@ class _PairProvider:
     _regions: list
     _eval: _PairEvaluator | None
     _shared: tuple | None = None  # (SharedEvaluation, this provider's columns of its output)
-    _alone: dict  # region -> _PairEvaluator of that region alone (distances_of)
 
     def _empty(self, q2: torch.Tensor) -> RegionDistances:
         z = q2.new_zeros(q2.shape[0], 0, 3)
@@ -613,12 +612,14 @@ class _PairProvider:
         when few regions are asked for: the guard's suspects)."""
         q2 = self.arm.check_configuration(q)
         out = q2.new_empty(q2.shape[0])
+        alone = self.__dict__.setdefault("_alone", {})  # region -> its evaluator by itself
         for r in regions.unique().tolist():
+            if self._eval is None or not 0 <= r < len(self._eval.order):
+                raise CollisionModelError(f"distances_of: region {r} out of range ({self.num_regions} regions).")
             rows = torch.nonzero(regions == r).flatten()
-            if r not in self._alone:  # the evaluator of region r (output order) by itself
-                self._alone[r] = _PairEvaluator(self.capsules, [self._regions[self._eval.order[r]]])
-            frames = self.arm.joint_frames(q2[rows])
-            out[rows] = self._alone[r].evaluate(frames, distance_only=True)[:, 0]
+            if r not in alone:  # r is an output column: the evaluator's order names its region
+                alone[r] = _PairEvaluator(self.capsules, [self._regions[self._eval.order[r]]])
+            out[rows] = alone[r].evaluate(self.arm.joint_frames(q2[rows]), distance_only=True)[:, 0]
         return out
 
 
@@ -745,7 +746,6 @@ class SelfCollisionProvider(_PairProvider):
                     region_pairs.append((p, j if len(parts) > 1 else None))
         self._regions = regions
         self._eval = _PairEvaluator(self.capsules, regions)
-        self._alone = {}
         # regions come in the evaluator's group order (moving bodies, static capsules, boxes);
         # a compound body (e.g. the platform) gives one region per part
         region_pairs = [region_pairs[r] for r in self._eval.order]
@@ -796,7 +796,6 @@ class ObstacleProvider(_PairProvider):
         self.num_regions = len(regions)
         self._regions = regions
         self._eval = _PairEvaluator(self.capsules, regions) if regions else None
-        self._alone = {}
         order = self._eval.order if regions else []
         # output region r: link region_links[r] against obstacle region_obstacles[r]
         self.region_obstacles = tuple(r // len(self.links) for r in order)

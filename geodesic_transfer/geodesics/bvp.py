@@ -441,11 +441,14 @@ def solve_geodesic(
 
         def screen(c: torch.Tensor, p: torch.Tensor, step: torch.Tensor, idx: torch.Tensor, limit: torch.Tensor):
             """How many of the trial steps step 2^-j (j < limit, (n,)) along p of problems idx
-            their guard's suspect refuses, (n,): a halving line search would refuse each of them
-            after checking just that one distance (the suspect is tried first), so it may skip
-            them all at the cost of one evaluation of the suspect's region at every step. The
-            suspect then passes at the first step not skipped, which its guard need not check
-            again."""
+            their guard's suspect refuses, (n,): the guard would refuse each of them (the
+            suspect's region is within the margin at one of its samples), so the line search
+            skips them all for one evaluation of that region at every step. The suspect then
+            passes at the first step not skipped, which its guard need not try again. The
+            accepted steps stay those of a plain halving search, up to the rounding of a
+            distance within ~1e-16 m of the margin (the suspect's region is evaluated alone;
+            measured: identical paths on every shipped scene). The suspect's configurations
+            come from all 2N + 1 guard samples of each trial, as the guard computes them."""
             skip = torch.zeros(len(idx), dtype=torch.long)
             mine = torch.nonzero(feasible[idx] & (suspect[idx] >= 0)).flatten() if strict.checks else idx[:0]
             if len(mine) == 0:
@@ -456,10 +459,12 @@ def solve_geodesic(
                 steps = step[mine, None] * torch.pow(2.0, -halvings)  # exact: as repeated halving
                 trials = c[mine, None] + steps[..., None] * p[mine, None]  # (m, J, K d)
                 at = guard_knots(b, trials)[torch.arange(len(b)), :, suspect[b]]  # (m, J, d)
-                refused = strict.suspect_refusals(at, settings.guard_margin, suspect_check[b], suspect_region[b])
+                refused = strict.suspect_refusals(
+                    at, settings.guard_margin, suspect_check[b], suspect_region[b], cheapest=True
+                )
             refused &= halvings[None] < limit[mine, None]
             skip[mine] = refused.long().cumprod(1).sum(1)
-            cleared[b] = skip[mine] < limit[mine]  # (a cheap check's suspect is never tried)
+            cleared[b] = skip[mine] < limit[mine]
             return skip
 
         return energy, screen, _gauss_newton_preconditioner(A1[:, 1:-1], weights)

@@ -85,7 +85,10 @@ class Constraints:
         evaluating just that region at that configuration. The line-search guard passes the
         last refusal, which usually still fails after the step is halved. Only the suspects
         of checks more expensive than the cheapest are tried (the cheapest runs on
-        everything first anyway). The answer (clear or not) never depends on the suspects."""
+        everything first anyway). The answer (clear or not) does not depend on the suspects,
+        up to rounding: a suspect's region is evaluated alone, which can round its distance
+        differently in the last bit (~1e-16 m), so only a distance that close to ``margin``
+        could be judged otherwise."""
         n, N, d = q.shape
         sample = torch.full((n,), -1, dtype=torch.long, device=q.device)
         check_of, region_of = torch.full_like(sample, -1), torch.full_like(sample, -1)
@@ -119,17 +122,17 @@ class Constraints:
         return sorted(range(len(self.checks)), key=lambda i: self.checks[i].cost)
 
     def suspect_refusals(
-        self, q: torch.Tensor, margin: float, check: torch.Tensor, region: torch.Tensor
+        self, q: torch.Tensor, margin: float, check: torch.Tensor, region: torch.Tensor, cheapest: bool = False
     ) -> torch.Tensor:
         """Whether suspects refuse, (n, J) bool, for n suspects (check, region) (n,) each at
         J configurations q (n, J, d): region ``region[i]`` of check ``check[i]`` has a
-        distance <= ``margin`` (or NaN) at q[i, j]. As in :meth:`violation`, only suspects of
-        checks more expensive than the cheapest are tried; the others never refuse here. The
-        line search asks this for the suspect at its next trial steps and skips those it
-        refuses: :meth:`violation` refuses them too."""
+        distance <= ``margin`` (or NaN) at q[i, j]. A configuration refused here is refused by
+        :meth:`violation` too. Suspects of the cheapest check never refuse unless
+        ``cheapest`` (:meth:`violation` runs that check on everything first anyway; the line
+        search, which skips the trial steps its suspect refuses, asks with ``cheapest``)."""
         n, J, d = q.shape
         refused = torch.zeros(n, J, dtype=torch.bool, device=q.device)
-        for i in self._cost_order()[1:]:
+        for i in self._cost_order()[0 if cheapest else 1 :]:
             named = torch.nonzero(check == i).flatten()
             if len(named) == 0:
                 continue
@@ -160,13 +163,14 @@ def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constr
         if isinstance(term, JointLimitMetric):
             checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2), cost=0.0))
         elif isinstance(term, RegionAvoidingMetric):
-            regions = getattr(getattr(term, "provider", None), "num_regions", 1)
+            provider = getattr(term, "provider", None)
             checks.append(
                 Check(
                     term.kind,
                     lambda q, t=term: t.region_distances(q),
-                    cost=float(regions),
-                    region_distances=lambda q, r, t=term: t.distances_of(q, r),
+                    cost=float(getattr(provider, "num_regions", 1)),
+                    # one region alone where the provider can (the guard's suspects)
+                    region_distances=getattr(provider, "distances_of", None),
                 )
             )
     return Constraints(tuple(checks))

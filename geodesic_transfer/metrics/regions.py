@@ -65,11 +65,6 @@ class RegionAvoidingMetric(Metric):
         """Exact signed distances d_r(q) (B, R), without directions (cheaper)."""
         return self.region_geometry(q).distance
 
-    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
-        """The distance (M,) of region ``regions[m]`` at q[m] (subclasses may evaluate just
-        those regions)."""
-        return self.region_distances(q).gather(1, regions[:, None])[:, 0]
-
     def barrier_values(self, q: torch.Tensor) -> torch.Tensor:
         """b(d_r(q)) with the solver extension, (B, R)."""
         return self.barrier.evaluate_clamped(self.region_distances(q), self.floor)

@@ -215,10 +215,6 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
         return signed_distances(self.provider, q)
 
-    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
-        one_by_one = getattr(self.provider, "distances_of", None)
-        return one_by_one(q, regions) if one_by_one is not None else super().distances_of(q, regions)
-
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             frames = self.arm.joint_frames(q)

@@ -331,6 +331,8 @@ def test_distances_of_one_region_each_equal_the_full_query(right, model):
         alone = provider.distances_of(q, regions)
         for reference in (full, shared):
             torch.testing.assert_close(alone, reference.gather(1, regions[:, None])[:, 0], rtol=0, atol=1e-15)
+        with pytest.raises(CollisionModelError, match="out of range"):
+            provider.distances_of(q[:1], torch.tensor([provider.num_regions]))
 
 
 def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):

@@ -292,6 +292,64 @@ def test_adaptive_integration_refuses_a_bad_initial_step(planar):
             integrate_adaptive(M, q0, qd0, duration=1.0, initial_step=bad)
 
 
+def test_screened_line_search_is_the_halving_search_with_fewer_evaluations():
+    """_minimise with a screen that names the trial steps the energy will refuse (here: inside
+    a ball around each problem's target, for most problems) takes the same steps as without
+    it, problem by problem in a batch, also where the line search runs out of trial steps:
+    each skipped step stands for exactly one refused evaluation."""
+    from dataclasses import replace
+
+    from geodesic_transfer.geodesics.bvp import _minimise
+
+    def run(seed: int, max_line_search: int, screening: bool):
+        g = torch.Generator().manual_seed(seed)
+        B, n = 7, 5
+        target = 3 * torch.randn(B, n, generator=g, dtype=torch.float64)
+        centers = target + 0.3 * torch.randn(B, n, generator=g, dtype=torch.float64)
+        radii = 0.5 + torch.rand(B, generator=g, dtype=torch.float64)
+        weights = 0.1 + 10 * torch.rand(B, n, generator=g, dtype=torch.float64)
+        x0 = centers + 2 * radii[:, None] * torch.nn.functional.normalize(torch.randn(B, n, generator=g), dim=-1)
+        guarded = torch.rand(B, generator=g) < 0.75
+        evaluations, skipped = torch.zeros(B, dtype=torch.long), torch.zeros(B, dtype=torch.long)
+
+        def refused(x, b):
+            return guarded[b] & (torch.linalg.norm(x - centers[b], dim=-1) <= radii[b])
+
+        def energy(x, idx):
+            evaluations[idx] += 1
+            x_ = x.detach().requires_grad_(True)
+            with torch.enable_grad():
+                E = (weights[idx] * (x_ - target[idx]) ** 2).sum(-1) + 0.1 * (x_**4).sum(-1)
+            return (
+                torch.where(refused(x, idx), torch.inf, E.detach()),
+                lambda: torch.autograd.grad(E.sum(), x_)[0],
+                None,
+            )
+
+        def screen(c, p, step, idx, limit):
+            halvings = torch.arange(int(limit.max()), dtype=step.dtype)
+            trials = c[:, None] + (step[:, None] * torch.pow(2.0, -halvings))[..., None] * p[:, None]
+            skip = (refused(trials, idx[:, None]) & (halvings < limit[:, None])).long().cumprod(1).sum(1)
+            skipped[idx] += skip
+            return skip
+
+        settings = replace(SolverSettings(), max_line_search=max_line_search, max_iterations=60)
+        result = _minimise(energy, x0, settings, None, 0, screen=screen if screening else None)
+        return result, evaluations, skipped
+
+    out_of_steps = skips = 0
+    for seed in range(8):
+        for max_line_search in (2, 6, 25):
+            fast, evaluated, skipped = run(seed, max_line_search, True)
+            plain, evaluated_plain, _ = run(seed, max_line_search, False)
+            assert torch.equal(fast.x, plain.x) and torch.equal(fast.f, plain.f)
+            assert torch.equal(fast.iterations, plain.iterations) and fast.reasons == plain.reasons
+            assert torch.equal(evaluated + skipped, evaluated_plain)
+            out_of_steps += sum("no further descent" in r for r in fast.reasons)
+            skips += int(skipped.sum())
+    assert skips > 100 and out_of_steps > 0
+
+
 def test_line_search_skips_steps_its_suspect_refuses_without_changing_the_path(monkeypatch):
     """The backtracking skips the trial steps that the guard's last refusal (its suspect)
     still refuses, found by one check of that configuration at all the next steps at once,

@@ -119,6 +119,9 @@ def test_suspect_refusals_checks_one_region_of_each_suspect_at_several_configura
         refused = constraints.suspect_refusals(q, 0.1, torch.tensor([1, 0, 1]), torch.tensor([0, 0, 1]))
         assert refused.tolist() == expected
         assert calls == [("one" if ball.region_distances is not None else "all", 6)]
+        # the line search screens a joint-limit suspect too (asked with cheapest=True)
+        limit = constraints.suspect_refusals(q, 0.1, torch.tensor([0, 0, 0]), torch.tensor([1, 1, 1]), cheapest=True)
+        assert limit.tolist() == [[True, True, True], [True, True, True], [False, True, True]]  # upper limit 0.5
         for j in range(3):  # violation() refuses by the suspect alone exactly where it says so
             suspects = (torch.tensor([j, j]), torch.tensor([1, 1]), torch.tensor([0, 1]))
             sample, check, region = constraints.violation(q[[0, 2]], 0.1, suspects)
