@@ -193,7 +193,7 @@ def _minimise(
     ``precondition(v, aux)`` applies the initial inverse-Hessian H0 at the current iterate,
     whose auxiliary data it gets (default: identity); H0 is scaled each iteration by
     s.y / (y.H0 y). ``screen(x, p, step, idx, limit)``, optional, tells how many of the next
-    trial steps step 2^-j (j < limit) along p the energy would certainly refuse (n,), so the
+    trial steps step 2^-j (j < limit) along p the energy would refuse (n,), so the
     backtracking skips them unevaluated.
     """
     precondition = precondition or (lambda v, aux: v)
@@ -249,7 +249,7 @@ def _minimise(
         x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
         aux_new = None if aux is None else aux.clone()
         while True:
-            if screen is not None and bool(pending.any()):  # steps certainly refused: skipped
+            if screen is not None and bool(pending.any()):  # steps known to be refused: skipped
                 idx = torch.nonzero(pending).flatten()
                 skip = screen(x[idx], p[idx], step[idx], idx, settings.max_line_search - tries[idx])
                 step[idx] = step[idx] * torch.pow(2.0, -skip.to(x.dtype))
