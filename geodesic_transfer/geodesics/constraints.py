@@ -95,9 +95,10 @@ class Constraints:
         if suspects is not None:
             s_sample, s_check, s_region = suspects
             named = torch.nonzero(s_sample >= 0).flatten()
-            at = q[named, s_sample[named]].unsqueeze(1)
-            bad = named[self.suspect_refusals(at, margin, s_check[named], s_region[named])[:, 0]]
-            sample[bad], check_of[bad], region_of[bad] = s_sample[bad], s_check[bad], s_region[bad]
+            if len(named):
+                at = q[named, s_sample[named]].unsqueeze(1)
+                bad = named[self.suspect_refusals(at, margin, s_check[named], s_region[named])[:, 0]]
+                sample[bad], check_of[bad], region_of[bad] = s_sample[bad], s_check[bad], s_region[bad]
         flat = None
         with shared_kinematics():  # checks given the same tensor share one FK pass
             for i in self._cost_order():

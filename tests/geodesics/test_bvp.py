@@ -381,9 +381,9 @@ def test_line_search_skips_steps_its_suspect_refuses_without_changing_the_path(m
             calls["guard"] += 1
             return violation(self, *args, **kwargs)
 
-        def screened(self, q, *args, **kwargs):
-            refused = refusals(self, q, *args, **kwargs)
-            if q.shape[1] == 1:  # the guard's own suspect check (one configuration each)
+        def screened(self, *args, cheapest=False):
+            refused = refusals(self, *args, cheapest=cheapest)
+            if not cheapest:  # the guard's own suspect check; the line search asks with cheapest
                 return refused
             calls["screens"] += 1
             return refused if screening else torch.zeros_like(refused)  # else: skip nothing

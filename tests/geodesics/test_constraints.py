@@ -30,21 +30,8 @@ def test_violation_names_the_worst_sample_and_tries_suspects_first():
     refuses its group after evaluating that one distance; a suspect that passes, or none,
     changes nothing in the answer."""
     calls = []
-
-    def values(q):  # two regions: |q| < 1 and |q - 0.5| < 2
-        return torch.cat([1.0 - q.abs(), 2.0 - (q - 0.5).abs()], -1)
-
-    def expensive(q):
-        calls.append(("all", len(q)))
-        return values(q)
-
-    def one_region(q, regions):
-        calls.append(("one", len(q)))
-        return values(q).gather(1, regions[:, None])[:, 0]
-
     limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
-    ball = Check("ball", expensive, cost=10.0, region_distances=one_region)
-    constraints = Constraints((limits, ball))
+    constraints = Constraints((limits, _two_region_ball(calls)))
     q = torch.tensor([[[0.0], [0.95], [0.2]], [[0.1], [0.0], [0.3]], [[0.99], [0.0], [0.92]]], dtype=torch.float64)
     sample, check, region = constraints.violation(q, margin=0.1)
     assert sample.tolist() == [1, -1, 0] and check.tolist() == [1, -1, 1] and region.tolist() == [0, -1, 0]
@@ -98,22 +85,10 @@ def test_suspect_refusals_checks_one_region_of_each_suspect_at_several_configura
     distances, then the one asked for); suspects of the cheapest check never refuse
     (violation() does not try them), and the answers agree with violation()'s."""
     calls = []
-
-    def values(q):  # two regions: |q| < 1 and |q - 0.5| < 2
-        return torch.cat([1.0 - q.abs(), 2.0 - (q - 0.5).abs()], -1)
-
-    def expensive(q):
-        calls.append(("all", len(q)))
-        return values(q)
-
-    def one_region(q, regions):
-        calls.append(("one", len(q)))
-        return values(q).gather(1, regions[:, None])[:, 0]
-
     limits = Constraints.joint_limits(torch.tensor([-0.5]), torch.tensor([0.5]))
     q = torch.tensor([[[0.95], [0.92], [0.5]], [[0.7], [0.7], [0.7]], [[0.0], [float("nan")], [2.45]]]).double()
     expected = [[True, True, False], [False, False, False], [False, True, True]]
-    for ball in (Check("ball", expensive, cost=10.0, region_distances=one_region), Check("ball", expensive, 10.0)):
+    for ball in (_two_region_ball(calls), _two_region_ball(calls, one_by_one=False)):
         constraints = Constraints((limits, ball))
         calls.clear()
         refused = constraints.suspect_refusals(q, 0.1, torch.tensor([1, 0, 1]), torch.tensor([0, 0, 1]))
@@ -127,3 +102,21 @@ def test_suspect_refusals_checks_one_region_of_each_suspect_at_several_configura
             sample, check, region = constraints.violation(q[[0, 2]], 0.1, suspects)
             by_suspect = (sample == j) & (check == 1) & (region == suspects[2])
             assert by_suspect.tolist() == refused[[0, 2], j].tolist()
+
+
+def _two_region_ball(calls: list, one_by_one: bool = True) -> Check:
+    """An expensive check with two regions, |q| < 1 and |q - 0.5| < 2, that logs its calls
+    ("all", M) and, with ``one_by_one``, has one-region distances that log ("one", M)."""
+
+    def values(q):
+        return torch.cat([1.0 - q.abs(), 2.0 - (q - 0.5).abs()], -1)
+
+    def expensive(q):
+        calls.append(("all", len(q)))
+        return values(q)
+
+    def one_region(q, regions):
+        calls.append(("one", len(q)))
+        return values(q).gather(1, regions[:, None])[:, 0]
+
+    return Check("ball", expensive, cost=10.0, region_distances=one_region if one_by_one else None)
