@@ -119,11 +119,13 @@ def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tens
     m_lo = (joints <= lo[:, None]).to(x_a.dtype)  # (R, d)
     m_tail = ((joints > lo[:, None]) & (joints <= hi[:, None])).to(x_a.dtype)
     m_tail = m_tail * torch.where(robot_longer, 1.0, -1.0).to(x_a.dtype)[:, None]  # s included
-    delta = x_a - x_b
-    x_t = torch.where(robot_longer[None, :, None], x_a, x_b)
-    V = [delta[..., i, None] * m_lo + x_t[..., i, None] * m_tail for i in range(3)]  # (B, R, d)
-    z = [Z[:, None, :, i] for i in range(3)]  # (B, 1, d)
-    c = [C[:, None, :, i] for i in range(3)]
+    # components by unbind, not one select each: one backward node instead of three that
+    # each pad their gradient with zeros (the same values)
+    delta = (x_a - x_b).unbind(-1)
+    x_t = torch.where(robot_longer[None, :, None], x_a, x_b).unbind(-1)
+    V = [delta[i][..., None] * m_lo + x_t[i][..., None] * m_tail for i in range(3)]  # (B, R, d)
+    z = [v[:, None] for v in Z.unbind(-1)]  # (B, 1, d)
+    c = [v[:, None] for v in C.unbind(-1)]
     return (
         z[1] * V[2] - z[2] * V[1] - m_tail * c[0],
         z[2] * V[0] - z[0] * V[2] - m_tail * c[1],
@@ -133,7 +135,8 @@ def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tens
 
 def transpose_times(rows, v: torch.Tensor) -> torch.Tensor:
     """J^T v (..., d) for J given by its three rows (..., d) and v (..., 3)."""
-    return rows[0] * v[..., 0, None] + rows[1] * v[..., 1, None] + rows[2] * v[..., 2, None]
+    v0, v1, v2 = v.unbind(-1)
+    return rows[0] * v0[..., None] + rows[1] * v1[..., None] + rows[2] * v2[..., None]
 
 
 def relative_jacobians(arm, q: torch.Tensor, result: RegionDistances, frames=None) -> torch.Tensor:
@@ -153,9 +156,10 @@ def _solve_spd3(rows, mu2: float, b: torch.Tensor) -> torch.Tensor:
     c00, c01, c02 = d * f - e * e, c * e - b_ * f, b_ * e - c * d
     c11, c12, c22 = a * f - c * c, b_ * c - a * e, a * d - b_ * b_
     det = a * c00 + b_ * c01 + c * c02
-    x0 = c00 * b[..., 0] + c01 * b[..., 1] + c02 * b[..., 2]
-    x1 = c01 * b[..., 0] + c11 * b[..., 1] + c12 * b[..., 2]
-    x2 = c02 * b[..., 0] + c12 * b[..., 1] + c22 * b[..., 2]
+    b0, b1, b2 = b.unbind(-1)
+    x0 = c00 * b0 + c01 * b1 + c02 * b2
+    x1 = c01 * b0 + c11 * b1 + c12 * b2
+    x2 = c02 * b0 + c12 * b1 + c22 * b2
     return torch.stack([x0, x1, x2], -1) / det[..., None]
 
 
