@@ -368,11 +368,13 @@ class KinematicChain:
         s, one_minus_c = torch.sin(q2)[..., None, None], (1.0 - torch.cos(q2))[..., None, None]
         R_local = c["_R_fix"] + s * c["_RK"] + one_minus_c * c["_RKK"]  # (B, d, 3, 3)
         p_local = c["_p_fix"] + q2[..., None] * c["_R_fix_axis"] * c["_prismatic"]  # (B, d, 3)
-        T_local = homogeneous(R_local, p_local)
-        T = T_local[:, 0]
+        # unbind and bmm: the same products as ``T @ T_local[:, j]``, without a select,
+        # expand and reshape (and their backward nodes) per joint
+        T_local = homogeneous(R_local, p_local).unbind(1)
+        T = T_local[0]
         chained = [T]
         for j in range(1, self.dof):
-            T = T @ T_local[:, j]
+            T = torch.bmm(T, T_local[j])
             chained.append(T)
         T_all = torch.stack(chained, 1)
         R, p = T_all[..., :3, :3], T_all[..., :3, 3]
