@@ -66,10 +66,11 @@ class Metric(ABC):
         """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,);
         with ``return_metric`` also G(q_k) (B, N, d, d)."""
         B, N, d = q.shape
-        G = self.metric_tensor(q.reshape(B * N, d)).reshape(B, N, d, d)
-        quadratic = (qd * (G @ qd[..., None])[..., 0]).sum(-1)  # (B, N)
+        G = self.metric_tensor(q.reshape(B * N, d))
+        Gqd = torch.bmm(G, qd.reshape(B * N, d, 1)).reshape(B, N, d)  # bmm: fewer autograd nodes than @
+        quadratic = (qd * Gqd).sum(-1)  # (B, N)
         energy = 0.5 * (quadratic * weights).sum(-1)
-        return (energy, G) if return_metric else energy
+        return (energy, G.reshape(B, N, d, d)) if return_metric else energy
 
     def curve_length(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """L = sum_k |qd_k|_{q_k} w_k for q, qd (B, N, d), weights (N,) -> (B,)."""

@@ -77,7 +77,7 @@ class RegionAvoidingMetric(Metric):
         b = self.barrier.evaluate_clamped(geometry.distance, self.floor)  # (B, R)
         if self.form == "rank_one":
             u = safe_normalize(geometry.direction)
-            return (u * b[..., None]).transpose(-1, -2) @ u
+            return torch.bmm((u * b[..., None]).transpose(1, 2), u)  # sum_r b_r u_r u_r^T
         if self.form == "isotropic":
             eye = torch.eye(self.dof, dtype=b.dtype, device=b.device)
             return b.sum(-1)[:, None, None] * eye
