@@ -83,16 +83,21 @@ class MassMatrix:
         mass, com, inertia, revolute, lower = self._constants(q2.dtype, q2.device)
         R, o, z = frames.rotation, frames.origin, frames.axis  # (B,d,3,3), (B,d,3), (B,d,3)
         B, d = q2.shape
-        c = (R @ com[None, :, :, None])[..., 0] + o  # CoM of body j in the base frame
+        # products as bmm over (B d) or B: the same as broadcasting @, with fewer autograd nodes
+        # (R is reshaped once per use, so that its gradient sums the same terms in the same order)
+        flat_R = lambda: R.reshape(B * d, 3, 3)  # noqa: E731
+        c = torch.bmm(flat_R(), com.expand(B, d, 3).reshape(B * d, 3, 1)).reshape(B, d, 3) + o  # CoM of body j
         lever = c[:, :, None, :] - o[:, None, :, :]  # (B, j, k, 3)
         zk = z[:, None, :, :].expand_as(lever)
         Jv = torch.where(revolute[None, None, :, None] > 0, torch.linalg.cross(zk, lever), zk)
         Jv = Jv * (lower * mass.sqrt()[:, None])[None, :, :, None]
         Jw = zk * (lower[:, :, None] * revolute[None, :, None])[None]
-        Iw = R @ inertia[None] @ R.transpose(-1, -2)  # (B, j, 3, 3)
-        IJw = Jw @ Iw  # (B, j, k, 3); Iw symmetric
+        inertia_b = inertia.expand(B, d, 3, 3).reshape(B * d, 3, 3)
+        Iw = torch.bmm(torch.bmm(flat_R(), inertia_b), flat_R().transpose(1, 2))  # (B d, 3, 3)
+        IJw = torch.bmm(Jw.reshape(B * d, d, 3), Iw).reshape(B, d, d, 3)  # Iw symmetric
         # sum over bodies j and axes x as one (d x 3d) @ (3d x d) product per configuration
         flat = lambda T: T.permute(0, 2, 1, 3).reshape(B, d, 3 * d)  # noqa: E731
-        M = flat(Jv) @ flat(Jv).transpose(-1, -2) + flat(IJw) @ flat(Jw).transpose(-1, -2)
+        Jv_flat, Jw_flat = flat(Jv), flat(Jw)
+        M = torch.bmm(Jv_flat, Jv_flat.transpose(1, 2)) + torch.bmm(flat(IJw), Jw_flat.transpose(1, 2))
         M = 0.5 * (M + M.transpose(-1, -2))
         return M if q.dim() == 2 else M[0]
