@@ -452,7 +452,25 @@ class _PairEvaluator:
             return A.index_select(1, ia), D.index_select(1, ia), self.r_a[group].to(A)
 
         parts = []
-        if self.counts["moving"]:
+        if distance_only and self.counts["moving"] and self.counts["capsule"]:
+            # distances only (no gradient): both capsule-capsule groups in one kernel call,
+            # the same values element by element
+            ib = self.k_b_moving.to(dev)
+            S, B = self.counts["capsule"], A.shape[-1]
+            ia = torch.cat([self.idx["moving"], self.idx["capsule"]]).to(dev)
+            parts.append(
+                _capsule_capsule_lean(
+                    A.index_select(1, ia),
+                    D.index_select(1, ia),
+                    torch.cat([self.r_a["moving"], self.r_a["capsule"]]).to(A),
+                    torch.cat([self.len2_a["moving"], self.len2_a["capsule"]]).to(A),
+                    torch.cat([A.index_select(1, ib), self.cap_a.to(A).expand(3, S, B)], 1),
+                    torch.cat([D.index_select(1, ib), self.cap_d.to(A).expand(3, S, B)], 1),
+                    torch.cat([self.r_b_moving, self.cap_r]).to(A),
+                    torch.cat([self.len2_b_moving, self.cap_len2]).to(A),
+                )
+            )
+        elif self.counts["moving"]:
             ib = self.k_b_moving.to(dev)
             dist, pa, pb, n = _capsule_capsule_lean(
                 *robot("moving"),
@@ -465,7 +483,7 @@ class _PairEvaluator:
             if link_frames and not distance_only:
                 pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
             parts.append((dist, pa, pb, n))
-        if self.counts["capsule"]:
+        if self.counts["capsule"] and not (distance_only and self.counts["moving"]):
             parts.append(
                 _capsule_capsule_lean(
                     *robot("capsule"),
