@@ -452,48 +452,40 @@ class _PairEvaluator:
             return A.index_select(1, ia), D.index_select(1, ia), self.r_a[group].to(A)
 
         parts = []
-        if distance_only and self.counts["moving"] and self.counts["capsule"]:
-            # distances only (no gradient): both capsule-capsule groups in one kernel call,
-            # the same values element by element
-            ib = self.k_b_moving.to(dev)
-            S, B = self.counts["capsule"], A.shape[-1]
-            ia = torch.cat([self.idx["moving"], self.idx["capsule"]]).to(dev)
-            parts.append(
-                _capsule_capsule_lean(
-                    A.index_select(1, ia),
-                    D.index_select(1, ia),
-                    torch.cat([self.r_a["moving"], self.r_a["capsule"]]).to(A),
-                    torch.cat([self.len2_a["moving"], self.len2_a["capsule"]]).to(A),
-                    torch.cat([A.index_select(1, ib), self.cap_a.to(A).expand(3, S, B)], 1),
-                    torch.cat([D.index_select(1, ib), self.cap_d.to(A).expand(3, S, B)], 1),
-                    torch.cat([self.r_b_moving, self.cap_r]).to(A),
-                    torch.cat([self.len2_b_moving, self.cap_len2]).to(A),
-                )
-            )
-        elif self.counts["moving"]:
-            ib = self.k_b_moving.to(dev)
+        n_moving, n_static = self.counts["moving"], self.counts["capsule"]
+        if n_moving or n_static:
+            # the moving and the static capsule pairs in one kernel call: inputs concatenated
+            # group by group (each group's capsules gathered as before, so every value and
+            # gradient is the same element by element; the kernel works per region)
+            ends, axes, radii, lengths = [], [], [], []
+            if n_moving:
+                ib = self.k_b_moving.to(dev)
+                ends.append(A.index_select(1, ib))
+                axes.append(D.index_select(1, ib))
+                radii.append(self.r_b_moving)
+                lengths.append(self.len2_b_moving)
+            if n_static:
+                B = A.shape[-1]
+                ends.append(self.cap_a.to(A).expand(3, n_static, B))
+                axes.append(self.cap_d.to(A).expand(3, n_static, B))
+                radii.append(self.cap_r)
+                lengths.append(self.cap_len2)
+            groups = [g for g, n in (("moving", n_moving), ("capsule", n_static)) if n]
+            robots = [robot(g) for g in groups]
+            cat = lambda ts, dim=1: ts[0] if len(ts) == 1 else torch.cat(ts, dim)  # noqa: E731
             dist, pa, pb, n = _capsule_capsule_lean(
-                *robot("moving"),
-                self.len2_a["moving"].to(A),
-                A.index_select(1, ib),
-                D.index_select(1, ib),
-                self.r_b_moving.to(A),
-                self.len2_b_moving.to(A),
+                cat([r[0] for r in robots]),
+                cat([r[1] for r in robots]),
+                cat([r[2] for r in robots], 0),
+                cat([self.len2_a[g].to(A) for g in groups], 0),
+                cat(ends),
+                cat(axes),
+                cat(radii, 0).to(A),
+                cat(lengths, 0).to(A),
             )
-            if link_frames and not distance_only:
-                pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
+            if n_moving and link_frames and not distance_only:  # the other body moves: its own frame
+                pb = cat([caps.to_link(pose, ib, pb[:, :n_moving]), pb[:, n_moving:]])
             parts.append((dist, pa, pb, n))
-        if self.counts["capsule"] and not (distance_only and self.counts["moving"]):
-            parts.append(
-                _capsule_capsule_lean(
-                    *robot("capsule"),
-                    self.len2_a["capsule"].to(A),
-                    self.cap_a.to(A),
-                    self.cap_d.to(A),
-                    self.cap_r.to(A),
-                    self.cap_len2.to(A),
-                )
-            )
         for g, (center, rot, half, signed) in self.boxes.items():
             parts.append(
                 _capsule_box_lean(
