@@ -114,9 +114,10 @@ class Constraints:
                     value, region = dist.min(-1)
                     value, worst = value.min(-1)
                     failed = ~(value > margin)
-                    rows = todo[failed]
-                    sample[rows], check_of[rows] = worst[failed], i
-                    region_of[rows] = region[failed, worst[failed]]
+                    if bool(failed.any()):  # (most guard passes fail nothing: no bookkeeping)
+                        rows = todo[failed]
+                        sample[rows], check_of[rows] = worst[failed], i
+                        region_of[rows] = region[failed, worst[failed]]
         return sample, check_of, region_of
 
     def _cost_order(self) -> list[int]:

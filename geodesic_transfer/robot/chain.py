@@ -13,6 +13,7 @@ and second derivatives (pytorch-kinematics' default backward returns zero Hessia
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -269,6 +270,7 @@ class KinematicChain:
         self._RK = self._RK * revolute_mask
         self._RKK = self._RKK * revolute_mask
         self._frames_cache = None
+        self._finite_last = None  # (weakref to the last tensor found finite, its version)
         self._link_index = {n: i for i, n in enumerate(self.link_names)}
         self._cache: dict[tuple, dict[str, torch.Tensor]] = {}
 
@@ -343,13 +345,23 @@ class KinematicChain:
                 f"{what} has shape {tuple(q.shape)}; {self.name} expects (B, {self.dof}) or "
                 f"({self.dof},) with joints {', '.join(self.joint_names)}."
             )
-        if not bool(torch.isfinite(q).all()):
-            bad = torch.nonzero(~torch.isfinite(q.reshape(-1, self.dof)))[0].tolist()
-            raise ConfigurationError(
-                f"{what} contains NaN or inf (first at batch {bad[0]}, joint "
-                f"'{self.joint_names[bad[1]]}'); pass finite joint values."
-            )
+        # inside a shared_kinematics block (one metric evaluation, one guard pass) the terms
+        # check the same tensor several times: the last tensor found finite there, unchanged
+        # since (same object, same version), is not checked again; the memo ends with the block
+        last = self._finite_last
+        if last is None or last[0]() is not q or last[1] != q._version:
+            if not bool(torch.isfinite(q).all()):
+                bad = torch.nonzero(~torch.isfinite(q.reshape(-1, self.dof)))[0].tolist()
+                raise ConfigurationError(
+                    f"{what} contains NaN or inf (first at batch {bad[0]}, joint "
+                    f"'{self.joint_names[bad[1]]}'); pass finite joint values."
+                )
+            if forget_at_block_exit(self._forget_finite):
+                self._finite_last = (weakref.ref(q), q._version)
         return q.reshape(-1, self.dof)
+
+    def _forget_finite(self) -> None:
+        self._finite_last = None
 
     # --- kinematics -------------------------------------------------------------------------
     def joint_frames(self, q: torch.Tensor) -> JointFrames:

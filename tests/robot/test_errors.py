@@ -80,6 +80,33 @@ def test_bad_configurations():
         load_robot("armar6", "right", torso_height=0.5)
 
 
+def test_a_configuration_changed_in_place_is_checked_again_inside_a_kinematics_block():
+    """Inside shared_kinematics the last tensor found finite is not checked again, unless it
+    changed in place since (its version); a NaN in it or in another tensor is still refused,
+    and outside the block nothing is remembered."""
+    from geodesic_transfer.robot.chain import shared_kinematics
+
+    arm = load_robot("armar6", "right")
+    q = torch.zeros(2, 8, dtype=torch.float64)
+    with shared_kinematics():
+        arm.mass_matrix(q)
+        q[0, 3] = float("nan")  # in place: a new version of the same tensor
+        with pytest.raises(ConfigurationError, match=r"NaN or inf \(first at batch 0"):
+            arm.mass_matrix(q)
+        other = torch.zeros(2, 8, dtype=torch.float64)
+        arm.forward_kinematics(other)
+        other2 = other.clone()
+        other2[1, 0] = float("inf")
+        with pytest.raises(ConfigurationError, match="NaN or inf"):
+            arm.forward_kinematics(other2)
+    assert arm._finite_last is None  # dropped with the block
+    a = torch.zeros(1, 8, dtype=torch.float64)
+    arm.mass_matrix(a)
+    a.numpy()[0, 0] = float("nan")  # a change autograd's version does not see
+    with pytest.raises(ConfigurationError, match="NaN or inf"):
+        arm.mass_matrix(a)  # outside a block every call checks
+
+
 def test_armar6_sub_chains_and_frozen_joint_conflicts():
     """A chain chosen with base_link/end_link gets the default limits of its own continuous
     joints only and may include the torso; a fixed joint cannot be frozen; a torso height
