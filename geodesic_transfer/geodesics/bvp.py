@@ -220,23 +220,27 @@ def _minimise(
     stalling = torch.zeros(B, dtype=torch.bool)
     restarted = torch.zeros(B, dtype=torch.long)
     slot = 0
+    filled = [False] * m  # slots some problem has written since all were last cleared
     for it in range(settings.max_iterations):
-        # two-loop recursion, vectorised over problems; empty slots have rho = 0
+        # two-loop recursion, vectorised over problems; empty slots have rho = 0 and S = Y = 0,
+        # and a slot empty for every problem is skipped (it would add exact zeros)
         q = g.clone()
         order = [(slot - 1 - j) % m for j in range(m)]
-        alphas = []
+        S_j, Y_j, rho_j = S.unbind(1), Y.unbind(1), rho.unbind(1)
+        alphas = {}
         for j in order:
-            a = rho[:, j] * (S[:, j] * q).sum(-1)
-            q = q - a[:, None] * Y[:, j]
-            alphas.append(a)
+            if filled[j]:
+                alphas[j] = a = rho_j[j] * (S_j[j] * q).sum(-1)
+                q = q - a[:, None] * Y_j[j]
         newest = order[0]
-        sy = (S[:, newest] * Y[:, newest]).sum(-1)
-        yHy = (Y[:, newest] * precondition(Y[:, newest], aux)).sum(-1)
-        gamma = torch.where(rho[:, newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
+        sy = (S_j[newest] * Y_j[newest]).sum(-1)
+        yHy = (Y_j[newest] * precondition(Y_j[newest], aux)).sum(-1)
+        gamma = torch.where(rho_j[newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
         r = gamma[:, None] * precondition(q, aux)
-        for j, a in zip(reversed(order), reversed(alphas), strict=True):
-            b = rho[:, j] * (Y[:, j] * r).sum(-1)
-            r = r + S[:, j] * (a - b)[:, None]
+        for j in reversed(order):
+            if filled[j]:
+                b = rho_j[j] * (Y_j[j] * r).sum(-1)
+                r = r + S_j[j] * (alphas[j] - b)[:, None]
         p = -r
         slope = (p * g).sum(-1)
         not_descent = slope >= 0
@@ -290,6 +294,7 @@ def _minimise(
         S[:, slot] = torch.where(good[:, None], s_vec, S[:, slot])
         Y[:, slot] = torch.where(good[:, None], y_vec, Y[:, slot])
         rho[:, slot] = torch.where(good, 1.0 / sy_new.clamp(min=1e-300), rho[:, slot])
+        filled[slot] = filled[slot] or bool(good.any())
         slot = (slot + 1) % m
         change = (f - f_new).abs()
         x, f, g, aux = x_new, f_new, g_new, aux_new
@@ -303,6 +308,7 @@ def _minimise(
         retry = active & (stalled | failed) & ~small_change & ~small_grad & (restarted < settings.restarts)
         if bool(retry.any()):
             S[retry], Y[retry], rho[retry] = 0.0, 0.0, 0.0
+            filled = (rho != 0).any(0).tolist()
             restarted += retry.long()
             stalling &= ~retry
             stalled, failed = stalled & ~retry, failed & ~retry
