@@ -452,40 +452,37 @@ class _PairEvaluator:
             return A.index_select(1, ia), D.index_select(1, ia), self.r_a[group].to(A)
 
         parts = []
-        n_moving, n_static = self.counts["moving"], self.counts["capsule"]
-        if n_moving or n_static:
-            # the moving and the static capsule pairs in one kernel call: inputs concatenated
-            # group by group (each group's capsules gathered as before, so every value and
-            # gradient is the same element by element; the kernel works per region)
-            ends, axes, radii, lengths = [], [], [], []
-            if n_moving:
-                ib = self.k_b_moving.to(dev)
-                ends.append(A.index_select(1, ib))
-                axes.append(D.index_select(1, ib))
-                radii.append(self.r_b_moving)
-                lengths.append(self.len2_b_moving)
-            if n_static:
-                B = A.shape[-1]
-                ends.append(self.cap_a.to(A).expand(3, n_static, B))
-                axes.append(self.cap_d.to(A).expand(3, n_static, B))
-                radii.append(self.cap_r)
-                lengths.append(self.cap_len2)
-            groups = [g for g, n in (("moving", n_moving), ("capsule", n_static)) if n]
-            robots = [robot(g) for g in groups]
-            cat = lambda ts, dim=1: ts[0] if len(ts) == 1 else torch.cat(ts, dim)  # noqa: E731
-            dist, pa, pb, n = _capsule_capsule_lean(
-                cat([r[0] for r in robots]),
-                cat([r[1] for r in robots]),
-                cat([r[2] for r in robots], 0),
-                cat([self.len2_a[g].to(A) for g in groups], 0),
-                cat(ends),
-                cat(axes),
-                cat(radii, 0).to(A),
-                cat(lengths, 0).to(A),
-            )
-            if n_moving and link_frames and not distance_only:  # the other body moves: its own frame
-                pb = cat([caps.to_link(pose, ib, pb[:, :n_moving]), pb[:, n_moving:]])
+        # capsule-capsule kernel arguments per group: robot capsule (end, axis, radius, |axis|^2)
+        # and the other capsule, another moving one or a static one (broadcast over B)
+        pairs = {}
+        if self.counts["moving"]:
+            ib = self.k_b_moving.to(dev)
+            other = (A.index_select(1, ib), D.index_select(1, ib), self.r_b_moving, self.len2_b_moving)
+            pairs["moving"] = (*robot("moving"), self.len2_a["moving"].to(A), *other)
+        if self.counts["capsule"]:
+            other = (self.cap_a.to(A), self.cap_d.to(A), self.cap_r, self.cap_len2)
+            pairs["capsule"] = (*robot("capsule"), self.len2_a["capsule"].to(A), *other)
+        if len(pairs) == 2 and not distance_only:
+            # with gradients: both groups in one kernel call (measured faster up to ~400
+            # configurations; distances alone were not), the inputs concatenated group by group
+            # so that every value and gradient is the same element by element
+            B = A.shape[-1]
+            wide = lambda t: t.expand(3, t.shape[1], B) if t.dim() == 3 else t  # noqa: E731
+            moving, static = pairs.values()
+            joined = [
+                torch.cat([wide(m), wide(c)], 1 if m.dim() == 3 else 0) for m, c in zip(moving, static, strict=True)
+            ]
+            dist, pa, pb, n = _capsule_capsule_lean(*(t.to(A) for t in joined))
+            if link_frames:  # the other body of a moving pair moves: its own frame
+                n_moving = self.counts["moving"]
+                pb = torch.cat([caps.to_link(pose, ib, pb[:, :n_moving]), pb[:, n_moving:]], 1)
             parts.append((dist, pa, pb, n))
+        else:
+            for group, args in pairs.items():
+                dist, pa, pb, n = _capsule_capsule_lean(*(t.to(A) for t in args))
+                if group == "moving" and link_frames and not distance_only:
+                    pb = caps.to_link(pose, ib, pb)  # the other body moves: its own frame
+                parts.append((dist, pa, pb, n))
         for g, (center, rot, half, signed) in self.boxes.items():
             parts.append(
                 _capsule_box_lean(

@@ -305,8 +305,8 @@ def test_mesh_check_self_collision(right, model):
 
 
 def test_signed_distances_equal_the_full_query(right, model):
-    """The distance-only query (one kernel call for the moving and the static capsule pairs
-    together) gives the full query's distances bit for bit."""
+    """The distance-only query (one kernel call per pair group) gives the full query's
+    distances (the moving and the static capsule pairs in one call) bit for bit."""
     q = random_q(right, 50, seed=4)
     for provider in (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()])):
         assert torch.equal(provider.signed_distances(q), provider.distances(q).distance)
