@@ -312,6 +312,36 @@ def test_signed_distances_equal_the_full_query(right, model):
         assert torch.equal(provider.signed_distances(q), provider.distances(q).distance)
 
 
+def test_one_kernel_call_for_both_capsule_groups_keeps_values_and_gradients(right, model):
+    """With gradients, the moving and the static capsule pairs are evaluated in one kernel
+    call: each region's witnesses and their gradients equal those of an evaluator holding that
+    group's regions alone, bit for bit (the inputs are concatenated group by group)."""
+    from geodesic_transfer.collision.providers import _PairEvaluator
+
+    provider = SelfCollisionProvider(right, model)
+    evaluator = provider._eval
+    assert evaluator.counts["moving"] and evaluator.counts["capsule"]
+    columns = {"moving": [], "capsule": []}
+    for column, r in enumerate(evaluator.order):
+        kind = provider._regions[r][1][0]
+        if kind in columns:
+            columns[kind].append(column)
+    q = random_q(right, 7, seed=8).requires_grad_(True)
+    g = torch.Generator().manual_seed(9)
+    both = evaluator.evaluate(right.joint_frames(q), link_frames=False)
+    for cols in columns.values():
+        alone = _PairEvaluator(provider.capsules, [provider._regions[evaluator.order[c]] for c in cols])
+        single = alone.evaluate(right.joint_frames(q), link_frames=False)
+        index = torch.tensor(cols)
+        for merged, own in zip(both, single, strict=True):
+            part = merged.index_select(1, index)
+            assert torch.equal(part, own)
+            weights = torch.randn(own.shape, generator=g, dtype=F64)
+            (grad_merged,) = torch.autograd.grad((part * weights).sum(), q, retain_graph=True)
+            (grad_own,) = torch.autograd.grad((own * weights).sum(), q, retain_graph=True)
+            assert torch.equal(grad_merged, grad_own)
+
+
 def test_distances_of_one_region_each_equal_the_full_query(right, model):
     """distances_of(q, regions): region regions[m] at q[m], evaluated alone (the guard's
     suspects), the value of the full query to rounding (the forward kinematics of fewer
