@@ -453,26 +453,27 @@ class _PairEvaluator:
 
         parts = []
         # capsule-capsule kernel arguments per group: robot capsule (end, axis, radius, |axis|^2)
-        # and the other capsule, another moving one or a static one (broadcast over B)
+        # and the other capsule, another moving one or a static one (broadcast over B); moved
+        # to A's dtype and device at the kernel call
         pairs = {}
         if self.counts["moving"]:
             ib = self.k_b_moving.to(dev)
             other = (A.index_select(1, ib), D.index_select(1, ib), self.r_b_moving, self.len2_b_moving)
-            pairs["moving"] = (*robot("moving"), self.len2_a["moving"].to(A), *other)
+            pairs["moving"] = (*robot("moving"), self.len2_a["moving"], *other)
         if self.counts["capsule"]:
-            other = (self.cap_a.to(A), self.cap_d.to(A), self.cap_r, self.cap_len2)
-            pairs["capsule"] = (*robot("capsule"), self.len2_a["capsule"].to(A), *other)
+            other = (self.cap_a, self.cap_d, self.cap_r, self.cap_len2)
+            pairs["capsule"] = (*robot("capsule"), self.len2_a["capsule"], *other)
         if len(pairs) == 2 and not distance_only:
             # with gradients: both groups in one kernel call (measured faster up to ~400
             # configurations; distances alone were not), the inputs concatenated group by group
             # so that every value and gradient is the same element by element
             B = A.shape[-1]
-            wide = lambda t: t.expand(3, t.shape[1], B) if t.dim() == 3 else t  # noqa: E731
+            wide = lambda t: t.to(A).expand(3, t.shape[1], B) if t.dim() == 3 else t.to(A)  # noqa: E731
             moving, static = pairs.values()
             joined = [
                 torch.cat([wide(m), wide(c)], 1 if m.dim() == 3 else 0) for m, c in zip(moving, static, strict=True)
             ]
-            dist, pa, pb, n = _capsule_capsule_lean(*(t.to(A) for t in joined))
+            dist, pa, pb, n = _capsule_capsule_lean(*joined)
             if link_frames:  # the other body of a moving pair moves: its own frame
                 n_moving = self.counts["moving"]
                 pb = torch.cat([caps.to_link(pose, ib, pb[:, :n_moving]), pb[:, n_moving:]], 1)

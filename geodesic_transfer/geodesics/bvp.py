@@ -220,10 +220,10 @@ def _minimise(
     stalling = torch.zeros(B, dtype=torch.bool)
     restarted = torch.zeros(B, dtype=torch.long)
     slot = 0
-    filled = [False] * m  # slots some problem has written since all were last cleared
     for it in range(settings.max_iterations):
         # two-loop recursion, vectorised over problems; empty slots have rho = 0 and S = Y = 0,
         # and a slot empty for every problem is skipped (it would add exact zeros)
+        filled = (rho != 0).any(0).tolist()
         q = g.clone()
         order = [(slot - 1 - j) % m for j in range(m)]
         S_j, Y_j, rho_j = S.unbind(1), Y.unbind(1), rho.unbind(1)
@@ -294,7 +294,6 @@ def _minimise(
         S[:, slot] = torch.where(good[:, None], s_vec, S[:, slot])
         Y[:, slot] = torch.where(good[:, None], y_vec, Y[:, slot])
         rho[:, slot] = torch.where(good, 1.0 / sy_new.clamp(min=1e-300), rho[:, slot])
-        filled[slot] = filled[slot] or bool(good.any())
         slot = (slot + 1) % m
         change = (f - f_new).abs()
         x, f, g, aux = x_new, f_new, g_new, aux_new
@@ -308,7 +307,6 @@ def _minimise(
         retry = active & (stalled | failed) & ~small_change & ~small_grad & (restarted < settings.restarts)
         if bool(retry.any()):
             S[retry], Y[retry], rho[retry] = 0.0, 0.0, 0.0
-            filled = (rho != 0).any(0).tolist()
             restarted += retry.long()
             stalling &= ~retry
             stalled, failed = stalled & ~retry, failed & ~retry

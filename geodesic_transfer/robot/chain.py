@@ -356,7 +356,9 @@ class KinematicChain:
                     f"{what} contains NaN or inf (first at batch {bad[0]}, joint "
                     f"'{self.joint_names[bad[1]]}'); pass finite joint values."
                 )
-            if forget_at_block_exit(self._forget_finite):
+            if in_shared_kinematics():
+                if self._finite_last is None:  # the first memo of this block: dropped at its end
+                    forget_at_block_exit(self._forget_finite)
                 self._finite_last = (weakref.ref(q), q._version)
         return q.reshape(-1, self.dof)
 
