@@ -49,13 +49,16 @@ class CollisionIKWeights:
 def solve_collision_ik(
     arm, q_start: torch.Tensor, hand_targets: torch.Tensor, providers=(), weights: CollisionIKWeights | None = None
 ) -> torch.Tensor:
-    """Joint trajectory (T, d) tracking ``hand_targets`` (T, 3) (base frame) from ``q_start``."""
+    """Joint trajectory (T, d) tracking ``hand_targets`` (T, 3) (base frame) from ``q_start``:
+    row 0 is ``q_start`` itself (where the robot is at the first waypoint; solving waypoint 0
+    too could move it, e.g. out of the collision margin, and the trajectory would then jump
+    at t = 0), rows t >= 1 the waypoint solves."""
     w = weights or CollisionIKWeights()
     problem = _WaypointProblem(arm, [p for p in providers if p is not None and p.num_regions], w)
     q_prev = [q_start.to(torch.float64).detach().clone()] * 3
-    out = []
+    out = [q_prev[-1].clone()]
     with torch.no_grad():
-        for target in hand_targets.to(torch.float64):
+        for target in hand_targets[1:].to(torch.float64):
             q_new = problem.solve(target, q_prev)
             out.append(q_new)
             q_prev = [q_prev[-2], q_prev[-1], q_new]

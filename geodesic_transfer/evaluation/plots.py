@@ -27,28 +27,39 @@ def _save(fig, path: Path) -> None:
     write_atomic(path, buffer.getvalue())
 
 
-def plot_joint_trajectories(path: Path, joint_names, lower, upper, trajectories: dict, title: str = "") -> None:
+def plot_joint_trajectories(
+    path: Path, joint_names, lower, upper, trajectories: dict, title: str = "", assumed=(), units=()
+) -> None:
     """One panel per joint: q_i(t) of every variant (``{name: (times (T,), q (T, d))}``) and the
-    joint limits as black lines."""
+    joint limits as black lines, dotted for the joints whose limits are ``assumed`` (d,) bool
+    (not in the robot file: ARMAR-6's continuous joints); ``units`` (d,) per joint (default
+    rad)."""
     d = len(joint_names)
+    assumed = list(assumed) or [False] * d
+    units = list(units) or ["rad"] * d
     cols = 2
     rows = (d + 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True)
     axes = np.atleast_1d(axes).ravel()
     styles = {name: variant_style(name, list(trajectories)) for name in trajectories}
+    limit_handles = {}
     for j in range(d):
         ax = axes[j]
         for name, (t, q) in trajectories.items():
             ax.plot(t, q[:, j], linewidth=1.4, **styles[name])
+        label = "assumed joint limit (none in the robot file)" if assumed[j] else "joint limit"
         for limit in (lower[j], upper[j]):
-            ax.axhline(float(limit), color="black", linewidth=1.0)
-        ax.set_ylabel(joint_names[j].replace("_joint", ""), fontsize=8)
+            line = ax.axhline(float(limit), color="black", linewidth=1.0, linestyle=":" if assumed[j] else "-")
+        limit_handles.setdefault(label, line)
+        ax.set_ylabel(f"{joint_names[j].replace('_joint', '')} [{units[j]}]", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes[d:]:
         ax.axis("off")
     for ax in axes[-cols:]:
         ax.set_xlabel("time [s]")
     handles, labels = axes[0].get_legend_handles_labels()
+    handles += list(limit_handles.values())
+    labels += list(limit_handles)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.legend(
         handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=len(labels), fontsize=8, frameon=False
@@ -82,43 +93,77 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
     return points[ConvexHull(points).vertices]
 
 
-def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "") -> None:
-    """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D, side view (x-z) and top view
-    (x-y), with obstacles (config dicts) and the scaled human hand path as reference."""
-    fig = plt.figure(figsize=(15, 4.8))
-    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
-    views = (
-        (fig.add_subplot(1, 3, 2), 2, "side view", "z (up) [m]"),
-        (fig.add_subplot(1, 3, 3), 1, "top view", "y (left) [m]"),
+def _stadium(a2: np.ndarray, b2: np.ndarray, radius: float) -> np.ndarray:
+    """Outline (H, 2) of a capsule's projection: the 2-D segment a2-b2 swept by a disc."""
+    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    circle = radius * np.stack([np.cos(angles), np.sin(angles)], -1)
+    return _convex_hull(np.concatenate([a2 + circle, b2 + circle]))
+
+
+def _tube(a: np.ndarray, b: np.ndarray, radius: float, n: int = 16):
+    """Surface grid (X, Y, Z) of a capsule's cylinder from a to b (3-D wireframe)."""
+    axis = b - a
+    length = np.linalg.norm(axis)
+    u = axis / length if length > 0 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    phi, t = np.meshgrid(np.linspace(0, 2 * np.pi, n), np.linspace(0.0, 1.0, 4))
+    grid = a + t[..., None] * axis + radius * (np.cos(phi)[..., None] * e1 + np.sin(phi)[..., None] * e2)
+    return grid[..., 0], grid[..., 1], grid[..., 2]
+
+
+def plot_hand_paths(
+    path: Path, hand_paths: dict, obstacles=(), reference=None, keyposes=None, title: str = "", held_arm=None
+) -> None:
+    """Hand paths ``{name: (T, 3)}`` (world frame, m) in 3-D and three orthographic views
+    (side x-z, front y-z, top x-y), with obstacles (config dicts) drawn to scale, the scaled
+    human hand path as reference and, where the scene holds the other arm, ``held_arm``
+    ``(label, (P, 3) link origins from shoulder to hand)``. All four panels have equal
+    scales on their axes (metres are not distorted)."""
+    fig = plt.figure(figsize=(12, 10))
+    ax3 = fig.add_subplot(2, 2, 1, projection="3d")
+    views = (  # (axes, horizontal and vertical coordinate, name, labels)
+        (fig.add_subplot(2, 2, 2), (0, 2), "side view", ("x (forward) [m]", "z (up) [m]")),
+        (fig.add_subplot(2, 2, 3), (1, 2), "front view (from ahead of the robot)", ("y (left) [m]", "z (up) [m]")),
+        (fig.add_subplot(2, 2, 4), (0, 1), "top view", ("x (forward) [m]", "y (left) [m]")),
     )
+    extent = []  # every drawn point, for the 3-D panel's equal scale
+
+    def draw(points: np.ndarray, **style) -> None:
+        ax3.plot(points[:, 0], points[:, 1], points[:, 2], **style)
+        style.pop("label", None)
+        for ax, (i, j), _, _ in views:
+            ax.plot(points[:, i], points[:, j], **style)
+        extent.append(points)
+
     if reference is not None:
-        ax3.plot(*np.asarray(reference).T, color="gray", linewidth=1.0, label="human (scaled)")
-        for ax, j, _, _ in views:
-            ax.plot(reference[:, 0], reference[:, j], color="gray", linewidth=1.0)
+        draw(np.asarray(reference), color="gray", linewidth=1.0, label="human (scaled)")
     for name, xyz in hand_paths.items():
-        xyz = np.asarray(xyz)
         style = variant_style(name, list(hand_paths))
-        ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], linewidth=1.6, **style)
-        for ax, j, _, _ in views:
-            ax.plot(xyz[:, 0], xyz[:, j], linewidth=1.6, color=style["color"], linestyle=style["linestyle"])
+        draw(np.asarray(xyz), linewidth=1.6, **style)
     if keyposes is not None:
         k = np.asarray(keyposes)
         ax3.scatter(k[:, 0], k[:, 1], k[:, 2], color="black", s=12, label="key poses")
-        for ax, j, _, _ in views:
-            ax.scatter(k[:, 0], k[:, j], color="black", s=12)
+        for ax, (i, j), _, _ in views:
+            ax.scatter(k[:, i], k[:, j], color="black", s=12)
+        extent.append(k)
+    if held_arm is not None:
+        label, links = held_arm
+        links = np.asarray(links)
+        draw(links, color="0.25", linewidth=2.5, marker="o", markersize=3, label=label)
     for ob in obstacles:
         if ob["type"] == "box":
             box = obstacle_from_config(ob)  # its rotation from rpy or rotation
             for a, b in box_edges(box.center, box.size, box.rotation):
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
             corners = box_corners(box.center, box.size, box.rotation)
-            for ax, j, _, _ in views:  # the box's outline in the view: the hull of its corners
-                outline = _convex_hull(corners[:, [0, j]])
-                ax.add_patch(plt.Polygon(outline, closed=True, color="0.6", alpha=0.6))
+            for ax, (i, j), _, _ in views:  # the box's outline in the view: the hull of its corners
+                ax.add_patch(plt.Polygon(_convex_hull(corners[:, [i, j]]), closed=True, color="0.6", alpha=0.6))
+            extent.append(corners)
         elif ob["type"] == "sphere":
-            c = np.asarray(ob["center"])
+            c, r = np.asarray(ob["center"], dtype=float), float(ob["radius"])
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]
-            r = ob["radius"]
             ax3.plot_wireframe(
                 c[0] + r * np.cos(u) * np.sin(v),
                 c[1] + r * np.sin(u) * np.sin(v),
@@ -126,23 +171,40 @@ def plot_hand_paths(path: Path, hand_paths: dict, obstacles=(), reference=None, 
                 color="0.5",
                 linewidth=0.4,
             )
-            for ax, j, _, _ in views:
-                ax.add_patch(plt.Circle((c[0], c[j]), r, color="0.6", alpha=0.6))
+            for ax, (i, j), _, _ in views:
+                ax.add_patch(plt.Circle((c[i], c[j]), r, color="0.6", alpha=0.6))
+            extent.append(np.stack([c - r, c + r]))
         elif ob["type"] == "capsule":
-            a, b = np.asarray(ob["a"]), np.asarray(ob["b"])
-            ax3.plot(*np.stack([a, b]).T, color="0.5", linewidth=4)
-            for ax, j, _, _ in views:
-                ax.plot([a[0], b[0]], [a[j], b[j]], color="0.6", linewidth=6, alpha=0.6)
-    ax3.set_xlabel("x [m]")
-    ax3.set_ylabel("y [m]")
-    ax3.set_zlabel("z [m]")
-    ax3.set_box_aspect(None, zoom=0.8)  # room for the axis labels beside the tick labels
-    ax3.zaxis.labelpad = 6
+            a, b, r = np.asarray(ob["a"], dtype=float), np.asarray(ob["b"], dtype=float), float(ob["radius"])
+            ax3.plot_wireframe(*_tube(a, b, r), color="0.5", linewidth=0.4)
+            for ax, (i, j), _, _ in views:  # its projection: a stadium of the capsule's radius
+                ax.add_patch(plt.Polygon(_stadium(a[[i, j]], b[[i, j]], r), closed=True, color="0.6", alpha=0.6))
+            extent.append(np.stack([np.minimum(a, b) - r, np.maximum(a, b) + r]))
+    _equal_scale_3d(ax3, np.concatenate(extent) if extent else np.zeros((1, 3)))
+    ax3.set_xlabel("x [m]", labelpad=10)
+    ax3.set_ylabel("y [m]", labelpad=10)
+    ax3.set_zlabel("z [m]", labelpad=10)
     ax3.legend(fontsize=7, loc="upper left")
-    for ax, _, name, label in views:
-        ax.set_xlabel("x (forward) [m]")
-        ax.set_ylabel(label)
+    for ax, _, name, (xlabel, ylabel) in views:
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(name, fontsize=9)
-    fig.suptitle(title)
+    fig.suptitle(
+        f"{title}\nhand point paths (collisions are scored on every link's capsules, not on this point)",
+        fontsize=11,
+    )
+    fig.tight_layout()
     _save(fig, path)
+
+
+def _equal_scale_3d(ax, points: np.ndarray) -> None:
+    """Limits of equal length on the three axes around ``points`` (N, 3), and a cubic box:
+    one metre is as long along x, y and z."""
+    lo, hi = points.min(0), points.max(0)
+    half = max(float((hi - lo).max()) / 2, 1e-3) * 1.05
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1), zoom=0.85)

@@ -23,8 +23,10 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import torch
 import yaml
 
+from geodesic_transfer.collision.providers import other_arm
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
@@ -124,12 +126,22 @@ def write_outputs(result, out_dir: Path) -> dict:
         "experiment": result.config.name,
         "robot": arm.name,
         "joint_names": list(arm.joint_names),
+        # the limits the joint-limit scores were computed against (file, defaults, overrides)
+        "joint_limits": {"lower": arm.lower.tolist(), "upper": arm.upper.tolist()},
         "variants": {name: v.scores for name, v in result.variants.items()},
     }
     write_atomic(out_dir / "scores.json", json.dumps(scores, indent=2))
     for name, v in result.variants.items():
         buffer = io.BytesIO()
-        np.savez(buffer, times=v.times.numpy(), q=v.q.numpy(), qd=v.qd.numpy(), joint_names=np.array(arm.joint_names))
+        np.savez(
+            buffer,
+            times=v.times.numpy(),
+            q=v.q.numpy(),
+            qd=v.qd.numpy(),
+            joint_names=np.array(arm.joint_names),
+            lower=arm.lower.numpy(),
+            upper=arm.upper.numpy(),
+        )
         write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
         text = io.StringIO()
         writer = csv.writer(text)
@@ -145,11 +157,35 @@ def write_outputs(result, out_dir: Path) -> dict:
         arm.upper.numpy(),
         {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()},
         title=title,
+        assumed=[kind == "continuous" for kind in arm.joint_types],  # limits not in the file
+        units=["m" if kind == "prismatic" else "rad" for kind in arm.joint_types],
     )
     hands = {n: result.in_world(v.series["hand"]) for n, v in result.variants.items()}
     reference = None
     if result.keys.hand_reference is not None:
         reference = result.in_world(result.keys.hand_reference)
     keyposes = result.in_world(result.keys.hand_targets) if result.keys.hand_targets is not None else None
-    plot_hand_paths(out_dir / "hand_paths.png", hands, result.obstacles, reference, keyposes, title=title)
+    plot_hand_paths(
+        out_dir / "hand_paths.png",
+        hands,
+        result.obstacles,
+        reference,
+        keyposes,
+        title=title,
+        held_arm=_held_arm(result),
+    )
     return scores
+
+
+def _held_arm(result):
+    """(label, link origins (P, 3) in the world frame, shoulder to hand) of the other arm where
+    the scene holds it at ``robot.other_arm``; else None."""
+    q = result.config.robot.other_arm
+    if q is None:
+        return None
+    other = other_arm(result.arm)
+    with torch.no_grad():
+        T = other.link_transforms(torch.tensor(q, dtype=torch.float64)[None])[0]
+    links = dict.fromkeys([*(j.child for j in other.joints), other.end_link])
+    origins = torch.stack([T[other.link_index(n), :3, 3] for n in links])
+    return f"{other.arm} arm (held)", result.in_world(origins)

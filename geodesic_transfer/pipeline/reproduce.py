@@ -50,12 +50,17 @@ VARIANTS = ("kinetic", "exp", "inv", "collision_ik")
 LABEL = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "C-IK"}
 
 
-def _fmt(value) -> str:
+def _fmt(value, key: str = "") -> str:
+    """A cell's number: distances in metres (keys ending in ``_m``) to 0.1 mm, so that
+    millimetre clearances against the 2 mm guard stay readable; the rest to two decimals
+    (four below 0.01)."""
     if value is None:
         return "n/a"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
+        if key.endswith("_m"):
+            return f"{value:.4f}"
         return f"{value:.2f}" if abs(value) >= 0.01 or value == 0 else f"{value:.4f}"
     return str(value)
 
@@ -121,7 +126,7 @@ def report_markdown(
     ]
     for name, variants in results.items():
         for v, scores in variants.items():
-            lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k)) for k in EXTRA) + " |")
+            lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k), k) for k in EXTRA) + " |")
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]

@@ -74,14 +74,35 @@ def test_tracks_a_reachable_hand_path(arm, q_home):
     assert bool(((q >= arm.lower) & (q <= arm.upper)).all())
 
 
-def test_collision_term_keeps_the_arm_off_an_obstacle(arm, q_home):
-    q_goal = q_home + torch.tensor([0.3, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0], dtype=torch.float64)
+def _through_a_sphere(arm, q_home):
+    """Hand targets (101, 3) of a joint-space line from q_home and a sphere on their middle
+    (radius 4 cm) that the start clears by 2.7 cm, within the 5 cm collision margin."""
+    q_goal = q_home + torch.tensor([0.6, 0.0, 0.0, 0.6, 0.0, 0.0, 0.0, 0.0], dtype=torch.float64)
     s = torch.linspace(0, 1, 101, dtype=torch.float64)[:, None]
     targets = arm.link_pose((1 - s) * q_home + s * q_goal)[:, :3, 3]
     T_wb = torch.linalg.inv(base_from_world(arm))
-    middle = T_wb[:3, :3] @ targets[50] + T_wb[:3, 3]  # a sphere on the hand path's middle
+    middle = T_wb[:3, :3] @ targets[50] + T_wb[:3, 3]
     obstacle = ObstacleProvider(arm, obstacles=[{"type": "sphere", "center": middle.tolist(), "radius": 0.04}])
+    return targets, obstacle
+
+
+def test_collision_term_keeps_the_arm_off_an_obstacle(arm, q_home):
+    targets, obstacle = _through_a_sphere(arm, q_home)
+    assert float(obstacle.signed_distances(q_home[None]).min()) > 0.0  # the start is clear
     free = solve_collision_ik(arm, q_home, targets)
     careful = solve_collision_ik(arm, q_home, targets, providers=(obstacle,))
     assert float(obstacle.signed_distances(free).min()) < -0.05  # tracking alone goes through it (-0.11 m)
     assert float(obstacle.signed_distances(careful).min()) > 0.0  # the collision term keeps it out
+
+
+def test_the_trajectory_starts_at_the_start_configuration(arm, q_home):
+    """Row 0 is q_start exactly, also where the waypoint solve at the start would move the arm
+    (the start lies within the collision margin): the robot is there at t = 0, so a moved
+    first row would be a jump that the scores do not see."""
+    targets, obstacle = _through_a_sphere(arm, q_home)
+    start_distance = float(obstacle.signed_distances(q_home[None]).min())
+    assert 0.0 < start_distance < CollisionIKWeights().collision_margin  # the collision term is active
+    moved = _WaypointProblem(arm, [obstacle], CollisionIKWeights()).solve(targets[0], [q_home] * 3)
+    assert float((moved - q_home).abs().max()) > 1e-3  # solving waypoint 0 would move the arm
+    q = solve_collision_ik(arm, q_home, targets, providers=(obstacle,))
+    assert q.shape == (101, arm.dof) and torch.equal(q[0], q_home)

@@ -1,5 +1,7 @@
-"""Hand-path figures draw obstacles where the solver sees them: a rotated box is drawn
-rotated in the 3-D panel and as the outline of its projection in the side and top views."""
+"""Hand-path figures draw obstacles where the solver sees them and to scale: a rotated box is
+drawn rotated in the 3-D panel and as the outline of its projection in the side, front and top
+views, a capsule as its radius-wide projection; the 3-D panel has one scale on all axes; a
+held arm is drawn in every panel. Joint figures mark assumed limits apart from the file's."""
 
 import math
 
@@ -29,7 +31,7 @@ def test_rotated_box_is_drawn_rotated(tmp_path, monkeypatch):
     path = np.array([[0.3, -0.3, 0.6], [0.6, 0.2, 1.0]])
     plots.plot_hand_paths(tmp_path / "h.png", {"inv": path}, obstacles=[box])
     (fig,) = figures
-    ax3, side, top = fig.axes
+    ax3, side, front, top = fig.axes
     # top view (x-y): the outline is the yawed rectangle, its area the box's footprint
     outline = top.patches[0].get_xy()[:-1]  # matplotlib closes the polygon
     R = rpy_matrices(box["rpy"])[:2, :2]
@@ -75,3 +77,53 @@ def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch
     styles = [(variant_style(n, many)["color"], variant_style(n, many)["linestyle"]) for n in many]
     assert len(set(styles)) == 7 and styles[5] == (OTHER_COLORS[0], "-.")
     assert rgba("compact", names) == (0x2C, 0xA0, 0x2C, 255)
+
+
+def test_capsules_are_drawn_to_scale_and_the_3d_panel_is_not_stretched(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    capsule = {"type": "capsule", "a": [0.5, -0.2, 0.9], "b": [0.9, -0.2, 0.9], "radius": 0.04}
+    path = np.array([[0.3, -0.6, 0.6], [0.6, 0.3, 0.7]])  # spans 0.3 / 0.9 / 0.1 m in x / y / z
+    arm = np.array([[0.0, 0.2, 1.3], [0.1, 0.3, 1.0], [0.4, 0.1, 0.95]])
+    plots.plot_hand_paths(tmp_path / "h.png", {"inv": path}, obstacles=[capsule], held_arm=("left arm (held)", arm))
+    (fig,) = figures
+    ax3, side, front, top = fig.axes
+    # top view (x-y): the stadium is 2 r wide across the axis and |b - a| + 2 r along it
+    outline = top.patches[0].get_xy()
+    assert np.ptp(outline[:, 1]) == pytest.approx(0.08, abs=1e-9)
+    assert np.ptp(outline[:, 0]) == pytest.approx(0.48, abs=1e-9)
+    # front view (y-z): seen end-on, a disc of radius r
+    disc = front.patches[0].get_xy()
+    assert np.ptp(disc[:, 0]) == pytest.approx(0.08, abs=1e-9) and np.ptp(disc[:, 1]) == pytest.approx(0.08, abs=1e-9)
+    # one metre is as long on every 3-D axis: equal spans and a cubic box
+    spans = [np.ptp(limits) for limits in (ax3.get_xlim3d(), ax3.get_ylim3d(), ax3.get_zlim3d())]
+    assert spans == pytest.approx([spans[0]] * 3) and spans[0] >= 0.9
+    box = list(ax3.get_box_aspect())  # (scaled by the zoom)
+    assert box == pytest.approx([box[0]] * 3)
+    # the held arm: its link origins in every panel, named in the legend
+    for ax, (i, j) in ((side, (0, 2)), (front, (1, 2)), (top, (0, 1))):
+        drawn = [line.get_xydata() for line in ax.get_lines()]
+        assert any(d.shape == (3, 2) and np.allclose(d, arm[:, [i, j]]) for d in drawn)
+    assert "left arm (held)" in [t.get_text() for t in ax3.get_legend().get_texts()]
+
+
+def test_joint_figure_marks_assumed_limits_and_units(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    t = np.array([0.0, 1.0])
+    plots.plot_joint_trajectories(
+        tmp_path / "j.png",
+        ["a_joint", "b_joint"],
+        [-1.0, -math.pi],
+        [1.0, math.pi],
+        {"inv": (t, np.zeros((2, 2)))},
+        assumed=[False, True],
+        units=["rad", "rad"],
+    )
+    (fig,) = figures
+    a, b = fig.axes[:2]
+    assert a.get_ylabel() == "a [rad]" and b.get_ylabel() == "b [rad]"
+    styles = lambda ax: sorted({line.get_linestyle() for line in ax.get_lines()[1:]})  # noqa: E731
+    assert styles(a) == ["-"] and styles(b) == [":"]  # the file's limits solid, assumed ones dotted
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend == ["G, b_inv", "joint limit", "assumed joint limit (none in the robot file)"]

@@ -197,7 +197,14 @@ def test_report_puts_ours_beside_the_paper():
     results = {
         "table": {
             "kinetic": {"obstacle_collision_pct": 68.2, "length_kinetic": 2.4},
-            "inv": {"obstacle_collision_pct": 0.0, "length_kinetic": 4.3, "certified": True},
+            "inv": {
+                "obstacle_collision_pct": 0.0,
+                "length_kinetic": 4.3,
+                "certified": True,
+                "min_distance_m": 0.0125,
+                "keypose_error_m": 0.0128,
+                "velocity_limit_ratio": 0.613,
+            },
         }
     }
     paper = {"table": {"obstacle_collision_pct": {"kinetic": 64, "inv": 0}}}
@@ -207,6 +214,8 @@ def test_report_puts_ours_beside_the_paper():
     assert "(paper only)" not in report_markdown(results, paper, {}, paper_only_rows=False)
     # the certified column says why M and the exponential barrier always read "no"
     assert "Only a variant with a strict barrier (inv, log, inv_pow, compact) can be certified" in text
+    # distances in metres to 0.1 mm (12.5 and 12.8 mm would both read 0.01), the rest to 0.01
+    assert "| table | G, b_inv | yes | n/a | 0.0125 | 0.0128 | n/a | 0.61 |" in text
 
 
 def test_robot_arm_and_motion_arm_must_agree():

@@ -44,6 +44,17 @@ def test_table_scene_scores_and_files(table_run):
         assert (out / name).stat().st_size > 0, name
     data = np.load(out / "trajectory_inv.npz")
     assert data["q"].shape == (201, 8) and list(data["joint_names"])[0] == "arm_t12_joint_r1"
+    # the run directory alone gives the joint-limit score: its limits are recorded with it
+    limits = json.loads((out / "scores.json").read_text())["joint_limits"]
+    for name, variant in scores.items():
+        trajectory = np.load(out / f"trajectory_{name}.npz")
+        assert trajectory["lower"].tolist() == limits["lower"] and trajectory["upper"].tolist() == limits["upper"]
+        q = trajectory["q"]
+        outside = ((q < trajectory["lower"]) | (q > trajectory["upper"])).any(-1).mean() * 100
+        assert outside == pytest.approx(variant["joint_limit_violation_pct"], abs=0.01), name
+    # CollisionIK starts where the robot is: at the scene's start configuration
+    start = yaml.safe_load(open("configs/table.yaml"))["scene"]["start"]["joints"]
+    assert np.load(out / "trajectory_collision_ik.npz")["q"][0] == pytest.approx(start, abs=1e-12)
     header = (out / "trajectory_inv.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,arm_t12_joint_r1")
     assert not list(out.glob(".*.tmp")), "no half-written files are left"
