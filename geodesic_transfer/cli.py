@@ -1,7 +1,8 @@
 """Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only.
 
 Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
-error, or a strict-barrier variant that is not certified), 1 unexpected error.
+error, or a strict-barrier variant that is not certified), 130 interrupted (Ctrl-C), 1
+unexpected error.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 from geodesic_transfer.config.experiment import CONFIG_DIR
 from geodesic_transfer.errors import (
     EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_SOLVER_FAILURE,
     GeodesicTransferError,
@@ -99,10 +101,9 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     for key in ("scene", "variants", "robot"):
         if base.get(key) is not None and not isinstance(base[key], dict):
             raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
-    motion = Path(args.motion)
-    if not motion.is_file():
-        print(f"error: motion file '{motion}' does not exist.", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    motion = motion_file(args.motion, args.data_dir)
+    if args.tolerance is not None and not 0 < args.tolerance < float("inf"):
+        raise ConfigFileError(f"--tolerance: must be a finite number > 0 (rad), got {args.tolerance}.")
     base["scene"] = base.get("scene") or {}
     given = base["scene"].get("motion") or {}
     if not isinstance(given, dict):
@@ -111,8 +112,13 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     if args.tolerance is not None:
         base["scene"]["motion"]["tolerance"] = args.tolerance
     base["name"] = base.get("name") or motion.stem
-    if args.variants:
+    if args.variants is not None:
         wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
+        if not wanted:
+            raise ConfigFileError(
+                f"--variants: {args.variants!r} names no variant; give comma-separated names, or leave "
+                "--variants out for all of the config's."
+            )
         defined = base.get("variants") or {}
         known = {**defined, **{k: v for k, v in ALWAYS_AVAILABLE_VARIANTS.items() if k not in defined}}
         unknown = [v for v in wanted if v not in known]
@@ -140,6 +146,26 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     return _transfer_both_arms(base, Path(args.out), args)
 
 
+def motion_file(given: str, data_dir=None) -> Path:
+    """A motion argument as a file: the path as given (relative to the current directory),
+    else relative to the data directory (``--data-dir``, default ../shared/data)."""
+    from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
+    from geodesic_transfer.errors import ConfigFileError
+
+    path = Path(given)
+    root = Path(data_dir or DEFAULT_DATA_DIR).resolve()
+    searched = [path] if path.is_absolute() else [path, root / path]
+    for candidate in searched:
+        if candidate.is_file():
+            return candidate
+    if any(candidate.is_dir() for candidate in searched):
+        raise ConfigFileError(f"motion '{given}' is a directory; give an MMM .xml file.")
+    raise ConfigFileError(
+        f"motion file '{given}' not found (searched {' and '.join(str(c) for c in searched)}; data "
+        f"directory {root}); pass --data-dir pointing at your KIT download, or a path to the file."
+    )
+
+
 def _for_arm(base: dict, side: str, name: str) -> dict:
     """A copy of the transfer config ``base`` for one arm: robot and motion arm, run name."""
     import copy
@@ -157,16 +183,24 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir
+    from geodesic_transfer.pipeline.outputs import (
+        ARM_DIRECTORIES,
+        TWO_ARMS_REPORT,
+        prepare_output_dir,
+        remove_single_run,
+    )
     from geodesic_transfer.pipeline.two_arms import two_arm_report
 
     prepare_output_dir(out, args.overwrite, create=False)
-    configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ("right", "left")}
+    configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ARM_DIRECTORIES}
     # both arms are solved before anything is written: a failure leaves no half a result
     results = {side: _solve(config, args) for side, config in configs.items()}
+    if out.is_dir():  # an earlier run here: its pair report goes first, then a single run's files
+        (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
+        remove_single_run(out)
     codes = [_write_run(results[side], out / side, args) for side in configs]
     report = two_arm_report(results["right"], results["left"])
-    write_atomic(out / "two_arms.json", json.dumps(report, indent=2) + "\n")
+    write_atomic(out / TWO_ARMS_REPORT, json.dumps(report, indent=2) + "\n")
     if not args.quiet:
         print(json.dumps(report["variants"], indent=2))
     return max(codes)
@@ -189,6 +223,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from geodesic_transfer.benchmarks.suite import run_suite
 
+    if args.out:
+        check_output_file(Path(args.out), args.overwrite)  # before minutes of timing
     report = run_suite(data_dir=args.data_dir, log=_log(args))
     text = json.dumps(report, indent=2)
     if args.out:
@@ -197,6 +233,18 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         write_atomic(args.out, text)
     print(text)
     return EXIT_OK
+
+
+def check_output_file(path: Path, overwrite: bool) -> None:
+    """Refuse an output file that could not be written, or would silently replace one."""
+    from geodesic_transfer.errors import ConfigFileError
+    from geodesic_transfer.pipeline.outputs import check_writable
+
+    if path.is_dir():
+        raise ConfigFileError(f"--out '{path}' is a directory; give a file name such as {path / 'benchmark.json'}.")
+    if path.exists() and not overwrite:
+        raise ConfigFileError(f"--out '{path}' exists; pass --overwrite to replace it or choose another file.")
+    check_writable(path.parent, "--out")
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -210,7 +258,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     return run_demo(
         Path(args.out),
-        Path(args.motion) if args.motion else None,
+        motion_file(args.motion, args.data_dir) if args.motion else None,
         arm=args.arm,
         data_dir=args.data_dir,
         overwrite=args.overwrite,
@@ -241,7 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="the main job: table and arms-crossing scenes and a transfer "
         "(of MOTION, or of the project's synthetic clip)",
     )
-    demo.add_argument("motion", nargs="?", help="MMM XML motion (default: data/synthetic_reach.xml)")
+    demo.add_argument(
+        "motion", nargs="?", help="MMM XML motion, a path or relative to --data-dir (default: data/synthetic_reach.xml)"
+    )
     demo.add_argument("--arm", choices=("right", "left"), default="right")
     _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
@@ -250,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     _common(experiment)
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
-    transfer.add_argument("motion", help="MMM XML motion file")
+    transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
     transfer.add_argument(
         "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
     )
@@ -268,6 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.set_defaults(func=_cmd_reproduce)
     bench = sub.add_parser("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")
+    bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument("--data-dir")
     bench.set_defaults(func=_cmd_benchmark)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
@@ -283,6 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     from geodesic_transfer.runtime import configure_threads
 
     configure_threads()
+    _configure_warnings(args.quiet)
     try:
         return args.func(args)
     except SolverError as error:
@@ -291,6 +343,22 @@ def main(argv: list[str] | None = None) -> int:
     except GeodesicTransferError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(
+            "interrupted: no output file was half-written (a run directory keeps its earlier files).", file=sys.stderr
+        )
+        return EXIT_INTERRUPTED
+
+
+def _configure_warnings(quiet: bool) -> None:
+    """Warnings (e.g. a key pose out of reach) as one line each, ``warning: message``
+    (Python's default adds the source line); none under ``--quiet`` (errors only)."""
+    import warnings
+
+    if quiet:
+        warnings.simplefilter("ignore")
+        return
+    warnings.formatwarning = lambda message, category, *rest, **kw: f"warning: {message}\n"
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from pathlib import Path
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.motion import load_motion
 from geodesic_transfer.pipeline.reproduce import run_many
 
 SYNTHETIC_CLIP = Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
@@ -23,6 +24,7 @@ def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
     motion = Path(motion) if motion else SYNTHETIC_CLIP
     if not motion.is_file():
         raise ConfigFileError(f"motion file '{motion}' does not exist.")
+    load_motion(motion)  # a file that is not an MMM motion is refused before the scenes run
     transfer = load_yaml(CONFIG_DIR / "transfer.yaml")
     transfer["name"] = f"transfer_{motion.stem}"
     transfer["robot"]["arm"] = arm

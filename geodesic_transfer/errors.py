@@ -7,6 +7,7 @@ from __future__ import annotations
 
 # exit codes of every command: bad input (a refused config or file) vs a solver failure
 EXIT_OK, EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE = 0, 2, 3
+EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT, as shells report it)
 
 
 class GeodesicTransferError(Exception):

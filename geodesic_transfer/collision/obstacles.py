@@ -162,6 +162,11 @@ class CapsuleObstacle:
         object.__setattr__(self, "b", _numbers(f"{where}.b", b, 3))
         object.__setattr__(self, "radius", _positive(f"{where}.radius", radius))
         object.__setattr__(self, "name", _name(f"{where}.name", name))
+        if not np.linalg.norm(self.b - self.a) > 1e-10:
+            raise CollisionModelError(
+                f"{where}.b: equals a (a zero-length capsule); give a and b apart, or use "
+                "{type: sphere, center, radius} for a ball."
+            )
 
     def primitive(self, T_base_world) -> Capsule:
         T = _homogeneous(T_base_world)

@@ -64,9 +64,9 @@ class RobotConfig:
             _require(math.isfinite(value), f"{path}.other_arm[{i}]", "must be finite.")
         for joint, pair in self.limits.items():
             _require(
-                len(pair) == 2 and pair[0] < pair[1],
+                len(pair) == 2 and all(math.isfinite(v) for v in pair) and pair[0] < pair[1],
                 f"{path}.limits.{joint}",
-                "must be [lower, upper] with lower < upper.",
+                f"must be two finite numbers [lower, upper] with lower < upper, got {pair}.",
             )
 
 
@@ -123,6 +123,7 @@ class MotionConfig:
     method: Literal["riemannian", "euclidean"] = "riemannian"
     start_frame: int = 0
     end_frame: int | None = None
+    repair_nan: bool = False  # interpolate a few NaN frames of the recording (load_motion)
 
     def validate(self, path: str) -> None:
         _require(
@@ -182,6 +183,7 @@ def _barrier_params() -> dict[str, tuple[str, ...]]:
 
 
 BARRIER_PARAMS = _barrier_params()
+_TERMS = ("joint_limits", "self_collision", "obstacles")  # the region kinds of a barrier variant
 
 
 @dataclass(frozen=True)
@@ -205,6 +207,7 @@ class VariantConfig:
     initial_guess: str | None = None
 
     def validate(self, path: str) -> None:
+        self._refuse_what_does_not_apply(path)
         if self.metric != "barrier":
             return
         _require(
@@ -212,7 +215,17 @@ class VariantConfig:
             f"{path}.barrier",
             "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.",
         )
-        _require(self.sigma > 0, f"{path}.sigma", "must be > 0.")
+        for where, holder in ((path, self), *((f"{path}.{t}", getattr(self, t)) for t in _TERMS)):
+            for key in ("sigma", "lam", "d0"):  # as the barrier would refuse them, with the key's path
+                value = getattr(holder, key)
+                if value is not None:
+                    _require(
+                        math.isfinite(value) and value > 0,
+                        f"{where}.{key}",
+                        f"must be a finite number > 0, got {value}.",
+                    )
+            if holder.n is not None:
+                _require(holder.n >= 1, f"{where}.n", f"must be an integer >= 1, got {holder.n}.")
         _require(math.isfinite(self.damping) and self.damping > 0, f"{path}.damping", "must be a finite number > 0.")
         terms = ("joint_limits", "self_collision", "obstacles")
         _require(
@@ -240,6 +253,31 @@ class VariantConfig:
                 own = any(getattr(override, k) is not None for k in BARRIER_PARAMS[self.barrier])
                 where = f"{path}.{term}" if own else path  # the term's override, or the variant's value
                 raise ConfigFileError(f"{where}: {error}") from None
+
+    def _refuse_what_does_not_apply(self, path: str) -> None:
+        """A parameter set to something other than its default where it has no effect is
+        refused (it would be ignored, yet recorded in the run's config.yaml): barrier
+        settings on an M or CollisionIK variant, and barrier parameters the chosen barrier
+        does not take. Defaults pass, so a run's own config.yaml loads again."""
+        defaults = VariantConfig()
+        if self.metric != "barrier":
+            for key in ("barrier", "sigma", "lam", "n", "d0", "form", "direction", "damping", *_TERMS):
+                _require(
+                    getattr(self, key) == getattr(defaults, key),
+                    f"{path}.{key}",
+                    f"does not apply to metric: {self.metric} (it has no barrier); remove it.",
+                )
+            return
+        if self.barrier is None:
+            return  # validate() says what is missing
+        takes = BARRIER_PARAMS[self.barrier]
+        for where, holder in ((path, self), *((f"{path}.{t}", getattr(self, t)) for t in _TERMS)):
+            for key in ("lam", "n", "d0"):
+                _require(
+                    key in takes or getattr(holder, key) is None,
+                    f"{where}.{key}",
+                    f"the {self.barrier} barrier takes {', '.join(takes)} only; remove {key}.",
+                )
 
     def barrier_params(self, term: str) -> dict:
         override = getattr(self, term)
@@ -317,6 +355,14 @@ class ExperimentConfig:
                 where,
                 f"'{source}' is CollisionIK, which solves no geodesics; name a geodesic variant.",
             )
+        from geodesic_transfer.robot.registry import ROBOTS
+
+        name = self.robot.name
+        _require(
+            name in ROBOTS or name.lower().endswith(".urdf"),
+            "robot.name",
+            f"unknown robot '{name}'; known robots are {', '.join(ROBOTS)}, or give the path of a .urdf file.",
+        )
         _require(
             not self.scene.obstacles or self.robot.name in COLLISION_MODELS,
             "scene.obstacles",

@@ -9,6 +9,7 @@ beyond types lives in each dataclass's ``validate(path)`` method.
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
@@ -66,8 +67,14 @@ def parse(tp, value: Any, path: str):
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigFileError(f"{path}: expected {_type_name(tp)}, got {value!r}.")
+        for k in value:
+            if not isinstance(k, str):  # YAML 1.1 reads yes/no/on/off and numbers as non-strings
+                raise ConfigFileError(
+                    f"{path}: the key {k!r} is read as {type(k).__name__}, not as a name; quote it "
+                    f'("{k}": ...) or choose another name.'
+                )
         val_t = get_args(tp)[1]
-        return {str(k): parse(val_t, v, f"{path}.{k}") for k, v in value.items()}
+        return {k: parse(val_t, v, f"{path}.{k}") for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigFileError(f"{path}: expected true or false, got {value!r}.")
@@ -79,7 +86,10 @@ def parse(tp, value: Any, path: str):
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigFileError(f"{path}: expected a number, got {value!r}.")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise ConfigFileError(f"{path}: {value} is too large for a number (beyond 1.8e308).") from None
     if tp is str:
         if not isinstance(value, str):
             raise ConfigFileError(f"{path}: expected a string, got {value!r}.")
@@ -117,7 +127,9 @@ def parse_dataclass(cls, data: Any, path: str = ""):
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """yaml's safe loader, refusing a key given twice in one mapping (plain yaml keeps the
-    last one silently, so a second ``variants:`` block would replace the first)."""
+    last one silently, so a second ``variants:`` block would replace the first), and reading
+    numbers in scientific notation without a dot or an exponent sign (``1e-4``, ``5E3``) as
+    numbers, as YAML 1.2 does (YAML 1.1, PyYAML's, reads them as text)."""
 
     def construct_mapping(self, node, deep=False):
         seen = {}
@@ -138,15 +150,46 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+# YAML 1.2's float syntax (1e-4, 1E+3, .5, 2.): PyYAML's YAML 1.1 resolver wants a dot and a
+# signed exponent, so a plain 1e-4 would be a string; the special values keep 1.1's spelling
+_FLOAT_1_2 = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+_UniqueKeyLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:float"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_UniqueKeyLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_1_2, list("-+0123456789."))
+
+
 def load_yaml(path: str | Path) -> Any:
-    """A YAML file's content; a missing file, invalid YAML or a duplicated key is refused."""
+    """A YAML file's content; a missing, empty or non-UTF-8 file, invalid YAML or a duplicated
+    key is refused."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigFileError(f"config '{path}' is a directory; give a YAML file (the shipped ones are in configs/).")
     if not path.is_file():
-        raise ConfigFileError(f"config file '{path}' does not exist.")
+        raise ConfigFileError(f"config file '{path}' does not exist (the shipped configs are in configs/).")
     try:
-        return yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigFileError(
+            f"config file '{path}' is not UTF-8 text (byte {error.start}: {error.reason}); save it as UTF-8."
+        ) from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader
     except yaml.YAMLError as error:
-        raise ConfigFileError(f"{path} is not valid YAML: {error}") from None
+        raise ConfigFileError(
+            f"{path} is not valid YAML: {str(error).replace('<unicode string>', str(path))}"
+        ) from None
+    if data is None:
+        raise ConfigFileError(f"config file '{path}' is empty (no YAML content); see configs/ for examples.")
+    return data
 
 
 def to_plain(obj: Any) -> Any:

@@ -693,7 +693,8 @@ def _check_values(raw: _Raw, src: Path, repair_nan: bool) -> None:
                 f"{found} Too many to repair: {rule}. Re-export the motion or cut the damaged part out of the file."
             )
         hint = (
-            "pass load_motion(..., repair_nan=True) to interpolate them linearly per channel"
+            "to interpolate them linearly per channel, pass load_motion(..., repair_nan=True) "
+            "(in an experiment or transfer config: scene.motion.repair_nan: true)"
             if repairable
             else f"they are too many to repair ({rule}): re-export the motion or cut the damaged part out of the file"
         )

@@ -127,7 +127,11 @@ def build_arm(config: ExperimentConfig):
     try:
         return load_robot(config.robot.name, _arm_side(config), limits=limits, torso_height=config.robot.torso_height)
     except (RobotModelError, ConfigurationError) as error:
-        raise ConfigFileError(f"robot: {error}") from None
+        message = str(error)
+        field = next((f for f in ("torso_height", "limits", "arm") if f in message), None)
+        if "unknown robot" in message or "URDF" in message:
+            field = "name"
+        raise ConfigFileError(f"robot{'.' + field if field else ''}: {message}") from None
 
 
 def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
@@ -139,6 +143,8 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
     model = load_collision_model()
     other = config.robot.other_arm
+    if other is not None:
+        _check_other_arm(arm, other)
     try:
         self_provider = SelfCollisionProvider(arm, model, other_arm_q=other)
     except (CollisionModelError, ConfigurationError) as error:
@@ -149,6 +155,27 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     if config.evaluation.mesh_check:
         mesh = MeshCollisionChecker(arm, model, obstacles=obstacles, other_arm_q=other)
     return self_provider, obstacle_provider, mesh
+
+
+def _check_other_arm(arm, values: list[float]) -> None:
+    """``robot.other_arm``: one value per joint of the other arm, within its limits."""
+    from geodesic_transfer.collision.providers import other_arm
+
+    try:
+        other = other_arm(arm)
+    except CollisionModelError as error:
+        raise ConfigFileError(f"robot.other_arm: {error}") from None
+    if len(values) != other.dof:
+        raise ConfigFileError(
+            f"robot.other_arm: {len(values)} values given; the {other.arm} arm has {other.dof} joints "
+            f"({', '.join(other.joint_names)})."
+        )
+    for i, (value, lo, hi) in enumerate(zip(values, other.lower.tolist(), other.upper.tolist(), strict=True)):
+        if not lo <= value <= hi:
+            raise ConfigFileError(
+                f"robot.other_arm[{i}]: {value} is outside the limits [{lo:.4g}, {hi:.4g}] of "
+                f"{other.joint_names[i]}; give a value within them."
+            )
 
 
 def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
@@ -192,8 +219,13 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
     from geodesic_transfer.retarget.keyposes import map_key_poses
 
     mc = config.scene.motion
-    motion = load_motion(config.motion_path(data_dir))
+    motion = load_motion(config.motion_path(data_dir), repair_nan=mc.repair_nan)
     end = mc.end_frame if mc.end_frame is not None else motion.num_frames
+    if mc.start_frame >= motion.num_frames:
+        raise ConfigFileError(
+            f"scene.motion.start_frame: {mc.start_frame} is beyond the motion's {motion.num_frames} "
+            f"frames; choose 0 <= start_frame < {motion.num_frames}."
+        )
     motion = motion.slice_frames(mc.start_frame, end)
     result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method)
     segmentation, keyposes, robot_keys = result[:3]

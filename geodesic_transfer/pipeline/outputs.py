@@ -33,6 +33,8 @@ from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_traje
 from geodesic_transfer.files import write_atomic
 
 STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
+TWO_ARMS_REPORT = "two_arms.json"  # `transfer --arm both`: DIR/right/, DIR/left/ and this
+ARM_DIRECTORIES = ("right", "left")
 TRAJECTORY_PREFIX = "trajectory_"  # DIR/trajectory_<variant>.npz and .csv
 
 
@@ -45,8 +47,7 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
     existing = next(p for p in (out_dir, *out_dir.parents) if p.exists() or p == Path(p.anchor))
     if not existing.is_dir():
         raise ConfigFileError(f"--out '{out_dir}' lies under '{existing}', which is a file, not a directory.")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ConfigFileError(f"--out '{out_dir}': the directory '{existing}' is not writable.")
+    check_writable(existing, f"--out '{out_dir}'")
     if out_dir.exists() and any(out_dir.iterdir()) and not overwrite:
         if all(p.name.startswith(STAGING_PREFIX) for p in out_dir.iterdir()):
             raise ConfigFileError(
@@ -61,8 +62,21 @@ def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> P
         for leftover in out_dir.glob(f"{STAGING_PREFIX}*"):  # of a killed run
             shutil.rmtree(leftover, ignore_errors=True)
     if create:
-        out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigFileError(f"--out '{out_dir}': cannot create it ({error.strerror}).") from None
     return out_dir
+
+
+def check_writable(directory: Path, what: str) -> None:
+    """Refuse ``directory`` (an existing one) unless a file can be created in it: by trying,
+    since permission bits alone say nothing for root or for file systems such as /proc."""
+    try:
+        probe = tempfile.mkdtemp(dir=directory, prefix=STAGING_PREFIX)
+    except OSError as error:
+        raise ConfigFileError(f"{what}: cannot write into '{directory}' ({error.strerror}).") from None
+    os.rmdir(probe)
 
 
 def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = True) -> dict:
@@ -70,8 +84,10 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     ``result`` and, with ``record``, its ``recording.rrd``; returns the scores."""
     from geodesic_transfer.pipeline.recording import record_experiment
 
+    created = not Path(out_dir).exists()
     out_dir = prepare_output_dir(out_dir, overwrite)
     stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))
+    published = False
     try:
         scores = write_outputs(result, stage)
         if record:
@@ -81,10 +97,14 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
                 # the run itself is complete: keep it, with the recorder's aborted (valid,
                 # partial) recording, as before staging; an interrupt discards everything
                 _publish(stage, out_dir, result.variants, record)
+                published = True
                 raise
         _publish(stage, out_dir, result.variants, record)
+        published = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        if created and not published and not any(out_dir.iterdir()):
+            out_dir.rmdir()  # an interrupted first run leaves no empty directory behind
     return scores
 
 
@@ -106,9 +126,34 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
         name = path.stem.removeprefix(TRAJECTORY_PREFIX)
         if path.suffix in (".npz", ".csv") and name not in variants:
             path.unlink()
+    remove_two_arm_run(out_dir)  # of an earlier `transfer --arm both` into this directory
     if not record and (out_dir / "recording.rrd").exists():
         (out_dir / "recording.rrd").unlink()
     os.replace(stage / "scores.json", scores)
+
+
+def remove_two_arm_run(out_dir: Path) -> None:
+    """Remove what ``transfer --arm both`` writes (``two_arms.json``, then the run directories
+    ``right/`` and ``left/``), so that a single run written here does not sit beside it."""
+    two_arms = out_dir / TWO_ARMS_REPORT
+    if two_arms.exists():
+        two_arms.unlink()  # first: without it, the arm directories are visibly not a pair
+    for side in ARM_DIRECTORIES:
+        if (out_dir / side / "scores.json").exists():
+            shutil.rmtree(out_dir / side)
+
+
+def remove_single_run(out_dir: Path) -> None:
+    """Remove the files of a single run in ``out_dir`` (``scores.json`` first, so that an
+    interruption leaves it visibly incomplete), before ``transfer --arm both`` writes there."""
+    scores = out_dir / "scores.json"
+    if not scores.exists():
+        return
+    scores.unlink()
+    names = ("config.yaml", "joints.png", "hand_paths.png", "recording.rrd")
+    for path in [*(out_dir / n for n in names), *out_dir.glob(f"{TRAJECTORY_PREFIX}*")]:
+        if path.is_file():
+            path.unlink()
 
 
 def _replace_keeping_mode(path: Path, target: Path) -> None:

@@ -198,9 +198,18 @@ def run_many(
     results, paper, failures, uncertified = {}, {}, {}, {}
     bad_input = solver_failed = False
     started = time.perf_counter()
-    for i, (name, config) in enumerate(configs.items(), start=1):
-        log(f"[{i}/{len(configs)}] {name}")
+    for i, (name, config) in enumerate(configs.items(), start=1):  # before any solve
         paper[name] = config.paper
+        try:
+            check_motion(config, data_dir)
+        except GeodesicTransferError as error:
+            failures[name] = str(error)
+            bad_input = True
+            print(f"error: [{i}/{len(configs)}] {name} skipped: {error}", file=sys.stderr, flush=True)
+    for i, (name, config) in enumerate(configs.items(), start=1):
+        if name in failures:
+            continue
+        log(f"[{i}/{len(configs)}] {name}")
         try:
             result = run_experiment(config, data_dir=data_dir, log=log, progress=progress)
         except GeodesicTransferError as error:
@@ -235,10 +244,25 @@ def run_many(
     return EXIT_SOLVER_FAILURE if solver_failed else code
 
 
+def check_motion(config, data_dir=None) -> None:
+    """Refuse an experiment whose motion file is missing or not a readable MMM motion (a
+    cheap check, so that every experiment's bad input is reported before the first solve)."""
+    if config.scene.motion is None:
+        return
+    from geodesic_transfer.motion import load_motion
+
+    load_motion(config.motion_path(data_dir), repair_nan=config.scene.motion.repair_nan)
+
+
 def reproduce(
     out: Path, *, data_dir=None, overwrite=False, only=None, log=print, record: bool = True, progress: bool = False
 ) -> int:
-    names = [n.strip() for n in only.split(",")] if only else list(EXPERIMENTS)
+    names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(EXPERIMENTS)
+    if not names:
+        raise GeodesicTransferError(
+            f"--only: {only!r} names no experiment; give comma-separated names ({', '.join(EXPERIMENTS)}) "
+            "or leave --only out for all."
+        )
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")

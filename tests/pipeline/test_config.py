@@ -45,7 +45,36 @@ def test_every_shipped_config_loads():
             r"variants.inv: unknown key\(s\) sigmaa; allowed keys are: metric, barrier",
         ),
         (lambda c: c["variants"]["inv"].update(sigma="big"), r"variants.inv.sigma: expected a number, got 'big'"),
-        (lambda c: c["variants"]["inv"].update(sigma=-1.0), r"variants.inv.sigma: must be > 0"),
+        (lambda c: c["variants"]["inv"].update(sigma=-1.0), r"variants.inv.sigma: must be a finite number > 0"),
+        (lambda c: c["variants"]["inv"].update(sigma=float("nan")), r"variants.inv.sigma: .* > 0, got nan"),
+        # parameters without effect are refused, not ignored (and recorded in config.yaml)
+        (lambda c: c["variants"]["inv"].update(lam=0.3), r"variants.inv.lam: the inv barrier takes sigma only"),
+        (
+            lambda c: c["variants"]["inv"].update(joint_limits={"d0": 0.2}),
+            r"variants.inv.joint_limits.d0: the inv barrier takes sigma only; remove d0",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "kinetic", "sigma": 5.0}),
+            r"variants.k.sigma: does not apply to metric: kinetic \(it has no barrier\)",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "collision_ik", "damping": -1.0}),
+            r"variants.k.damping: does not apply to metric: collision_ik",
+        ),
+        # YAML 1.1 reads yes / no / on / off as booleans: not a variant name
+        (lambda c: c["variants"].update({True: {"metric": "kinetic"}}), r"variants: the key True is read as bool"),
+        (
+            lambda c: c.update(robot={"limits": {"arm_t12_joint_r1": [float("-inf"), float("inf")]}}),
+            r"robot.limits.arm_t12_joint_r1: must be two finite numbers",
+        ),
+        (lambda c: c.update(robot={"name": "armar7"}), r"robot.name: unknown robot 'armar7'; known robots are armar6"),
+        (
+            lambda c: c["scene"]["obstacles"].append(
+                {"type": "capsule", "a": [2, 0, 1], "b": [2, 0, 1], "radius": 0.05}
+            ),
+            r"scene.obstacles\[1\].b: equals a \(a zero-length capsule\)",
+        ),
+        (lambda c: c["scene"].update(duration=10**400), r"scene.duration: 1000.* is too large for a number"),
         (
             lambda c: c["scene"]["obstacles"][0].update(size=[0.3, -1, 0.04]),
             r"scene.obstacles\[0\].size: must be 3 positive numbers",
@@ -82,11 +111,11 @@ def test_every_shipped_config_loads():
         ),
         (
             lambda c: c["variants"]["inv"].update(self_collision={"sigma": -1.0}),
-            r"variants.inv.self_collision: .*sigma",
+            r"variants.inv.self_collision.sigma: must be a finite number > 0, got -1.0",
         ),
         (
             lambda c: c["variants"].update(p={"barrier": "inv_pow", "n": 0}),
-            r"variants.p: InversePowerBarrier: parameter 'n'",
+            r"variants.p.n: must be an integer >= 1, got 0",
         ),
         # obstacles need a collision model: for the Panda they would be neither avoided nor scored
         (
@@ -299,3 +328,75 @@ def test_a_key_given_twice_is_refused(tmp_path):
     path.write_text("? [1, 2]\n: x\n")
     with pytest.raises(ConfigFileError, match="found unhashable key"):
         load_yaml(path)
+
+
+def test_config_files_that_are_not_yaml_text_are_refused_with_the_reason(tmp_path):
+    from geodesic_transfer.config.strict import load_yaml
+
+    latin1 = tmp_path / "latin1.yaml"
+    latin1.write_bytes(b"name: t\xe9ble\n")
+    with pytest.raises(ConfigFileError, match=r"latin1.yaml' is not UTF-8 text \(byte 7"):
+        load_yaml(latin1)
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# only a comment\n")
+    with pytest.raises(ConfigFileError, match=r"empty.yaml' is empty"):
+        load_yaml(empty)
+    with pytest.raises(ConfigFileError, match=r"is a directory; give a YAML file"):
+        load_yaml(tmp_path)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("name: [t\n")
+    with pytest.raises(ConfigFileError, match=rf"(?s)is not valid YAML: .*in \"{broken}\", line"):
+        load_yaml(broken)  # the file's name, not "<unicode string>"
+
+
+def test_numbers_in_scientific_notation_are_numbers(tmp_path):
+    """YAML 1.2 reads 1e-4 as a number; PyYAML's YAML 1.1 resolver would make it the string
+    '1e-4', which the strict loader then refused as 'expected a number'."""
+    from geodesic_transfer.config.strict import load_yaml
+
+    path = tmp_path / "sci.yaml"
+    path.write_text("a: 1e-4\nb: 5E3\nc: -2e+3\nd: 1.0e-4\ne: .5\nf: .inf\ng: 12\nh: 1e\ni: '1e-4'\n")
+    assert load_yaml(path) == {
+        "a": 1e-4,
+        "b": 5e3,
+        "c": -2e3,
+        "d": 1e-4,
+        "e": 0.5,
+        "f": float("inf"),
+        "g": 12,
+        "h": "1e",
+        "i": "1e-4",
+    }
+    raw = base()
+    raw["variants"]["inv"]["damping"] = "1e-4"
+    with pytest.raises(ConfigFileError, match="variants.inv.damping: expected a number, got '1e-4'"):
+        load_experiment(raw)  # a quoted string stays a string
+    (tmp_path / "t.yaml").write_text(
+        "name: t\nscene: {start: {joints: [0, 0, 0, 0, 0.1, 0, 0, 0]}, goal: {joints: [0.1, 0, 0, 0, 0.1, 0, 0, 0]}}\n"
+        "variants: {inv: {barrier: inv, damping: 1e-4}}\n"
+    )
+    assert load_experiment(tmp_path / "t.yaml").variants["inv"].damping == 1e-4
+
+
+def test_the_held_arm_and_the_motion_frames_are_checked_before_solving():
+    from geodesic_transfer.pipeline.experiment import run_experiment
+
+    config = load_experiment(CONFIG_DIR / "table.yaml")
+    raw = base()
+    raw["scene"] = {
+        "start": {"joints": list(config.scene.start.joints)},
+        "goal": {"joints": list(config.scene.goal.joints)},
+    }
+    raw["evaluation"] = {"mesh_check": False}
+    raw["robot"] = {"other_arm": [0.0] * 7 + [3.0]}
+    with pytest.raises(
+        ConfigFileError, match=r"robot.other_arm\[7\]: 3.0 is outside the limits \[-1.52, 1.52\] of arm_t8"
+    ):
+        run_experiment(load_experiment(raw), log=lambda m: None)
+    raw["robot"] = {"other_arm": [0.0, 0.0]}
+    with pytest.raises(ConfigFileError, match=r"robot.other_arm: 2 values given; the left arm has 8 joints"):
+        run_experiment(load_experiment(raw), log=lambda m: None)
+    motion = {"file": "data/synthetic_reach.xml", "start_frame": 100000}
+    moving = {"name": "m", "scene": {"motion": motion}, "variants": {"k": {"metric": "kinetic"}}, "data_dir": "."}
+    with pytest.raises(ConfigFileError, match=r"scene.motion.start_frame: 100000 is beyond the motion's \d+ frames"):
+        run_experiment(load_experiment(moving), log=lambda m: None)

@@ -285,8 +285,7 @@ def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, mon
         raise KeyboardInterrupt
 
     monkeypatch.setattr(recording, "record_experiment", killed)
-    with pytest.raises(KeyboardInterrupt):
-        main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"])
+    assert main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"]) == 130
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     monkeypatch.undo()
     (out / f"{STAGING_PREFIX}killed").mkdir()
@@ -326,8 +325,8 @@ def test_publishing_removes_the_old_scores_first_and_a_failed_recording_keeps_th
         replace(src, dst)
 
     monkeypatch.setattr(outputs.os, "replace", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite", "--no-record"])
+    args = ["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite", "--no-record"]
+    assert main(args) == 130  # interrupted
     monkeypatch.undo()
     assert renamed and not (out / "scores.json").exists()
 
@@ -355,7 +354,7 @@ def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_p
     motion = tmp_path / "m.xml"
     motion.write_text("<MMM/>")
     for text, message in (
-        ("", "a transfer config is a mapping"),
+        ("", "is empty (no YAML content)"),
         ("- 1\n- 2\n", "a transfer config is a mapping"),
         ("scene: [1]\n", "'scene' must be a mapping, got list"),
     ):
@@ -406,11 +405,11 @@ def test_robot_section_errors_name_the_section(tmp_path, capsys):
     raw["robot"]["limits"] = {"bogus": [0.0, 1.0]}
     (tmp_path / "r.yaml").write_text(yaml.safe_dump(raw))
     assert main(["--quiet", "experiment", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "o")]) == 2
-    assert "error: robot: limits given for 'bogus'" in capsys.readouterr().err
+    assert "error: robot.limits: limits given for 'bogus'" in capsys.readouterr().err
     raw["robot"] = {"name": "armar6", "arm": "right", "other_arm": [0.0, 0.0]}
     (tmp_path / "r.yaml").write_text(yaml.safe_dump(raw))
     assert main(["--quiet", "experiment", str(tmp_path / "r.yaml"), "--out", str(tmp_path / "o")]) == 2
-    assert "error: robot.other_arm: other_arm_q has shape (2,)" in capsys.readouterr().err
+    assert "error: robot.other_arm: 2 values given; the left arm has 8 joints" in capsys.readouterr().err
 
 
 def test_panda_self_collisions_are_not_measured(tmp_path):

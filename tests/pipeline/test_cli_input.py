@@ -1,0 +1,141 @@
+"""Bad input to the command line is refused before any work, with what was wrong and how to
+fix it; an interrupted run leaves nothing half-done; a directory holds one run only."""
+
+import json
+import warnings
+from pathlib import Path
+
+import pytest
+
+from geodesic_transfer import cli
+from geodesic_transfer.cli import main
+from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED
+
+
+def _no_work(monkeypatch):
+    """Fail the test if any experiment starts solving."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("work started before the input was refused")
+
+    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", refuse)
+    monkeypatch.setattr("geodesic_transfer.benchmarks.suite.run_suite", refuse)
+
+
+def test_a_motion_argument_resolves_against_the_data_directory(tmp_path, capsys, monkeypatch):
+    _no_work(monkeypatch)
+    args = ["--quiet", "transfer", "kit/nope.xml", "--data-dir", str(tmp_path), "--out", str(tmp_path / "o")]
+    assert main(args) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"motion file 'kit/nope.xml' not found (searched kit/nope.xml and {tmp_path}/kit/nope.xml" in err
+    assert f"data directory {tmp_path})" in err and "--data-dir" in err
+    assert cli.motion_file("synthetic_reach.xml", "data") == Path("data").resolve() / "synthetic_reach.xml"
+    assert cli.motion_file("data/synthetic_reach.xml", tmp_path) == Path("data/synthetic_reach.xml")  # as given first
+    (tmp_path / "kit").mkdir()
+    with pytest.raises(Exception, match="motion 'kit' is a directory; give an MMM .xml file"):
+        cli.motion_file("kit", tmp_path)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["transfer", "data/synthetic_reach.xml", "--variants", ""], "--variants: '' names no variant"),
+        (["transfer", "data/synthetic_reach.xml", "--variants", " , "], "--variants: ' , ' names no variant"),
+        (["transfer", "data/synthetic_reach.xml", "--tolerance", "-1"], "--tolerance: must be a finite number > 0"),
+        (["reproduce", "--only", ""], "--only: '' names no experiment"),
+    ],
+)
+def test_empty_or_impossible_flags_are_refused(tmp_path, capsys, monkeypatch, args, message):
+    _no_work(monkeypatch)
+    assert main(["--quiet", *args, "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_benchmark_output_is_checked_before_the_suite_runs(tmp_path, capsys, monkeypatch):
+    _no_work(monkeypatch)
+    existing = tmp_path / "bench.json"
+    existing.write_text("{}")
+    assert main(["benchmark", "--out", str(existing)]) == EXIT_BAD_INPUT
+    assert "exists; pass --overwrite to replace it" in capsys.readouterr().err
+    assert main(["benchmark", "--out", str(tmp_path)]) == EXIT_BAD_INPUT
+    assert "is a directory; give a file name" in capsys.readouterr().err
+    assert existing.read_text() == "{}"
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs /proc (Linux)")
+def test_an_unwritable_output_directory_is_refused_before_solving(capsys, monkeypatch):
+    """Permission bits say nothing for root or for /proc: the check tries to write."""
+    _no_work(monkeypatch)
+    assert main(["--quiet", "experiment", "configs/table.yaml", "--out", "/proc/geodesic_transfer_out"]) == 2
+    assert "cannot write into '/proc'" in capsys.readouterr().err
+
+
+def test_an_interrupt_is_one_line_and_leaves_no_directory(tmp_path, capsys, monkeypatch):
+    from geodesic_transfer.pipeline import outputs
+
+    def interrupted(result, out_dir):
+        (out_dir / "scores.json").write_text("half")  # into the staging directory
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs, "write_outputs", interrupted)
+    out = tmp_path / "first"
+    with pytest.raises(KeyboardInterrupt):
+        outputs.write_run(object(), out)
+    assert not out.exists()  # created by the run, removed with its staging directory
+    monkeypatch.setattr(cli, "_cmd_robots", lambda args: (_ for _ in ()).throw(KeyboardInterrupt()))
+    assert main(["robots"]) == EXIT_INTERRUPTED
+    err = capsys.readouterr().err
+    assert err.startswith("interrupted:") and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_warnings_are_one_line_and_quiet_hides_them(monkeypatch):
+    monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)
+    with warnings.catch_warnings():
+        cli._configure_warnings(quiet=False)
+        line = warnings.formatwarning("key pose 0 is out of reach", UserWarning, "stage.py", 47)
+        assert line == "warning: key pose 0 is out of reach\n"  # no file, line number or source line
+    with warnings.catch_warnings(record=True) as caught:
+        cli._configure_warnings(quiet=True)
+        warnings.warn("key pose 0 is out of reach", UserWarning, stacklevel=1)
+    assert caught == []
+
+
+@pytest.mark.slow
+def test_a_directory_holds_one_run_after_switching_between_one_and_both_arms(tmp_path):
+    out = tmp_path / "mix"
+    single = ["--quiet", "transfer", "data/synthetic_reach.xml", "--variants", "kinetic", "--no-record", "--out"]
+    assert main([*single, str(out)]) == 0
+    assert main([*single, str(out), "--arm", "both", "--overwrite"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["left", "right", "two_arms.json"]  # no single run's files
+    assert json.loads((out / "right" / "scores.json").read_text())["variants"]["kinetic"]
+    assert main([*single, str(out), "--overwrite"]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert "two_arms.json" not in names and "right" not in names and "left" not in names
+    assert {"scores.json", "config.yaml", "trajectory_kinetic.npz"} <= set(names)
+
+
+def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monkeypatch):
+    """``reproduce`` checks every experiment's motion file before solving any (it used to
+    report a missing one only when its turn came); ``demo`` refuses a motion that is not MMM
+    XML before its two scenes run."""
+    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+    from geodesic_transfer.pipeline.reproduce import run_many
+
+    def solving(config, **kwargs):
+        err = capsys.readouterr().err
+        assert "error: [2/2] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
+        raise AssertionError("reported first")  # enough: the table would be solved now
+
+    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", solving)
+    gone = load_experiment(
+        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}}
+    )
+    configs = {"table": load_experiment(CONFIG_DIR / "table.yaml"), "gone": gone}
+    with pytest.raises(AssertionError, match="reported first"):
+        run_many(configs, tmp_path / "out", data_dir=tmp_path, log=lambda message: None, record=False)
+    _no_work(monkeypatch)
+    text = tmp_path / "notes.xml"
+    text.write_text("not a motion\n")
+    assert main(["--quiet", "demo", str(text), "--out", str(tmp_path / "demo")]) == EXIT_BAD_INPUT
+    assert "notes.xml" in capsys.readouterr().err and not (tmp_path / "demo").exists()
