@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR
@@ -187,7 +188,7 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
         ARM_DIRECTORIES,
         TWO_ARMS_REPORT,
         prepare_output_dir,
-        remove_single_run,
+        remove_run_files,
     )
     from geodesic_transfer.pipeline.two_arms import two_arm_report
 
@@ -195,10 +196,11 @@ def _transfer_both_arms(base: dict, out: Path, args) -> int:
     configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ARM_DIRECTORIES}
     # both arms are solved before anything is written: a failure leaves no half a result
     results = {side: _solve(config, args) for side, config in configs.items()}
-    if out.is_dir():  # an earlier run here: its pair report goes first, then a single run's files
-        (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
-        remove_single_run(out)
+    # an earlier pair report goes first (new arm directories must not pair with it); a single
+    # run's files only once both arms are written (an interruption keeps that run whole)
+    (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
     codes = [_write_run(results[side], out / side, args) for side in configs]
+    remove_run_files(out)
     report = two_arm_report(results["right"], results["left"])
     write_atomic(out / TWO_ARMS_REPORT, json.dumps(report, indent=2) + "\n")
     if not args.quiet:
@@ -334,9 +336,10 @@ def main(argv: list[str] | None = None) -> int:
     from geodesic_transfer.runtime import configure_threads
 
     configure_threads()
-    _configure_warnings(args.quiet)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():  # restored on return: main() may be called from Python
+            _configure_warnings(args.quiet)
+            return args.func(args)
     except SolverError as error:
         print(f"solver failure: {error}", file=sys.stderr)
         return EXIT_SOLVER_FAILURE
@@ -351,14 +354,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _configure_warnings(quiet: bool) -> None:
-    """Warnings (e.g. a key pose out of reach) as one line each, ``warning: message``
-    (Python's default adds the source line); none under ``--quiet`` (errors only)."""
-    import warnings
-
+    """Warnings (e.g. a key pose out of reach) as one line each, ``warning: message`` on
+    stderr (Python's default adds the source line); none under ``--quiet`` (errors only).
+    Call it inside ``warnings.catch_warnings()``, which restores both settings."""
     if quiet:
         warnings.simplefilter("ignore")
         return
-    warnings.formatwarning = lambda message, category, *rest, **kw: f"warning: {message}\n"
+    warnings.showwarning = lambda message, *rest, **kw: print(f"warning: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":

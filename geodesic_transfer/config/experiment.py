@@ -359,9 +359,16 @@ class ExperimentConfig:
 
         name = self.robot.name
         _require(
-            name in ROBOTS or name.lower().endswith(".urdf"),
+            name in ROBOTS,
             "robot.name",
-            f"unknown robot '{name}'; known robots are {', '.join(ROBOTS)}, or give the path of a .urdf file.",
+            f"unknown robot '{name}'; known robots are {', '.join(ROBOTS)} (another URDF arm loads from "
+            "Python: load_robot('robot.urdf', base_link=..., end_link=...)).",
+        )
+        _require(
+            self.robot.other_arm is None or name in COLLISION_MODELS,
+            "robot.other_arm",
+            f"robot '{name}' has no collision model (robots with one: {', '.join(COLLISION_MODELS)}), so "
+            "a held other arm would be neither avoided nor scored; remove it.",
         )
         _require(
             not self.scene.obstacles or self.robot.name in COLLISION_MODELS,

@@ -70,8 +70,9 @@ def parse(tp, value: Any, path: str):
         for k in value:
             if not isinstance(k, str):  # YAML 1.1 reads yes/no/on/off and numbers as non-strings
                 raise ConfigFileError(
-                    f"{path}: the key {k!r} is read as {type(k).__name__}, not as a name; quote it "
-                    f'("{k}": ...) or choose another name.'
+                    f"{path}: a key is read as the {type(k).__name__} {k!r}, not as a name (YAML reads "
+                    'yes, no, on, off, true, false and numbers so); quote it, e.g. "yes": ..., or '
+                    "choose another name."
                 )
         val_t = get_args(tp)[1]
         return {k: parse(val_t, v, f"{path}.{k}") for k, v in value.items()}
@@ -167,6 +168,19 @@ _UniqueKeyLoader.yaml_implicit_resolvers = {
 _UniqueKeyLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_1_2, list("-+0123456789."))
 
 
+class _Dumper(yaml.SafeDumper):
+    """yaml's safe dumper with the loader's number syntax: a string that the loader would
+    read as a number (``'1e3'``) is written quoted, so a run's config.yaml loads again."""
+
+
+_Dumper.yaml_implicit_resolvers = _UniqueKeyLoader.yaml_implicit_resolvers
+
+
+def dump_yaml(data: Any) -> str:
+    """``data`` as YAML text that :func:`load_yaml` reads back to ``data`` (keys in order)."""
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False)
+
+
 def load_yaml(path: str | Path) -> Any:
     """A YAML file's content; a missing, empty or non-UTF-8 file, invalid YAML or a duplicated
     key is refused."""
@@ -203,4 +217,4 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["load_yaml", "parse", "parse_dataclass", "to_plain"]
+__all__ = ["dump_yaml", "load_yaml", "parse", "parse_dataclass", "to_plain"]

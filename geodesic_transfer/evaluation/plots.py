@@ -128,7 +128,7 @@ def plot_hand_paths(
         (fig.add_subplot(2, 2, 3), (1, 2), "front view (from ahead of the robot)", ("y (left) [m]", "z (up) [m]")),
         (fig.add_subplot(2, 2, 4), (0, 1), "top view", ("x (forward) [m]", "y (left) [m]")),
     )
-    extent = []  # every drawn point, for the 3-D panel's equal scale
+    extent, reach = [], []  # drawn path points and obstacle points, for the 3-D panel's scale
 
     def draw(points: np.ndarray, **style) -> None:
         ax3.plot(points[:, 0], points[:, 1], points[:, 2], **style)
@@ -160,7 +160,7 @@ def plot_hand_paths(
             corners = box_corners(box.center, box.size, box.rotation)
             for ax, (i, j), _, _ in views:  # the box's outline in the view: the hull of its corners
                 ax.add_patch(plt.Polygon(_convex_hull(corners[:, [i, j]]), closed=True, color="0.6", alpha=0.6))
-            extent.append(corners)
+            reach.append(corners)
         elif ob["type"] == "sphere":
             c, r = np.asarray(ob["center"], dtype=float), float(ob["radius"])
             u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 8j]
@@ -173,14 +173,14 @@ def plot_hand_paths(
             )
             for ax, (i, j), _, _ in views:
                 ax.add_patch(plt.Circle((c[i], c[j]), r, color="0.6", alpha=0.6))
-            extent.append(np.stack([c - r, c + r]))
+            reach.append(np.stack([c - r, c + r]))
         elif ob["type"] == "capsule":
             a, b, r = np.asarray(ob["a"], dtype=float), np.asarray(ob["b"], dtype=float), float(ob["radius"])
             ax3.plot_wireframe(*_tube(a, b, r), color="0.5", linewidth=0.4)
             for ax, (i, j), _, _ in views:  # its projection: a stadium of the capsule's radius
                 ax.add_patch(plt.Polygon(_stadium(a[[i, j]], b[[i, j]], r), closed=True, color="0.6", alpha=0.6))
-            extent.append(np.stack([np.minimum(a, b) - r, np.maximum(a, b) + r]))
-    _equal_scale_3d(ax3, np.concatenate(extent) if extent else np.zeros((1, 3)))
+            reach.append(np.stack([np.minimum(a, b) - r, np.maximum(a, b) + r]))
+    _equal_scale_3d(ax3, extent, reach)
     ax3.set_xlabel("x [m]", labelpad=10)
     ax3.set_ylabel("y [m]", labelpad=10)
     ax3.set_zlabel("z [m]", labelpad=10)
@@ -198,10 +198,20 @@ def plot_hand_paths(
     _save(fig, path)
 
 
-def _equal_scale_3d(ax, points: np.ndarray) -> None:
-    """Limits of equal length on the three axes around ``points`` (N, 3), and a cubic box:
-    one metre is as long along x, y and z."""
-    lo, hi = points.min(0), points.max(0)
+def _equal_scale_3d(ax, paths: list, obstacles: list, around: float = 0.5) -> None:
+    """Limits of equal length on the three axes and a cubic box (one metre is as long along
+    x, y and z) around the finite points of ``paths`` ((n, 3) arrays), widened to the
+    obstacles' points ``obstacles`` up to ``around`` m beyond them (a far obstacle does not
+    shrink the paths to a dot)."""
+    finite = lambda arrays: [a[np.isfinite(a).all(-1)] for a in arrays if len(a)]  # noqa: E731
+    core = np.concatenate(finite(paths) or [np.zeros((0, 3))])
+    near = np.concatenate(finite(obstacles) or [np.zeros((0, 3))])
+    if len(core) == 0:
+        core = near if len(near) else np.zeros((1, 3))
+    lo, hi = core.min(0), core.max(0)
+    if len(near):
+        near = np.clip(near, lo - around, hi + around)
+        lo, hi = np.minimum(lo, near.min(0)), np.maximum(hi, near.max(0))
     half = max(float((hi - lo).max()) / 2, 1e-3) * 1.05
     mid = (lo + hi) / 2
     ax.set_xlim(mid[0] - half, mid[0] + half)

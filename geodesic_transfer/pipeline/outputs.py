@@ -24,10 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from geodesic_transfer.collision.providers import other_arm
-from geodesic_transfer.config.strict import to_plain
+from geodesic_transfer.config.strict import dump_yaml, to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
 from geodesic_transfer.files import write_atomic
@@ -84,7 +83,7 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
     ``result`` and, with ``record``, its ``recording.rrd``; returns the scores."""
     from geodesic_transfer.pipeline.recording import record_experiment
 
-    created = not Path(out_dir).exists()
+    created = created_directories(out_dir)
     out_dir = prepare_output_dir(out_dir, overwrite)
     stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))
     published = False
@@ -103,8 +102,8 @@ def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = 
         published = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-        if created and not published and not any(out_dir.iterdir()):
-            out_dir.rmdir()  # an interrupted first run leaves no empty directory behind
+        if not published:
+            remove_created(created)  # an interrupted first run leaves no empty directory behind
     return scores
 
 
@@ -132,28 +131,60 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
     os.replace(stage / "scores.json", scores)
 
 
-def remove_two_arm_run(out_dir: Path) -> None:
-    """Remove what ``transfer --arm both`` writes (``two_arms.json``, then the run directories
-    ``right/`` and ``left/``), so that a single run written here does not sit beside it."""
-    two_arms = out_dir / TWO_ARMS_REPORT
-    if two_arms.exists():
-        two_arms.unlink()  # first: without it, the arm directories are visibly not a pair
-    for side in ARM_DIRECTORIES:
-        if (out_dir / side / "scores.json").exists():
-            shutil.rmtree(out_dir / side)
+RUN_FILES = ("config.yaml", "joints.png", "hand_paths.png", "recording.rrd")  # besides scores.json
 
 
-def remove_single_run(out_dir: Path) -> None:
-    """Remove the files of a single run in ``out_dir`` (``scores.json`` first, so that an
-    interruption leaves it visibly incomplete), before ``transfer --arm both`` writes there."""
-    scores = out_dir / "scores.json"
-    if not scores.exists():
+def remove_run_files(run_dir: Path) -> None:
+    """Remove the files of the run in ``run_dir``, if it holds one (a ``scores.json``):
+    ``scores.json`` first, so that an interruption leaves the directory visibly incomplete,
+    then the other files a run writes, and nothing else (a user's files stay)."""
+    scores = run_dir / "scores.json"
+    if not scores.is_file():
         return
     scores.unlink()
-    names = ("config.yaml", "joints.png", "hand_paths.png", "recording.rrd")
-    for path in [*(out_dir / n for n in names), *out_dir.glob(f"{TRAJECTORY_PREFIX}*")]:
+    trajectories = [p for p in run_dir.glob(f"{TRAJECTORY_PREFIX}*") if p.suffix in (".npz", ".csv")]
+    for path in [*(run_dir / n for n in RUN_FILES), *trajectories]:
         if path.is_file():
             path.unlink()
+
+
+def remove_two_arm_run(out_dir: Path) -> None:
+    """Remove an earlier ``transfer --arm both`` run in ``out_dir``: its ``two_arms.json``
+    first (without it the arm directories are visibly not a pair), then the run files of
+    ``right/`` and ``left/`` (each directory removed only if nothing else is in it). Without a
+    ``two_arms.json`` there is no such run, and nothing is touched."""
+    two_arms = out_dir / TWO_ARMS_REPORT
+    if not two_arms.is_file():
+        return
+    two_arms.unlink()
+    for side in ARM_DIRECTORIES:
+        if (out_dir / side / "scores.json").is_file():
+            remove_run_files(out_dir / side)
+            _remove_if_empty(out_dir / side)
+
+
+def _remove_if_empty(directory: Path) -> None:
+    try:
+        directory.rmdir()
+    except OSError:  # not empty (a user's file), or already gone
+        pass
+
+
+def created_directories(path: Path) -> list[Path]:
+    """The directories that creating ``path`` (with its parents) would create, deepest first."""
+    missing = []
+    for p in (Path(path), *Path(path).parents):
+        if p.exists():
+            break
+        missing.append(p)
+    return missing
+
+
+def remove_created(directories: list[Path]) -> None:
+    """Remove ``directories`` (deepest first, from :func:`created_directories`) where empty:
+    an interrupted first run leaves no empty directories behind."""
+    for directory in directories:
+        _remove_if_empty(directory)
 
 
 def _replace_keeping_mode(path: Path, target: Path) -> None:
@@ -166,7 +197,7 @@ def write_outputs(result, out_dir: Path) -> dict:
     """Write every file of ``result`` (an ExperimentResult) into ``out_dir``; returns the scores."""
     out_dir = Path(out_dir)
     arm = result.arm
-    write_atomic(out_dir / "config.yaml", yaml.safe_dump(to_plain(result.config), sort_keys=False))
+    write_atomic(out_dir / "config.yaml", dump_yaml(to_plain(result.config)))
     scores = {
         "experiment": result.config.name,
         "robot": arm.name,
@@ -202,7 +233,7 @@ def write_outputs(result, out_dir: Path) -> dict:
         arm.upper.numpy(),
         {n: (v.times.numpy(), v.q.numpy()) for n, v in result.variants.items()},
         title=title,
-        assumed=[kind == "continuous" for kind in arm.joint_types],  # limits not in the file
+        assumed=assumed_limits(arm, result.config.robot.limits),
         units=["m" if kind == "prismatic" else "rad" for kind in arm.joint_types],
     )
     hands = {n: result.in_world(v.series["hand"]) for n, v in result.variants.items()}
@@ -222,11 +253,19 @@ def write_outputs(result, out_dir: Path) -> dict:
     return scores
 
 
+def assumed_limits(arm, configured=()) -> list[bool]:
+    """Per joint: are its limits assumed, neither in the robot file nor ``configured`` (the
+    names of ``robot.limits``)? Continuous joints have none in the file (ARMAR-6's t23, t45
+    and t67 get +-pi by default)."""
+    kinds = zip(arm.joint_types, arm.joint_names, strict=True)
+    return [kind == "continuous" and name not in configured for kind, name in kinds]
+
+
 def _held_arm(result):
     """(label, link origins (P, 3) in the world frame, shoulder to hand) of the other arm where
     the scene holds it at ``robot.other_arm``; else None."""
     q = result.config.robot.other_arm
-    if q is None:
+    if q is None or result.collision_model is None:  # (robot.other_arm needs a collision model)
         return None
     other = other_arm(result.arm)
     with torch.no_grad():

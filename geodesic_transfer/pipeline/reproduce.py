@@ -190,11 +190,22 @@ def run_many(
     exit code: 0; 2 when an experiment was refused (bad input: a missing motion file, a
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
     variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
+    from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created
+
+    created = created_directories(out)
+    out = prepare_output_dir(out, overwrite)
+    try:
+        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows)
+    except KeyboardInterrupt:
+        remove_created(created)  # where nothing was written yet: no empty directories left
+        raise
+
+
+def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows) -> int:
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir, write_run
+    from geodesic_transfer.pipeline.outputs import write_run
 
-    out = prepare_output_dir(out, overwrite)
     results, paper, failures, uncertified = {}, {}, {}, {}
     bad_input = solver_failed = False
     started = time.perf_counter()

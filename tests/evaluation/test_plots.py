@@ -127,3 +127,17 @@ def test_joint_figure_marks_assumed_limits_and_units(tmp_path, monkeypatch):
     assert styles(a) == ["-"] and styles(b) == [":"]  # the file's limits solid, assumed ones dotted
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend == ["G, b_inv", "joint limit", "assumed joint limit (none in the robot file)"]
+
+
+def test_the_3d_scale_ignores_non_finite_points_and_far_obstacles(tmp_path, monkeypatch):
+    """A NaN sample or an empty path does not break the figure, and an obstacle far away
+    does not shrink the paths to a dot: the scale follows the paths, widened to obstacles
+    by at most 0.5 m."""
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    path = np.array([[0.3, -0.3, 0.6], [np.nan, 0.0, 0.8], [0.6, 0.2, 1.0]])
+    far = {"type": "sphere", "center": [50.0, 0.0, 1.0], "radius": 0.5}
+    plots.plot_hand_paths(tmp_path / "h.png", {"inv": path, "exp": np.zeros((0, 3))}, obstacles=[far])
+    ax3 = figures[0].axes[0]
+    spans = [np.ptp(limits) for limits in (ax3.get_xlim3d(), ax3.get_ylim3d(), ax3.get_zlim3d())]
+    assert spans == pytest.approx([spans[0]] * 3) and spans[0] < 1.0 * 1.05 + 1e-9

@@ -89,16 +89,88 @@ def test_an_interrupt_is_one_line_and_leaves_no_directory(tmp_path, capsys, monk
     assert err.startswith("interrupted:") and err.count("\n") == 1 and "Traceback" not in err
 
 
-def test_warnings_are_one_line_and_quiet_hides_them(monkeypatch):
-    monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)
-    with warnings.catch_warnings():
-        cli._configure_warnings(quiet=False)
-        line = warnings.formatwarning("key pose 0 is out of reach", UserWarning, "stage.py", 47)
-        assert line == "warning: key pose 0 is out of reach\n"  # no file, line number or source line
-    with warnings.catch_warnings(record=True) as caught:
-        cli._configure_warnings(quiet=True)
+def test_warnings_are_one_line_quiet_hides_them_and_nothing_leaks(capsys, monkeypatch):
+    """A warning during a command is one line on stderr, none under -q; after main() returns
+    (it may be called from Python) the process's warning settings are as before."""
+
+    def warns(args):
         warnings.warn("key pose 0 is out of reach", UserWarning, stacklevel=1)
-    assert caught == []
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_robots", warns)
+    before = (warnings.showwarning, list(warnings.filters))
+    assert main(["robots"]) == 0
+    assert capsys.readouterr().err == "warning: key pose 0 is out of reach\n"
+    assert main(["-q", "robots"]) == 0
+    assert capsys.readouterr().err == ""
+    assert (warnings.showwarning, list(warnings.filters)) == before
+
+
+def test_switching_to_both_arms_keeps_the_earlier_run_until_both_are_written(tmp_path, monkeypatch):
+    """`--arm both --overwrite` over a single run removes that run only after both arms are
+    written: interrupted while writing, the directory still holds the earlier run whole."""
+    from geodesic_transfer.pipeline import outputs
+
+    out = tmp_path / "run"
+    out.mkdir()
+    earlier = {"scores.json": "{}", "config.yaml": "name: t\n", "trajectory_kinetic.npz": "x", "notes.txt": "mine"}
+    for name, text in earlier.items():
+        (out / name).write_text(text)
+    monkeypatch.setattr(cli, "_solve", lambda config, args: object())
+
+    def interrupted(result, out_dir, args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_write_run", interrupted)
+    args = ["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--out", str(out), "--overwrite"]
+    assert main(args) == EXIT_INTERRUPTED
+    assert {p.name: p.read_text() for p in out.iterdir()} == earlier
+    outputs.remove_run_files(out)  # what follows the two arms: the run's files, not the user's
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_a_single_run_removes_only_a_two_arm_runs_files(tmp_path):
+    """Without a two_arms.json, right/ and left/ are not an earlier --arm both run and stay;
+    with one, only the run files in them go, and a user's file keeps its directory."""
+    from geodesic_transfer.pipeline import outputs
+
+    out = tmp_path / "out"
+    for side in ("right", "left"):
+        (out / side).mkdir(parents=True)
+        (out / side / "scores.json").write_text("{}")
+        (out / side / "trajectory_inv.csv").write_text("t")
+    (out / "left" / "mine").mkdir()
+    (out / "left" / "mine" / "data.txt").write_text("keep")
+    outputs.remove_two_arm_run(out)
+    assert (out / "right" / "scores.json").exists() and (out / "left" / "mine" / "data.txt").exists()
+    (out / "two_arms.json").write_text("{}")
+    outputs.remove_two_arm_run(out)
+    assert sorted(p.name for p in out.iterdir()) == ["left"]  # right/ held only run files
+    assert [p.name for p in (out / "left").iterdir()] == ["mine"]
+
+
+def test_an_interrupted_first_run_removes_the_directories_it_created(tmp_path, monkeypatch):
+    from geodesic_transfer.pipeline import outputs
+
+    def interrupted(result, out_dir):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(outputs, "write_outputs", interrupted)
+    (tmp_path / "kept").mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        outputs.write_run(object(), tmp_path / "kept" / "a" / "b")
+    assert [p.name for p in tmp_path.iterdir()] == ["kept"] and not any((tmp_path / "kept").iterdir())
+
+
+def test_assumed_limits_are_the_continuous_joints_not_configured():
+    from geodesic_transfer.pipeline.outputs import assumed_limits
+    from geodesic_transfer.robot.registry import load_robot
+
+    arm = load_robot("armar6", "right")
+    continuous = [n for n, k in zip(arm.joint_names, arm.joint_types, strict=True) if k == "continuous"]
+    assert [n.split("_")[1] for n in continuous] == ["t23", "t45", "t67"]
+    flags = assumed_limits(arm, {continuous[0]: [-1.0, 1.0]})
+    assert [n for n, f in zip(arm.joint_names, flags, strict=True) if f] == continuous[1:]
 
 
 @pytest.mark.slow
@@ -139,3 +211,16 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
     text.write_text("not a motion\n")
     assert main(["--quiet", "demo", str(text), "--out", str(tmp_path / "demo")]) == EXIT_BAD_INPUT
     assert "notes.xml" in capsys.readouterr().err and not (tmp_path / "demo").exists()
+
+
+def test_an_interrupted_reproduce_leaves_no_empty_directory(tmp_path, monkeypatch):
+    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+    from geodesic_transfer.pipeline.reproduce import run_many
+
+    def interrupted(config, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_many({"table": load_experiment(CONFIG_DIR / "table.yaml")}, tmp_path / "a" / "b", log=lambda m: None)
+    assert not (tmp_path / "a").exists()

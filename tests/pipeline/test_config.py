@@ -62,12 +62,22 @@ def test_every_shipped_config_loads():
             r"variants.k.damping: does not apply to metric: collision_ik",
         ),
         # YAML 1.1 reads yes / no / on / off as booleans: not a variant name
-        (lambda c: c["variants"].update({True: {"metric": "kinetic"}}), r"variants: the key True is read as bool"),
+        (
+            lambda c: c["variants"].update({True: {"metric": "kinetic"}}),
+            r"variants: a key is read as the bool True, not as a name .*quote it, e.g. \"yes\"",
+        ),
         (
             lambda c: c.update(robot={"limits": {"arm_t12_joint_r1": [float("-inf"), float("inf")]}}),
             r"robot.limits.arm_t12_joint_r1: must be two finite numbers",
         ),
         (lambda c: c.update(robot={"name": "armar7"}), r"robot.name: unknown robot 'armar7'; known robots are armar6"),
+        (
+            lambda c: (
+                c.update(robot={"name": "panda", "arm": "arm", "other_arm": [0.0] * 7}),
+                c["scene"].pop("obstacles"),
+            ),
+            r"robot.other_arm: robot 'panda' has no collision model",
+        ),
         (
             lambda c: c["scene"]["obstacles"].append(
                 {"type": "capsule", "a": [2, 0, 1], "b": [2, 0, 1], "radius": 0.05}
@@ -400,3 +410,18 @@ def test_the_held_arm_and_the_motion_frames_are_checked_before_solving():
     moving = {"name": "m", "scene": {"motion": motion}, "variants": {"k": {"metric": "kinetic"}}, "data_dir": "."}
     with pytest.raises(ConfigFileError, match=r"scene.motion.start_frame: 100000 is beyond the motion's \d+ frames"):
         run_experiment(load_experiment(moving), log=lambda m: None)
+
+
+def test_a_written_config_reads_back_as_written(tmp_path):
+    """A run's config.yaml is dumped with the loader's number syntax: a name that looks like
+    a number (a transfer named after 1e5.xml) is quoted, not read back as 100000.0."""
+    from geodesic_transfer.config.strict import dump_yaml, load_yaml, to_plain
+
+    raw = base()
+    raw["name"] = "1e5"
+    raw["variants"] = {"1e3": {"metric": "kinetic"}, "inv": {"barrier": "inv", "damping": 1e-4}}
+    config = load_experiment(raw)
+    path = tmp_path / "config.yaml"
+    path.write_text(dump_yaml(to_plain(config)))
+    assert "name: '1e5'" in path.read_text()
+    assert load_experiment(path) == config and load_yaml(path) == to_plain(config)
