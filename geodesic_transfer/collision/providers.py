@@ -80,6 +80,14 @@ def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     if q.dim() != 1:
         raise CollisionModelError(f"other_arm_q must be one configuration ({other.dof},), got shape {tuple(q.shape)}")
     q = other.check_configuration(q, "other_arm_q")
+    values = q.reshape(-1)
+    beyond = torch.nonzero((values < other.lower) | (values > other.upper)).flatten().tolist()
+    if beyond:
+        j = beyond[0]
+        raise CollisionModelError(
+            f"other_arm_q[{j}] = {float(values[j]):.4g} is outside the limits [{float(other.lower[j]):.4g}, "
+            f"{float(other.upper[j]):.4g}] of {other.joint_names[j]}; give a configuration within them."
+        )
     with torch.no_grad():
         T = other.link_transforms(q)[0]
     return {n: T[other.link_index(n)] for n in other.moving_links()}

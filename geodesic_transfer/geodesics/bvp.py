@@ -95,8 +95,22 @@ class SolverSettings:
             "starts",
         ):
             value, least = getattr(self, name), 0 if name in ("refinements", "restarts") else 1
-            if not isinstance(value, int) or value < least:
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
+        for name in (
+            "energy_tolerance",
+            "gradient_tolerance",
+            "stall_tolerance",
+            "restoration_margin",
+            "guard_margin",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value < math.inf:
+                raise SolverError(f"SolverSettings.{name} must be a finite number >= 0, got {value!r}.")
+        if not isinstance(self.initial_perturbation, int | float) or not math.isfinite(self.initial_perturbation):
+            raise SolverError(
+                f"SolverSettings.initial_perturbation must be a finite number, got {self.initial_perturbation!r}."
+            )
         if self.starts > 1 and self.initial_perturbation == 0:
             raise SolverError(
                 f"SolverSettings.starts={self.starts} needs initial_perturbation != 0 (the starts "
@@ -133,6 +147,16 @@ class GeodesicSolution:
 
     def positions(self, t: torch.Tensor) -> torch.Tensor:
         return self.spline.positions(t)
+
+
+def _as_points(value, name: str, batch: bool = True) -> torch.Tensor:
+    """Joint values (a tensor, array or nested list) as a detached float64 tensor; with
+    ``batch`` a single configuration (d,) becomes (1, d)."""
+    try:
+        q = torch.as_tensor(value.detach() if torch.is_tensor(value) else value, dtype=torch.float64)
+    except (TypeError, ValueError, RuntimeError) as error:
+        raise SolverError(f"{name} must be joint values (a tensor, array or list of numbers): {error}") from None
+    return q[None] if batch and q.dim() == 1 else q
 
 
 def _validate_endpoints(metric: Metric, q_i: torch.Tensor, q_f: torch.Tensor, constraints: Constraints):
@@ -354,9 +378,16 @@ def solve_geodesic(
         callback: called as ``callback(iteration, energy (B,))`` after each iteration.
     """
     settings = settings or SolverSettings()
+    if not isinstance(metric, Metric):
+        raise SolverError(
+            f"metric must be a Metric (e.g. KineticEnergyMetric(arm) + ...), got {type(metric).__name__}."
+        )
+    if not isinstance(settings, SolverSettings):
+        raise SolverError(
+            f"settings must be a SolverSettings, got {type(settings).__name__}; e.g. SolverSettings(num_samples=16)."
+        )
     started = time.perf_counter()
-    q_i = (q_start[None] if q_start.dim() == 1 else q_start).to(torch.float64).detach()
-    q_f = (q_goal[None] if q_goal.dim() == 1 else q_goal).to(torch.float64).detach()
+    q_i, q_f = (_as_points(q, name) for q, name in ((q_start, "start"), (q_goal, "goal")))
     constraints = constraints_from_metric(metric)
     strict = constraints_from_metric(metric, strict_only=True)  # restored and guarded
     _validate_endpoints(metric, q_i, q_f, constraints)
@@ -373,12 +404,15 @@ def solve_geodesic(
     if initial_control_points is None:
         x = _initial_control_points(q_i, q_f, K, settings.initial_perturbation).reshape(B, K * d)
     else:
+        initial_control_points = _as_points(initial_control_points, "initial_control_points", batch=False)
         if initial_control_points.shape != (B, K, d):
             raise SolverError(
                 f"initial_control_points has shape {tuple(initial_control_points.shape)}; "
                 f"expected (B, K, d) = ({B}, {K}, {d})."
             )
-        x = initial_control_points.to(torch.float64).reshape(B, K * d).clone()
+        if not bool(torch.isfinite(initial_control_points).all()):
+            raise SolverError("initial_control_points contains NaN or inf; pass finite joint values.")
+        x = initial_control_points.reshape(B, K * d).clone()
 
     def make_energy(N: int):
         times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
@@ -590,6 +624,13 @@ def solve_geodesic(
         energy, screen, precondition = make_energy(N)
         x, clear = restore(x, todo, N)
         feasible = clear > settings.guard_margin
+    for b, samples in _indefinite_samples(metric, CubicSpline(q_i, q_f, x.reshape(B, K, d)), N).items():
+        converged[b] = False  # no minimum of a curve energy: the metric is no metric there
+        reasons[b] += (
+            f"; the metric is not positive definite at {samples} of the {N} energy samples (e.g. a "
+            "logarithmic barrier is negative where the distance exceeds 1), so this is no geodesic: "
+            "use another barrier or a smaller sigma"
+        )
     certified = torch.ones(B, dtype=torch.bool)
     for kind, value in clearances.items():
         violated = value <= 0
@@ -696,6 +737,19 @@ def _gauss_newton_preconditioner(a: torch.Tensor, weights: torch.Tensor):
         return torch.cholesky_solve(v[..., None], cache["L"])[..., 0]
 
     return apply
+
+
+def _indefinite_samples(metric: Metric, spline: CubicSpline, N: int) -> dict[int, int]:
+    """Problem -> number of its N energy samples where G is not positive definite (Cholesky
+    fails), for the problems with any. Every metric of this library is positive definite
+    except where a logarithmic barrier turns negative (or a user's FunctionMetric)."""
+    times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
+    with torch.no_grad():
+        q = spline.positions(times)
+        B, _, d = q.shape
+        G = metric.metric_tensor(q.reshape(B * N, d))
+        bad = (torch.linalg.cholesky_ex(G)[1] > 0).reshape(B, N).sum(-1)
+    return {b: int(n) for b, n in enumerate(bad.tolist()) if n}
 
 
 def _dense_clearances(spline: CubicSpline, constraints: Constraints, t, B: int, d: int) -> dict:

@@ -28,14 +28,19 @@ class GeodesicTrajectory:
 
 
 def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float):
+    """(B, d) float64 copies of q0, qd0, detached: the integrators return values only (the
+    geodesic acceleration they step with carries no gradient, so autograd through them
+    would silently miss its dependence on q and qd)."""
+    q0 = torch.as_tensor(q0, dtype=torch.float64).detach()
+    qd0 = torch.as_tensor(qd0, dtype=torch.float64).detach()
     q0 = q0[None] if q0.dim() == 1 else q0
     qd0 = qd0[None] if qd0.dim() == 1 else qd0
-    if q0.shape != qd0.shape or q0.shape[-1] != metric.dof:
-        raise SolverError(f"q0 {tuple(q0.shape)} and qd0 {tuple(qd0.shape)} must both be (B, {metric.dof}).")
+    if q0.dim() != 2 or q0.shape != qd0.shape or q0.shape[-1] != metric.dof or len(q0) == 0:
+        raise SolverError(f"q0 {tuple(q0.shape)} and qd0 {tuple(qd0.shape)} must both be (B, {metric.dof}), B >= 1.")
     if not (bool(torch.isfinite(q0).all()) and bool(torch.isfinite(qd0).all())):
         raise SolverError("q0 or qd0 contains NaN or inf; pass finite values.")
-    if not duration > 0:
-        raise SolverError(f"duration must be > 0, got {duration}.")
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise SolverError(f"duration must be a finite number > 0 (s), got {duration!r}.")
     return q0.to(torch.float64), qd0.to(torch.float64)
 
 
@@ -52,10 +57,11 @@ def _rhs(metric: Metric, q: torch.Tensor, qd: torch.Tensor):
 def integrate_rk4(
     metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float = 1.0, steps: int = 100
 ) -> GeodesicTrajectory:
-    """Fixed-step RK4 over [0, duration] with ``steps`` steps."""
+    """Fixed-step RK4 over [0, duration] with ``steps`` steps. Values only: no gradient flows
+    through the integration (q0 and qd0 are detached)."""
     q, qd = _check(metric, q0, qd0, duration)
-    if steps < 1:
-        raise SolverError(f"steps must be >= 1, got {steps}.")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+        raise SolverError(f"steps must be an integer >= 1, got {steps!r}.")
     h = duration / steps
     qs, qds = [q], [qd]
     for _ in range(steps):
@@ -95,7 +101,8 @@ def integrate_adaptive(
     max_steps: int = 10_000,
     initial_step: float | None = None,
 ) -> GeodesicTrajectory:
-    """Adaptive Dormand-Prince 5(4); the error norm is the max over the batch."""
+    """Adaptive Dormand-Prince 5(4); the error norm is the max over the batch. Values only: no
+    gradient flows through the integration (q0 and qd0 are detached)."""
     q, qd = _check(metric, q0, qd0, duration)
     if initial_step is not None and not (math.isfinite(initial_step) and initial_step > 0):
         raise SolverError(f"initial_step must be a finite number > 0 (s), got {initial_step!r}; or leave it None.")

@@ -53,6 +53,7 @@ class Metric(ABC):
     def _check(self, q: torch.Tensor, name: str = "q") -> None:
         if q.dim() != 2 or q.shape[-1] != self.dof:
             raise ConfigurationError(f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof}).")
+        floating_point(q, name)
 
     def inner(self, q: torch.Tensor, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
         """<u, v>_q = u^T G(q) v, (B,)."""
@@ -94,9 +95,16 @@ class Metric(ABC):
         return torch.einsum("bil,bljk->bijk", torch.linalg.inv(G), first_kind)
 
     def geodesic_acceleration(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
-        """qdd = -Gamma(q)[qd, qd], (B, d): the geodesic equation's right-hand side."""
+        """qdd = -Gamma(q)[qd, qd], (B, d): the geodesic equation's right-hand side (values only:
+        the result carries no gradient)."""
         self._check(q)
         self._check(qd, "qd")
+        if q.shape != qd.shape or q.dtype != qd.dtype:
+            raise ConfigurationError(
+                f"q {tuple(q.shape)} {q.dtype} and qd {tuple(qd.shape)} {qd.dtype} must have one shape and dtype."
+            )
+        if not bool(torch.isfinite(qd).all()):
+            raise ConfigurationError("qd contains NaN or inf; pass finite velocities.")
         with torch.enable_grad():
             q_ = q.detach().requires_grad_(True)
             G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))
@@ -104,6 +112,18 @@ class Metric(ABC):
             (grad,) = torch.autograd.grad(quadratic, q_)
         rhs = torch.einsum("bij,bj->bi", dG_qd.detach(), qd) - 0.5 * grad
         return -torch.linalg.solve(G.detach(), rhs)
+
+
+def floating_point(q: torch.Tensor, name: str = "q") -> torch.Tensor:
+    """``q`` itself if it is a floating-point tensor; else a ConfigurationError (an integer q
+    would cast a term's float limits, centres or radii to integers: silently wrong)."""
+    if not torch.is_tensor(q) or not q.is_floating_point():
+        what = f"dtype {q.dtype}" if torch.is_tensor(q) else f"type {type(q).__name__}"
+        raise ConfigurationError(
+            f"{name} has {what}; pass a floating-point torch tensor (float64 recommended), e.g. "
+            f"torch.as_tensor({name}, dtype=torch.float64)."
+        )
+    return q
 
 
 class SumMetric(Metric):

@@ -12,7 +12,7 @@ import torch
 
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
-from geodesic_transfer.metrics.base import Metric
+from geodesic_transfer.metrics.base import Metric, floating_point
 
 
 class JointLimitMetric(Metric):
@@ -34,6 +34,7 @@ class JointLimitMetric(Metric):
 
     def margins(self, q: torch.Tensor) -> torch.Tensor:
         """Distances to the limits (B, d, 2): (q - lower, upper - q); negative beyond a limit."""
+        floating_point(q)
         lo = self.lower.to(q)
         hi = self.upper.to(q)
         return torch.stack([q - lo, hi - q], dim=-1)

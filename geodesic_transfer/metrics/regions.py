@@ -23,7 +23,7 @@ import torch
 
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
-from geodesic_transfer.metrics.base import Metric
+from geodesic_transfer.metrics.base import Metric, floating_point
 
 FORMS = ("rank_one", "isotropic", "pullback")
 
@@ -114,6 +114,7 @@ class ConfigurationSpaceBall(RegionAvoidingMetric):
         self.centers, self.radii = centers, radii
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        floating_point(q)
         offset = q[:, None, :] - self.centers.to(q)[None]  # (B, R, d)
         distance = torch.sqrt((offset * offset).sum(-1) + 1e-24) - self.radii.to(q)
         return RegionGeometry(distance, offset)
@@ -144,6 +145,7 @@ class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
         self.offset = float(offset) / float(norm)
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
+        floating_point(q)
         n = self.normal.to(q)
         distance = (q @ n - self.offset)[:, None]
         return RegionGeometry(distance, n.expand(q.shape[0], 1, -1))

@@ -211,6 +211,12 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
             raise MetricError(f"damping must be a finite number > 0 (m), got {damping!r}.")
         super().__init__(arm.dof, barrier, form, floor)
         self.arm = arm
+        other = getattr(provider, "arm", None)
+        if other is not None and (other.name, other.joint_names) != (arm.name, arm.joint_names):
+            raise MetricError(
+                f"the distance provider is built for {other.name}, the metric for {arm.name}: its "
+                "capsules would be placed by the wrong arm's frames; build the provider with the same arm."
+            )
         self.provider = provider
         self.direction = direction
         self.damping = damping

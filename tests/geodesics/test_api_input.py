@@ -1,0 +1,110 @@
+"""The library's public calls refuse what would give a silently wrong answer (an indefinite
+metric called a geodesic, integer joint values truncating limits, another arm's distances,
+gradients through the integrators that miss a term) and take plain arrays where a tensor is
+natural; found by a review that used the API as a researcher would."""
+
+import numpy as np
+import pytest
+import torch
+
+from geodesic_transfer.errors import CollisionModelError, ConfigurationError, MetricError, SolverError
+from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
+from geodesic_transfer.geodesics.ivp import integrate_adaptive, integrate_rk4
+from geodesic_transfer.metrics import JointLimitMetric, KineticEnergyMetric, make_barrier
+from geodesic_transfer.metrics.regions import ConfigurationSpaceBall
+from geodesic_transfer.robot.registry import load_robot
+
+START = [0.642, 0.286, -0.085, 0.157, 0.095, -0.617, 0.542, -1.295]
+GOAL = [1.296, 1.529, -0.14, -0.353, 1.873, -0.12, 0.333, 0.836]
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_robot("armar6", "right")
+
+
+def test_an_indefinite_metric_gives_no_successful_geodesic(arm):
+    """-sigma log(d) is negative for margins above 1 rad, and most ARMAR-6 joint ranges are
+    wider: M + G_joint(log) is indefinite, the energy unbounded below (it used to end at
+    E = -32.5 and report success). The same problem with the inverse barrier succeeds."""
+    start, goal = torch.tensor([START], dtype=torch.float64), torch.tensor([GOAL], dtype=torch.float64)
+    for kind, ok in (("log", False), ("inv", True)):
+        metric = KineticEnergyMetric(arm) + JointLimitMetric(arm.lower, arm.upper, make_barrier(kind, sigma=1.0), 1e-3)
+        solution = solve_geodesic(metric, start, goal)
+        assert bool(solution.success[0]) is ok, kind
+    assert float(solution.energy[0]) > 0
+    log = KineticEnergyMetric(arm) + JointLimitMetric(arm.lower, arm.upper, make_barrier("log", sigma=1.0), 1e-3)
+    bad = solve_geodesic(log, start, goal)
+    assert "the metric is not positive definite at 32 of the 32 energy samples" in bad.reasons[0]
+
+
+def test_integer_joint_values_are_refused_not_truncated(arm):
+    joint_limits = JointLimitMetric(arm.lower, arm.upper, make_barrier("inv", sigma=1.0), floor=1e-3)
+    ball = ConfigurationSpaceBall(torch.zeros(8), torch.tensor([0.5]), make_barrier("inv", sigma=1.0))
+    q = torch.zeros(1, 8, dtype=torch.long)
+    for call in (lambda: joint_limits(q), lambda: ball.region_geometry(q), lambda: joint_limits.margins(q)):
+        with pytest.raises(ConfigurationError, match="q has dtype torch.int64; pass a floating-point torch tensor"):
+            call()
+    value = float(joint_limits(q.double()).diagonal(dim1=-2, dim2=-1)[0, 0])
+    assert value == pytest.approx(2 / float(arm.upper[0]))  # 1/d at both limits of t12, 1.396 rad away
+
+
+def test_a_provider_of_another_arm_is_refused(arm):
+    from geodesic_transfer.collision.providers import ObstacleProvider
+    from geodesic_transfer.metrics.task_space import TaskSpaceRegionMetric
+
+    right = ObstacleProvider(arm, obstacles=[{"type": "sphere", "center": [0.6, -0.3, 1.0], "radius": 0.1}])
+    left = load_robot("armar6", "left")
+    with pytest.raises(MetricError, match="built for armar6/right, the metric for armar6/left"):
+        TaskSpaceRegionMetric(left, right, make_barrier("inv", sigma=1.0))
+    TaskSpaceRegionMetric(load_robot("armar6", "right"), right, make_barrier("inv", sigma=1.0))  # same arm, reloaded
+
+
+def test_the_held_arm_must_be_within_its_limits(arm):
+    from geodesic_transfer.collision.providers import SelfCollisionProvider
+
+    with pytest.raises(CollisionModelError, match=r"other_arm_q\[0\] = 10 is outside the limits \[-1.396, 1.396\]"):
+        SelfCollisionProvider(arm, other_arm_q=[10.0] * 8)
+
+
+def test_the_integrators_return_values_without_a_misleading_gradient(arm):
+    """The geodesic acceleration carries no gradient, so autograd through the integration
+    missed its dependence on q and qd; the results are now plain values."""
+    metric = KineticEnergyMetric(arm)
+    q0 = torch.tensor([START], dtype=torch.float64)
+    qd0 = torch.ones(1, 8, dtype=torch.float64, requires_grad=True)
+    for run in (integrate_rk4(metric, q0, qd0, 0.1, 4), integrate_adaptive(metric, q0, qd0, 0.1)):
+        assert not run.positions.requires_grad and not run.velocities.requires_grad
+    with pytest.raises(SolverError, match="steps must be an integer >= 1, got 2.5"):
+        integrate_rk4(metric, q0, qd0, 0.1, 2.5)
+    with pytest.raises(SolverError, match="duration must be a finite number > 0"):
+        integrate_rk4(metric, q0, qd0, float("inf"))
+    with pytest.raises(SolverError, match=r"B >= 1"):
+        integrate_adaptive(metric, q0[:0], qd0[:0].detach())
+    with pytest.raises(ConfigurationError, match="qd contains NaN or inf"):
+        metric.geodesic_acceleration(q0, torch.full((1, 8), float("nan"), dtype=torch.float64))
+
+
+def test_solver_settings_and_inputs_are_checked(arm):
+    for bad, message in (
+        (dict(guard_margin=-0.002), "guard_margin must be a finite number >= 0"),
+        (dict(stall_tolerance=float("nan")), "stall_tolerance must be a finite number >= 0"),
+        (dict(gradient_tolerance="1e-8"), "gradient_tolerance must be a finite number >= 0"),
+        (dict(max_iterations=True), "max_iterations must be an integer >= 1, got True"),
+        (dict(initial_perturbation=float("nan")), "initial_perturbation must be a finite number"),
+    ):
+        with pytest.raises(SolverError, match=message):
+            SolverSettings(**bad)
+    metric = KineticEnergyMetric(arm)
+    with pytest.raises(SolverError, match="metric must be a Metric"):
+        solve_geodesic(None, START, GOAL)
+    with pytest.raises(SolverError, match="settings must be a SolverSettings, got dict"):
+        solve_geodesic(metric, START, GOAL, {"num_samples": 16})
+    with pytest.raises(SolverError, match="initial_control_points contains NaN or inf"):
+        solve_geodesic(metric, START, GOAL, initial_control_points=np.full((1, 6, 8), np.nan))
+    # lists and arrays are joint values like tensors: the same solve
+    as_tensor = solve_geodesic(
+        metric, torch.tensor([START], dtype=torch.float64), torch.tensor([GOAL], dtype=torch.float64)
+    )
+    as_list = solve_geodesic(metric, START, np.array(GOAL))
+    assert torch.equal(as_list.spline.control_points, as_tensor.spline.control_points)
