@@ -34,16 +34,19 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 rec.log_ik(i, targets[i], reached[i])
         _log_obstacles(rec, result.obstacles)
         meshes = robot_link_meshes(arm) if arm.robot == "armar6" else {}
-        capsules = _capsules(arm, result.collision_model)
+        capsules, boxes = _collision_bodies(arm, result.collision_model)
+        moving = set(arm.moving_links())
         for name, v in result.variants.items():
             if meshes:
-                rec.log_robot_meshes(name, meshes)
+                rec.log_robot_meshes(name, meshes, tinted=[n for n in meshes if n in moving])
             if capsules:
-                rec.log_link_capsules(name, capsules)
+                rec.log_link_capsules(name, capsules, color=(*rec.variant_color(name)[:3], 90))
+            if boxes:
+                rec.log_link_boxes(name, boxes)
             # (T, L, 4, 4); the held other arm where the collision model puts it
             T = link_transforms_with_other_arm(arm, v.q, result.config.robot.other_arm)
             T_world = (T_wb @ T).numpy()
-            links = [n for n in arm.link_names if n in meshes or n in capsules]
+            links = [n for n in arm.link_names if n in meshes or n in capsules or n in boxes]
             times = v.times.numpy()
             rec.log_robot_trajectory(name, times, {n: T_world[:, arm.link_index(n)] for n in links})
             rec.log_robot_hand_path(name, result.in_world(v.series["hand"]))
@@ -73,18 +76,25 @@ def total_energy(history: torch.Tensor) -> torch.Tensor:
     return torch.nansum(filled, dim=-1)
 
 
-def _capsules(arm, model) -> dict:
-    """Capsules (a, b, radius) of each link of ``arm`` in ``model`` (the run's collision model)."""
+def _collision_bodies(arm, model) -> tuple[dict, dict]:
+    """Per link of ``arm`` in ``model`` (the run's collision model): its capsules (a, b,
+    radius) and its boxes (center, half_size, rotation), in the link frame."""
     if model is None:
-        return {}
+        return {}, {}
     from geodesic_transfer.collision.robot_geometry import body_parts
 
-    out = {}
+    capsules, boxes = {}, {}
     for link, body in model.bodies.items():
-        parts = [(p.a, p.b, p.radius) for p in body_parts(body) if p.kind == "capsule"]
-        if parts and link in arm.link_names:
-            out[link] = parts
-    return out
+        if link not in arm.link_names:
+            continue
+        parts = body_parts(body)
+        caps = [(p.a, p.b, p.radius) for p in parts if p.kind == "capsule"]
+        cubes = [(p.center, p.half_size, p.rotation) for p in parts if p.kind == "box"]
+        if caps:
+            capsules[link] = caps
+        if cubes:
+            boxes[link] = cubes
+    return capsules, boxes
 
 
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
@@ -110,4 +120,5 @@ def _log_human(rec, result) -> None:
     segmentation = info.get("segmentation")
     if segmentation is not None:
         frames = list(segmentation.boundaries)
-        rec.log_segment_boundaries(np.asarray(points["tcp"])[frames])
+        labels = [f"t = {times[f]:.2f} s" for f in frames]
+        rec.log_segment_boundaries(np.asarray(points["tcp"])[frames], labels=labels)

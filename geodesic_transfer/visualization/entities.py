@@ -13,18 +13,21 @@ Entity paths (fixed; ``{variant}`` is e.g. ``baseline``/``ours``, ``{link}`` a U
 --------------------------------------------------------------------------------------------
 ``/``                                       ViewCoordinates RIGHT_HAND_Z_UP (static)
 ``human/skeleton``                          LineStrips3D + Points3D per frame (motion_time):
-                                            torso-shoulder-elbow-wrist-hand
+                                            shoulder-elbow-wrist-hand (tcp)
 ``human/hand_path``                         LineStrips3D, the whole hand path (static)
 ``human/segments/boundaries``               Points3D, hand at segment boundaries (static)
-``human/keyposes``                          Points3D, key poses (static)
+``human/keyposes``                          Points3D, key poses (static; API only: the
+                                            pipeline's key poses are the segment boundaries)
 ``mapping/keyposes_robot``                  Points3D, key poses in the robot world frame (static)
 ``mapping/human_hand_path``                 LineStrips3D, the scaled human hand path in the robot
                                             world frame (static)
 ``mapping/ik/{i}``                          Points3D target+reached, LineStrips3D error (static);
-``mapping/ik/{i}/residual``                 Scalars over ``iteration``
+``mapping/ik/{i}/residual``                 Scalars over ``iteration`` (when residuals are given)
 ``robot/{variant}/links/{link}``            Transform3D per step (motion_time) + Mesh3D (static,
                                             in the link frame)
 ``robot/{variant}/links/{link}/capsules``   Capsules3D in the link frame (static)
+``robot/{variant}/links/{link}/boxes``      Boxes3D in the link frame (static): the torso,
+                                            clavicles, neck and platform bodies
 ``robot/{variant}/capsules``                Capsules3D in the world frame per step (motion_time)
 ``robot/{variant}/hand_path``               LineStrips3D, the robot hand path (static)
 ``world/obstacles/boxes``                   Boxes3D (static)
@@ -66,6 +69,7 @@ ENTITY_PATHS: dict[str, str] = {
     "mapping_ik_residual": "mapping/ik/{i}/residual",
     "robot_link": "robot/{variant}/links/{link}",
     "robot_link_capsules": "robot/{variant}/links/{link}/capsules",
+    "robot_link_boxes": "robot/{variant}/links/{link}/boxes",
     "robot_capsules": "robot/{variant}/capsules",
     "robot_hand_path": "robot/{variant}/hand_path",
     "obstacle_boxes": "world/obstacles/boxes",

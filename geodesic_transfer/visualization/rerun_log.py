@@ -51,6 +51,7 @@ from geodesic_transfer.visualization.meshes import as_link_mesh, vertex_normals
 def _default_blueprint():
     import rerun.blueprint as rrb
 
+    # one unit per plot: distances (m), joint-limit margins (rad), barrier values, energies
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
@@ -59,12 +60,21 @@ def _default_blueprint():
                 contents=["+ /human/**", "+ /robot/**", "+ /world/**", "+ /mapping/**"],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(name="metrics", origin="/metric"),
-                rrb.TimeSeriesView(name="solver", origin="/solver"),
-                rrb.TextDocumentView(name="scores", origin="/scores"),
+                rrb.TimeSeriesView(
+                    name="smallest distances [m]",
+                    origin="/metric",
+                    contents=["+ /metric/*/min_self_distance", "+ /metric/*/min_obstacle_distance"],
+                ),
+                rrb.TimeSeriesView(
+                    name="joint-limit margins [rad]", origin="/metric", contents="+ /metric/*/joint_margin/**"
+                ),
+                rrb.TimeSeriesView(name="barrier values", origin="/metric", contents="+ /metric/*/barrier/**"),
+                rrb.TimeSeriesView(name="solver energy", origin="/solver"),
+                rrb.TextDocumentView(name="scores and run status", origin="/", contents=["+ /scores", "+ /run/**"]),
             ),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(timeline=MOTION_TIME),  # the robot's poses live on motion_time
         collapse_panels=False,
     )
 
@@ -162,7 +172,9 @@ class RunRecorder:
 
     @staticmethod
     def _motion_index(times: np.ndarray) -> rr.TimeColumn:
-        return rr.TimeColumn(MOTION_TIME, duration=times)
+        # rounded to whole nanoseconds (the SDK truncates): times equal to rounding, such as a
+        # human frame and the robot step at it, land on one time point of the timeline
+        return rr.TimeColumn(MOTION_TIME, duration=np.round(np.asarray(times) * 1e9).astype("timedelta64[ns]"))
 
     @staticmethod
     def _iteration_index(iterations: np.ndarray) -> rr.TimeColumn:
@@ -325,12 +337,13 @@ class RunRecorder:
             self.log_scalars(entity_path("mapping_ik_residual", i=int(i)), r, iterations=np.arange(len(r)))
 
     # -- robot -----------------------------------------------------------------------
-    def log_robot_meshes(self, variant: str, link_meshes: Mapping[str, Any]) -> None:
+    def log_robot_meshes(self, variant: str, link_meshes: Mapping[str, Any], tinted: Sequence[str] = ()) -> None:
         """Static visual meshes of ``variant``'s links, ``robot/{variant}/links/{link}``.
 
         ``link_meshes``: link -> :class:`LinkMesh` or ``(vertices (V,3), faces (F,3), color)``,
-        vertices in the LINK frame (see :func:`load_link_meshes`). Log the poses with
-        :meth:`log_robot_trajectory`.
+        vertices in the LINK frame (see :func:`load_link_meshes`). The links ``tinted`` (the
+        moving arm) take the variant's colour, half and half with their own, so overlapping
+        variants can be told apart. Log the poses with :meth:`log_robot_trajectory`.
         """
         if not self._active():
             return
@@ -343,6 +356,10 @@ class RunRecorder:
             if color.ndim == 2:
                 kwargs["vertex_colors"] = color
             else:
+                if link in tinted:
+                    own = np.asarray(as_color(color), dtype=np.float64).reshape(-1)[:3]
+                    mix = 0.5 * own + 0.5 * np.asarray(self.variant_color(variant)[:3], dtype=np.float64)
+                    color = np.array([*np.round(mix).astype(np.uint8), 255], dtype=np.uint8)
                 kwargs["albedo_factor"] = color
             self.rec.log(
                 entity_path("robot_link", variant=variant, link=link),
@@ -369,6 +386,16 @@ class RunRecorder:
                 index = self._motion_index(t)
             elif len(T) != len(t):
                 raise RecordingError(f"link '{link}' has {len(T)} transforms but times has {len(t)} entries.")
+            if len(T) and bool((T == T[:1]).all()):  # a link that does not move: one static pose
+                self.rec.log(
+                    entity_path("robot_link", variant=variant, link=link),
+                    rr.Transform3D(
+                        translation=T[0, :3, 3].astype(np.float32),
+                        quaternion=rotation_to_quaternion(T[0, :3, :3]).astype(np.float32),
+                    ),
+                    static=True,
+                )
+                continue
             self._send(
                 entity_path("robot_link", variant=variant, link=link),
                 index,
@@ -407,6 +434,31 @@ class RunRecorder:
                     translations=trans,
                     quaternions=quats,
                     colors=as_color(color),
+                ),
+                static=True,
+            )
+
+    def log_link_boxes(self, variant: str, boxes: Mapping[str, Sequence[tuple]], *, color: Any = None) -> None:
+        """Collision boxes fixed to links (static): link -> list of ``(center (3,), half_size
+        (3,), rotation (3, 3))`` in the LINK frame (m), drawn like the capsules."""
+        if not self._active():
+            return
+        variant = self._variant(variant)
+        color = color if color is not None else (*self.variant_color(variant)[:3], 90)
+        for link, items in boxes.items():
+            if not len(items):
+                continue
+            centers = as_array([b[0] for b in items], f"box centers of '{link}'", (3,), ndim=2)
+            halves = as_array([b[1] for b in items], f"box half sizes of '{link}'", (3,), ndim=2)
+            rotations = np.stack([np.asarray(b[2], dtype=np.float64) for b in items])
+            self.rec.log(
+                entity_path("robot_link_boxes", variant=variant, link=link),
+                rr.Boxes3D(
+                    centers=centers,
+                    half_sizes=halves,
+                    quaternions=rotation_to_quaternion(rotations).astype(np.float32),
+                    colors=as_color(color),
+                    fill_mode="solid",
                 ),
                 static=True,
             )
@@ -538,6 +590,7 @@ class RunRecorder:
                 entity_path("metric", variant=variant, name=name),
                 values,
                 times=times,
+                name=f"{variant} {name.replace('_', ' ')}",
                 color=self.variant_color(variant),
             )
 
@@ -553,24 +606,28 @@ class RunRecorder:
         """Distance to the nearest joint limit, joint -> (T,) rad (or m), over ``times`` (T,) s."""
         if not self._active():
             return
+        variant = self._variant(variant)
         for joint, values in margins.items():
             self.log_scalars(
-                entity_path("joint_margin", variant=self._variant(variant), joint=joint),
+                entity_path("joint_margin", variant=variant, joint=joint),
                 values,
                 times=times,
-                name=str(joint),
+                name=f"{variant} {joint}",
+                color=self.variant_color(variant),
             )
 
     def log_barriers(self, variant: str, times: Any, terms: Mapping[str, Any]) -> None:
         """Barrier/metric terms, term -> (T,) values, over ``times`` (T,) s."""
         if not self._active():
             return
+        variant = self._variant(variant)
         for term, values in terms.items():
             self.log_scalars(
-                entity_path("barrier", variant=self._variant(variant), term=term),
+                entity_path("barrier", variant=variant, term=term),
                 values,
                 times=times,
-                name=str(term),
+                name=f"{variant} {term}",
+                color=self.variant_color(variant),
             )
 
     def log_solver_energy(self, variant: str, energies: Any, iterations: Any = None) -> None:
@@ -585,7 +642,7 @@ class RunRecorder:
         v = np.asarray(values, dtype=np.float64).reshape(-1)
         it = np.arange(len(v)) if iterations is None else iterations
         path = entity_path("solver_scalar", variant=variant, name=name)
-        self.log_scalars(path, v, iterations=it, color=self.variant_color(variant))
+        self.log_scalars(path, v, iterations=it, name=f"{variant} {name}", color=self.variant_color(variant))
 
     def log_scores(self, scores: str | Mapping[str, Mapping[str, Any]], *, title: str = "Scores") -> None:
         """The scores table at ``scores``: a markdown string, or variant -> {score: value}."""
@@ -626,9 +683,11 @@ def _fmt(value: Any) -> str:
         return "yes" if value else "no"
     if isinstance(value, int | np.integer):
         return str(int(value))
+    if value is None:
+        return "n/a"
     if isinstance(value, float | np.floating):
         v = float(value)
-        return f"{v:.4g}" if np.isfinite(v) else str(v)
+        return f"{v:.6g}" if np.isfinite(v) else str(v)  # as scores.json rounds: 1e-4 m of a distance
     return str(value)
 
 

@@ -518,3 +518,18 @@ def test_the_readme_demo_command_runs_and_reports(tmp_path):
     assert table["inv"]["certified"] and table["inv"]["obstacle_collision_pct"] == 0.0
     row = next(line for line in report.splitlines() if line.startswith("| table |") and "(64.00)" in line)
     assert f"{table['kinetic']['obstacle_collision_pct']:.2f} (64.00)" in row
+
+
+@pytest.mark.slow
+def test_the_recording_shows_every_collision_body_and_one_time_point_per_step(table_run):
+    """The boxes of the collision model (platform, torso, clavicles, neck) are drawn with the
+    capsules, on every variant; robot and metric samples share the 201 time points of the
+    2 s scene at 100 Hz (times rounded to whole nanoseconds, not truncated)."""
+    from geodesic_transfer.visualization.replay import read_recording
+
+    _, out = table_run
+    summary = read_recording(out / "recording.rrd")
+    for variant in ("kinetic", "inv"):
+        for link in ("platform", "torso", "arm_cla_r1", "lower_neck"):
+            assert f"robot/{variant}/links/{link}/boxes" in summary.entities, (variant, link)
+    assert summary.timelines["motion_time"].num_steps == 201
