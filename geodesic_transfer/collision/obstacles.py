@@ -235,6 +235,10 @@ def obstacles_from_config(items: Iterable[Mapping] | None, where: str = "obstacl
 
 def as_obstacles(obstacles) -> list:
     """Accept obstacle objects, config mappings, or a mix; returns obstacle objects."""
+    if isinstance(obstacles, BoxObstacle | SphereObstacle | CapsuleObstacle | Mapping):
+        raise CollisionModelError(
+            f"obstacles must be a list of obstacles; got one {type(obstacles).__name__}: pass [obstacle]."
+        )
     out = []
     for i, ob in enumerate(obstacles or []):
         if isinstance(ob, BoxObstacle | SphereObstacle | CapsuleObstacle):

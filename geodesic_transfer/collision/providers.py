@@ -801,6 +801,10 @@ class ObstacleProvider(_PairProvider):
         self.obstacles = as_obstacles(obstacles)
         if links is None:
             links = [n for n in arm.moving_links() if n in model.bodies]
+        if isinstance(links, str):
+            raise CollisionModelError(
+                f"links must be a list of link names; got the string {links!r}: pass [{links!r}]."
+            )
         self.links = tuple(links)
         self.capsules = ArmCapsules(arm, model, self.links)
         T_bw = base_from_world(arm)

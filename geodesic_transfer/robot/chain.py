@@ -192,7 +192,14 @@ class KinematicChain:
         }
         lower, upper = [], []
         for joint in self.joints:
-            lo, hi = limits.get(joint.name, (joint.lower, joint.upper))
+            given = limits.get(joint.name, (joint.lower, joint.upper))
+            try:
+                lo, hi = (None if v is None else float(v) for v in given)
+            except (TypeError, ValueError):
+                raise RobotModelError(
+                    f"limits['{joint.name}'] = {given!r}: give two numbers (lower, upper), e.g. "
+                    f"limits={{'{joint.name}': (-1.0, 1.0)}}."
+                ) from None
             if lo is None or hi is None:
                 raise RobotModelError(
                     f"joint '{joint.name}' is '{joint.type}' and has no limits in the file; "

@@ -108,3 +108,16 @@ def test_solver_settings_and_inputs_are_checked(arm):
     )
     as_list = solve_geodesic(metric, START, np.array(GOAL))
     assert torch.equal(as_list.spline.control_points, as_tensor.spline.control_points)
+
+
+def test_common_slips_in_robot_and_obstacle_arguments_get_a_fix(arm):
+    from geodesic_transfer.collision.obstacles import SphereObstacle
+    from geodesic_transfer.collision.providers import ObstacleProvider
+    from geodesic_transfer.errors import RobotModelError
+
+    with pytest.raises(RobotModelError, match=r"limits\['arm_t12_joint_r1'\] = 1.0: give two numbers \(lower, upper\)"):
+        load_robot("armar6", "right", limits={"arm_t12_joint_r1": 1.0})
+    with pytest.raises(CollisionModelError, match="got one SphereObstacle: pass \\[obstacle\\]"):
+        ObstacleProvider(arm, obstacles=SphereObstacle([1.0, 0.0, 1.0], 0.1))
+    with pytest.raises(CollisionModelError, match="got the string 'arm_t45_r1': pass \\['arm_t45_r1'\\]"):
+        ObstacleProvider(arm, obstacles=[], links="arm_t45_r1")
