@@ -85,8 +85,8 @@ def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     if beyond:
         j = beyond[0]
         raise CollisionModelError(
-            f"other_arm_q[{j}] = {float(values[j]):.4g} is outside the limits [{float(other.lower[j]):.4g}, "
-            f"{float(other.upper[j]):.4g}] of {other.joint_names[j]}; give a configuration within them."
+            f"other_arm_q[{j}] = {float(values[j])!r} is outside the limits [{float(other.lower[j])!r}, "
+            f"{float(other.upper[j])!r}] of {other.joint_names[j]}; give a configuration within them."
         )
     with torch.no_grad():
         T = other.link_transforms(q)[0]

@@ -34,6 +34,7 @@ between dense samples; the table is 4 cm thick).
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, replace
 
@@ -95,7 +96,7 @@ class SolverSettings:
             "starts",
         ):
             value, least = getattr(self, name), 0 if name in ("refinements", "restarts") else 1
-            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
                 raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
         for name in (
             "energy_tolerance",
@@ -105,9 +106,10 @@ class SolverSettings:
             "guard_margin",
         ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value < math.inf:
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0 <= value < math.inf:
                 raise SolverError(f"SolverSettings.{name} must be a finite number >= 0, got {value!r}.")
-        if not isinstance(self.initial_perturbation, int | float) or not math.isfinite(self.initial_perturbation):
+        value = self.initial_perturbation
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
             raise SolverError(
                 f"SolverSettings.initial_perturbation must be a finite number, got {self.initial_perturbation!r}."
             )
@@ -568,6 +570,7 @@ def solve_geodesic(
         return x_all, (strict_clearance(x_all, N) if clear is None else clear)
 
     N = settings.num_samples
+    samples_of = torch.full((B,), N, dtype=torch.long)
     feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
     energy, screen, precondition = make_energy(N)
     initial_energy = energy(x, torch.arange(B))[0]
@@ -585,6 +588,7 @@ def solve_geodesic(
     for refinement in range(settings.refinements + 1):
         dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
+        samples_of[sub] = N  # the energy samples each problem was last solved on
         run = _minimise(
             lambda c, idx, e=energy, sub=sub: e(c, sub[idx]),
             x[sub],
@@ -624,13 +628,17 @@ def solve_geodesic(
         energy, screen, precondition = make_energy(N)
         x, clear = restore(x, todo, N)
         feasible = clear > settings.guard_margin
-    for b, samples in _indefinite_samples(metric, CubicSpline(q_i, q_f, x.reshape(B, K, d)), N).items():
-        converged[b] = False  # no minimum of a curve energy: the metric is no metric there
-        reasons[b] += (
-            f"; the metric is not positive definite at {samples} of the {N} energy samples (e.g. a "
-            "logarithmic barrier is negative where the distance exceeds 1), so this is no geodesic: "
-            "use another barrier or a smaller sigma"
-        )
+    for n in samples_of.unique().tolist():  # each problem on the samples its energy used
+        group = torch.nonzero(samples_of == n).flatten()
+        spline = CubicSpline(q_i[group], q_f[group], x[group].reshape(len(group), K, d))
+        for local, count in _indefinite_samples(metric, spline, n).items():
+            b = int(group[local])
+            converged[b] = False  # no minimum of a curve energy: the metric is no metric there
+            reasons[b] += (
+                f"; the metric is not positive definite at {count} of the {n} energy samples (e.g. "
+                "a logarithmic barrier is negative where the distance exceeds 1), so this is no "
+                "geodesic: use another barrier or a smaller sigma"
+            )
     certified = torch.ones(B, dtype=torch.bool)
     for kind, value in clearances.items():
         violated = value <= 0
@@ -740,15 +748,20 @@ def _gauss_newton_preconditioner(a: torch.Tensor, weights: torch.Tensor):
 
 
 def _indefinite_samples(metric: Metric, spline: CubicSpline, N: int) -> dict[int, int]:
-    """Problem -> number of its N energy samples where G is not positive definite (Cholesky
-    fails), for the problems with any. Every metric of this library is positive definite
-    except where a logarithmic barrier turns negative (or a user's FunctionMetric)."""
+    """Problem -> number of its N energy samples where G has a clearly negative eigenvalue,
+    below -1e-10 x the largest magnitude (round-off of a huge barrier term on a positive
+    semi-definite G stays far above that), for the problems with any. Every metric of this
+    library is positive definite except where a logarithmic barrier turns negative (or a
+    user's FunctionMetric). G is evaluated as in the energy, with gradients enabled (a
+    user's metric may differentiate inside), and detached."""
     times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
-    with torch.no_grad():
-        q = spline.positions(times)
+    with torch.enable_grad():
+        q = spline.positions(times).detach()
         B, _, d = q.shape
-        G = metric.metric_tensor(q.reshape(B * N, d))
-        bad = (torch.linalg.cholesky_ex(G)[1] > 0).reshape(B, N).sum(-1)
+        G = metric.metric_tensor(q.reshape(B * N, d).requires_grad_(True)).detach()
+    eig = torch.linalg.eigvalsh(0.5 * (G + G.transpose(-1, -2)))
+    scale = eig.abs().amax(-1).clamp(min=1e-300)
+    bad = (eig[..., 0] < -1e-10 * scale).reshape(B, N).sum(-1)
     return {b: int(n) for b, n in enumerate(bad.tolist()) if n}
 
 

@@ -8,6 +8,7 @@ shooting from a spline's start with its initial velocity retraces it) and for fi
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import torch
@@ -39,7 +40,7 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
         raise SolverError(f"q0 {tuple(q0.shape)} and qd0 {tuple(qd0.shape)} must both be (B, {metric.dof}), B >= 1.")
     if not (bool(torch.isfinite(q0).all()) and bool(torch.isfinite(qd0).all())):
         raise SolverError("q0 or qd0 contains NaN or inf; pass finite values.")
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+    if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not 0 < duration < math.inf:
         raise SolverError(f"duration must be a finite number > 0 (s), got {duration!r}.")
     return q0.to(torch.float64), qd0.to(torch.float64)
 
@@ -60,7 +61,7 @@ def integrate_rk4(
     """Fixed-step RK4 over [0, duration] with ``steps`` steps. Values only: no gradient flows
     through the integration (q0 and qd0 are detached)."""
     q, qd = _check(metric, q0, qd0, duration)
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+    if isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1:
         raise SolverError(f"steps must be an integer >= 1, got {steps!r}.")
     h = duration / steps
     qs, qds = [q], [qd]

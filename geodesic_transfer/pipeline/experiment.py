@@ -173,7 +173,7 @@ def _check_other_arm(arm, values: list[float]) -> None:
     for i, (value, lo, hi) in enumerate(zip(values, other.lower.tolist(), other.upper.tolist(), strict=True)):
         if not lo <= value <= hi:
             raise ConfigFileError(
-                f"robot.other_arm[{i}]: {value} is outside the limits [{lo:.4g}, {hi:.4g}] of "
+                f"robot.other_arm[{i}]: {value} is outside the limits [{lo!r}, {hi!r}] of "
                 f"{other.joint_names[i]}; give a value within them."
             )
 

@@ -48,10 +48,16 @@ from geodesic_transfer.visualization.meshes import as_link_mesh, vertex_normals
 # --------------------------------------------------------------------------- recorder
 
 
-def _default_blueprint():
+def _default_blueprint(variants=()):
+    """The layout: the 3-D scene; one plot per unit (distances in m, joint-limit margins in
+    rad, barrier values, energies) over the ``variants`` logged; the scores and the run
+    status. View contents list each variant's paths: Rerun 0.41's queries take a trailing
+    ``/**`` only (no ``*`` inside a path)."""
     import rerun.blueprint as rrb
 
-    # one unit per plot: distances (m), joint-limit margins (rad), barrier values, energies
+    def each(*paths):
+        return [f"+ /metric/{v}/{p}" for v in variants for p in paths]
+
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
@@ -63,14 +69,18 @@ def _default_blueprint():
                 rrb.TimeSeriesView(
                     name="smallest distances [m]",
                     origin="/metric",
-                    contents=["+ /metric/*/min_self_distance", "+ /metric/*/min_obstacle_distance"],
+                    contents=each("min_self_distance", "min_obstacle_distance"),
                 ),
                 rrb.TimeSeriesView(
-                    name="joint-limit margins [rad]", origin="/metric", contents="+ /metric/*/joint_margin/**"
+                    name="joint-limit margins [rad]", origin="/metric", contents=each("joint_margin/**")
                 ),
-                rrb.TimeSeriesView(name="barrier values", origin="/metric", contents="+ /metric/*/barrier/**"),
+                rrb.TimeSeriesView(name="barrier values", origin="/metric", contents=each("barrier/**")),
                 rrb.TimeSeriesView(name="solver energy", origin="/solver"),
-                rrb.TextDocumentView(name="scores and run status", origin="/", contents=["+ /scores", "+ /run/**"]),
+                rrb.Horizontal(  # a text view shows one document
+                    rrb.TextDocumentView(name="scores", origin="/scores"),
+                    rrb.TextDocumentView(name="run status", origin="/run/status"),
+                    column_shares=[4, 1],
+                ),
             ),
             column_shares=[3, 2],
         ),
@@ -109,7 +119,8 @@ class RunRecorder:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
-        self.rec.save(self._tmp, default_blueprint=_default_blueprint() if blueprint else None)
+        self.rec.save(self._tmp)
+        self._blueprint = blueprint  # sent on close, when the variants are known
         if recording_name:
             self.rec.send_recording_name(recording_name)
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -133,6 +144,8 @@ class RunRecorder:
                 rr.TextDocument(f"**run status:** {status}", media_type=rr.MediaType.MARKDOWN),
                 static=True,
             )
+            if self._blueprint:
+                self.rec.send_blueprint(_default_blueprint(self.variants), make_active=True, make_default=True)
             self.rec.flush()
             self.rec.disconnect()  # finalizes the file sink (writes the footer)
             os.replace(self._tmp, self.path)
@@ -356,10 +369,11 @@ class RunRecorder:
             if color.ndim == 2:
                 kwargs["vertex_colors"] = color
             else:
-                if link in tinted:
-                    own = np.asarray(as_color(color), dtype=np.float64).reshape(-1)[:3]
-                    mix = 0.5 * own + 0.5 * np.asarray(self.variant_color(variant)[:3], dtype=np.float64)
-                    color = np.array([*np.round(mix).astype(np.uint8), 255], dtype=np.uint8)
+                if link in tinted:  # half the variant's colour, the mesh's own alpha
+                    own = np.asarray(as_color(color), dtype=np.float64).reshape(-1)
+                    mix = 0.5 * own[:3] + 0.5 * np.asarray(self.variant_color(variant)[:3], dtype=np.float64)
+                    alpha = own[3] if len(own) > 3 else 255
+                    color = np.array([*np.round(mix), alpha]).astype(np.uint8)
                 kwargs["albedo_factor"] = color
             self.rec.log(
                 entity_path("robot_link", variant=variant, link=link),

@@ -63,7 +63,10 @@ def test_a_provider_of_another_arm_is_refused(arm):
 def test_the_held_arm_must_be_within_its_limits(arm):
     from geodesic_transfer.collision.providers import SelfCollisionProvider
 
-    with pytest.raises(CollisionModelError, match=r"other_arm_q\[0\] = 10 is outside the limits \[-1.396, 1.396\]"):
+    with pytest.raises(
+        CollisionModelError,
+        match=r"other_arm_q\[0\] = 10.0 is outside the limits \[-1.3962634016, 1.3962634016\]",
+    ):
         SelfCollisionProvider(arm, other_arm_q=[10.0] * 8)
 
 
@@ -121,3 +124,31 @@ def test_common_slips_in_robot_and_obstacle_arguments_get_a_fix(arm):
         ObstacleProvider(arm, obstacles=SphereObstacle([1.0, 0.0, 1.0], 0.1))
     with pytest.raises(CollisionModelError, match="got the string 'arm_t45_r1': pass \\['arm_t45_r1'\\]"):
         ObstacleProvider(arm, obstacles=[], links="arm_t45_r1")
+
+
+def test_the_definiteness_check_takes_autograd_metrics_and_huge_barriers(arm):
+    """The check evaluates G with gradients enabled, as the energy does (a metric that
+    differentiates inside used to crash after the whole solve), and judges eigenvalues
+    relative to the largest: M + b u u^T with b near 1e17 (a sample near a region, at the
+    default floor) is positive definite and not flagged, although Cholesky fails there."""
+    from geodesic_transfer.geodesics.bvp import _indefinite_samples
+    from geodesic_transfer.geodesics.spline import CubicSpline
+    from geodesic_transfer.metrics.base import FunctionMetric
+
+    def pullback(q):  # G = J^T J + I of the embedding q -> sin(q), by autograd
+        with torch.enable_grad():
+            y = torch.sin(q).sum(0)
+            rows = [torch.autograd.grad(y[i], q, create_graph=True)[0] for i in range(q.shape[-1])]
+        J = torch.stack(rows, -2)  # (B, d, d), diagonal
+        return J.transpose(-1, -2) @ J + torch.eye(q.shape[-1], dtype=q.dtype)
+
+    metric = FunctionMetric(8, pullback)
+    solution = solve_geodesic(metric, START, GOAL)
+    assert bool(solution.success[0]) and solution.reasons[0].startswith("converged")
+    ball = ConfigurationSpaceBall(torch.tensor(START) + 0.3, torch.tensor([0.25]), make_barrier("inv", sigma=1.0))
+    through = KineticEnergyMetric(arm) + ball
+    line = CubicSpline.from_endpoints(torch.tensor([START]).double(), torch.tensor([START]).double() + 0.6, 6)
+    q = line.positions(torch.linspace(0, 1, 101, dtype=torch.float64))[0]
+    G = through.metric_tensor(q)
+    assert int((torch.linalg.cholesky_ex(G)[1] > 0).sum()) > 0  # Cholesky round-off fails
+    assert _indefinite_samples(through, line, 32) == {}

@@ -246,7 +246,7 @@ def test_load_link_meshes_from_files(tmp_path, monkeypatch):
 def test_scores_markdown_table():
     md = scores_markdown({"a": {"x": 1.23456, "ok": True}, "b": {"x": 2, "y": "-"}})
     assert "| variant | x | ok | y |" in md
-    assert "| a | 1.23456 | yes |  |" in md  # six significant digits, as scores.json keeps and "| b | 2 |  | - |" in md
+    assert "| a | 1.23456 | yes |  |" in md and "| b | 2 |  | - |" in md  # six significant digits
 
 
 def test_render_robot_png(tmp_path):
@@ -276,3 +276,33 @@ def test_render_robot_png(tmp_path):
         assert image.size == (640, 360)
         pixels = np.asarray(image.convert("RGB"))
     assert pixels.std() > 5  # something was drawn on the white background
+
+
+def test_the_layout_queries_name_logged_paths(recording):
+    """Rerun 0.41's view queries take a trailing /** only (a * inside a path matches
+    nothing): every query is a literal path that matches logged entities, the metric plots
+    list each variant, and each text view shows one document (two in one view is an error)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(recording)
+    queries, origins = {}, {}
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            view = chunk.entity_path.removesuffix("/ViewContents")
+            if "ViewContents:query" in batch.schema.names:
+                queries[view] = batch.column("ViewContents:query").to_pylist()[-1]
+            if "ViewBlueprint:display_name" in batch.schema.names:
+                name = batch.column("ViewBlueprint:display_name").to_pylist()[-1][0]
+                origins[name] = (view, batch.column("ViewBlueprint:space_origin").to_pylist()[-1][0])
+    logged = ["/" + e for e in read_recording(recording).entities]
+    for items in queries.values():
+        for item in items:
+            path = item.removeprefix("+ ").removesuffix("/**")
+            assert "*" not in path, item
+            if not path.startswith("$origin"):
+                assert any(e == path or e.startswith(path + "/") for e in logged), item
+    for name in ("smallest distances [m]", "joint-limit margins [rad]", "barrier values"):
+        listed = queries[origins[name][0]]
+        assert all(any(f"/metric/{v}/" in q for q in listed) for v in VARIANTS), name
+    assert origins["scores"][1] == "/scores" and origins["run status"][1] == "/run/status"
