@@ -42,6 +42,17 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
         raise SolverError("q0 or qd0 contains NaN or inf; pass finite values.")
     if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not 0 < duration < math.inf:
         raise SolverError(f"duration must be a finite number > 0 (s), got {duration!r}.")
+    from geodesic_transfer.geodesics.constraints import constraints_from_metric
+
+    # inside a strict region the barrier is the solvers' finite extension, not a metric
+    for kind, clearance in constraints_from_metric(metric, strict_only=True).clearances(q0).items():
+        inside = torch.nonzero(clearance <= 0).flatten().tolist()
+        if inside:
+            raise SolverError(
+                f"q0 of problem(s) {inside} is inside a '{kind}' region (distance "
+                f"{float(clearance[inside[0]]):.4g} <= 0), where the strict barrier is only the "
+                "solvers' finite extension, not a metric; start outside it."
+            )
     return q0.to(torch.float64), qd0.to(torch.float64)
 
 

@@ -152,3 +152,14 @@ def test_the_definiteness_check_takes_autograd_metrics_and_huge_barriers(arm):
     G = through.metric_tensor(q)
     assert int((torch.linalg.cholesky_ex(G)[1] > 0).sum()) > 0  # Cholesky round-off fails
     assert _indefinite_samples(through, line, 32) == {}
+
+
+def test_an_integration_cannot_start_inside_a_strict_region(arm):
+    metric = KineticEnergyMetric(arm) + JointLimitMetric(arm.lower, arm.upper, make_barrier("inv", sigma=1.0), 1e-3)
+    beyond = torch.tensor([[3.0] + START[1:]], dtype=torch.float64)  # t12 beyond its 1.396 rad limit
+    with pytest.raises(SolverError, match=r"q0 of problem\(s\) \[0\] is inside a 'joint_limits' region"):
+        integrate_rk4(metric, beyond, torch.zeros(1, 8, dtype=torch.float64), 0.1, 2)
+    run = integrate_rk4(
+        metric, torch.tensor([START], dtype=torch.float64), torch.zeros(1, 8, dtype=torch.float64), 0.1, 2
+    )
+    assert torch.equal(run.positions[0, -1], torch.tensor(START, dtype=torch.float64))  # at rest it stays
