@@ -73,6 +73,14 @@ def other_arm(arm):
     return load_robot(arm.robot, sides[0], **kwargs)
 
 
+def first_beyond_limits(arm, q) -> int | None:
+    """The first joint of one configuration q (d,) of ``arm`` outside [lower, upper]; None if
+    every joint is within its limits (at a limit is within)."""
+    q = torch.as_tensor(q, dtype=F64).reshape(-1)
+    beyond = torch.nonzero((q < arm.lower) | (q > arm.upper)).flatten().tolist()
+    return beyond[0] if beyond else None
+
+
 def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     """``T_base_link`` (4, 4) of the other arm's moving links at ``other_arm_q`` (d,)."""
     other = other_arm(arm)
@@ -80,10 +88,9 @@ def other_arm_link_poses(arm, other_arm_q) -> dict[str, torch.Tensor]:
     if q.dim() != 1:
         raise CollisionModelError(f"other_arm_q must be one configuration ({other.dof},), got shape {tuple(q.shape)}")
     q = other.check_configuration(q, "other_arm_q")
-    values = q.reshape(-1)
-    beyond = torch.nonzero((values < other.lower) | (values > other.upper)).flatten().tolist()
-    if beyond:
-        j = beyond[0]
+    j = first_beyond_limits(other, q)
+    if j is not None:
+        values = q.reshape(-1)
         raise CollisionModelError(
             f"other_arm_q[{j}] = {float(values[j])!r} is outside the limits [{float(other.lower[j])!r}, "
             f"{float(other.upper[j])!r}] of {other.joint_names[j]}; give a configuration within them."

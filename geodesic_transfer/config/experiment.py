@@ -215,7 +215,7 @@ class VariantConfig:
             f"{path}.barrier",
             "a barrier variant needs barrier: exp | log | inv | inv_pow | compact.",
         )
-        for where, holder in ((path, self), *((f"{path}.{t}", getattr(self, t)) for t in _TERMS)):
+        for where, holder in self._parameter_holders(path):
             for key in ("sigma", "lam", "d0"):  # as the barrier would refuse them, with the key's path
                 value = getattr(holder, key)
                 if value is not None:
@@ -227,16 +227,15 @@ class VariantConfig:
             if holder.n is not None:
                 _require(holder.n >= 1, f"{where}.n", f"must be an integer >= 1, got {holder.n}.")
         _require(math.isfinite(self.damping) and self.damping > 0, f"{path}.damping", "must be a finite number > 0.")
-        terms = ("joint_limits", "self_collision", "obstacles")
         _require(
-            any(getattr(self, term).enabled for term in terms),
+            any(getattr(self, term).enabled for term in _TERMS),
             path,
             "a barrier variant with every term disabled has no barrier; enable a term or use metric: kinetic.",
         )
         from geodesic_transfer.errors import MetricError
         from geodesic_transfer.metrics.barriers import make_barrier
 
-        for term in terms:  # as build_metric makes them
+        for term in _TERMS:  # as build_metric makes them
             override = getattr(self, term)
             if not override.enabled:
                 continue
@@ -271,13 +270,17 @@ class VariantConfig:
         if self.barrier is None:
             return  # validate() says what is missing
         takes = BARRIER_PARAMS[self.barrier]
-        for where, holder in ((path, self), *((f"{path}.{t}", getattr(self, t)) for t in _TERMS)):
+        for where, holder in self._parameter_holders(path):
             for key in ("lam", "n", "d0"):
                 _require(
                     key in takes or getattr(holder, key) is None,
                     f"{where}.{key}",
                     f"the {self.barrier} barrier takes {', '.join(takes)} only; remove {key}.",
                 )
+
+    def _parameter_holders(self, path: str):
+        """(YAML path, holder) of the barrier parameters: the variant, then each term override."""
+        return [(path, self), *((f"{path}.{term}", getattr(self, term)) for term in _TERMS)]
 
     def barrier_params(self, term: str) -> dict:
         override = getattr(self, term)

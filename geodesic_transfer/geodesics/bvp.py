@@ -170,15 +170,15 @@ def _validate_endpoints(metric: Metric, q_i: torch.Tensor, q_f: torch.Tensor, co
     if q_i.shape != q_f.shape:
         raise SolverError(f"start {tuple(q_i.shape)} and goal {tuple(q_f.shape)} differ in shape.")
     for name, q in (("start", q_i), ("goal", q_f)):
-        for kind, clearance in constraints.clearances(q).items():
-            bad = torch.nonzero(clearance <= 0).flatten().tolist()
-            if bad:
-                raise SolverError(
-                    f"the {name} configuration of problem(s) {bad} is inside a '{kind}' region "
-                    f"(distance {clearance[bad[0]].item():.4g} <= 0); a geodesic under a barrier "
-                    "metric cannot start or end there. Move it out (e.g. clip to the joint "
-                    "limits or re-solve the IK with a margin)."
-                )
+        inside = constraints.first_inside(q)
+        if inside is not None:
+            kind, bad, distance = inside
+            raise SolverError(
+                f"the {name} configuration of problem(s) {bad} is inside a '{kind}' region "
+                f"(distance {distance:.4g} <= 0); a geodesic under a barrier "
+                "metric cannot start or end there. Move it out (e.g. clip to the joint "
+                "limits or re-solve the IK with a margin)."
+            )
 
 
 def _initial_control_points(q_i, q_f, K, perturbation):

@@ -142,6 +142,15 @@ class Constraints:
             refused[named] = (~(dist > margin)).reshape(len(named), J)  # NaN fails
         return refused
 
+    def first_inside(self, q: torch.Tensor) -> tuple[str, list[int], float] | None:
+        """The first kind with configurations of q (M, d) inside its regions (distance <= 0):
+        (kind, those configurations' indices, the first one's distance); None if all clear."""
+        for kind, clearance in self.clearances(q).items():
+            inside = torch.nonzero(clearance <= 0).flatten().tolist()
+            if inside:
+                return kind, inside, float(clearance[inside[0]])
+        return None
+
     def clearance(self, q: torch.Tensor) -> torch.Tensor:
         """Smallest distance over all checks, (M,); +inf without checks."""
         values = list(self.clearances(q).values())

@@ -45,14 +45,14 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
     from geodesic_transfer.geodesics.constraints import constraints_from_metric
 
     # inside a strict region the barrier is the solvers' finite extension, not a metric
-    for kind, clearance in constraints_from_metric(metric, strict_only=True).clearances(q0).items():
-        inside = torch.nonzero(clearance <= 0).flatten().tolist()
-        if inside:
-            raise SolverError(
-                f"q0 of problem(s) {inside} is inside a '{kind}' region (distance "
-                f"{float(clearance[inside[0]]):.4g} <= 0), where the strict barrier is only the "
-                "solvers' finite extension, not a metric; start outside it."
-            )
+    inside = constraints_from_metric(metric, strict_only=True).first_inside(q0)
+    if inside is not None:
+        kind, bad, distance = inside
+        raise SolverError(
+            f"q0 of problem(s) {bad} is inside a '{kind}' region (distance {distance:.4g} <= 0), "
+            "where the strict barrier is only the solvers' finite extension, not a metric; start "
+            "outside it."
+        )
     return q0.to(torch.float64), qd0.to(torch.float64)
 
 

@@ -127,10 +127,9 @@ def build_arm(config: ExperimentConfig):
     try:
         return load_robot(config.robot.name, _arm_side(config), limits=limits, torso_height=config.robot.torso_height)
     except (RobotModelError, ConfigurationError) as error:
+        # (robot.name is checked when the config loads: only the registry's robots get here)
         message = str(error)
         field = next((f for f in ("torso_height", "limits", "arm") if f in message), None)
-        if "unknown robot" in message or "URDF" in message:
-            field = "name"
         raise ConfigFileError(f"robot{'.' + field if field else ''}: {message}") from None
 
 
@@ -159,7 +158,7 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
 def _check_other_arm(arm, values: list[float]) -> None:
     """``robot.other_arm``: one value per joint of the other arm, within its limits."""
-    from geodesic_transfer.collision.providers import other_arm
+    from geodesic_transfer.collision.providers import first_beyond_limits, other_arm
 
     try:
         other = other_arm(arm)
@@ -170,12 +169,13 @@ def _check_other_arm(arm, values: list[float]) -> None:
             f"robot.other_arm: {len(values)} values given; the {other.arm} arm has {other.dof} joints "
             f"({', '.join(other.joint_names)})."
         )
-    for i, (value, lo, hi) in enumerate(zip(values, other.lower.tolist(), other.upper.tolist(), strict=True)):
-        if not lo <= value <= hi:
-            raise ConfigFileError(
-                f"robot.other_arm[{i}]: {value} is outside the limits [{lo!r}, {hi!r}] of "
-                f"{other.joint_names[i]}; give a value within them."
-            )
+    i = first_beyond_limits(other, values)
+    if i is not None:
+        lo, hi = float(other.lower[i]), float(other.upper[i])
+        raise ConfigFileError(
+            f"robot.other_arm[{i}]: {values[i]} is outside the limits [{lo!r}, {hi!r}] of "
+            f"{other.joint_names[i]}; give a value within them."
+        )
 
 
 def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:

@@ -121,9 +121,8 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
     for path in sorted(stage.iterdir()):
         if path.name != "scores.json":
             _replace_keeping_mode(path, out_dir / path.name)
-    for path in out_dir.glob(f"{TRAJECTORY_PREFIX}*"):
-        name = path.stem.removeprefix(TRAJECTORY_PREFIX)
-        if path.suffix in (".npz", ".csv") and name not in variants:
+    for path in trajectory_files(out_dir):
+        if path.stem.removeprefix(TRAJECTORY_PREFIX) not in variants:
             path.unlink()
     remove_two_arm_run(out_dir)  # of an earlier `transfer --arm both` into this directory
     if not record and (out_dir / "recording.rrd").exists():
@@ -142,10 +141,14 @@ def remove_run_files(run_dir: Path) -> None:
     if not scores.is_file():
         return
     scores.unlink()
-    trajectories = [p for p in run_dir.glob(f"{TRAJECTORY_PREFIX}*") if p.suffix in (".npz", ".csv")]
-    for path in [*(run_dir / n for n in RUN_FILES), *trajectories]:
+    for path in [*(run_dir / n for n in RUN_FILES), *trajectory_files(run_dir)]:
         if path.is_file():
             path.unlink()
+
+
+def trajectory_files(run_dir: Path) -> list[Path]:
+    """The ``trajectory_<variant>.npz`` and ``.csv`` files of ``run_dir``."""
+    return [p for p in run_dir.glob(f"{TRAJECTORY_PREFIX}*") if p.suffix in (".npz", ".csv")]
 
 
 def remove_two_arm_run(out_dir: Path) -> None:
