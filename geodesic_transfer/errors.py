@@ -15,7 +15,14 @@ class GeodesicTransferError(Exception):
 
 
 class RobotModelError(GeodesicTransferError):
-    """A robot model could not be built: unknown name, bad URDF, bad link or joint name."""
+    """A robot model could not be built: unknown name, bad URDF, bad link or joint name.
+
+    ``argument`` names the :func:`~geodesic_transfer.robot.registry.load_robot` argument at
+    fault ("arm", "limits", "torso_height"), where one is; None for the file's own faults."""
+
+    def __init__(self, message: str, argument: str | None = None):
+        super().__init__(message)
+        self.argument = argument
 
 
 class ConfigurationError(GeodesicTransferError, ValueError):

@@ -127,10 +127,10 @@ def build_arm(config: ExperimentConfig):
     try:
         return load_robot(config.robot.name, _arm_side(config), limits=limits, torso_height=config.robot.torso_height)
     except (RobotModelError, ConfigurationError) as error:
-        # (robot.name is checked when the config loads: only the registry's robots get here)
-        message = str(error)
-        field = next((f for f in ("torso_height", "limits", "arm") if f in message), None)
-        raise ConfigFileError(f"robot{'.' + field if field else ''}: {message}") from None
+        # (robot.name is checked when the config loads: only the registry's robots get here;
+        # load_robot's arguments are the robot section's fields of the same names)
+        field = getattr(error, "argument", None)
+        raise ConfigFileError(f"robot{'.' + field if field else ''}: {error}") from None
 
 
 def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):

@@ -183,7 +183,8 @@ class KinematicChain:
             if joint_name not in arm_names:
                 raise RobotModelError(
                     f"limits given for '{joint_name}', which is not an arm joint; arm joints "
-                    f"are: {', '.join(j.name for j in self.joints)}"
+                    f"are: {', '.join(j.name for j in self.joints)}",
+                    argument="limits",
                 )
         self.frozen_values = {
             j.name: self._frozen_value(j, frozen_joints.get(j.name))
@@ -198,15 +199,20 @@ class KinematicChain:
             except (TypeError, ValueError):
                 raise RobotModelError(
                     f"limits['{joint.name}'] = {given!r}: give two numbers (lower, upper), e.g. "
-                    f"limits={{'{joint.name}': (-1.0, 1.0)}}."
+                    f"limits={{'{joint.name}': (-1.0, 1.0)}}.",
+                    argument="limits",
                 ) from None
             if lo is None or hi is None:
                 raise RobotModelError(
                     f"joint '{joint.name}' is '{joint.type}' and has no limits in the file; "
-                    f"give them with limits={{'{joint.name}': (lower, upper)}}."
+                    f"give them with limits={{'{joint.name}': (lower, upper)}}.",
+                    argument="limits",
                 )
             if not lo < hi:
-                raise RobotModelError(f"joint '{joint.name}': lower limit {lo} >= upper {hi}.")
+                raise RobotModelError(
+                    f"joint '{joint.name}': lower limit {lo} >= upper {hi}.",
+                    argument="limits" if joint.name in limits else None,
+                )
             lower.append(lo)
             upper.append(hi)
         self._lower = torch.tensor(lower, dtype=torch.float64)

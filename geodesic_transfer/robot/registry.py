@@ -125,7 +125,8 @@ def load_robot(
     if torso_height is not None and str(name) != "armar6":
         raise RobotModelError(
             f"torso_height={torso_height} applies to ARMAR-6 only; for '{name}' freeze the joint "
-            "with frozen_joints={'joint_name': value}."
+            "with frozen_joints={'joint_name': value}.",
+            argument="torso_height",
         )
     if str(name) not in ROBOTS:
         if path.suffix.lower() == ".urdf" or path.exists():
@@ -151,7 +152,9 @@ def load_robot(
     spec = ROBOTS[str(name)]
     arm = arm or next(iter(spec.arms))
     if arm not in spec.arms:
-        raise RobotModelError(f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}")
+        raise RobotModelError(
+            f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}", argument="arm"
+        )
     arm_spec = spec.arms[arm]
     urdf = load_urdf(spec.urdf_path())
     base, end = base_link or arm_spec.base_link, end_link or arm_spec.end_link
@@ -162,17 +165,20 @@ def load_robot(
             lo, hi = ARMAR6_TORSO_RANGE
             if not lo <= torso_height <= hi:
                 raise RobotModelError(
-                    f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}]."
+                    f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}].",
+                    argument="torso_height",
                 )
             if "torso_joint" in frozen and frozen["torso_joint"] != torso_height:
                 raise RobotModelError(
                     f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
-                    "disagree; give the torso height once."
+                    "disagree; give the torso height once.",
+                    argument="torso_height",
                 )
             if "torso_joint" in on_chain:
                 raise RobotModelError(
                     f"torso_height={torso_height}: the torso joint is a joint of the chain "
-                    f"{base} -> {end}, so it moves; drop torso_height."
+                    f"{base} -> {end}, so it moves; drop torso_height.",
+                    argument="torso_height",
                 )
         if "torso_joint" not in on_chain:
             frozen.setdefault("torso_joint", 0.0 if torso_height is None else torso_height)

@@ -139,3 +139,25 @@ def test_jacobian_of_a_point_given_as_a_list_is_float64():
     point = [0.012345678901, -0.0234567890123, 0.0345678901234]
     exact = arm.jacobian(q, point=torch.tensor(point, dtype=torch.float64))
     assert torch.equal(arm.jacobian(q, point=point), exact)
+
+
+@pytest.mark.parametrize(
+    "kwargs, argument",
+    [
+        ({"arm": "middle"}, "arm"),
+        ({"torso_height": 0.5}, "torso_height"),
+        ({"torso_height": -0.2, "frozen_joints": {"torso_joint": 0.1}}, "torso_height"),
+        ({"base_link": "platform", "torso_height": -0.2}, "torso_height"),
+        ({"name": "panda", "arm": None, "torso_height": -0.1}, "torso_height"),
+        ({"limits": {"bogus": (0.0, 1.0)}}, "limits"),
+        ({"limits": {"arm_t12_joint_r1": (1.0, -1.0)}}, "limits"),
+        ({"limits": {"arm_t12_joint_r1": "wide"}}, "limits"),
+        ({"end_link": "nope"}, None),  # not an argument a config sets: the message names it
+    ],
+)
+def test_robot_errors_name_the_argument_at_fault(kwargs, argument):
+    """RobotModelError.argument says which load_robot argument was refused: the experiment
+    config maps it to its robot.<field> instead of guessing from the message text."""
+    with pytest.raises(RobotModelError) as refused:
+        load_robot(**{"name": "armar6", "arm": "right", **kwargs})
+    assert refused.value.argument == argument
