@@ -36,7 +36,12 @@ class Metric(ABC):
         """G(q): (B, d) -> (B, d, d)."""
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
-        return self.metric_tensor(q)
+        """G(q), checked: (B, d) -> (B, d, d) and one configuration (d,) -> (d, d)."""
+        single = torch.is_tensor(q) and q.dim() == 1
+        q = q[None] if single else q
+        self._check(q)
+        G = self.metric_tensor(q)
+        return G[0] if single else G
 
     def fusion_key(self):
         """Terms of a :class:`SumMetric` with equal keys (not None) are evaluated together, by
@@ -55,17 +60,40 @@ class Metric(ABC):
             raise ConfigurationError(f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof}).")
         floating_point(q, name)
 
+    def _check_like(self, q: torch.Tensor, vectors: dict, dims: int) -> None:
+        """q (..., d) with ``dims`` axes and tangent vectors of q's shape and dtype."""
+        if not torch.is_tensor(q) or q.dim() != dims or q.shape[-1] != self.dof:
+            shape = tuple(q.shape) if torch.is_tensor(q) else type(q).__name__
+            expected = "(B, d)" if dims == 2 else "(B, N, d)"
+            raise ConfigurationError(f"q has shape {shape}; expected {expected} with d = {self.dof}.")
+        floating_point(q)
+        for name, v in vectors.items():
+            if not torch.is_tensor(v) or v.shape != q.shape or v.dtype != q.dtype:
+                got = f"{tuple(v.shape)} {v.dtype}" if torch.is_tensor(v) else type(v).__name__
+                raise ConfigurationError(f"{name} is {got}; give it q's shape and dtype, {tuple(q.shape)} {q.dtype}.")
+
     def inner(self, q: torch.Tensor, u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        """<u, v>_q = u^T G(q) v, (B,)."""
-        return (u * (self.metric_tensor(q) @ v[..., None])[..., 0]).sum(-1)
+        """<u, v>_q = u^T G(q) v: (B,) for q, u, v (B, d); a 0-d tensor for (d,)."""
+        return self._bilinear(q, {"u": u, "v": v})
 
     def norm(self, q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-        """|v|_q = sqrt(v^T G(q) v), (B,)."""
-        return torch.sqrt(torch.clamp(self.inner(q, v, v), min=0.0))
+        """|v|_q = sqrt(v^T G(q) v): (B,) for q, v (B, d); a 0-d tensor for (d,)."""
+        return torch.sqrt(torch.clamp(self._bilinear(q, {"v": v}), min=0.0))
+
+    def _bilinear(self, q: torch.Tensor, vectors: dict) -> torch.Tensor:
+        """u^T G(q) v of the named vectors (u, v) or (v, v), checked against q."""
+        single = torch.is_tensor(q) and q.dim() == 1
+        if single:
+            q, vectors = q[None], {k: v[None] if torch.is_tensor(v) else v for k, v in vectors.items()}
+        self._check_like(q, vectors, 2)
+        u, v = vectors.get("u", vectors["v"]), vectors["v"]
+        value = (u * (self.metric_tensor(q) @ v[..., None])[..., 0]).sum(-1)
+        return value[0] if single else value
 
     def curve_energy(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor, return_metric: bool = False):
         """E = sum_k 1/2 qd_k^T G(q_k) qd_k w_k for q, qd (B, N, d), weights (N,) -> (B,);
         with ``return_metric`` also G(q_k) (B, N, d, d)."""
+        self._check_weights(q, qd, weights)
         B, N, d = q.shape
         G = self.metric_tensor(q.reshape(B * N, d))
         Gqd = torch.bmm(G, qd.reshape(B * N, d, 1)).reshape(B, N, d)  # bmm: fewer autograd nodes than @
@@ -75,9 +103,18 @@ class Metric(ABC):
 
     def curve_length(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """L = sum_k |qd_k|_{q_k} w_k for q, qd (B, N, d), weights (N,) -> (B,)."""
+        self._check_weights(q, qd, weights)
         B, N, d = q.shape
         speed = self.norm(q.reshape(B * N, d), qd.reshape(B * N, d)).reshape(B, N)
         return (speed * weights).sum(-1)
+
+    def _check_weights(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> None:
+        self._check_like(q, {"qd": qd}, 3)
+        if not torch.is_tensor(weights) or weights.shape != q.shape[1:2] or not weights.is_floating_point():
+            got = f"{tuple(weights.shape)} {weights.dtype}" if torch.is_tensor(weights) else type(weights).__name__
+            raise ConfigurationError(
+                f"weights is {got}; give one floating-point quadrature weight per sample, shape ({q.shape[1]},)."
+            )
 
     def metric_derivative(self, q: torch.Tensor) -> torch.Tensor:
         """dG[b, i, j, k] = d G_ij / d q_k, (B, d, d, d), by forward-mode autograd."""

@@ -66,3 +66,45 @@ def test_sums_energy_length_norm():
     assert s.norm(q[:, 0], qd[:, 0]).tolist() == pytest.approx([15**0.5] * 2)
     with pytest.raises(MetricError, match="different dimensions"):
         EuclideanMetric(2) + EuclideanMetric(3)
+
+
+def test_one_configuration_gives_one_matrix_for_every_metric():
+    """metric(q) of a (d,) configuration is (d, d) for every metric (some subclasses'
+    metric_tensor alone gave (d, d), others (1, d, d) or an IndexError); inner and norm of
+    (d,) vectors are 0-d."""
+    from geodesic_transfer.metrics.barriers import InverseBarrier
+    from geodesic_transfer.metrics.joint_limits import JointLimitMetric
+
+    arm = load_robot("armar6", "right")
+    q = (arm.lower + arm.upper) / 2
+    v = torch.linspace(-1.0, 1.0, 8, dtype=torch.float64)
+    for metric in (
+        KineticEnergyMetric(arm),
+        JointLimitMetric(arm.lower, arm.upper, InverseBarrier(1.0)),
+        EuclideanMetric(8),
+    ):
+        G = metric(q)
+        assert G.shape == (8, 8) and torch.equal(G, metric(q[None])[0])
+        assert metric.inner(q, v, v).shape == () and metric.norm(q, v) == pytest.approx(float(v @ G @ v) ** 0.5)
+        assert torch.equal(metric.norm(q[None], v[None]), metric.norm(q, v)[None])
+
+
+def test_wrong_shapes_are_refused_with_the_expected_shape():
+    from geodesic_transfer.errors import ConfigurationError
+
+    metric = EuclideanMetric(3)
+    q, w = torch.zeros(2, 10, 3, dtype=torch.float64), torch.full((10,), 0.1, dtype=torch.float64)
+    with pytest.raises(ConfigurationError, match=r"q has shape \(2, 10, 4\); expected \(B, N, d\) with d = 3"):
+        metric.curve_energy(torch.zeros(2, 10, 4, dtype=torch.float64), q, w)
+    with pytest.raises(ConfigurationError, match=r"qd is \(2, 9, 3\) torch.float64; give it q's shape"):
+        metric.curve_length(q, q[:, :9], w)
+    with pytest.raises(ConfigurationError, match=r"weights is \(9,\) torch.float64; give one floating-point"):
+        metric.curve_energy(q, q, w[:9])
+    with pytest.raises(ConfigurationError, match=r"u is \(2, 2\) torch.float64; give it q's shape and dtype"):
+        metric.inner(q[:, 0], q[:, 0, :2], q[:, 0])
+    with pytest.raises(ConfigurationError, match=r"v is \(2, 3\) torch.float32"):
+        metric.norm(q[:, 0], q[:, 0].float())
+    with pytest.raises(ConfigurationError, match=r"q has shape \(2, 10, 3\); this metric expects \(B, 3\)"):
+        metric(q)
+    with pytest.raises(ConfigurationError, match=r"q has dtype torch.int64"):
+        metric(torch.zeros(2, 3, dtype=torch.long))
