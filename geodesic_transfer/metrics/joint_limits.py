@@ -20,6 +20,8 @@ class JointLimitMetric(Metric):
 
     ``floor``: distance below which strict barriers use their finite Taylor extension
     (see :mod:`geodesic_transfer.metrics.barriers`), so solvers can start beyond a limit.
+    It takes precedence over the barrier's own ``floor`` field; None uses the barrier's
+    (its ``d_floor``: that field, else 1e-6 x its length scale).
     """
 
     def __init__(self, lower: torch.Tensor, upper: torch.Tensor, barrier: Barrier, floor: float | None = None):

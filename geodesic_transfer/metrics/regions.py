@@ -11,7 +11,9 @@ from (or towards: the sign does not matter) region r, the forms are
 * ``pullback`` (ablation, Fig. 4a, task-space regions only):  G_a = sum_r b(d_r) J_r^T J_r.
 
 Strict barriers are evaluated with their finite extension below ``floor`` so that a solver
-can start inside a region; the metric is a Riemannian metric only where every d_r > 0.
+can start inside a region; the metric is a Riemannian metric only where every d_r > 0. A
+metric's ``floor`` takes precedence over its barrier's own ``floor`` field; None uses the
+barrier's (``Barrier.d_floor``: that field, else 1e-6 x the barrier's length scale).
 """
 
 from __future__ import annotations
