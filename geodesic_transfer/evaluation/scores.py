@@ -6,21 +6,38 @@ For samples q_t (T, d) at times t (T,):
 * ``self_collision_pct`` / ``obstacle_collision_pct``: % with any capsule distance < 0 (self:
   null for a robot without a self-collision model);
 * ``mesh_collision_pct``: % of the checked samples colliding on the original meshes;
-* ``length_kinetic``: l_M = sum_t sqrt(qd_t^T M(q_t) qd_t) dt (M alone, whatever the variant);
+* ``length_kinetic``: l_M = integral of sqrt(qd^T M(q) qd) dt by the trapezoid rule (M alone,
+  whatever the variant);
 * ``min_distance_m``: smallest self or obstacle capsule distance;
 * ``velocity_limit_ratio``: max_t,i |qd_i| / vmax_i (URDF limits);
 * ``keypose_error_m``: max hand position error at the key poses;
-* ``hand_path_deviation_m``: mean distance of the robot hand path to the scaled human path;
+* ``hand_path_deviation_m``: mean over t of |hand(t) - human(t)|, the scaled human hand at the
+  same time (time-aligned: not the distance to the nearest point of the human path);
 * ``geodesics``, ``certified``, ``solve_seconds``: from the solver.
+
+A trajectory of several geodesics has a velocity jump at each boundary sample (each is timed
+on its own); its qd row holds the previous segment's end velocity and :class:`SegmentStarts`
+the next one's start velocity, which the velocity ratio and the length's next interval use.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 
 from geodesic_transfer.metrics.task_space import signed_distances
+
+
+@dataclass(frozen=True)
+class SegmentStarts:
+    """Where segments of an executed trajectory start: the boundary sample indices (S,) and
+    the velocities (S, d) the segments start with there."""
+
+    index: torch.Tensor
+    velocity: torch.Tensor
+
 
 SCORE_KEYS = (
     "joint_limit_violation_pct",
@@ -62,6 +79,7 @@ def score_trajectory(
     keypose_indices=None,
     keypose_targets: torch.Tensor | None = None,
     hand_reference: torch.Tensor | None = None,
+    segment_starts: SegmentStarts | None = None,
     geodesics: int = 1,
     certified: bool = False,
     solve_seconds: float = 0.0,
@@ -80,9 +98,16 @@ def score_trajectory(
         series["min_obstacle_distance"] = min_obst
         M = arm.mass_matrix(q)
         speed = torch.sqrt(torch.clamp(torch.einsum("ti,tij,tj->t", qd, M, qd), min=0.0))
-        dt = torch.diff(times)
-        length = float((0.5 * (speed[1:] + speed[:-1]) * dt).sum())
-        ratio = float((qd.abs() / arm.velocity_limits.to(q)).max())
+        left = speed[:-1].clone()  # the speed each interval starts with
+        velocities = qd
+        if segment_starts is not None and len(segment_starts.index):
+            i, v = segment_starts.index, segment_starts.velocity.to(q)
+            start_speed = torch.sqrt(torch.clamp(torch.einsum("si,sij,sj->s", v, M[i], v), min=0.0))
+            inner = i < len(q) - 1
+            left[i[inner]] = start_speed[inner]
+            velocities = torch.cat([qd, v])
+        length = float((0.5 * (left + speed[1:]) * torch.diff(times)).sum())
+        ratio = float((velocities.abs() / arm.velocity_limits.to(q)).max())
         hand = arm.link_pose(q)[:, :3, 3]
         series["hand"] = hand
         keypose_error = float("nan")

@@ -27,7 +27,7 @@ from geodesic_transfer.errors import (
     RobotModelError,
     SolverError,
 )
-from geodesic_transfer.evaluation.scores import score_trajectory
+from geodesic_transfer.evaluation.scores import SegmentStarts, score_trajectory
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
@@ -63,6 +63,7 @@ class VariantResult:
     energy_history: torch.Tensor | None  # (I, G) solver energy per iteration
     reasons: tuple[str, ...]
     control_points: torch.Tensor | None = None  # (G, K, d) of the solved splines (None: CollisionIK)
+    segment_starts: SegmentStarts | None = None  # the velocity jumps between geodesics (None: CollisionIK)
 
 
 @dataclass(frozen=True)
@@ -275,13 +276,27 @@ def _check_end_points(arm, keys: KeyConfigurations, self_provider, obstacle_prov
 
 
 def _concatenate(timed_segments, offsets):
-    times, q, qd = [], [], []
+    """The executed trajectory (times, q, qd) of timed segments, and its segment starts:
+    the sample index of each boundary (G - 1,) and the velocity (G - 1, d) the next segment
+    starts with there. At a boundary the velocity jumps (each geodesic is timed on its own):
+    the boundary sample, the previous segment's last, keeps that segment's end velocity."""
+    times, q, qd, index, start_qd = [], [], [], [], []
+    length = 0
     for g, timed in enumerate(timed_segments):
         start = 0 if g == 0 else 1  # the boundary sample is the previous segment's last
+        if g:
+            index.append(length - 1)
+            start_qd.append(timed.velocities[0, 0])
         times.append(timed.times[start:] + offsets[g])
         q.append(timed.positions[0, start:])
         qd.append(timed.velocities[0, start:])
-    return torch.cat(times), torch.cat(q), torch.cat(qd)
+        length += len(times[-1])
+    d = q[0].shape[-1]
+    starts = SegmentStarts(
+        torch.tensor(index, dtype=torch.long),
+        torch.stack(start_qd) if start_qd else torch.zeros(0, d, dtype=qd[0].dtype),
+    )
+    return torch.cat(times), torch.cat(q), torch.cat(qd), starts
 
 
 def run_variant(
@@ -312,7 +327,7 @@ def run_variant(
         targets = _interpolate_hand(keys, times, arm)
         q = solve_collision_ik(arm, keys.q[0], targets, providers=(self_provider, obstacle_provider))
         qd = torch.gradient(q, spacing=(times,), dim=0)[0]
-        certified, geodesics = False, 0
+        certified, geodesics, segment_starts = False, 0, None
     else:
         metric = build_metric(arm, variant, self_provider, obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
@@ -335,7 +350,7 @@ def run_variant(
                 raise SolverError(f"variant '{name}': {error}") from None
         durations = torch.diff(keys.times)
         timed = [time_parameterize(solution.spline.problem(g), float(durations[g]), keys.rate) for g in range(G)]
-        times, q, qd = _concatenate(timed, keys.times[:-1])
+        times, q, qd, segment_starts = _concatenate(timed, keys.times[:-1])
         certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
         geodesics = G
         energy_history = solution.energy_history
@@ -356,6 +371,7 @@ def run_variant(
         keypose_indices=key_idx,
         keypose_targets=keys.hand_targets,
         hand_reference=reference,
+        segment_starts=segment_starts,
         geodesics=geodesics,
         certified=certified,
         solve_seconds=seconds,
@@ -364,7 +380,7 @@ def run_variant(
         barriers = _barrier_series(metric, q)
         if barriers:
             series["barrier"] = barriers
-    return VariantResult(name, times, q, qd, scores, series, energy_history, reasons, control_points)
+    return VariantResult(name, times, q, qd, scores, series, energy_history, reasons, control_points, segment_starts)
 
 
 def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -212,6 +212,10 @@ def write_outputs(result, out_dir: Path) -> dict:
     write_atomic(out_dir / "scores.json", json.dumps(scores, indent=2))
     for name, v in result.variants.items():
         buffer = io.BytesIO()
+        # at a boundary between geodesics the velocity jumps: qd holds the previous segment's
+        # end velocity there, segment_start_qd the next one's start (what the scores use too)
+        starts = v.segment_starts
+        d = len(arm.joint_names)
         np.savez(
             buffer,
             times=v.times.numpy(),
@@ -220,6 +224,8 @@ def write_outputs(result, out_dir: Path) -> dict:
             joint_names=np.array(arm.joint_names),
             lower=arm.lower.numpy(),
             upper=arm.upper.numpy(),
+            segment_start_index=np.zeros(0, np.int64) if starts is None else starts.index.numpy(),
+            segment_start_qd=np.zeros((0, d)) if starts is None else starts.velocity.numpy(),
         )
         write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
         text = io.StringIO()

@@ -80,7 +80,10 @@ def report_markdown(
         f"# {title}",
         "",
         "Each cell: ours (paper). Scores on the executed trajectory sampled at the motion's "
-        "rate; capsule geometry for the percentages, the original collision meshes for `mesh_collision_pct`.",
+        "rate; capsule geometry for the percentages, the original collision meshes for "
+        "`mesh_collision_pct` (self-collision and obstacles together, on every "
+        "`evaluation.mesh_check_stride`-th sample, default 5). `hand_path_deviation_m` is the "
+        "mean distance of the robot hand to the scaled human hand at the same time.",
         "",
     ]
     for title, keys in (
@@ -150,27 +153,37 @@ DIFFERENCES = """\
   5 cm-rad for every scene.
 - **CollisionIK** is our torch re-implementation of its weighted-sum structure (solved per
   waypoint by Levenberg-Marquardt), not the original code (groove losses, a neural collision
-  estimate). Greedy per waypoint, it gets stuck under the table (see `keypose_error_m`): its
-  0 % collisions there come with a hand that never reaches the goal, while the paper's
-  reached it (l_M 6.14); the paper does not say which hand path its CollisionIK tracked.
+  estimate); it matches the hand position only and tracks the hand path interpolated between
+  the key poses (the scaled human path in the motion scenes). Greedy per waypoint, it gets
+  stuck under the table (see `keypose_error_m`): its 0 % collisions there come with a hand
+  that never reaches the goal, while the paper's reached it (l_M 6.14), so the table's
+  CollisionIK cells compare a run that stopped with one that arrived. The paper gave its
+  CollisionIK the final hand pose as the goal and adapted its weights to the scene; ours,
+  given the final hand position as a constant target instead, is stuck as well (0.37 m from
+  the goal, l_M 0.33).
 - **Inverse-barrier optima touch the guard.** The rank-one barrier b(d) u u^T penalises only
   motion towards a region, and the metric distance to a boundary is finite for b = sigma/d,
-  so an energy minimiser may run along a region at the solver's guard margin (2 mm; see
-  `min_distance_m`); the table path, for one, goes around the table's side.
+  so an energy minimiser may run along a region at the solver's guard margin (2 mm): the
+  smallest self-collision distances of the inverse-barrier paths (`min_distance_m`, over
+  self-collision and obstacles) are 2-2.5 mm. The table path keeps 6.6 mm from the table's
+  capsule distance and goes around the table's side.
 - **Local optima.** The barrier energy is not convex. From the straight line, the table's
   inverse-barrier solve ended in one of several minima depending on a tiny change of the
-  initial guess (20 perturbations: energies 184.4-1062, median 197). It therefore continues
-  from the M geodesic (`initial_guess: kinetic`): 183.6-245, median 185.3, l_M about 3.90-3.93
-  (`geodesic-transfer benchmark`, key `sensitivity`). The paper's single numbers may likewise
-  be one of several optima.
+  initial guess (over 20 perturbations of 0.5e-3 to 4e-3, measured for the README's
+  Limitations: energies 184.4-1062, median 197). It therefore continues from the M geodesic
+  (`initial_guess: kinetic`): over the same 20, 183.6-245, median 185.3; over the five of
+  `geodesic-transfer benchmark` (key `sensitivity`), 184.6-185.1, l_M about 3.90-3.93. The
+  paper's single numbers may likewise be one of several optima.
 - **Key poses moved out of collision.** IK places the hand without regard to collisions; key
   configurations in self-collision are moved out before solving (`keypose_error_m` is the
   hand error this costs), because a barrier geodesic cannot start inside a region.
 - **Capsules are conservative.** Capsule self-collision percentages can be positive where the
-  original meshes do not touch (`mesh_collision_pct`).
+  original meshes do not touch (`mesh_collision_pct`, which counts self-collision and
+  obstacle contacts together on every fifth sample by default).
 - **Execution speed.** Each geodesic is executed over the human segment's duration; the
   robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1 (the paper does
-  not report it).
+  not report it). The velocity jumps where one geodesic ends and the next begins; the ratio
+  counts both sides.
 """
 
 

@@ -10,6 +10,7 @@ import yaml
 
 from geodesic_transfer.cli import main
 from geodesic_transfer.evaluation.scores import SCORE_KEYS
+from geodesic_transfer.robot import load_robot
 
 
 @pytest.fixture(scope="module")
@@ -207,8 +208,8 @@ def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     for side in ("right", "left"):
         scores = json.loads((out / side / "scores.json").read_text())
         assert set(scores["variants"]) == {"kinetic"}
-        assert (out / side / "trajectory_kinetic.npz").exists()
         assert yaml.safe_load((out / side / "config.yaml").read_text())["robot"]["arm"] == side
+        assert (out / side / "trajectory_kinetic.npz").exists()
     two = json.loads((out / "two_arms.json").read_text())
     check = two["variants"]["kinetic"]
     assert check["instants"] > 100
@@ -464,6 +465,28 @@ def test_reproduce_prints_skipped_experiments_even_when_quiet(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "error: [1/1] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
+
+
+@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")
+def test_the_velocity_ratio_counts_each_geodesics_start_velocity(shared_data, tmp_path):
+    """A transfer of several geodesics: at each boundary the velocity jumps (each geodesic is
+    timed on its own). The npz records the next segment's start velocity beside qd, and the
+    run files alone give the velocity ratio; on wave_left01 the start velocities raise it."""
+    out = tmp_path / "wave"
+    motion = str(shared_data / "kit" / "wave_left01.xml")
+    args = ["--quiet", "transfer", motion, "--arm", "left", "--variants", "kinetic", "--no-record", "--out", str(out)]
+    assert main(args) == 0
+    variant = json.loads((out / "scores.json").read_text())["variants"]["kinetic"]
+    trajectory = np.load(out / "trajectory_kinetic.npz")
+    assert variant["geodesics"] > 2
+    assert trajectory["segment_start_qd"].shape == (variant["geodesics"] - 1, 8)
+    index = trajectory["segment_start_index"]
+    assert (np.diff(index) > 0).all() and 0 < index[0] and index[-1] < len(trajectory["times"]) - 1
+    limits = load_robot("armar6", "left").velocity_limits.numpy()
+    every = np.concatenate([trajectory["qd"], trajectory["segment_start_qd"]])
+    assert np.abs(every / limits).max() == pytest.approx(variant["velocity_limit_ratio"], abs=1e-4)
+    jumps = np.abs(trajectory["segment_start_qd"] - trajectory["qd"][index]).max()
+    assert jumps > 0.1  # rad/s: the boundary sample's qd is the previous segment's end velocity
 
 
 def test_key_poses_moved_out_of_collision_warn_about_their_hand_error(shared_data):

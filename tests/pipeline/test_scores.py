@@ -66,3 +66,32 @@ def test_scores_of_an_asymmetric_trajectory_are_exact():
     assert scores["keypose_error_m"] == pytest.approx(0.05, abs=1e-5)
     assert scores["hand_path_deviation_m"] == pytest.approx(0.01, abs=1e-5)
     assert scores["self_collision_pct"] is None  # no self provider: nothing measured
+
+
+def test_segment_start_velocities_count_in_the_velocity_ratio_and_length():
+    """Two segments of q1 meeting at t = 0.5: the first at speed 1, the second at speed 4
+    (a velocity jump). The boundary sample's qd row holds the first segment's end velocity;
+    with SegmentStarts the second's start velocity counts in the velocity ratio, and the
+    length is the sum of the two segments' own trapezoid sums."""
+    from geodesic_transfer.evaluation.scores import SegmentStarts
+
+    half = TIMES <= 0.5
+    q1 = torch.where(half, TIMES, 0.5 + 4.0 * (TIMES - 0.5))
+    q = torch.stack([0.2 * q1, torch.zeros_like(TIMES)], -1)
+    qd = torch.stack([0.2 * torch.where(half, 1.0, 4.0), torch.zeros_like(TIMES)], -1)
+    boundary = int(torch.nonzero(half).max())  # t = 0.5, qd = 0.2: the first segment's end
+    starts = SegmentStarts(torch.tensor([boundary]), torch.tensor([[0.8, 0.0]], dtype=torch.float64))
+    plain, _ = _scores(q, qd)
+    scored, _ = _scores(q, qd, segment_starts=starts)
+    assert plain["velocity_limit_ratio"] == pytest.approx(0.8 / 3.0, abs=1e-4)  # the later samples
+    qd_start_only = qd.clone()
+    qd_start_only[boundary + 1 :] = 0.2  # now only the start velocity exceeds 0.2
+    assert _scores(q, qd_start_only)[0]["velocity_limit_ratio"] == pytest.approx(0.2 / 3.0, abs=1e-4)
+    assert _scores(q, qd_start_only, segment_starts=starts)[0]["velocity_limit_ratio"] == pytest.approx(
+        0.8 / 3.0, abs=1e-4
+    )
+    root_M11 = math.sqrt(float(ARM.mass_matrix(torch.zeros(1, 2, dtype=torch.float64))[0, 0, 0]))
+    exact = root_M11 * (0.2 * 0.5 + 0.8 * 0.5)  # each segment's speed is constant
+    assert scored["length_kinetic"] == pytest.approx(exact, abs=1e-4)
+    # without: the interval after the boundary starts at the first segment's speed, 0.2 not 0.8
+    assert plain["length_kinetic"] == pytest.approx(exact - 0.5 * (0.8 - 0.2) * 0.01 * root_M11, abs=1e-4)
