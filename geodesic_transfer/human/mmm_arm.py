@@ -259,7 +259,9 @@ class HumanArm(RobotArm):
             else:
                 raise MotionError(
                     f"{motion.source}: the {self.side} arm joint {name!r} is not in the motion; "
-                    f"its joints are: {' '.join(motion.joint_names)}."
+                    f"its joints are: {' '.join(motion.joint_names)}. Transfer the other arm if "
+                    "the motion has its joints (--arm / scene.motion.arm), or use a recording "
+                    "with the full MMM arm."
                 )
         return torch.tensor(np.stack(cols, axis=1), dtype=torch.float64)
 

@@ -227,6 +227,11 @@ def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> K
             f"scene.motion.start_frame: {mc.start_frame} is beyond the motion's {motion.num_frames} "
             f"frames; choose 0 <= start_frame < {motion.num_frames}."
         )
+    if end > motion.num_frames:
+        raise ConfigFileError(
+            f"scene.motion.end_frame: {end} is beyond the motion's {motion.num_frames} frames; "
+            f"choose end_frame <= {motion.num_frames} or leave it out (the motion's end)."
+        )
     motion = motion.slice_frames(mc.start_frame, end)
     result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method)
     segmentation, keyposes, robot_keys = result[:3]

@@ -16,8 +16,8 @@ rotation Rz(+pi/2), i.e. the torso is yawed by -pi/2 against the world, so in to
 
 Hence the MMM axes map onto the ARMAR-6 torso axes by the identity: ``R_base_mmm = I``
 (:func:`robot_body_axes` derives it from the model at run time rather than assuming it). The
-geometry agrees: the right arm (``*_r1``) hangs off torso +x (shoulder joint at x = +0.09 m,
-first lateral joint at x = +0.38 m), the left (``*_r0``) off torso -x.
+geometry agrees: the right arm (``*_r1``) hangs off torso +x (its clavicle-like first joint
+t12 at x = +0.09 m, the shoulder joint t23 at x = +0.38 m), the left (``*_r0``) off torso -x.
 
 Mapping (paper Sec. VI-A: "the hand position is scaled proportionally to the total arm length"):
 

@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -58,6 +59,7 @@ __all__ = [
     "PARAMETERS",
     "Segmentation",
     "SegmentationSearch",
+    "ToleranceWarning",
     "grow_segments",
     "segment_euclidean",
 ]
@@ -222,7 +224,11 @@ def check_trajectory(q, dof: int | None = None) -> torch.Tensor:
     q = q.detach().to(torch.float64)
     if not bool(torch.isfinite(q).all()):
         bad = torch.nonzero(~torch.isfinite(q).all(-1)).flatten()[:10].tolist()
-        raise MotionError(f"the joint trajectory has NaN/inf at frame(s) {bad}.")
+        raise MotionError(
+            f"the joint trajectory has NaN/inf at frame(s) {bad}; repair or cut those frames "
+            "(load_motion(..., repair_nan=True) interpolates short gaps; a config's "
+            "scene.motion.repair_nan)."
+        )
     return q
 
 
@@ -303,9 +309,27 @@ def as_metric(metric):
     return KineticEnergyMetric(metric)
 
 
+class ToleranceWarning(UserWarning):
+    """A segmentation has segments beyond its tolerance (even the shortest allowed ones)."""
+
+
 def run_search(q: torch.Tensor, evaluator: Evaluator, search: SegmentationSearch, method: str, started: float):
-    """Grow the segments of q with ``evaluator`` and package them as a :class:`Segmentation`."""
+    """Grow the segments of q with ``evaluator`` and package them as a :class:`Segmentation`;
+    a :class:`ToleranceWarning` names the segments beyond the tolerance, if any."""
     boundaries, deviations, evaluations = grow_segments(q.shape[0], evaluator, search)
+    beyond = [g for g, d in enumerate(deviations) if d > search.tolerance]
+    if beyond:
+        worst = max(beyond, key=lambda g: deviations[g])
+        warnings.warn(
+            ToleranceWarning(
+                f"{len(beyond)} of {len(deviations)} segments exceed the segmentation tolerance "
+                f"{search.tolerance:g} ({search.distance}); the worst, frames {boundaries[worst]}-"
+                f"{boundaries[worst + 1]}, deviates {deviations[worst]:.4g}; no segment is shorter "
+                f"than min_segment_frames={search.min_frames}: raise the tolerance (a config's "
+                "scene.motion.tolerance) or lower min_segment_frames"
+            ),
+            stacklevel=3,
+        )
     return Segmentation(
         boundaries,
         deviations,

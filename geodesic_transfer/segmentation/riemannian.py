@@ -28,8 +28,15 @@ Choice of distance: M gives the light forearm and wrist joints (REz, RWx, RWy: ~
 kg m^2 against ~0.65 for the shoulder) almost no weight, so human-metric geodesics swing them
 far from a joint-space line and the geodesic problem is ill-conditioned along them. Under
 distance='joint' those joints dominate (and a synthetic geodesic re-segmented with the small
-spline does not come out as one segment); distance='riemannian' measures deviations in the
-same metric as the geodesics and is the consistent choice for this method.
+spline does not come out as one segment: the K = 3 spline lies 0.149 rad from the true
+geodesic of 61 frames); distance='riemannian' measures deviations in the same metric as the
+geodesics and is the consistent choice in theory. The shipped configs use 'joint' at
+0.15 rad, our reading of Klein et al. 2022's joint-space tolerance: it keeps the light joints,
+and with them the hand, close to the recording, which is what the robot's key poses follow.
+Measured on take_book_from_shelf_right_arm_01: 'joint' 0.15 gives 13 geodesics (straight
+lines: 10), 'riemannian' 0.05 gives 7 (lines: 9); the transferred M variant then leaves the
+joint limits on 12.97 % against 30.9 % of the samples, and its hand is 0.022 against 0.071 m
+from the scaled human hand on average.
 """
 
 from __future__ import annotations

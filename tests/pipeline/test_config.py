@@ -410,6 +410,9 @@ def test_the_held_arm_and_the_motion_frames_are_checked_before_solving():
     moving = {"name": "m", "scene": {"motion": motion}, "variants": {"k": {"metric": "kinetic"}}, "data_dir": "."}
     with pytest.raises(ConfigFileError, match=r"scene.motion.start_frame: 100000 is beyond the motion's \d+ frames"):
         run_experiment(load_experiment(moving), log=lambda m: None)
+    motion.update(start_frame=0, end_frame=100000)  # used to be cut silently to the motion's end
+    with pytest.raises(ConfigFileError, match=r"scene.motion.end_frame: 100000 is beyond the motion's \d+ frames"):
+        run_experiment(load_experiment(moving), log=lambda m: None)
 
 
 def test_a_written_config_reads_back_as_written(tmp_path):

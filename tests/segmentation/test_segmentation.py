@@ -260,3 +260,26 @@ def test_an_unconverged_solve_is_not_accepted_as_within_tolerance():
     boundaries, deviations, _ = grow_segments(40, evaluate, search)
     assert all(b - a <= 12 for a, b in zip(boundaries[:-1], boundaries[1:], strict=True))
     assert boundaries[1] == 12 and max(deviations) == 0.01
+
+
+def test_segments_beyond_the_tolerance_are_named_in_a_warning():
+    """A zig-zag of 4-frame teeth cannot be cut within 0.01 rad into segments of at least 5
+    frames: the segmentation is returned, with a ToleranceWarning naming the worst segment and
+    the fix (it used to be returned silently); a smooth line gives no warning."""
+    import warnings
+
+    from geodesic_transfer.segmentation.euclidean import ToleranceWarning
+
+    t = torch.arange(40, dtype=torch.float64)
+    teeth = torch.stack([0.05 * (t % 4 - 1.5).abs()] + [0.01 * t] * 6, -1)
+    with pytest.warns(ToleranceWarning, match=r"segments exceed the segmentation tolerance 0.01 \(joint\)") as caught:
+        s = segment_euclidean(teeth, tolerance=0.01)
+    assert not s.within_tolerance
+    worst = max(range(s.num_segments), key=lambda g: s.max_deviation[g])
+    a, b = s.segments[worst]
+    message = str(caught[0].message)
+    assert f"frames {a}-{b}, deviates {s.max_deviation[worst]:.4g}" in message
+    assert "min_segment_frames=5: raise the tolerance" in message
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert segment_euclidean(torch.stack([0.01 * t] * 7, -1), tolerance=0.01).num_segments == 1
