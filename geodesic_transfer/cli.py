@@ -294,7 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "motion", nargs="?", help="MMM XML motion, a path or relative to --data-dir (default: data/synthetic_reach.xml)"
     )
-    demo.add_argument("--arm", choices=("right", "left"), default="right")
+    demo.add_argument(
+        "--arm", choices=("right", "left"), default="right", help="arm of the motion transfer (default right)"
+    )
     _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
     experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
@@ -311,17 +313,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
     )
     transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
-    transfer.add_argument("--tolerance", type=float, help="segmentation tolerance (rad)")
+    transfer.add_argument(
+        "--tolerance",
+        type=float,
+        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
+    )
     _common(transfer)
     transfer.set_defaults(func=_cmd_transfer)
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
-    reproduce.add_argument("--only", help="comma-separated experiment names")
+    reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
     reproduce.set_defaults(func=_cmd_reproduce)
     bench = sub.add_parser("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    bench.add_argument("--data-dir")
+    bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
     bench.set_defaults(func=_cmd_benchmark)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")

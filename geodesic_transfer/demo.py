@@ -48,6 +48,14 @@ def run_demo(
     progress: bool = False,
 ) -> int:
     configs = demo_configs(motion, arm)
+    transfer = next(name for name in configs if name.startswith("transfer_"))
+    clip = "the project's SYNTHETIC clip `data/synthetic_reach.xml`" if motion is None else f"`{Path(motion).name}`"
+    note = (
+        f"This demo runs two of `geodesic-transfer reproduce`'s experiments (table, arms crossing) "
+        f"and `{transfer}`, a transfer of {clip}, which has no paper numbers: its cells show ours "
+        "only. The differences from the paper listed at the end are those of the reproduction; "
+        "the ones about motions and segmentation concern the transfer rows of `reproduce`."
+    )
     return run_many(
         configs,
         out,
@@ -58,4 +66,5 @@ def run_demo(
         progress=progress,
         paper_only_rows=False,
         title="geodesic-transfer demo: table, arms crossing and a transfer",
+        note=note,
     )

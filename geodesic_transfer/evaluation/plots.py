@@ -191,7 +191,8 @@ def plot_hand_paths(
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(name, fontsize=9)
     fig.suptitle(
-        f"{title}\nhand point paths (collisions are scored on every link's capsules, not on this point)",
+        f"{title}\nhand point paths (collisions are scored on every link's capsules, not on this point;"
+        "\na path beside an obstacle can cross it in one projection: compare the views)",
         fontsize=11,
     )
     fig.tight_layout()

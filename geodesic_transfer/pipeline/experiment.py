@@ -84,15 +84,19 @@ class ExperimentResult:
     def uncertified(self) -> dict[str, str]:
         """The variants that promise avoidance (a strict barrier) but are not certified, each
         with the solver's reasons: a solver failure (exit code 3)."""
-        from geodesic_transfer.metrics.barriers import BARRIER_KINDS
-
         out = {}
         for name, result in self.variants.items():
-            variant = self.config.variants[name]
-            strict = variant.metric == "barrier" and BARRIER_KINDS[variant.barrier].is_strict
-            if strict and not result.scores["certified"]:
+            if has_strict_barrier(self.config.variants[name]) and not result.scores["certified"]:
                 out[name] = "; ".join(dict.fromkeys(result.reasons)) or "not certified"
         return out
+
+
+def has_strict_barrier(variant) -> bool:
+    """Whether a variant promises avoidance (a strict barrier: log, inv, inv_pow, compact) and so
+    can be certified; M, the exponential barrier and CollisionIK cannot."""
+    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
+
+    return variant.metric == "barrier" and BARRIER_KINDS[variant.barrier].is_strict
 
 
 def uncertified_messages(failed: dict[str, dict[str, str]]) -> list[str]:
@@ -510,7 +514,13 @@ def run_experiment(
         log(
             f"[{config.name}] {name}: joint limits {sc['joint_limit_violation_pct']}%, self "
             f"{_percent(sc['self_collision_pct'])}, obstacle {sc['obstacle_collision_pct']}%, l_M "
-            f"{sc['length_kinetic']}, certified {sc['certified']} ({sc['solve_seconds']} s"
+            f"{sc['length_kinetic']}, "
+            + (
+                f"certified {'yes' if sc['certified'] else 'NO'}"
+                if has_strict_barrier(variant)
+                else "no strict barrier"
+            )
+            + f" ({sc['solve_seconds']} s"
             + (f", from {variant.initial_guess}'s geodesics)" if variant.initial_guess else ")")
         )
         results[name] = result

@@ -75,7 +75,9 @@ def report_markdown(
     failures: dict,
     paper_only_rows: bool = True,
     title: str = "Reproduction of Tables I and II",
+    note: str | None = None,
 ) -> str:
+    """The Markdown report; ``note``, if given, follows the introduction (what the run is)."""
     lines = [
         f"# {title}",
         "",
@@ -86,6 +88,8 @@ def report_markdown(
         "mean distance of the robot hand to the scaled human hand at the same time.",
         "",
     ]
+    if note:
+        lines += [note, ""]
     for title, keys in (
         ("Table I: % out of joint limits / % with self-collisions", TABLE_I),
         ("Table II: % with obstacle collision / Riemannian length l_M", TABLE_II),
@@ -198,6 +202,7 @@ def run_many(
     title: str = "Reproduction of Tables I and II",
     progress: bool = False,
     paper_only_rows: bool = True,
+    note: str | None = None,
 ) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``. Returns the
     exit code: 0; 2 when an experiment was refused (bad input: a missing motion file, a
@@ -208,13 +213,13 @@ def run_many(
     created = created_directories(out)
     out = prepare_output_dir(out, overwrite)
     try:
-        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows)
+        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows, note)
     except KeyboardInterrupt:
         remove_created(created)  # where nothing was written yet: no empty directories left
         raise
 
 
-def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows) -> int:
+def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows, note) -> int:
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
     from geodesic_transfer.pipeline.outputs import write_run
@@ -246,7 +251,7 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
         write_run(result, out / name, overwrite=True, record=record)
         results[name] = {v: r.scores for v, r in result.variants.items()}
         uncertified[name] = result.uncertified()
-    text = report_markdown(results, paper, failures, paper_only_rows, title)
+    text = report_markdown(results, paper, failures, paper_only_rows, title, note)
     write_atomic(out / "report.md", text)
     write_atomic(
         out / "scores.json",

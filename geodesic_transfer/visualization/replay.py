@@ -102,7 +102,10 @@ def resolve_recording_path(path: str | os.PathLike) -> Path:
             elif runs:
                 hint = f" Its sub-directories hold runs; pass one of: {', '.join(runs)}."
             else:
-                hint = " Run a transfer with Rerun logging into this directory first."
+                hint = (
+                    " Runs write it unless --no-record is given; run the transfer or experiment"
+                    " into this directory again without that flag."
+                )
             raise RecordingError(f"no recording found: '{candidate}' does not exist.{hint}")
         return candidate
     if not p.exists():

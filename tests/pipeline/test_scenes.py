@@ -537,6 +537,7 @@ def test_the_readme_demo_command_runs_and_reports(tmp_path):
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["arms_crossing", "table", "transfer_synthetic_reach"]
     report = (out / "report.md").read_text()
     assert "## Table I" in report and "## Table II" in report
+    assert "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers" in report
     table = json.loads((out / "table" / "scores.json").read_text())["variants"]
     assert table["inv"]["certified"] and table["inv"]["obstacle_collision_pct"] == 0.0
     row = next(line for line in report.splitlines() if line.startswith("| table |") and "(64.00)" in line)

@@ -36,7 +36,7 @@ def test_missing_file(tmp_path):
 
 
 def test_directory_without_recording(tmp_path):
-    with pytest.raises(RecordingError, match=r"recording\.rrd' does not exist.*Run a transfer"):
+    with pytest.raises(RecordingError, match=r"recording\.rrd' does not exist. Runs write it unless --no-record"):
         replay(tmp_path)
     # a demo or `transfer --arm both` directory: its runs are named
     for side in ("right", "left"):
