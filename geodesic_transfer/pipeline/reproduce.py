@@ -173,8 +173,8 @@ DIFFERENCES = """\
   capsule distance and goes around the table's side.
 - **Local optima.** The barrier energy is not convex. From the straight line, the table's
   inverse-barrier solve ended in one of several minima depending on a tiny change of the
-  initial guess (over 20 perturbations of 0.5e-3 to 4e-3, measured for the README's
-  Limitations: energies 184.4-1062, median 197). It therefore continues from the M geodesic
+  initial guess (over 20 perturbations of 0.5e-3 to 4e-3, measured for docs/performance.md
+  of the repository: energies 184.4-1062, median 197). It therefore continues from the M geodesic
   (`initial_guess: kinetic`): over the same 20, 183.6-245, median 185.3; over the five of
   `geodesic-transfer benchmark` (key `sensitivity`), 184.6-185.1, l_M about 3.90-3.93. The
   paper's single numbers may likewise be one of several optima.
