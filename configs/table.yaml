@@ -13,7 +13,7 @@ variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
   # continued from the M geodesic (the barrier bends M's geodesic; from the straight line the solve
-  # ended higher and twice as slowly over 20 initial perturbations: README, Local optima)
+  # ended higher and twice as slowly over 20 initial perturbations: docs/performance.md, Local optima)
   inv: {metric: barrier, barrier: inv, sigma: 1.0, initial_guess: kinetic}
   collision_ik: {metric: collision_ik}
 paper:

@@ -37,10 +37,9 @@ class Metric(ABC):
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         """G(q), checked: (B, d) -> (B, d, d) and one configuration (d,) -> (d, d)."""
-        single = torch.is_tensor(q) and q.dim() == 1
-        q = q[None] if single else q
-        self._check(q)
-        G = self.metric_tensor(q)
+        self._check(q, single=True)
+        single = q.dim() == 1
+        G = self.metric_tensor(q[None] if single else q)
         return G[0] if single else G
 
     def fusion_key(self):
@@ -55,18 +54,20 @@ class Metric(ABC):
         return SumMetric([self, other])
 
     # --- derived quantities -------------------------------------------------------------------
-    def _check(self, q: torch.Tensor, name: str = "q") -> None:
-        if q.dim() != 2 or q.shape[-1] != self.dof:
-            raise ConfigurationError(f"{name} has shape {tuple(q.shape)}; this metric expects (B, {self.dof}).")
+    def _check(self, q: torch.Tensor, name: str = "q", single: bool = False) -> None:
+        """q a floating-point tensor (B, d), or also (d,) with ``single``."""
         floating_point(q, name)
+        if q.dim() not in ((1, 2) if single else (2,)) or q.shape[-1] != self.dof:
+            shapes = f"(B, {self.dof}) or ({self.dof},)" if single else f"(B, {self.dof})"
+            raise ConfigurationError(f"{name} has shape {tuple(q.shape)}; this metric expects {shapes}.")
 
-    def _check_like(self, q: torch.Tensor, vectors: dict, dims: int) -> None:
-        """q (..., d) with ``dims`` axes and tangent vectors of q's shape and dtype."""
-        if not torch.is_tensor(q) or q.dim() != dims or q.shape[-1] != self.dof:
-            shape = tuple(q.shape) if torch.is_tensor(q) else type(q).__name__
-            expected = "(B, d)" if dims == 2 else "(B, N, d)"
-            raise ConfigurationError(f"q has shape {shape}; expected {expected} with d = {self.dof}.")
+    def _check_like(self, q: torch.Tensor, vectors: dict, dims: tuple[int, ...]) -> None:
+        """q (..., d) with one of ``dims`` axes, and tangent vectors of q's shape and dtype (no
+        broadcasting: a vector per configuration)."""
         floating_point(q)
+        if q.dim() not in dims or q.shape[-1] != self.dof:
+            expected = " or ".join({1: "(d,)", 2: "(B, d)", 3: "(B, N, d)"}[n] for n in dims)
+            raise ConfigurationError(f"q has shape {tuple(q.shape)}; expected {expected} with d = {self.dof}.")
         for name, v in vectors.items():
             if not torch.is_tensor(v) or v.shape != q.shape or v.dtype != q.dtype:
                 got = f"{tuple(v.shape)} {v.dtype}" if torch.is_tensor(v) else type(v).__name__
@@ -82,10 +83,10 @@ class Metric(ABC):
 
     def _bilinear(self, q: torch.Tensor, vectors: dict) -> torch.Tensor:
         """u^T G(q) v of the named vectors (u, v) or (v, v), checked against q."""
-        single = torch.is_tensor(q) and q.dim() == 1
+        self._check_like(q, vectors, (1, 2))
+        single = q.dim() == 1
         if single:
-            q, vectors = q[None], {k: v[None] if torch.is_tensor(v) else v for k, v in vectors.items()}
-        self._check_like(q, vectors, 2)
+            q, vectors = q[None], {k: v[None] for k, v in vectors.items()}
         u, v = vectors.get("u", vectors["v"]), vectors["v"]
         value = (u * (self.metric_tensor(q) @ v[..., None])[..., 0]).sum(-1)
         return value[0] if single else value
@@ -109,7 +110,7 @@ class Metric(ABC):
         return (speed * weights).sum(-1)
 
     def _check_weights(self, q: torch.Tensor, qd: torch.Tensor, weights: torch.Tensor) -> None:
-        self._check_like(q, {"qd": qd}, 3)
+        self._check_like(q, {"qd": qd}, (3,))
         if not torch.is_tensor(weights) or weights.shape != q.shape[1:2] or not weights.is_floating_point():
             got = f"{tuple(weights.shape)} {weights.dtype}" if torch.is_tensor(weights) else type(weights).__name__
             raise ConfigurationError(

@@ -133,8 +133,11 @@ def build_arm(config: ExperimentConfig):
         return load_robot(config.robot.name, _arm_side(config), limits=limits, torso_height=config.robot.torso_height)
     except (RobotModelError, ConfigurationError) as error:
         # (robot.name is checked when the config loads: only the registry's robots get here;
-        # load_robot's arguments are the robot section's fields of the same names)
+        # load_robot's arguments are the robot section's fields of the same names, except the
+        # arm, which a motion scene takes from scene.motion.arm)
         field = getattr(error, "argument", None)
+        if field == "arm" and config.scene.motion is not None:
+            raise ConfigFileError(f"scene.motion.arm: {error}") from None
         raise ConfigFileError(f"robot{'.' + field if field else ''}: {error}") from None
 
 

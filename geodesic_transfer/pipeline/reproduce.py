@@ -167,10 +167,11 @@ DIFFERENCES = """\
   the goal, l_M 0.33).
 - **Inverse-barrier optima touch the guard.** The rank-one barrier b(d) u u^T penalises only
   motion towards a region, and the metric distance to a boundary is finite for b = sigma/d,
-  so an energy minimiser may run along a region at the solver's guard margin (2 mm): the
-  smallest self-collision distances of the inverse-barrier paths (`min_distance_m`, over
-  self-collision and obstacles) are 2-2.5 mm. The table path keeps 6.6 mm from the table's
-  capsule distance and goes around the table's side.
+  so an energy minimiser may run along a region at the solver's guard margin (2 mm): on the
+  table and arms-crossing scenes the inverse-barrier paths come within 2.0-2.5 mm of a
+  self-collision region (`min_distance_m`, over self-collision and obstacles; the motion
+  transfers keep 3-25 mm). The table path keeps 6.6 mm from the table (capsule distance) and
+  goes around its side.
 - **Local optima.** The barrier energy is not convex. From the straight line, the table's
   inverse-barrier solve ended in one of several minima depending on a tiny change of the
   initial guess (over 20 perturbations of 0.5e-3 to 4e-3, measured for docs/performance.md

@@ -104,7 +104,11 @@ def test_wrong_shapes_are_refused_with_the_expected_shape():
         metric.inner(q[:, 0], q[:, 0, :2], q[:, 0])
     with pytest.raises(ConfigurationError, match=r"v is \(2, 3\) torch.float32"):
         metric.norm(q[:, 0], q[:, 0].float())
-    with pytest.raises(ConfigurationError, match=r"q has shape \(2, 10, 3\); this metric expects \(B, 3\)"):
+    with pytest.raises(ConfigurationError, match=r"q has shape \(2, 10, 3\); this metric expects \(B, 3\) or \(3,\)"):
         metric(q)
+    with pytest.raises(ConfigurationError, match=r"q has type ndarray; pass a floating-point torch tensor"):
+        metric(q.numpy())
+    with pytest.raises(ConfigurationError, match=r"v is \(4, 3\) torch.float64; give it q's shape and dtype, \(3,\)"):
+        metric.norm(q[0, 0], q[0, :4])  # the shapes as passed, not padded
     with pytest.raises(ConfigurationError, match=r"q has dtype torch.int64"):
         metric(torch.zeros(2, 3, dtype=torch.long))

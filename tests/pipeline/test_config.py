@@ -428,3 +428,19 @@ def test_a_written_config_reads_back_as_written(tmp_path):
     path.write_text(dump_yaml(to_plain(config)))
     assert "name: '1e5'" in path.read_text()
     assert load_experiment(path) == config and load_yaml(path) == to_plain(config)
+
+
+def test_an_arm_the_robot_lacks_is_named_where_the_config_sets_it():
+    """A motion scene takes the arm from scene.motion.arm; the robot's refusal names that
+    field, not robot.arm (which the config does not set)."""
+    from geodesic_transfer.pipeline.experiment import build_arm
+
+    motion = {"file": "data/synthetic_reach.xml", "arm": "right"}
+    raw = {
+        "name": "m",
+        "robot": {"name": "panda"},
+        "scene": {"motion": motion},
+        "variants": {"k": {"metric": "kinetic"}},
+    }
+    with pytest.raises(ConfigFileError, match=r"^scene.motion.arm: robot 'panda' has no arm 'right'"):
+        build_arm(load_experiment(raw))
