@@ -76,13 +76,15 @@ class RecordingSummary:
     entities: dict[str, EntityInfo]
     timelines: dict[str, TimelineInfo]
     notes: list[str] = field(default_factory=list)
+    entity_order: list[str] = field(default_factory=list)  # entity paths as first logged
 
     @property
     def variants(self) -> list[str]:
-        """Variants found under ``robot/{variant}`` (then ``metric/`` and ``solver/``)."""
+        """Variants found under ``robot/{variant}`` (then ``metric/`` and ``solver/``), in the
+        order they were logged (the run's order)."""
         found: list[str] = []
         for prefix in ("robot", "metric", "solver"):
-            for path in self.entities:
+            for path in self.entity_order or self.entities:
                 parts = path.split("/")
                 if len(parts) >= 2 and parts[0] == prefix and parts[1] not in found:
                     found.append(parts[1])
@@ -263,6 +265,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
         entities=dict(sorted(entities.items())),
         timelines=timelines,
         notes=notes,
+        entity_order=list(entities),
     )
 
 

@@ -174,7 +174,7 @@ def test_recording_of_a_run_reads_back(table_run):
     subprocess.run([str(rerun), "rrd", "verify", str(rrd)], check=True, capture_output=True)
     summary = read_recording(rrd)
     assert {"motion_time", "iteration"} <= set(summary.timelines)
-    assert set(summary.variants) == {"kinetic", "exp", "inv", "collision_ik"}
+    assert summary.variants == ["kinetic", "exp", "inv", "collision_ik"]  # the run's order
     trajectory = np.load(out / "trajectory_inv.npz")
     steps = len(trajectory["times"])
     link = summary.entities["robot/inv/links/arm_t56_r1"]
