@@ -398,6 +398,10 @@ def test_line_search_skips_steps_its_suspect_refuses_without_changing_the_path(m
     assert torch.equal(fast.spline.control_points, plain.spline.control_points)
     assert torch.equal(fast.energy, plain.energy) and torch.equal(fast.iterations, plain.iterations)
     assert bool(fast.certified.all()) and fast.reasons == plain.reasons
+    # the work of the shipped table solve, which the 1 s benchmark target rests on: 38
+    # iterations to E = 185.1 on the project's machines (bounds with room for another CPU's
+    # rounding, which can lead this rough energy into a neighbouring minimum)
+    assert int(fast.iterations[0]) <= 60 and float(fast.energy[0]) < 200.0
     print(f"\nguard calls {with_screening['guard']} with screening, {without['guard']} without")
     assert with_screening["screens"] > 0
     assert with_screening["guard"] < 0.75 * without["guard"]
