@@ -49,12 +49,18 @@ def run_demo(
 ) -> int:
     configs = demo_configs(motion, arm)
     transfer = next(name for name in configs if name.startswith("transfer_"))
-    clip = "the project's SYNTHETIC clip `data/synthetic_reach.xml`" if motion is None else f"`{Path(motion).name}`"
+    if motion is None:
+        what = "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers"
+    else:
+        what = (
+            f"a transfer of `{Path(motion).name}` with the transfer defaults; its cells show ours only "
+            "(`reproduce` sets the paper's recordings, with their configs, beside the paper's numbers)"
+        )
     note = (
         f"This demo runs two of `geodesic-transfer reproduce`'s experiments (table, arms crossing) "
-        f"and `{transfer}`, a transfer of {clip}, which has no paper numbers: its cells show ours "
-        "only. The differences from the paper listed at the end are those of the reproduction; "
-        "the ones about motions and segmentation concern the transfer rows of `reproduce`."
+        f"and `{transfer}`, {what}. The differences from the paper listed at the end are those of "
+        "the reproduction; the ones about motions and segmentation concern the transfer rows of "
+        "`reproduce`."
     )
     return run_many(
         configs,
