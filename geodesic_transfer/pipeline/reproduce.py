@@ -147,8 +147,8 @@ DIFFERENCES = """\
   transferred) instead of waving_neutral04; hand to mouth stands in for throwing and pointing,
   whose rows are shown from the paper only.
 - **Scenes.** Table and arms crossing are our own reconstructions (start/goal found by IK,
-  obstacle sizes chosen by us); the paper gives no coordinates, so percentages and lengths are
-  comparable in kind, not in value.
+  obstacle sizes chosen by us), and so is the obstacle of waving long with obstacle; the paper
+  gives no coordinates, so percentages and lengths are comparable in kind, not in value.
 - **Joint limits.** ARMAR-6's continuous joints t23/t45/t67 have no limits in the URDF; we use
   [-pi, pi] (see `geodesic_transfer/robot/registry.py`). The paper's limits are unknown.
 - **Segmentation and key poses** follow our reading of Klein et al. 2022 (joint-space
