@@ -19,6 +19,7 @@ from geodesic_transfer.errors import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     EXIT_SOLVER_FAILURE,
+    ConfigFileError,
     GeodesicTransferError,
     SolverError,
 )
@@ -93,7 +94,6 @@ ALWAYS_AVAILABLE_VARIANTS = {"collision_ik": {"metric": "collision_ik"}}
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.config.strict import load_yaml
-    from geodesic_transfer.errors import ConfigFileError
 
     where = args.config or CONFIG_DIR / "transfer.yaml"
     base = load_yaml(where)
@@ -151,7 +151,6 @@ def motion_file(given: str, data_dir=None) -> Path:
     """A motion argument as a file: the path as given (relative to the current directory),
     else relative to the data directory (``--data-dir``, default ../shared/data)."""
     from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
-    from geodesic_transfer.errors import ConfigFileError
 
     path = Path(given)
     root = Path(data_dir or DEFAULT_DATA_DIR).resolve()
@@ -239,7 +238,6 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
 def check_output_file(path: Path, overwrite: bool) -> None:
     """Refuse an output file that could not be written, or would silently replace one."""
-    from geodesic_transfer.errors import ConfigFileError
     from geodesic_transfer.pipeline.outputs import check_writable
 
     if path.is_dir():

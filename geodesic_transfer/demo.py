@@ -20,19 +20,25 @@ from geodesic_transfer.pipeline.reproduce import run_many
 SYNTHETIC_CLIP = Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
 
 
+def _transfer_name(motion: Path | None) -> str:
+    """The demo's transfer experiment (and run directory) name."""
+    return f"transfer_{(Path(motion) if motion else SYNTHETIC_CLIP).stem}"
+
+
 def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
+    name = _transfer_name(motion)
     motion = Path(motion) if motion else SYNTHETIC_CLIP
     if not motion.is_file():
         raise ConfigFileError(f"motion file '{motion}' does not exist.")
     load_motion(motion)  # a file that is not an MMM motion is refused before the scenes run
     transfer = load_yaml(CONFIG_DIR / "transfer.yaml")
-    transfer["name"] = f"transfer_{motion.stem}"
+    transfer["name"] = name
     transfer["robot"]["arm"] = arm
     transfer["scene"]["motion"].update(file=str(motion.resolve()), arm=arm)
     return {
         "table": load_experiment(CONFIG_DIR / "table.yaml"),
         "arms_crossing": load_experiment(CONFIG_DIR / "arms_crossing.yaml"),
-        transfer["name"]: load_experiment(transfer),
+        name: load_experiment(transfer),
     }
 
 
@@ -48,7 +54,7 @@ def run_demo(
     progress: bool = False,
 ) -> int:
     configs = demo_configs(motion, arm)
-    transfer = next(name for name in configs if name.startswith("transfer_"))
+    transfer = _transfer_name(motion)
     if motion is None:
         what = "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers"
     else:

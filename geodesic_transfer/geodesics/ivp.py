@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import torch
 
 from geodesic_transfer.errors import SolverError
+from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.metrics.base import Metric
 
 
@@ -42,8 +43,6 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
         raise SolverError("q0 or qd0 contains NaN or inf; pass finite values.")
     if isinstance(duration, bool) or not isinstance(duration, numbers.Real) or not 0 < duration < math.inf:
         raise SolverError(f"duration must be a finite number > 0 (s), got {duration!r}.")
-    from geodesic_transfer.geodesics.constraints import constraints_from_metric
-
     # inside a strict region the barrier is the solvers' finite extension, not a metric
     inside = constraints_from_metric(metric, strict_only=True).first_inside(q0)
     if inside is not None:
@@ -53,7 +52,7 @@ def _check(metric: Metric, q0: torch.Tensor, qd0: torch.Tensor, duration: float)
             "where the strict barrier is only the solvers' finite extension, not a metric; start "
             "outside it."
         )
-    return q0.to(torch.float64), qd0.to(torch.float64)
+    return q0, qd0
 
 
 def _rhs(metric: Metric, q: torch.Tensor, qd: torch.Tensor):

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.collision.providers import other_arm
+from geodesic_transfer.collision.providers import other_arm, other_arm_link_poses
 from geodesic_transfer.config.strict import dump_yaml, to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
@@ -276,9 +276,6 @@ def _held_arm(result):
     q = result.config.robot.other_arm
     if q is None or result.collision_model is None:  # (robot.other_arm needs a collision model)
         return None
-    other = other_arm(result.arm)
-    with torch.no_grad():
-        T = other.link_transforms(torch.tensor(q, dtype=torch.float64)[None])[0]
-    links = dict.fromkeys([*(j.child for j in other.joints), other.end_link])
-    origins = torch.stack([T[other.link_index(n), :3, 3] for n in links])
-    return f"{other.arm} arm (held)", result.in_world(origins)
+    poses = other_arm_link_poses(result.arm, q)  # its moving links, shoulder to hand
+    origins = torch.stack([T[:3, 3] for T in poses.values()])
+    return f"{other_arm(result.arm).arm} arm (held)", result.in_world(origins)
