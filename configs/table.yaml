@@ -12,10 +12,15 @@ scene:
 variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
+  # the paper's literal setting: sigma = 1, one inverse-barrier term per region pair
   # continued from the M geodesic (the barrier bends M's geodesic; from the straight line the solve
   # ended higher and twice as slowly over 20 initial perturbations: docs/performance.md, Local optima)
-  inv: {metric: barrier, barrier: inv, sigma: 1.0, initial_guess: kinetic}
+  inv_paper: {metric: barrier, barrier: inv, sigma: 1.0, initial_guess: kinetic}
+  # the default strict variant: the inverse barrier with compact support (exactly M beyond d0:
+  # 0.2 rad from a joint limit, 0.05 m from a region), each term relative to M's effective
+  # inertia along its direction (scale: kinetic, dimensionless sigma), continued from M's geodesics
+  inv: {metric: barrier, barrier: compact, sigma: 0.1, d0: 0.2, scale: kinetic, self_collision: {d0: 0.05}, obstacles: {d0: 0.05}, initial_guess: kinetic}
   collision_ik: {metric: collision_ik}
 paper:
-  obstacle_collision_pct: {kinetic: 64, exp: 50, inv: 0, collision_ik: 0}
-  length_kinetic: {kinetic: 1.20, exp: 1.40, inv: 3.01, collision_ik: 6.14}
+  obstacle_collision_pct: {kinetic: 64, exp: 50, inv_paper: 0, collision_ik: 0}
+  length_kinetic: {kinetic: 1.20, exp: 1.40, inv_paper: 3.01, collision_ik: 6.14}

@@ -7,4 +7,6 @@ scene:
 variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
-  inv: {metric: barrier, barrier: inv, sigma: 1.0}
+  # the default strict variant: the inverse barrier with compact support (exactly M beyond d0),
+  # relative to M's effective inertia along each region's direction, continued from M
+  inv: {metric: barrier, barrier: compact, sigma: 0.1, d0: 0.2, scale: kinetic, self_collision: {d0: 0.05}, obstacles: {d0: 0.05}, initial_guess: kinetic}

@@ -6,7 +6,12 @@ scene:
 variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
-  inv: {metric: barrier, barrier: inv, sigma: 1.0}
+  # the paper's literal setting: sigma = 1, one inverse-barrier term per region pair
+  inv_paper: {metric: barrier, barrier: inv, sigma: 1.0}
+  # the default strict variant: the inverse barrier with compact support (exactly M beyond d0:
+  # 0.2 rad from a joint limit, 0.05 m from a region), each term relative to M's effective
+  # inertia along its direction (scale: kinetic, dimensionless sigma), continued from M's geodesics
+  inv: {metric: barrier, barrier: compact, sigma: 0.1, d0: 0.2, scale: kinetic, self_collision: {d0: 0.05}, obstacles: {d0: 0.05}, initial_guess: kinetic}
 paper:
-  joint_limit_violation_pct: {kinetic: 99.1, exp: 99.1, inv: 0}
-  self_collision_pct: {kinetic: 24.7, exp: 19.9, inv: 0}
+  joint_limit_violation_pct: {kinetic: 99.1, exp: 99.1, inv_paper: 0}
+  self_collision_pct: {kinetic: 24.7, exp: 19.9, inv_paper: 0}

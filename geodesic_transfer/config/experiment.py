@@ -197,6 +197,11 @@ class VariantConfig:
     form: Literal["rank_one", "isotropic", "pullback"] = "rank_one"
     direction: Literal["pinv", "gradient"] = "pinv"
     damping: float = 1e-4  # mu (m) of the pinv direction J^T (J J^T + mu^2 I)^-1 n
+    # kinetic: every term b(d) u u^T / (u^T M^-1 u), a dimensionless barrier relative to M
+    scale: Literal["none", "kinetic"] = "none"
+    # softmin: one term per region set at the smooth minimum of its distances (temperature m)
+    aggregation: Literal["sum", "softmin"] = "sum"
+    temperature: float = 0.005
     joint_limits: TermConfig = field(default_factory=TermConfig)
     self_collision: TermConfig = field(default_factory=TermConfig)
     obstacles: TermConfig = field(default_factory=TermConfig)
@@ -227,6 +232,26 @@ class VariantConfig:
             if holder.n is not None:
                 _require(holder.n >= 1, f"{where}.n", f"must be an integer >= 1, got {holder.n}.")
         _require(math.isfinite(self.damping) and self.damping > 0, f"{path}.damping", "must be a finite number > 0.")
+        _require(
+            math.isfinite(self.temperature) and self.temperature > 0,
+            f"{path}.temperature",
+            "must be a finite number > 0 (m).",
+        )
+        _require(
+            self.scale == "none" or self.form == "rank_one",
+            f"{path}.scale",
+            f"scale: kinetic applies to form: rank_one only (here form: {self.form}); remove one of them.",
+        )
+        _require(
+            self.aggregation == "sum" or self.form != "pullback",
+            f"{path}.aggregation",
+            "aggregation: softmin needs a direction per region; use form: rank_one or isotropic.",
+        )
+        _require(
+            self.temperature == VariantConfig.temperature or self.aggregation == "softmin",
+            f"{path}.temperature",
+            "the temperature applies to aggregation: softmin only; remove it or set aggregation: softmin.",
+        )
         _require(
             any(getattr(self, term).enabled for term in _TERMS),
             path,
@@ -260,7 +285,20 @@ class VariantConfig:
         does not take. Defaults pass, so a run's own config.yaml loads again."""
         defaults = VariantConfig()
         if self.metric != "barrier":
-            for key in ("barrier", "sigma", "lam", "n", "d0", "form", "direction", "damping", *_TERMS):
+            for key in (
+                "barrier",
+                "sigma",
+                "lam",
+                "n",
+                "d0",
+                "form",
+                "direction",
+                "damping",
+                "scale",
+                "aggregation",
+                "temperature",
+                *_TERMS,
+            ):
                 _require(
                     getattr(self, key) == getattr(defaults, key),
                     f"{path}.{key}",

@@ -15,6 +15,14 @@ For samples q_t (T, d) at times t (T,):
   same time (time-aligned: not the distance to the nearest point of the human path);
 * ``geodesics``, ``certified``, ``solve_seconds``: from the solver.
 
+Beside the M variant of the same run (:func:`compare_to_kinetic`, when the run has one):
+
+* ``length_ratio_to_kinetic``: l_M / l_M of M's geodesics;
+* ``hand_deviation_ratio_to_kinetic``: hand_path_deviation_m / M's;
+* ``joint_deviation_from_kinetic_rad``: max over joints i of the mean over t of
+  |q_i(t) - q_M,i(t)|, on the samples where M's path is inside every joint limit and free of
+  collision (where a region-avoiding path has no reason to leave M's).
+
 A trajectory of several geodesics has a velocity jump at each boundary sample (each is timed
 on its own); its qd row holds the previous segment's end velocity and :class:`SegmentStarts`
 the next one's start velocity, which the velocity ratio and the length's next interval use.
@@ -53,6 +61,7 @@ SCORE_KEYS = (
     "certified",
     "solve_seconds",
 )
+COMPARISON_KEYS = ("length_ratio_to_kinetic", "hand_deviation_ratio_to_kinetic", "joint_deviation_from_kinetic_rad")
 
 
 def _distances(provider, q: torch.Tensor) -> torch.Tensor:
@@ -141,3 +150,31 @@ def score_trajectory(
     if not math.isfinite(mesh_pct):
         scores["mesh_collision_pct"] = None
     return scores, series
+
+
+def kinetic_free_samples(series: dict) -> torch.Tensor:
+    """Samples (T,) bool where a path is inside every joint limit and free of self and
+    obstacle collision, from the series of :func:`score_trajectory`."""
+    return (
+        (series["joint_margin"] >= 0).all(-1)
+        & (series["min_self_distance"] >= 0)
+        & (series["min_obstacle_distance"] >= 0)
+    )
+
+
+def compare_to_kinetic(scores: dict, q: torch.Tensor, kinetic_scores: dict, kinetic_q: torch.Tensor, free) -> dict:
+    """The :data:`COMPARISON_KEYS` of a variant (scores, samples q (T, d)) against the M
+    variant of the same run, on M's collision-free samples ``free`` (T,) bool."""
+
+    def ratio(key):
+        a, b = scores.get(key), kinetic_scores.get(key)
+        return round(a / b, 4) if a is not None and b and math.isfinite(a) and math.isfinite(b) else None
+
+    deviation = None
+    if len(q) == len(kinetic_q) and bool(free.any()):
+        deviation = round(float((q - kinetic_q).abs()[free].mean(0).max()), 5)
+    return {
+        "length_ratio_to_kinetic": ratio("length_kinetic"),
+        "hand_deviation_ratio_to_kinetic": ratio("hand_path_deviation_m"),
+        "joint_deviation_from_kinetic_rad": deviation,
+    }

@@ -1,5 +1,6 @@
 """How each metric variant is drawn, in every figure and in the Rerun recording: purple M,
-blue exponential barrier, red inverse barrier, orange CollisionIK; any other variant takes
+blue exponential barrier, red inverse barrier (dark red dash-dot: the paper's setting),
+orange CollisionIK; any other variant takes
 the next colour of :data:`OTHER_COLORS` (none of them close to those four, nor to the grey of
 the human reference) in the order the run lists its other variants, with the next line style
 each time the colours run out."""
@@ -11,7 +12,8 @@ from collections.abc import Sequence
 STYLE = {
     "kinetic": dict(color="#7b2d8e", linestyle="--", label="M"),
     "exp": dict(color="#4682b4", linestyle="--", label="G, b_exp"),
-    "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv"),
+    "inv": dict(color="#c0392b", linestyle="-", label="G, b_inv rel. M"),
+    "inv_paper": dict(color="#6b0f1a", linestyle="-.", label="G, b_inv (paper)"),
     "collision_ik": dict(color="#f39c12", linestyle="-", label="CollisionIK"),
 }
 #: green, cyan, brown, pink, olive (matplotlib's tab10 without its blue, orange, red, purple, grey)

@@ -117,6 +117,22 @@ class Metric(ABC):
                 f"weights is {got}; give one floating-point quadrature weight per sample, shape ({q.shape[1]},)."
             )
 
+    def cholesky(self, q: torch.Tensor) -> torch.Tensor:
+        """Lower Cholesky factor L of G(q) = L L^T, (B, d, d)."""
+        return torch.linalg.cholesky(self.metric_tensor(q))
+
+    def inverse_quadratic(self, q: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """u_r^T G(q)^-1 u_r for covectors u (B, R, d) -> (B, R), as |L^-1 u_r|^2."""
+        y = torch.linalg.solve_triangular(self.cholesky(q), u.transpose(1, 2), upper=False)  # (B, d, R)
+        return (y * y).sum(1)
+
+    def inverse_diagonal(self, q: torch.Tensor) -> torch.Tensor:
+        """diag(G(q)^-1), (B, d): the inverse quadratic of every coordinate axis."""
+        L = self.cholesky(q)
+        eye = torch.eye(self.dof, dtype=q.dtype, device=q.device).expand_as(L)
+        L_inv = torch.linalg.solve_triangular(L, eye, upper=False)
+        return (L_inv * L_inv).sum(1)
+
     def metric_derivative(self, q: torch.Tensor) -> torch.Tensor:
         """dG[b, i, j, k] = d G_ij / d q_k, (B, d, d, d), by forward-mode autograd."""
         self._check(q)

@@ -3,7 +3,13 @@
     G_joint(q) = diag_i( b(q_i - lower_i) + b(upper_i - q_i) )
 
 This is the rank-one region metric b(|v|) u u^T of each limit, whose direction u = e_i is a
-coordinate axis, so the basis change is the identity and the sum is diagonal.
+coordinate axis, so the basis change is the identity and the sum is diagonal. Measured
+relative to a base metric M (``relative_to``, see :mod:`geodesic_transfer.metrics.regions`),
+each axis is scaled by M's effective inertia along it:
+
+    G_joint(q) = diag_i( (b(q_i - lower_i) + b(upper_i - q_i)) / (M(q)^-1)_ii ),
+
+so the barrier is dimensionless and G_joint <= (sum_i b_i) M.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import torch
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
 from geodesic_transfer.metrics.base import Metric, floating_point
+from geodesic_transfer.metrics.regions import check_relative_to
 
 
 class JointLimitMetric(Metric):
@@ -24,7 +31,14 @@ class JointLimitMetric(Metric):
     (its ``d_floor``: that field, else 1e-6 x its length scale).
     """
 
-    def __init__(self, lower: torch.Tensor, upper: torch.Tensor, barrier: Barrier, floor: float | None = None):
+    def __init__(
+        self,
+        lower: torch.Tensor,
+        upper: torch.Tensor,
+        barrier: Barrier,
+        floor: float | None = None,
+        relative_to: Metric | None = None,
+    ):
         lower = torch.as_tensor(lower, dtype=torch.float64).flatten()
         upper = torch.as_tensor(upper, dtype=torch.float64).flatten()
         if lower.shape != upper.shape or not bool((lower < upper).all()):
@@ -33,6 +47,8 @@ class JointLimitMetric(Metric):
         self.dof = lower.numel()
         self.barrier = barrier
         self.floor = floor
+        check_relative_to(relative_to, self.dof)
+        self.relative_to = relative_to
 
     def margins(self, q: torch.Tensor) -> torch.Tensor:
         """Distances to the limits (B, d, 2): (q - lower, upper - q); negative beyond a limit."""
@@ -43,7 +59,10 @@ class JointLimitMetric(Metric):
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
         b = self.barrier.evaluate_clamped(self.margins(q), self.floor).sum(-1)
+        if self.relative_to is not None:
+            b = b / self.relative_to.inverse_diagonal(q)
         return torch.diag_embed(b)
 
     def __repr__(self) -> str:
-        return f"JointLimitMetric({self.barrier})"
+        extra = "" if self.relative_to is None else ", relative to M"
+        return f"JointLimitMetric({self.barrier}{extra})"

@@ -10,6 +10,23 @@ from (or towards: the sign does not matter) region r, the forms are
 * ``isotropic`` (ablation, Eq. 11 as printed, "no basis change"):  G_a = sum_r b(d_r) I;
 * ``pullback`` (ablation, Fig. 4a, task-space regions only):  G_a = sum_r b(d_r) J_r^T J_r.
 
+Measured relative to a base metric M (``relative_to``, rank-one form only), each term is
+scaled by the effective inertia of M along its direction,
+
+    G_a = sum_r b(d_r) u_r u_r^T / (u_r^T M^-1 u_r),
+
+so b is dimensionless: v^T G_a v <= (sum_r b(d_r)) v^T M v for every v (Cauchy-Schwarz in
+M's inner product), and where every b(d_r) <= eps the summed metric lies between M and
+(1 + R eps) M. The factor is smooth and bounded between M's smallest and largest
+eigenvalue, so a strict barrier stays strict. The term is b(d_r) times M's kinetic energy
+of the velocity's component along the M-gradient of d_r.
+
+Aggregation (task-space regions): ``sum`` gives every region its own term; ``softmin``
+gives the whole region set one term at the smooth minimum
+d_s = -tau log sum_r exp(-d_r / tau) <= min_r d_r, with direction sum_r a_r w_r,
+a = softmax(-d / tau): the closest pair dominates, the metric stays smooth where the
+closest pair switches, and any d_r -> 0 drives d_s to 0 or below.
+
 Strict barriers are evaluated with their finite extension below ``floor`` so that a solver
 can start inside a region; the metric is a Riemannian metric only where every d_r > 0. A
 metric's ``floor`` takes precedence over its barrier's own ``floor`` field; None uses the
@@ -28,6 +45,7 @@ from geodesic_transfer.metrics.barriers import Barrier
 from geodesic_transfer.metrics.base import Metric, floating_point
 
 FORMS = ("rank_one", "isotropic", "pullback")
+AGGREGATIONS = ("sum", "softmin")
 
 
 @dataclass(frozen=True)
@@ -51,13 +69,22 @@ class RegionAvoidingMetric(Metric):
 
     kind = "region"
 
-    def __init__(self, dof: int, barrier: Barrier, form: str = "rank_one", floor: float | None = None):
+    def __init__(
+        self,
+        dof: int,
+        barrier: Barrier,
+        form: str = "rank_one",
+        floor: float | None = None,
+        relative_to: Metric | None = None,
+    ):
         if form not in FORMS:
             raise MetricError(f"unknown metric form '{form}'; valid forms are: {', '.join(FORMS)}")
+        check_relative_to(relative_to, dof, form)
         self.dof = dof
         self.barrier = barrier
         self.form = form
         self.floor = floor
+        self.relative_to = relative_to
 
     @abstractmethod
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
@@ -72,13 +99,15 @@ class RegionAvoidingMetric(Metric):
         return self.barrier.evaluate_clamped(self.region_distances(q), self.floor)
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
-        return self.metric_from_geometry(self.region_geometry(q))
+        return self.metric_from_geometry(self.region_geometry(q), q)
 
-    def metric_from_geometry(self, geometry: RegionGeometry) -> torch.Tensor:
-        """G_a of regions given by their geometry (any number R of them), in this term's form."""
+    def metric_from_geometry(self, geometry: RegionGeometry, q: torch.Tensor) -> torch.Tensor:
+        """G_a of regions given by their geometry (any number R of them) at q, in this term's form."""
         b = self.barrier.evaluate_clamped(geometry.distance, self.floor)  # (B, R)
         if self.form == "rank_one":
             u = safe_normalize(geometry.direction)
+            if self.relative_to is not None:
+                b = b / self.relative_to.inverse_quadratic(q, u)  # effective inertia along u_r
             return torch.bmm((u * b[..., None]).transpose(1, 2), u)  # sum_r b_r u_r u_r^T
         if self.form == "isotropic":
             eye = torch.eye(self.dof, dtype=b.dtype, device=b.device)
@@ -87,6 +116,30 @@ class RegionAvoidingMetric(Metric):
             raise MetricError("the 'pullback' form needs a task-space region with Jacobians.")
         J = geometry.jacobian
         return torch.einsum("br,brxi,brxj->bij", b, J, J)
+
+
+def check_relative_to(relative_to, dof: int, form: str = "rank_one") -> None:
+    """A base metric for dimensionless barriers: a :class:`Metric` of the same dof (e.g.
+    :class:`KineticEnergyMetric`), rank-one form only."""
+    if relative_to is None:
+        return
+    if not isinstance(relative_to, Metric) or relative_to.dof != dof:
+        raise MetricError(
+            f"relative_to must be a Metric of dof {dof} (e.g. KineticEnergyMetric(arm)), got {relative_to!r}."
+        )
+    if form != "rank_one":
+        raise MetricError(f"relative_to applies to the rank_one form only (got form '{form}'); use form='rank_one'.")
+
+
+def aggregate_softmin(geometry: RegionGeometry, sizes: list[int], temperature: float) -> RegionGeometry:
+    """One region per consecutive block of ``sizes`` regions: d_s = -tau logsumexp(-d / tau)
+    (B, S) and direction sum_r softmax(-d / tau)_r w_r (B, S, d)."""
+    distances, directions = [], []
+    for d, w in zip(geometry.distance.split(sizes, 1), geometry.direction.split(sizes, 1), strict=True):
+        scaled = -d / temperature
+        distances.append(-temperature * torch.logsumexp(scaled, -1))
+        directions.append((torch.softmax(scaled, -1)[..., None] * w).sum(1))
+    return RegionGeometry(torch.stack(distances, 1), torch.stack(directions, 1))
 
 
 class ConfigurationSpaceBall(RegionAvoidingMetric):
@@ -104,6 +157,7 @@ class ConfigurationSpaceBall(RegionAvoidingMetric):
         barrier: Barrier,
         form: str = "rank_one",
         floor: float | None = None,
+        relative_to: Metric | None = None,
     ):
         centers = torch.as_tensor(centers, dtype=torch.float64)
         centers = centers[None] if centers.dim() == 1 else centers
@@ -112,7 +166,7 @@ class ConfigurationSpaceBall(RegionAvoidingMetric):
             raise MetricError("ConfigurationSpaceBall needs one positive radius per center.")
         if form == "pullback":
             raise MetricError("the 'pullback' form applies to task-space regions only.")
-        super().__init__(centers.shape[1], barrier, form, floor)
+        super().__init__(centers.shape[1], barrier, form, floor, relative_to)
         self.centers, self.radii = centers, radii
 
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
@@ -134,7 +188,13 @@ class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
     kind = "configuration"
 
     def __init__(
-        self, normal: torch.Tensor, offset: float, barrier: Barrier, form: str = "rank_one", floor: float | None = None
+        self,
+        normal: torch.Tensor,
+        offset: float,
+        barrier: Barrier,
+        form: str = "rank_one",
+        floor: float | None = None,
+        relative_to: Metric | None = None,
     ):
         normal = torch.as_tensor(normal, dtype=torch.float64).flatten()
         norm = torch.linalg.norm(normal)
@@ -142,7 +202,7 @@ class ConfigurationSpaceHalfSpace(RegionAvoidingMetric):
             raise MetricError("ConfigurationSpaceHalfSpace needs a non-zero normal.")
         if form == "pullback":
             raise MetricError("the 'pullback' form applies to task-space regions only.")
-        super().__init__(normal.numel(), barrier, form, floor)
+        super().__init__(normal.numel(), barrier, form, floor, relative_to)
         self.normal = normal / norm  # the region {n.q <= offset} in unit-normal form
         self.offset = float(offset) / float(norm)
 

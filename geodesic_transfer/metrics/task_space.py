@@ -27,7 +27,7 @@ import torch
 
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
-from geodesic_transfer.metrics.regions import RegionAvoidingMetric, RegionGeometry
+from geodesic_transfer.metrics.regions import AGGREGATIONS, RegionAvoidingMetric, RegionGeometry, aggregate_softmin
 from geodesic_transfer.robot.chain import shared_kinematics
 
 DIRECTIONS = ("pinv", "gradient")
@@ -204,12 +204,23 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         form: str = "rank_one",
         floor: float | None = None,
         damping: float = 1e-4,
+        aggregation: str = "sum",
+        temperature: float = 0.005,
+        relative_to=None,
     ):
         if direction not in DIRECTIONS:
             raise MetricError(f"unknown pullback direction '{direction}'; valid are: {', '.join(DIRECTIONS)}")
         if not (isinstance(damping, int | float) and math.isfinite(damping) and damping > 0):
             raise MetricError(f"damping must be a finite number > 0 (m), got {damping!r}.")
-        super().__init__(arm.dof, barrier, form, floor)
+        if aggregation not in AGGREGATIONS:
+            raise MetricError(f"unknown aggregation '{aggregation}'; valid are: {', '.join(AGGREGATIONS)}")
+        if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
+            raise MetricError(f"temperature must be a finite number > 0 (m), got {temperature!r}.")
+        if aggregation == "softmin" and form == "pullback":
+            raise MetricError("the softmin aggregation needs a direction per region: use form 'rank_one' or 'isotropic'.")
+        super().__init__(arm.dof, barrier, form, floor, relative_to)
+        self.aggregation = aggregation
+        self.temperature = float(temperature)
         self.arm = arm
         other = getattr(provider, "arm", None)
         if other is not None and (other.name, other.joint_names) != (arm.name, arm.joint_names):
@@ -228,7 +239,8 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             frames = self.arm.joint_frames(q)
-            return self._geometry(q, frames, provider_witnesses(self.provider, q, frames))
+            result = provider_witnesses(self.provider, q, frames)
+            return self._aggregated(self._geometry(q, frames, result), [result.distance.shape[1]])
 
     def _geometry(self, q: torch.Tensor, frames, result: RegionDistances) -> RegionGeometry:
         x_a, x_b = base_positions(self.arm, q, result)
@@ -239,25 +251,47 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         J = torch.stack(rows, -2) if self.form == "pullback" else None
         return RegionGeometry(result.distance, w, J)
 
+    def _aggregated(self, geometry: RegionGeometry, sizes: list[int]) -> RegionGeometry:
+        """The geometry as the metric uses it: per region, or one softmin region per provider."""
+        if self.aggregation == "sum":
+            return geometry
+        return aggregate_softmin(geometry, sizes, self.temperature)
+
     def fusion_key(self):
-        """Terms of one arm object with equal barrier, form, direction, damping and floor sum
-        to the metric of all their regions together (:meth:`summed_metric_tensor`)."""
-        return (TaskSpaceRegionMetric, id(self.arm), self.barrier, self.form, self.direction, self.damping, self.floor)
+        """Terms of one arm object with equal barrier, form, direction, damping, floor,
+        aggregation and base metric sum to the metric of all their regions together
+        (:meth:`summed_metric_tensor`)."""
+        return (
+            TaskSpaceRegionMetric,
+            id(self.arm),
+            self.barrier,
+            self.form,
+            self.direction,
+            self.damping,
+            self.floor,
+            self.aggregation,
+            self.temperature,
+            id(self.relative_to),
+        )
 
     @staticmethod
     def summed_metric_tensor(terms, q: torch.Tensor) -> torch.Tensor:
         """sum_t G_t(q) of terms with one :meth:`fusion_key`, as ONE region set: the Jacobian
         rows, directions and barrier of all their regions (the providers' results
         concatenated) are computed in one pass instead of one per term (the sum over regions
-        is the same)."""
+        is the same; a softmin aggregation stays one region per provider)."""
         first = terms[0]
         with shared_kinematics():
             frames = first.arm.joint_frames(q)
-            result = _concatenate([provider_witnesses(t.provider, q, frames) for t in terms], q, first.arm)
-            return first.metric_from_geometry(first._geometry(q, frames, result))
+            results = [provider_witnesses(t.provider, q, frames) for t in terms]
+            result = _concatenate(results, q, first.arm)
+            geometry = first._aggregated(first._geometry(q, frames, result), [r.distance.shape[1] for r in results])
+            return first.metric_from_geometry(geometry, q)
 
     def __repr__(self) -> str:
-        return f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, {self.direction})"
+        extra = "" if self.aggregation == "sum" else f", softmin tau={self.temperature}"
+        extra += "" if self.relative_to is None else ", relative to M"
+        return f"TaskSpaceRegionMetric({self.provider.kind}, {self.barrier}, {self.form}, {self.direction}{extra})"
 
 
 class PointSphereProvider:

@@ -27,7 +27,12 @@ from geodesic_transfer.errors import (
     RobotModelError,
     SolverError,
 )
-from geodesic_transfer.evaluation.scores import SegmentStarts, score_trajectory
+from geodesic_transfer.evaluation.scores import (
+    SegmentStarts,
+    compare_to_kinetic,
+    kinetic_free_samples,
+    score_trajectory,
+)
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
@@ -481,6 +486,22 @@ def prepare_scene(config: ExperimentConfig, *, data_dir=None, log: Callable[[str
     return Scene(arm, obstacles, self_provider, obstacle_provider, mesh_checker, keys)
 
 
+def _with_kinetic_comparison(results: dict[str, VariantResult]) -> dict[str, VariantResult]:
+    """Every variant's scores with :data:`COMPARISON_KEYS` against the M variant's geodesics."""
+    kinetic = results["kinetic"]
+    free = kinetic_free_samples(kinetic.series)
+    return {
+        name: replace(
+            result,
+            scores={
+                **result.scores,
+                **compare_to_kinetic(result.scores, result.q, kinetic.scores, kinetic.q, free),
+            },
+        )
+        for name, result in results.items()
+    }
+
+
 def run_experiment(
     config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
 ) -> ExperimentResult:
@@ -527,6 +548,8 @@ def run_experiment(
             + (f", from {variant.initial_guess}'s geodesics)" if variant.initial_guess else ")")
         )
         results[name] = result
+    if "kinetic" in results and config.variants["kinetic"].metric == "kinetic":
+        results = _with_kinetic_comparison(results)
     from geodesic_transfer.collision.obstacles import base_from_world
 
     T_world_base = torch.linalg.inv(base_from_world(arm))

@@ -26,12 +26,12 @@ EXPERIMENTS = (
 )
 PAPER_ONLY = {  # rows of the paper whose motions are not available here
     "throwing": {
-        "joint_limit_violation_pct": {"kinetic": 20.7, "exp": 20.3, "inv": 0},
-        "self_collision_pct": {"kinetic": 2.9, "exp": 3.2, "inv": 0},
+        "joint_limit_violation_pct": {"kinetic": 20.7, "exp": 20.3, "inv_paper": 0},
+        "self_collision_pct": {"kinetic": 2.9, "exp": 3.2, "inv_paper": 0},
     },
     "pointing": {
-        "joint_limit_violation_pct": {"kinetic": 15.2, "exp": 15.8, "inv": 0},
-        "self_collision_pct": {"kinetic": 0, "exp": 2.3, "inv": 0},
+        "joint_limit_violation_pct": {"kinetic": 15.2, "exp": 15.8, "inv_paper": 0},
+        "self_collision_pct": {"kinetic": 0, "exp": 2.3, "inv_paper": 0},
     },
 }
 TABLE_I = ("joint_limit_violation_pct", "self_collision_pct")
@@ -46,8 +46,14 @@ EXTRA = (
     "geodesics",
     "solve_seconds",
 )
-VARIANTS = ("kinetic", "exp", "inv", "collision_ik")
-LABEL = {"kinetic": "M", "exp": "G, b_exp", "inv": "G, b_inv", "collision_ik": "C-IK"}
+VARIANTS = ("kinetic", "exp", "inv_paper", "inv", "collision_ik")
+LABEL = {
+    "kinetic": "M",
+    "exp": "G, b_exp",
+    "inv_paper": "G, b_inv (paper)",
+    "inv": "G, b_inv rel. M",
+    "collision_ik": "C-IK",
+}
 
 
 def _fmt(value, key: str = "") -> str:

@@ -17,17 +17,28 @@ FLOOR = 1e-3  # barrier extension floor (m or rad) used by the solver inside reg
 
 def build_metric(arm, variant: VariantConfig, self_provider=None, obstacle_provider=None) -> Metric:
     """G = M + G_joint + G_self + G_obst for a barrier variant; M for 'kinetic'."""
-    metric: Metric = KineticEnergyMetric(arm)
+    kinetic = KineticEnergyMetric(arm)
+    metric: Metric = kinetic
     if variant.metric == "kinetic":
         return metric
+    relative_to = kinetic if variant.scale == "kinetic" else None
     if variant.joint_limits.enabled:
         barrier = make_barrier(variant.barrier, **variant.barrier_params("joint_limits"))
-        metric = metric + JointLimitMetric(arm.lower, arm.upper, barrier, floor=FLOOR)
+        metric = metric + JointLimitMetric(arm.lower, arm.upper, barrier, floor=FLOOR, relative_to=relative_to)
     for term, provider in (("self_collision", self_provider), ("obstacles", obstacle_provider)):
         if provider is None or not provider.num_regions or not getattr(variant, term).enabled:
             continue
         barrier = make_barrier(variant.barrier, **variant.barrier_params(term))
         metric = metric + TaskSpaceRegionMetric(
-            arm, provider, barrier, direction=variant.direction, form=variant.form, floor=FLOOR, damping=variant.damping
+            arm,
+            provider,
+            barrier,
+            direction=variant.direction,
+            form=variant.form,
+            floor=FLOOR,
+            damping=variant.damping,
+            aggregation=variant.aggregation,
+            temperature=variant.temperature,
+            relative_to=relative_to,
         )
     return metric

@@ -178,6 +178,29 @@ def test_every_shipped_config_loads():
             r"variants.c.initial_guess: 'later' is not a variant listed before 'c' \(variants run in the order "
             r"given: inv, c, later\)",
         ),
+        # the region metric's construction: relative to M, and the softmin aggregation
+        (
+            lambda c: c["variants"]["inv"].update(scale="kinetic", form="isotropic"),
+            r"variants.inv.scale: scale: kinetic applies to form: rank_one only \(here form: isotropic\)",
+        ),
+        (lambda c: c["variants"]["inv"].update(scale="mass"), r"variants.inv.scale: 'mass' is not allowed"),
+        (lambda c: c["variants"]["inv"].update(aggregation="min"), r"variants.inv.aggregation: 'min' is not allowed"),
+        (
+            lambda c: c["variants"]["inv"].update(temperature=0.01),
+            r"variants.inv.temperature: the temperature applies to aggregation: softmin only",
+        ),
+        (
+            lambda c: c["variants"]["inv"].update(aggregation="softmin", temperature=-1.0),
+            r"variants.inv.temperature: must be a finite number > 0 \(m\)",
+        ),
+        (
+            lambda c: c["variants"]["inv"].update(aggregation="softmin", form="pullback"),
+            r"variants.inv.aggregation: aggregation: softmin needs a direction per region",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "kinetic", "scale": "kinetic"}),
+            r"variants.k.scale: does not apply to metric: kinetic",
+        ),
         (
             lambda c: c["variants"]["inv"].update(initial_guess="inv"),
             r"variants.inv.initial_guess: 'inv' is not a variant listed before 'inv'",
