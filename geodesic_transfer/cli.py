@@ -218,6 +218,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         log=_log(args),
         record=not args.no_record,
         progress=not args.quiet,
+        ablation=not args.no_ablation,
     )
 
 
@@ -321,6 +322,11 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
     reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
+    reproduce.add_argument(
+        "--no-ablation",
+        action="store_true",
+        help="leave out the region-metric ablation on the motion experiments (about 14 variants per motion)",
+    )
     reproduce.set_defaults(func=_cmd_reproduce)
     bench = sub.add_parser("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")

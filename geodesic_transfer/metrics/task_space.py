@@ -217,7 +217,9 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         if not (isinstance(temperature, int | float) and math.isfinite(temperature) and temperature > 0):
             raise MetricError(f"temperature must be a finite number > 0 (m), got {temperature!r}.")
         if aggregation == "softmin" and form == "pullback":
-            raise MetricError("the softmin aggregation needs a direction per region: use form 'rank_one' or 'isotropic'.")
+            raise MetricError(
+                "the softmin aggregation needs a direction per region: use form 'rank_one' or 'isotropic'."
+            )
         super().__init__(arm.dof, barrier, form, floor, relative_to)
         self.aggregation = aggregation
         self.temperature = float(temperature)

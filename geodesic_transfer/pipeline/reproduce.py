@@ -14,6 +14,8 @@ from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
+from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
+from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
 
 EXPERIMENTS = (
     "reaching",
@@ -75,6 +77,39 @@ def _cell(ours, paper) -> str:
     return f"{_fmt(ours)} ({_fmt(paper)})" if paper is not None else _fmt(ours)
 
 
+def paths_markdown(results: dict) -> list[str]:
+    """Every variant's path against M's geodesics of the same experiment (the comparison
+    scores), with the figure ``paths_vs_kinetic.png``."""
+    rows = [
+        (name, v, scores)
+        for name, variants in results.items()
+        for v, scores in variants.items()
+        if v != "kinetic" and scores.get("length_ratio_to_kinetic") is not None
+    ]
+    if not rows:
+        return []
+    lines = [
+        "## Paths beside M's geodesics",
+        "",
+        "![every variant's length ratio, hand-deviation ratio and joint deviation against M](paths_vs_kinetic.png)",
+        "",
+        "`l_M ratio`: l_M / M's; `hand ratio`: hand_path_deviation_m / M's; `joint dev.`: max over "
+        "joints of the mean |q - q_M| (rad) on the samples where M's own path is inside every limit "
+        "and free of collision. A strict variant that keeps to M where no region is near has ratios "
+        "close to 1 and a small joint deviation; it must leave M where M itself violates a region.",
+        "",
+        "| experiment | variant | l_M ratio | hand ratio | joint dev. (rad) | certified |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, v, scores in rows:
+        lines.append(
+            f"| {name} | {LABEL.get(v, v)} | {_fmt(scores.get('length_ratio_to_kinetic'))} | "
+            f"{_fmt(scores.get('hand_deviation_ratio_to_kinetic'))} | "
+            f"{_fmt(scores.get('joint_deviation_from_kinetic_rad'))} | {_fmt(scores.get('certified'))} |"
+        )
+    return lines + [""]
+
+
 def report_markdown(
     results: dict,
     paper: dict,
@@ -82,8 +117,10 @@ def report_markdown(
     paper_only_rows: bool = True,
     title: str = "Reproduction of Tables I and II",
     note: str | None = None,
+    ablation: dict | None = None,
 ) -> str:
-    """The Markdown report; ``note``, if given, follows the introduction (what the run is)."""
+    """The Markdown report; ``note``, if given, follows the introduction (what the run is);
+    ``ablation``: the content of :func:`~geodesic_transfer.pipeline.ablation.run_ablation`."""
     lines = [
         f"# {title}",
         "",
@@ -140,6 +177,7 @@ def report_markdown(
     for name, variants in results.items():
         for v, scores in variants.items():
             lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k), k) for k in EXTRA) + " |")
+    lines += ["", *paths_markdown(results), *ablation_markdown(ablation or {})]
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]
@@ -171,20 +209,27 @@ DIFFERENCES = """\
   CollisionIK the final hand pose as the goal and adapted its weights to the scene; ours,
   given the final hand position as a constant target instead, is stuck as well (0.37 m from
   the goal, l_M 0.33).
+- **Two inverse-barrier variants.** `inv_paper` is the paper's setting: b = 1/d for every
+  joint limit and every one of about 130 capsule pairs, summed. Beside M's small wrist and
+  forearm inertia, those terms dominate the metric far from any region, so its paths leave
+  M's geodesics everywhere (the ablation below: joint-limit and self-collision terms alone,
+  sigma swept). `inv` is ours and the default: the inverse barrier with compact support,
+  b = sigma (1 - d/d0)^3 / d (zero beyond d0 = 0.2 rad from a joint limit and 5 cm from a
+  capsule pair), each term scaled by M's effective inertia along its direction,
+  b(d) u u^T / (u^T M^-1 u), so that sigma = 0.1 is dimensionless and the metric is exactly M
+  away from every region; it continues from M's geodesics. Both are strict and certified.
 - **Inverse-barrier optima touch the guard.** The rank-one barrier b(d) u u^T penalises only
   motion towards a region, and the metric distance to a boundary is finite for b = sigma/d,
-  so an energy minimiser may run along a region at the solver's guard margin (2 mm): on the
-  table and arms-crossing scenes the inverse-barrier paths come within 2.0-2.5 mm of a
-  self-collision region (`min_distance_m`, over self-collision and obstacles; the motion
-  transfers keep 3-25 mm). The table path keeps 6.6 mm from the table (capsule distance) and
-  goes around its side.
+  so an energy minimiser may run along a region at the solver's guard margin (2 mm):
+  `min_distance_m` (over self-collision and obstacles) reads 2-3 mm where a path slides along
+  a region.
 - **Local optima.** The barrier energy is not convex. From the straight line, the table's
-  inverse-barrier solve ended in one of several minima depending on a tiny change of the
-  initial guess (over 20 perturbations of 0.5e-3 to 4e-3, measured for docs/performance.md
-  of the repository: energies 184.4-1062, median 197). It therefore continues from the M geodesic
-  (`initial_guess: kinetic`): over the same 20, 183.6-245, median 185.3; over the five of
-  `geodesic-transfer benchmark` (key `sensitivity`), 184.6-185.1, l_M about 3.90-3.93. The
-  paper's single numbers may likewise be one of several optima.
+  paper-setting solve ended in one of several minima depending on a tiny change of the
+  initial guess (over 20 perturbations of 0.5e-3 to 4e-3: energies 184.4-1062, median 197).
+  Both inverse-barrier variants of the table therefore continue from the M geodesic
+  (`initial_guess: kinetic`); `geodesic-transfer benchmark` (key `sensitivity`) measures the
+  spread over five perturbations. The paper's single numbers may likewise be one of several
+  optima.
 - **Key poses moved out of collision.** IK places the hand without regard to collisions; key
   configurations in self-collision are moved out before solving (`keypose_error_m` is the
   hand error this costs), because a barrier geodesic cannot start inside a region.
@@ -210,9 +255,11 @@ def run_many(
     progress: bool = False,
     paper_only_rows: bool = True,
     note: str | None = None,
+    ablation: bool = False,
 ) -> int:
     """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``. Returns the
-    exit code: 0; 2 when an experiment was refused (bad input: a missing motion file, a
+    exit code (``ablation``: also run :mod:`geodesic_transfer.pipeline.ablation` on the motion
+    experiments): 0; 2 when an experiment was refused (bad input: a missing motion file, a
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
     variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
     from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created
@@ -220,13 +267,13 @@ def run_many(
     created = created_directories(out)
     out = prepare_output_dir(out, overwrite)
     try:
-        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows, note)
+        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows, note, ablation)
     except KeyboardInterrupt:
         remove_created(created)  # where nothing was written yet: no empty directories left
         raise
 
 
-def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows, note) -> int:
+def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows, note, ablation) -> int:
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
     from geodesic_transfer.pipeline.outputs import write_run
@@ -258,7 +305,16 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
         write_run(result, out / name, overwrite=True, record=record)
         results[name] = {v: r.scores for v, r in result.variants.items()}
         uncertified[name] = result.uncertified()
-    text = report_markdown(results, paper, failures, paper_only_rows, title, note)
+    ablation_content = {}
+    if ablation:
+        ablation_content = run_ablation(
+            {n: c for n, c in configs.items() if n in results}, out, data_dir=data_dir, log=log
+        )
+        if ablation_content.get("exp_grid"):
+            plot_exp_grid(ablation_content["exp_grid"], out / "exp_grid.png")
+    if any(len(v) > 1 for v in results.values()):
+        plot_paths_against_kinetic(results, out / "paths_vs_kinetic.png")
+    text = report_markdown(results, paper, failures, paper_only_rows, title, note, ablation_content)
     write_atomic(out / "report.md", text)
     write_atomic(
         out / "scores.json",
@@ -291,8 +347,18 @@ def check_motion(config, data_dir=None) -> None:
 
 
 def reproduce(
-    out: Path, *, data_dir=None, overwrite=False, only=None, log=print, record: bool = True, progress: bool = False
+    out: Path,
+    *,
+    data_dir=None,
+    overwrite=False,
+    only=None,
+    log=print,
+    record: bool = True,
+    progress: bool = False,
+    ablation: bool = True,
 ) -> int:
+    """Every experiment of :data:`EXPERIMENTS` (or ``only`` those) into ``out`` with the
+    report; ``ablation`` adds the region-metric ablation on the motion experiments run."""
     names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(EXPERIMENTS)
     if not names:
         raise GeodesicTransferError(
@@ -303,4 +369,13 @@ def reproduce(
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
     configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
-    return run_many(configs, out, data_dir=data_dir, overwrite=overwrite, log=log, record=record, progress=progress)
+    return run_many(
+        configs,
+        out,
+        data_dir=data_dir,
+        overwrite=overwrite,
+        log=log,
+        record=record,
+        progress=progress,
+        ablation=ablation,
+    )

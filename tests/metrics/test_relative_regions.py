@@ -136,7 +136,9 @@ def test_softmin_distance_and_direction_are_the_smooth_minimum_and_its_gradient(
 
     h = 1e-6
     eye = torch.eye(armar.dof, dtype=DT)
-    fd = torch.stack([(smooth_min(q + h * eye[k]) - smooth_min(q - h * eye[k])) / (2 * h) for k in range(armar.dof)], -1)
+    fd = torch.stack(
+        [(smooth_min(q + h * eye[k]) - smooth_min(q - h * eye[k])) / (2 * h) for k in range(armar.dof)], -1
+    )
     assert torch.allclose(-geometry.direction[:, 0], fd, rtol=1e-6, atol=1e-8)
 
 
