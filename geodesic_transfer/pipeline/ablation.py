@@ -46,9 +46,9 @@ ROWS: dict[str, tuple[str, dict]] = {
     "paper": ("the paper's setting: inv, sigma 1, per-pair sum", _PAPER),
     "paper_joint_limits_only": ("joint-limit term alone", {**_PAPER, "self_collision": _OFF, "obstacles": _OFF}),
     "paper_self_only": ("self-collision term alone", {**_PAPER, "joint_limits": _OFF, "obstacles": _OFF}),
-    "paper_sigma_0.1": ("sigma 0.1", {**_PAPER, "sigma": 0.1}),
-    "paper_sigma_0.01": ("sigma 0.01", {**_PAPER, "sigma": 0.01}),
-    "paper_sigma_0.001": ("sigma 0.001", {**_PAPER, "sigma": 0.001}),
+    "paper_sigma_0p1": ("sigma 0.1", {**_PAPER, "sigma": 0.1}),
+    "paper_sigma_0p01": ("sigma 0.01", {**_PAPER, "sigma": 0.01}),
+    "paper_sigma_0p001": ("sigma 0.001", {**_PAPER, "sigma": 0.001}),
     "paper_softmin": ("softmin over pairs (tau 5 mm)", {**_PAPER, "aggregation": "softmin"}),
     "paper_from_m": ("from M's geodesics", {**_PAPER, "initial_guess": "kinetic"}),
     "inv_rel_m": (
@@ -115,10 +115,9 @@ def run_ablation(
     grid: dict[str, dict] = {}
     for motion in [m for m in EXP_GRID_MOTIONS if m in configs]:
         log(f"[ablation] {motion}: exponential barrier over {len(EXP_SIGMAS) * len(EXP_LAMBDAS)} (sigma, lambda)")
+        names = {(s, lam): f"exp_{i}_{j}" for i, s in enumerate(EXP_SIGMAS) for j, lam in enumerate(EXP_LAMBDAS)}
         variants = {
-            f"exp_{s}_{lam}": {"metric": "barrier", "barrier": "exp", "sigma": s, "lam": lam}
-            for s in EXP_SIGMAS
-            for lam in EXP_LAMBDAS
+            name: {"metric": "barrier", "barrier": "exp", "sigma": s, "lam": lam} for (s, lam), name in names.items()
         }
         result = run_experiment(_with_variants(configs[motion], variants), data_dir=data_dir, log=lambda m: None)
         grid[motion] = {
@@ -130,7 +129,7 @@ def run_ablation(
                     "sigma": s,
                     "lam": lam,
                     **{
-                        k: result.variants[f"exp_{s}_{lam}"].scores.get(k)
+                        k: result.variants[names[s, lam]].scores.get(k)
                         for k in ("joint_limit_violation_pct", "self_collision_pct", "length_ratio_to_kinetic")
                     },
                 }
@@ -238,17 +237,17 @@ def exp_grid_verdict(grid: dict) -> str:
     for motion, data in grid.items():
         m = data["kinetic"]["joint_limit_violation_pct"] or 0.0
         if m == 0:
-            parts.append(f"{motion}: M has no joint-limit excursion, nothing to reduce")
+            parts.append(f"{motion}: M has no joint-limit excursion, so there is nothing to reduce")
             continue
         kept = [c for c in data["cells"] if (c["joint_limit_violation_pct"] or 0.0) >= 0.5 * m]
         removed = [c for c in data["cells"] if (c["joint_limit_violation_pct"] or 0.0) == 0]
+        where = ", ".join(f"(sigma {c['sigma']:g}, lambda {c['lam']:g})" for c in kept)
         parts.append(
-            f"{motion}: {len(removed)} of {len(data['cells'])} settings remove every joint-limit excursion "
-            f"of M ({_f(m)} %), {len(kept)} keep at least half of it"
-            + (" (at " + ", ".join(f"sigma {c['sigma']:g}, lambda {c['lam']:g}" for c in kept) + ")" if kept else "")
+            f"{motion}: it holds for {len(kept)} of {len(data['cells'])} settings, which keep at least half of "
+            f"M's {_f(m)} %" + (f" {where}" if kept else "") + f"; {len(removed)} settings remove every excursion"
         )
     return (
-        "On our motions the statement holds only where the barrier is weak or short-ranged: "
+        "The paper's statement, tested on our grid: "
         + "; ".join(parts)
-        + ". A soft barrier gives no guarantee either way; only the strict rows above are certified."
+        + ". A soft barrier guarantees nothing either way; only the strict variants are certified."
     )

@@ -77,9 +77,18 @@ def _cell(ours, paper) -> str:
     return f"{_fmt(ours)} ({_fmt(paper)})" if paper is not None else _fmt(ours)
 
 
-def paths_markdown(results: dict) -> list[str]:
+def _paper_ratio(paper: dict, name: str, variant: str):
+    """The paper's l_M ratio to M for an experiment and variant, where it gives both."""
+    lengths = paper.get(name, {}).get("length_kinetic", {})
+    if lengths.get(variant) is None or not lengths.get("kinetic"):
+        return None
+    return lengths[variant] / lengths["kinetic"]
+
+
+def paths_markdown(results: dict, paper: dict) -> list[str]:
     """Every variant's path against M's geodesics of the same experiment (the comparison
-    scores), with the figure ``paths_vs_kinetic.png``."""
+    scores, the paper's l_M ratio in brackets where it gives one), with the figure
+    ``paths_vs_kinetic.png``."""
     rows = [
         (name, v, scores)
         for name, variants in results.items()
@@ -96,14 +105,16 @@ def paths_markdown(results: dict) -> list[str]:
         "`l_M ratio`: l_M / M's; `hand ratio`: hand_path_deviation_m / M's; `joint dev.`: max over "
         "joints of the mean |q - q_M| (rad) on the samples where M's own path is inside every limit "
         "and free of collision. A strict variant that keeps to M where no region is near has ratios "
-        "close to 1 and a small joint deviation; it must leave M where M itself violates a region.",
+        "close to 1 and a small joint deviation; it must leave M where M itself violates a region. "
+        "In brackets: the paper's ratio (Table II), for its setting.",
         "",
         "| experiment | variant | l_M ratio | hand ratio | joint dev. (rad) | certified |",
         "|---|---|---|---|---|---|",
     ]
     for name, v, scores in rows:
+        ratio = _cell(scores.get("length_ratio_to_kinetic"), _paper_ratio(paper, name, v))
         lines.append(
-            f"| {name} | {LABEL.get(v, v)} | {_fmt(scores.get('length_ratio_to_kinetic'))} | "
+            f"| {name} | {LABEL.get(v, v)} | {ratio} | "
             f"{_fmt(scores.get('hand_deviation_ratio_to_kinetic'))} | "
             f"{_fmt(scores.get('joint_deviation_from_kinetic_rad'))} | {_fmt(scores.get('certified'))} |"
         )
@@ -177,7 +188,7 @@ def report_markdown(
     for name, variants in results.items():
         for v, scores in variants.items():
             lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k), k) for k in EXTRA) + " |")
-    lines += ["", *paths_markdown(results), *ablation_markdown(ablation or {})]
+    lines += ["", *paths_markdown(results, paper), *ablation_markdown(ablation or {})]
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]

@@ -70,7 +70,7 @@ def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch
     assert not known & set(OTHER_COLORS)
     for fig in figures:  # the 3-D panel of the hand paths, the first joint's panel
         drawn = {line.get_label(): to_hex(line.get_color()) for line in fig.axes[0].get_lines()}
-        assert drawn["M"] == STYLE["kinetic"]["color"] and drawn["G, b_inv"] == STYLE["inv"]["color"]
+        assert drawn["M"] == STYLE["kinetic"]["color"] and drawn["G, b_inv rel. M"] == STYLE["inv"]["color"]
         assert drawn["compact"] == OTHER_COLORS[0] and drawn["compact_from_inv"] == OTHER_COLORS[1]
     assert variant_style("compact_from_inv", names)["color"] == OTHER_COLORS[1]
     many = [f"v{i}" for i in range(7)]  # past the palette: the colours come back in another line style

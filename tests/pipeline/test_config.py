@@ -269,15 +269,15 @@ def test_report_puts_ours_beside_the_paper():
             },
         }
     }
-    paper = {"table": {"obstacle_collision_pct": {"kinetic": 64, "inv": 0}}}
+    paper = {"table": {"obstacle_collision_pct": {"kinetic": 64, "inv_paper": 0}}}
     text = report_markdown(results, paper, {"waving_long": "motion file not found"})
-    assert "| table | 68.20 (64) | n/a | 0.00 (0) | n/a |" in text
+    assert "| table | 68.20 (64) | n/a | n/a (0) | 0.00 | n/a |" in text
     assert "| throwing (paper only) |" in text and "**waving_long**: motion file not found" in text
     assert "(paper only)" not in report_markdown(results, paper, {}, paper_only_rows=False)
     # the certified column says why M and the exponential barrier always read "no"
     assert "Only a variant with a strict barrier (inv, log, inv_pow, compact) can be certified" in text
     # distances in metres to 0.1 mm (12.5 and 12.8 mm would both read 0.01), the rest to 0.01
-    assert "| table | G, b_inv | yes | n/a | 0.0125 | 0.0128 | n/a | 0.61 |" in text
+    assert "| table | G, b_inv rel. M | yes | n/a | 0.0125 | 0.0128 | n/a | 0.61 |" in text
 
 
 def test_robot_arm_and_motion_arm_must_agree():

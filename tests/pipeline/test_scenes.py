@@ -9,7 +9,7 @@ import torch
 import yaml
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.evaluation.scores import SCORE_KEYS
+from geodesic_transfer.evaluation.scores import COMPARISON_KEYS, SCORE_KEYS
 from geodesic_transfer.robot import load_robot
 
 
@@ -25,15 +25,17 @@ def test_table_scene_scores_and_files(table_run):
     code, out = table_run
     assert code == 0
     scores = json.loads((out / "scores.json").read_text())["variants"]
-    assert set(scores) == {"kinetic", "exp", "inv", "collision_ik"}
+    assert set(scores) == {"kinetic", "exp", "inv_paper", "inv", "collision_ik"}
     for variant in scores.values():
-        assert set(variant) == set(SCORE_KEYS)
+        assert set(variant) == set(SCORE_KEYS) | set(COMPARISON_KEYS)
     inv, m = scores["inv"], scores["kinetic"]
     assert inv["certified"] is True
     assert inv["joint_limit_violation_pct"] == 0 and inv["self_collision_pct"] == 0
     assert inv["obstacle_collision_pct"] == 0 and inv["min_distance_m"] > 0
     assert m["obstacle_collision_pct"] > 10  # the M geodesic goes through the table
     assert inv["length_kinetic"] > m["length_kinetic"]  # the detour costs kinetic length
+    # relative to M the detour stays close to M's path; the paper's setting goes far around
+    assert inv["length_ratio_to_kinetic"] < 1.1 < scores["inv_paper"]["length_ratio_to_kinetic"]
     for name in (
         "config.yaml",
         "joints.png",
