@@ -28,7 +28,7 @@ def test_time_scene_reports_geodesics_times_and_memory():
     report = time_scene("arms_crossing", repeats=2)
     after = _kernel_peak_rss_mb()
     assert report["geodesics"] == 1 and report["repeats"] == 2
-    assert set(report["variant_seconds_median"]) == {"kinetic", "exp", "inv"}
+    assert set(report["variant_seconds_median"]) == {"kinetic", "exp", "inv_paper", "inv"}
     assert all(t > 0 for t in report["variant_seconds_median"].values())
     assert report["transfer_seconds_median"] >= max(report["variant_seconds_median"].values())
     # the scene's own peak: the kernel's record restarted for the scene, so far below the
@@ -54,20 +54,20 @@ def test_benchmark_command_writes_the_suite_as_json(tmp_path):
     assert reaching["geodesics"] == 13
     for v, t in reaching["variant_seconds_median"].items():  # the time per geodesic is a 13th
         assert reaching["seconds_per_geodesic_median"][v] == pytest.approx(t / 13, abs=1e-4)
-    assert set(scenes["table"]["variant_seconds_median"]) == {"kinetic", "exp", "inv", "collision_ik"}
+    assert set(scenes["table"]["variant_seconds_median"]) == {"kinetic", "exp", "inv_paper", "inv", "collision_ik"}
     assert set(report["targets_met"]["table_per_variant"]) == set(scenes["table"]["variant_seconds_median"])
     assert isinstance(report["targets_met"]["reaching_transfer_all_variants"], bool)
     assert report["geodesic"]["single"]["success"] == report["geodesic"]["single"]["problems"]
 
 
 def test_energy_spread_reports_each_initial_guess():
-    """The arms-crossing inverse-barrier geodesic from two initial perturbations: every run
+    """The arms-crossing paper-setting geodesic from two initial perturbations: every run
     certified, the summary equals the runs, and l_M equals the scores' trapezoid rule on the
     same spline."""
     from geodesic_transfer.benchmarks.sensitivity import energy_spread, kinetic_length
     from geodesic_transfer.errors import ConfigFileError
 
-    report = energy_spread("arms_crossing", "inv", perturbations=(1e-3, 2e-3))
+    report = energy_spread("arms_crossing", "inv_paper", perturbations=(1e-3, 2e-3))
     runs = report["runs"]
     assert [r["initial_perturbation"] for r in runs] == [1e-3, 2e-3]
     assert all(r["certified"] and r["energy"] > 0 and r["length_kinetic"] > 0 for r in runs)

@@ -126,7 +126,7 @@ def test_joint_figure_marks_assumed_limits_and_units(tmp_path, monkeypatch):
     styles = lambda ax: sorted({line.get_linestyle() for line in ax.get_lines()[1:]})  # noqa: E731
     assert styles(a) == ["-"] and styles(b) == [":"]  # the file's limits solid, assumed ones dotted
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert legend == ["G, b_inv", "joint limit", "assumed joint limit (none in the robot file)"]
+    assert legend == ["G, b_inv rel. M", "joint limit", "assumed joint limit (none in the robot file)"]
 
 
 def test_the_3d_scale_ignores_non_finite_points_and_far_obstacles(tmp_path, monkeypatch):

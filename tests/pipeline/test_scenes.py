@@ -86,7 +86,7 @@ def test_a_variant_continues_from_an_earlier_variants_geodesics():
     raw = yaml.safe_load(open("configs/arms_crossing.yaml"))
     compact = {"metric": "barrier", "barrier": "compact", "sigma": 1.0, "d0": 0.2}
     raw["variants"] = {
-        "inv": raw["variants"]["inv"],
+        "inv": raw["variants"]["inv_paper"],  # the long-range inverse barrier, from the straight line
         "compact": compact,
         "continued": {**compact, "initial_guess": "inv"},
     }
