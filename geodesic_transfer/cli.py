@@ -8,6 +8,7 @@ unexpected error.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import warnings
@@ -83,7 +84,19 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
 
     config = load_experiment(args.config)
+    if args.timing is not None:
+        config = dataclasses.replace(config, timing=args.timing)
     return _run_config(config, Path(args.out), args)
+
+
+def _cmd_retime(args: argparse.Namespace) -> int:
+    from geodesic_transfer.timing.files import retime_run
+
+    variants = [v.strip() for v in args.variants.split(",")] if args.variants else None
+    report = retime_run(Path(args.run), variants=variants, log=_log(args))
+    if not args.quiet:
+        print(json.dumps(report, indent=2))
+    return EXIT_OK
 
 
 #: Variants that ``transfer --variants`` offers whatever the config defines: the
@@ -102,6 +115,8 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     for key in ("scene", "variants", "robot"):
         if base.get(key) is not None and not isinstance(base[key], dict):
             raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
+    if args.timing is not None:
+        base["timing"] = args.timing
     motion = motion_file(args.motion, args.data_dir)
     if args.tolerance is not None and not 0 < args.tolerance < float("inf"):
         raise ConfigFileError(f"--tolerance: must be a finite number > 0 (rad), got {args.tolerance}.")
@@ -275,6 +290,15 @@ def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
     p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
 
+def _timing_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--timing",
+        choices=("human", "limits", "both"),
+        help="timed trajectories to write: the human's, the executable one (within the robot's "
+        "velocity, acceleration and torque limits), or both (default: the config's, both)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="geodesic-transfer",
@@ -300,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
     experiment.add_argument("config", help="experiment YAML (see configs/)")
     _common(experiment)
+    _timing_option(experiment)
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
     transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
@@ -317,7 +342,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
     )
     _common(transfer)
+    _timing_option(transfer)
     transfer.set_defaults(func=_cmd_transfer)
+    retime = sub.add_parser("retime", help="retime an earlier run's geodesics within the robot's limits (no new solve)")
+    retime.add_argument("run", help="output directory of an earlier experiment or transfer")
+    retime.add_argument("--variants", help="comma-separated variant names (default: all of the run)")
+    retime.set_defaults(func=_cmd_retime)
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
     reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")

@@ -59,3 +59,7 @@ class RecordingError(GeodesicTransferError):
 
 class RunDirectoryError(GeodesicTransferError):
     """A run's output directory lacks its config.yaml or the trajectory that was asked for."""
+
+
+class TimingError(GeodesicTransferError):
+    """Limits for retiming a path are missing or invalid (<= 0, NaN, wrong length)."""

@@ -51,8 +51,24 @@ class RobotConfig:
     torso_height: float | None = None  # ARMAR-6's torso_joint (m); not given: 0
     limits: dict[str, list[float]] = field(default_factory=dict)
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
+    # limits of the executable trajectory (timing/limits.py gives the defaults and their source)
+    acceleration_limits: float | list[float] | None = None  # rad/s^2, one for all or one per joint
+    effort_limits: Literal["urdf", "ignore"] = "urdf"  # URDF <limit effort>, or torques left free
+    gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])  # m/s^2, URDF root frame
 
     def validate(self, path: str) -> None:
+        given = self.acceleration_limits
+        for i, value in enumerate([given] if isinstance(given, float) else given or []):
+            _require(
+                math.isfinite(value) and value > 0,
+                f"{path}.acceleration_limits" + ("" if isinstance(given, float) else f"[{i}]"),
+                f"must be finite and > 0 (rad/s^2), got {value}.",
+            )
+        _require(
+            len(self.gravity) == 3 and all(math.isfinite(v) for v in self.gravity),
+            f"{path}.gravity",
+            f"must be 3 finite numbers (m/s^2, URDF root frame), got {self.gravity}.",
+        )
         if self.torso_height is not None:
             _require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
             _require(
@@ -324,6 +340,7 @@ class ExperimentConfig:
     solver: SolverConfig = field(default_factory=SolverConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     data_dir: str | None = None
+    timing: Literal["human", "limits", "both"] = "both"  # which timed trajectories to write (timing/)
     paper: dict[str, dict[str, float | None]] = field(default_factory=dict)  # published numbers
 
     def validate(self, path: str) -> None:

@@ -31,6 +31,7 @@ from geodesic_transfer.evaluation.scores import SegmentStarts, score_trajectory
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
+from geodesic_transfer.pipeline.executable import Timings, not_executable_message, time_variant
 from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
@@ -64,6 +65,7 @@ class VariantResult:
     reasons: tuple[str, ...]
     control_points: torch.Tensor | None = None  # (G, K, d) of the solved splines (None: CollisionIK)
     segment_starts: SegmentStarts | None = None  # the velocity jumps between geodesics (None: CollisionIK)
+    timings: Timings | None = None  # the human and the executable timing (pipeline/executable.py)
 
 
 @dataclass(frozen=True)
@@ -526,6 +528,11 @@ def run_experiment(
             + f" ({sc['solve_seconds']} s"
             + (f", from {variant.initial_guess}'s geodesics)" if variant.initial_guess else ")")
         )
+        timings = time_variant(arm, config, keys, result)
+        result = replace(result, scores={**result.scores, **timings.scores}, timings=timings)
+        warning = not_executable_message(config.name, name, arm.name, result.scores)
+        if warning:
+            log(warning)
         results[name] = result
     from geodesic_transfer.collision.obstacles import base_from_world
 

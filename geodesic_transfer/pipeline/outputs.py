@@ -30,6 +30,8 @@ from geodesic_transfer.config.strict import dump_yaml, to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
 from geodesic_transfer.files import write_atomic
+from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX, geodesic_knots
+from geodesic_transfer.timing.files import write_executable
 
 STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
 TWO_ARMS_REPORT = "two_arms.json"  # `transfer --arm both`: DIR/right/, DIR/left/ and this
@@ -118,11 +120,12 @@ def _publish(stage: Path, out_dir: Path, variants, record: bool) -> None:
     if scores.exists():  # the new one keeps its mode
         os.chmod(stage / "scores.json", scores.stat().st_mode & 0o777)
         scores.unlink()
+    written = {path.name for path in stage.iterdir()}
     for path in sorted(stage.iterdir()):
         if path.name != "scores.json":
             _replace_keeping_mode(path, out_dir / path.name)
-    for path in trajectory_files(out_dir):
-        if path.stem.removeprefix(TRAJECTORY_PREFIX) not in variants:
+    for path in trajectory_files(out_dir):  # of other variants, or of a timing not written now
+        if path.name not in written:
             path.unlink()
     remove_two_arm_run(out_dir)  # of an earlier `transfer --arm both` into this directory
     if not record and (out_dir / "recording.rrd").exists():
@@ -211,6 +214,20 @@ def write_outputs(result, out_dir: Path) -> dict:
     }
     write_atomic(out_dir / "scores.json", json.dumps(scores, indent=2))
     for name, v in result.variants.items():
+        timings = v.timings
+        if timings is not None and timings.executable is not None:  # timing: limits or both
+            write_executable(
+                out_dir,
+                f"{TRAJECTORY_PREFIX}{name}{EXECUTABLE_SUFFIX}",
+                arm,
+                timings.executable,
+                timings.limits,
+                timings.knots,
+                result.keys.times.numpy(),
+                result.keys.rate,
+            )
+        if result.config.timing == "limits":
+            continue
         buffer = io.BytesIO()
         # at a boundary between geodesics the velocity jumps: qd holds the previous segment's
         # end velocity there, segment_start_qd the next one's start (what the scores use too)
@@ -226,6 +243,14 @@ def write_outputs(result, out_dir: Path) -> dict:
             upper=arm.upper.numpy(),
             segment_start_index=np.zeros(0, np.int64) if starts is None else starts.index.numpy(),
             segment_start_qd=np.zeros((0, d)) if starts is None else starts.velocity.numpy(),
+            # the path itself, to retime without solving again (timing/files.py: retime_run)
+            knots=np.zeros((0, 0, d))
+            if v.control_points is None
+            else geodesic_knots(result.keys.q, v.control_points).numpy(),
+            key_times=result.keys.times.numpy(),
+            rate=np.float64(result.keys.rate),
+            qdd=np.zeros((0, d)) if timings is None else timings.human_qdd.numpy(),
+            torque=np.zeros((0, d)) if timings is None else timings.human_torque.numpy(),
         )
         write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
         text = io.StringIO()
