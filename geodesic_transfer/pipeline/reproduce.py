@@ -14,6 +14,7 @@ from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
+from geodesic_transfer.pipeline.timing_report import timing_section
 
 EXPERIMENTS = (
     "reaching",
@@ -134,6 +135,7 @@ def report_markdown(
     for name, variants in results.items():
         for v, scores in variants.items():
             lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k), k) for k in EXTRA) + " |")
+    lines += ["", *timing_section(results)]
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]
@@ -185,10 +187,11 @@ DIFFERENCES = """\
 - **Capsules are conservative.** Capsule self-collision percentages can be positive where the
   original meshes do not touch (`mesh_collision_pct`, which counts self-collision and
   obstacle contacts together on every fifth sample by default).
-- **Execution speed.** Each geodesic is executed over the human segment's duration; the
-  robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1 (the paper does
-  not report it). The velocity jumps where one geodesic ends and the next begins; the ratio
-  counts both sides.
+- **Execution speed.** The tables score each geodesic executed over the human segment's
+  duration; the robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1
+  (the paper does not report it). The velocity jumps where one geodesic ends and the next
+  begins; the ratio counts both sides. The executable timing (section above) keeps the path
+  and respects the limits.
 """
 
 

@@ -30,6 +30,8 @@ import toppra
 import toppra.algorithm
 import toppra.constraint
 import torch
+from toppra.constraint import DiscretizationType
+from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 from toppra.parametrizer import ParametrizeConstAccel
 
 from geodesic_transfer.errors import SolverError, TimingError
@@ -67,10 +69,12 @@ class ExecutableTrajectory:
 class _BatchedTorqueConstraint(toppra.constraint.JointTorqueConstraint):
     """toppra's joint-torque constraint with its coefficients from one batched inverse-
     dynamics call (toppra's own calls ``inv_dyn`` three times per grid point):
-    a = M zeta', b = M zeta'' + C(zeta, zeta') zeta', c = g (collocation)."""
+    a = M zeta', b = M zeta'' + C(zeta, zeta') zeta', c = g; held at both ends of every grid
+    interval (toppra's "interpolation" discretisation, far closer between grid points than
+    collocation)."""
 
     def __init__(self, dynamics: InverseDynamics, effort: np.ndarray):
-        super().__init__(None, np.stack([-effort, effort], 1), np.zeros(len(effort)))
+        super().__init__(None, np.stack([-effort, effort], 1), np.zeros(len(effort)), DiscretizationType.Interpolation)
         self.dynamics = dynamics
 
     def compute_constraint_params(self, path, gridpoints):
@@ -83,7 +87,9 @@ class _BatchedTorqueConstraint(toppra.constraint.JointTorqueConstraint):
         dof = self.dof
         F = np.vstack([np.eye(dof), -np.eye(dof)])
         g = np.concatenate([self.tau_lim[:, 1], -self.tau_lim[:, 0]])
-        return a.numpy(), b.numpy(), c.numpy(), F, g, None, None
+        return canlinear_colloc_to_interpolate(
+            a.numpy(), b.numpy(), c.numpy(), F, g, None, None, gridpoints, identical=True
+        )
 
 
 def toppra_path(knots: torch.Tensor) -> toppra.SplineInterpolator:
@@ -96,7 +102,7 @@ def _constraints(limits: DynamicLimits, dynamics: InverseDynamics | None):
     v, a = limits.velocity.numpy(), limits.acceleration.numpy()
     out = [
         toppra.constraint.JointVelocityConstraint(np.stack([-v, v], 1)),
-        toppra.constraint.JointAccelerationConstraint(np.stack([-a, a], 1)),
+        toppra.constraint.JointAccelerationConstraint(np.stack([-a, a], 1), DiscretizationType.Interpolation),
     ]
     if limits.constrains_torque and dynamics is not None:
         out.append(_BatchedTorqueConstraint(dynamics, limits.effort.numpy()))
