@@ -42,6 +42,7 @@ from geodesic_transfer.timing.limits import DynamicLimits
 BOUNDARIES = ("stop", "free")
 DEFAULT_GRIDPOINTS = 200  # TOPP-RA grid on s in [0, 1]
 CHECK_RATE = 500.0  # Hz: where the limits are checked after TOPP-RA (5x the usual sample rate)
+STILL = 1e-12  # rad: a geodesic whose knots differ by less is still (0 s)
 LIMIT_TOLERANCE = 2e-4  # a ratio up to 1 + this counts as within the limit
 
 
@@ -90,6 +91,17 @@ class _BatchedTorqueConstraint(toppra.constraint.JointTorqueConstraint):
         return canlinear_colloc_to_interpolate(
             a.numpy(), b.numpy(), c.numpy(), F, g, None, None, gridpoints, identical=True
         )
+
+
+class _Still:
+    """The timing of a geodesic whose knots all coincide (an idle arm): no time, at rest."""
+
+    def __init__(self, q: torch.Tensor):
+        self.q = q.detach().double().numpy()
+        self.duration = 0.0
+
+    def __call__(self, t, order: int = 0) -> np.ndarray:
+        return np.repeat(self.q[None] if order == 0 else np.zeros_like(self.q)[None], len(np.atleast_1d(t)), 0)
 
 
 def toppra_path(knots: torch.Tensor) -> toppra.SplineInterpolator:
@@ -253,7 +265,10 @@ def retime_geodesics(
     offset, length = 0.0, 0
     for g in range(knots.shape[0]):
         started = time.perf_counter()
-        traj = retime_path(knots[g], limits, dynamics, boundary=boundary, gridpoints=gridpoints)
+        if float((knots[g] - knots[g, :1]).abs().max()) < STILL:  # start = goal: nothing to move
+            traj = _Still(knots[g, 0])
+        else:
+            traj = retime_path(knots[g], limits, dynamics, boundary=boundary, gridpoints=gridpoints)
         seconds.append(time.perf_counter() - started)
         T = float(traj.duration)
         steps = int(math.floor(T * rate + 1e-9))

@@ -262,7 +262,12 @@ def test_overwrite_leaves_only_the_new_run(tmp_path):
     (out / "notes.txt").write_text("mine")
     args = ["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite", "--no-record"]
     assert main(args) == 0
-    assert sorted(p.name for p in out.glob("trajectory_*")) == ["trajectory_kinetic.csv", "trajectory_kinetic.npz"]
+    assert sorted(p.name for p in out.glob("trajectory_*")) == [
+        "trajectory_kinetic.csv",
+        "trajectory_kinetic.npz",
+        "trajectory_kinetic_executable.csv",
+        "trajectory_kinetic_executable.npz",
+    ]
     assert not (out / "recording.rrd").exists()
     assert (out / "notes.txt").read_text() == "mine"  # files the runs do not write stay
     assert set(json.loads((out / "scores.json").read_text())["variants"]) == {"kinetic"}
