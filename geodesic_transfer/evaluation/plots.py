@@ -28,23 +28,35 @@ def _save(fig, path: Path) -> None:
 
 
 def plot_joint_trajectories(
-    path: Path, joint_names, lower, upper, trajectories: dict, title: str = "", assumed=(), units=()
+    path: Path,
+    joint_names,
+    lower,
+    upper,
+    trajectories: dict,
+    title: str = "",
+    assumed=(),
+    units=(),
+    velocities: dict | None = None,
+    velocity_limits=None,
 ) -> None:
     """One panel per joint: q_i(t) of every variant (``{name: (times (T,), q (T, d))}``) and the
     joint limits as black lines, dotted for the joints whose limits are ``assumed`` (d,) bool
     (not in the robot file: ARMAR-6's continuous joints); ``units`` (d,) per joint (default
-    rad)."""
+    rad). With ``velocities`` (``{(name, executable): (times, qd)}``, executable a bool: drawn
+    dotted, on its own timeline) each joint gets a velocity panel beside it, with
+    +-``velocity_limits`` (d,) as grey lines."""
     d = len(joint_names)
     assumed = list(assumed) or [False] * d
     units = list(units) or ["rad"] * d
     cols = 2
-    rows = (d + 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(10, 2.0 * rows), sharex=True)
+    rows = (d + 1) // cols if velocities is None else d
+    fig, axes = plt.subplots(rows, cols, figsize=(10, (2.0 if velocities is None else 1.5) * rows), sharex="col")
     axes = np.atleast_1d(axes).ravel()
+    position_axes = axes if velocities is None else axes[0::2]
     styles = {name: variant_style(name, list(trajectories)) for name in trajectories}
     limit_handles = {}
     for j in range(d):
-        ax = axes[j]
+        ax = position_axes[j]
         for name, (t, q) in trajectories.items():
             ax.plot(t, q[:, j], linewidth=1.4, **styles[name])
         label = "assumed joint limit (none in the robot file)" if assumed[j] else "joint limit"
@@ -53,11 +65,15 @@ def plot_joint_trajectories(
         limit_handles.setdefault(label, line)
         ax.set_ylabel(f"{joint_names[j].replace('_joint', '')} [{units[j]}]", fontsize=8)
         ax.tick_params(labelsize=7)
-    for ax in axes[d:]:
+        if velocities is not None:
+            _velocity_panel(axes[2 * j + 1], j, velocities, velocity_limits, units[j], limit_handles)
+    for ax in axes[d if velocities is None else 2 * d :]:
         ax.axis("off")
     for ax in axes[-cols:]:
         ax.set_xlabel("time [s]")
-    handles, labels = axes[0].get_legend_handles_labels()
+    if velocities is not None:
+        axes[-1].set_xlabel("time [s] (dotted: executable timing)")
+    handles, labels = position_axes[0].get_legend_handles_labels()
     handles += list(limit_handles.values())
     labels += list(limit_handles)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
@@ -66,6 +82,22 @@ def plot_joint_trajectories(
     )
     fig.suptitle(title, y=0.995)
     _save(fig, path)
+
+
+def _velocity_panel(ax, j: int, velocities: dict, limits, unit: str, limit_handles: dict) -> None:
+    names = list(dict.fromkeys(n for n, _ in velocities))
+    for (name, executable), (t, qd) in velocities.items():
+        style = dict(variant_style(name, names))
+        style.pop("label", None)
+        if executable:
+            style["linestyle"] = ":"
+        ax.plot(t, qd[:, j], linewidth=1.6 if executable else 1.1, **style)
+    if limits is not None and np.isfinite(limits[j]):
+        for sign in (-1, 1):
+            line = ax.axhline(sign * float(limits[j]), color="0.45", linewidth=1.6, linestyle="-")
+        limit_handles.setdefault("velocity limit", line)
+    ax.set_ylabel(f"qd [{unit}/s]", fontsize=8)
+    ax.tick_params(labelsize=7)
 
 
 _CUBE = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])

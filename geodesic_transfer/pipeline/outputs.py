@@ -269,6 +269,8 @@ def write_outputs(result, out_dir: Path) -> dict:
         title=title,
         assumed=assumed_limits(arm, result.config.robot.limits),
         units=["m" if kind == "prismatic" else "rad" for kind in arm.joint_types],
+        velocities=_velocities(result),
+        velocity_limits=arm.velocity_limits.numpy(),
     )
     hands = {n: result.in_world(v.series["hand"]) for n, v in result.variants.items()}
     reference = None
@@ -285,6 +287,17 @@ def write_outputs(result, out_dir: Path) -> dict:
         held_arm=_held_arm(result),
     )
     return scores
+
+
+def _velocities(result) -> dict:
+    """qd of every variant's human timing (unless ``timing: limits``) and executable timing."""
+    out = {}
+    for name, v in result.variants.items():
+        if result.config.timing != "limits":
+            out[(name, False)] = (v.times.numpy(), v.qd.numpy())
+        if v.timings is not None and v.timings.executable is not None:
+            out[(name, True)] = (v.timings.executable.times.numpy(), v.timings.executable.qd.numpy())
+    return out
 
 
 def assumed_limits(arm, configured=()) -> list[bool]:

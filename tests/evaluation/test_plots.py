@@ -141,3 +141,26 @@ def test_the_3d_scale_ignores_non_finite_points_and_far_obstacles(tmp_path, monk
     ax3 = figures[0].axes[0]
     spans = [np.ptp(limits) for limits in (ax3.get_xlim3d(), ax3.get_ylim3d(), ax3.get_zlim3d())]
     assert spans == pytest.approx([spans[0]] * 3) and spans[0] < 1.0 * 1.05 + 1e-9
+
+
+def test_joint_figure_velocity_panels_show_both_timings_and_the_limits(tmp_path, monkeypatch):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    t, slow = np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.5])
+    plots.plot_joint_trajectories(
+        tmp_path / "j.png",
+        ["a_joint", "b_joint"],
+        [-1.0, -1.0],
+        [1.0, 1.0],
+        {"inv": (t, np.zeros((2, 2)))},
+        velocities={("inv", False): (t, np.full((2, 2), 3.0)), ("inv", True): (slow, np.full((3, 2), 1.5))},
+        velocity_limits=np.array([1.5, 2.0]),
+    )
+    (fig,) = figures
+    position, velocity = fig.axes[0], fig.axes[1]  # joint a: its position and its velocity panel
+    assert position.get_ylabel() == "a [rad]" and velocity.get_ylabel() == "qd [rad/s]"
+    human, executable, *limits = velocity.get_lines()
+    assert human.get_linestyle() == "-" and executable.get_linestyle() == ":"
+    assert np.allclose(executable.get_xdata(), slow)  # the executable trajectory on its own timeline
+    assert sorted(line.get_ydata()[0] for line in limits) == [-1.5, 1.5]
+    assert "velocity limit" in [t.get_text() for t in fig.legends[0].get_texts()]
