@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from geodesic_transfer.collision.providers import link_transforms_with_other_arm
+from geodesic_transfer.visualization.entities import EXECUTABLE_TIME
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.rerun_log import RunRecorder
 
@@ -61,10 +62,30 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             rec.log_joint_margins(name, times, {j: margins[:, i] for i, j in enumerate(arm.joint_names)})
             if "barrier" in v.series:
                 rec.log_barriers(name, times, {k: x.numpy() for k, x in v.series["barrier"].items()})
+            if v.timings is not None and v.timings.executable is not None:
+                _log_executable(rec, result, name, v.timings, links)
             if v.energy_history is not None:
                 rec.log_solver_energy(name, total_energy(v.energy_history).numpy())
         rec.log_scores({name: v.scores for name, v in result.variants.items()})
     return rec.path if enabled else None
+
+
+def _log_executable(rec, result, name: str, timings, links) -> None:
+    """The executable trajectory on its own timeline (executable_time): the robot's link poses
+    and, per step, the largest velocity, acceleration and torque ratio over the joints."""
+    ex, limits, arm = timings.executable, timings.limits, result.arm
+    T = link_transforms_with_other_arm(arm, ex.q, result.config.robot.other_arm)
+    T_world = (result.T_world_base @ T).numpy()
+    rec.log_robot_trajectory(
+        name, ex.times.numpy(), {n: T_world[:, arm.link_index(n)] for n in links}, timeline=EXECUTABLE_TIME
+    )
+    ratios = {
+        "velocity_ratio": (ex.qd.abs() / limits.velocity).max(-1).values,
+        "acceleration_ratio": (ex.qdd.abs() / limits.acceleration).max(-1).values,
+    }
+    if bool(torch.isfinite(limits.effort).all()):
+        ratios["torque_ratio"] = (ex.torque.abs() / limits.effort).max(-1).values
+    rec.log_timing(name, ex.times.numpy(), {k: v.numpy() for k, v in ratios.items()})
 
 
 def total_energy(history: torch.Tensor) -> torch.Tensor:

@@ -23,7 +23,8 @@ Entity paths (fixed; ``{variant}`` is e.g. ``baseline``/``ours``, ``{link}`` a U
                                             world frame (static)
 ``mapping/ik/{i}``                          Points3D target+reached, LineStrips3D error (static);
 ``mapping/ik/{i}/residual``                 Scalars over ``iteration`` (when residuals are given)
-``robot/{variant}/links/{link}``            Transform3D per step (motion_time) + Mesh3D (static,
+``robot/{variant}/links/{link}``            Transform3D per step (motion_time: the human timing;
+                                            executable_time: the executable one) + Mesh3D (static,
                                             in the link frame)
 ``robot/{variant}/links/{link}/capsules``   Capsules3D in the link frame (static)
 ``robot/{variant}/links/{link}/boxes``      Boxes3D in the link frame (static): the torso,
@@ -38,6 +39,8 @@ Entity paths (fixed; ``{variant}`` is e.g. ``baseline``/``ours``, ``{link}`` a U
 ``metric/{variant}/joint_margin/{joint}``   Scalars over motion_time
 ``metric/{variant}/barrier/{term}``         Scalars over motion_time
 ``metric/{variant}/{name}``                 any other per-step scalar
+``timing/{variant}/{name}``                 Scalars over executable_time: velocity, acceleration
+                                            and torque ratio (max over joints of |x| / limit)
 ``solver/{variant}/energy``                 Scalars over iteration
 ``solver/{variant}/{name}``                 any other per-iteration scalar
 ``scores``                                  TextDocument (markdown table, static)
@@ -57,6 +60,7 @@ APPLICATION_ID = "geodesic-transfer"
 RECORDING_FILENAME = "recording.rrd"
 MOTION_TIME = "motion_time"
 ITERATION = "iteration"
+EXECUTABLE_TIME = "executable_time"  # the executable trajectory's own clock (timing/)
 
 ENTITY_PATHS: dict[str, str] = {
     "human_skeleton": "human/skeleton",
@@ -80,6 +84,7 @@ ENTITY_PATHS: dict[str, str] = {
     "joint_margin": "metric/{variant}/joint_margin/{joint}",
     "barrier": "metric/{variant}/barrier/{term}",
     "metric": "metric/{variant}/{name}",
+    "timing": "timing/{variant}/{name}",
     "solver_energy": "solver/{variant}/energy",
     "solver_scalar": "solver/{variant}/{name}",
     "scores": "scores",

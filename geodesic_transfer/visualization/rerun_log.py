@@ -31,6 +31,7 @@ from geodesic_transfer.evaluation.style import rgba as style_rgba
 from geodesic_transfer.visualization.entities import (
     APPLICATION_ID,
     ENTITY_PATHS,
+    EXECUTABLE_TIME,
     HUMAN_COLOR,
     ITERATION,
     MOTION_TIME,
@@ -184,10 +185,10 @@ class RunRecorder:
         self.rec.send_columns(path, indexes=[index], columns=columns)
 
     @staticmethod
-    def _motion_index(times: np.ndarray) -> rr.TimeColumn:
+    def _motion_index(times: np.ndarray, timeline: str = MOTION_TIME) -> rr.TimeColumn:
         # rounded to whole nanoseconds (the SDK truncates): times equal to rounding, such as a
         # human frame and the robot step at it, land on one time point of the timeline
-        return rr.TimeColumn(MOTION_TIME, duration=np.round(np.asarray(times) * 1e9).astype("timedelta64[ns]"))
+        return rr.TimeColumn(timeline, duration=np.round(np.asarray(times) * 1e9).astype("timedelta64[ns]"))
 
     @staticmethod
     def _iteration_index(iterations: np.ndarray) -> rr.TimeColumn:
@@ -203,15 +204,17 @@ class RunRecorder:
         iterations: Any = None,
         name: str | None = None,
         color: Any = None,
+        timeline: str = MOTION_TIME,
     ) -> None:
-        """A scalar series ``values`` (N,) over ``times`` (N,) s or ``iterations`` (N,) ints."""
+        """A scalar series ``values`` (N,) over ``times`` (N,) s (on ``timeline``) or
+        ``iterations`` (N,) ints."""
         if not self._active():
             return
         v = as_array(values, f"values of '{path}'", (), ndim=1)
         if (times is None) == (iterations is None):
             raise RecordingError(f"scalars of '{path}' need exactly one of times= or iterations=.")
         if times is not None:
-            index = self._motion_index(as_times(times, len(v)))
+            index = self._motion_index(as_times(times, len(v)), timeline)
         else:
             index = self._iteration_index(as_times(iterations, len(v), "iterations"))
         if name is not None or color is not None:
@@ -386,9 +389,12 @@ class RunRecorder:
                 static=True,
             )
 
-    def log_robot_trajectory(self, variant: str, times: Any, link_transforms: Mapping[str, Any]) -> None:
+    def log_robot_trajectory(
+        self, variant: str, times: Any, link_transforms: Mapping[str, Any], timeline: str = MOTION_TIME
+    ) -> None:
         """Link poses over time: ``link_transforms`` link -> ``T_world_link`` (T, 4, 4),
-        ``times`` (T,) s; one Transform3D per step at ``robot/{variant}/links/{link}``."""
+        ``times`` (T,) s on ``timeline`` (motion_time, or executable_time for the executable
+        trajectory); one Transform3D per step at ``robot/{variant}/links/{link}``."""
         if not self._active():
             return
         variant = self._variant(variant)
@@ -397,7 +403,7 @@ class RunRecorder:
             T = as_array(T_all, f"transforms of link '{link}'", (4, 4), ndim=3)
             if t is None:
                 t = as_times(times, len(T))
-                index = self._motion_index(t)
+                index = self._motion_index(t, timeline)
             elif len(T) != len(t):
                 raise RecordingError(f"link '{link}' has {len(T)} transforms but times has {len(t)} entries.")
             if len(T) and bool((T == T[:1]).all()):  # a link that does not move: one static pose
@@ -628,6 +634,22 @@ class RunRecorder:
                 times=times,
                 name=f"{variant} {joint}",
                 color=self.variant_color(variant),
+            )
+
+    def log_timing(self, variant: str, times: Any, ratios: Mapping[str, Any]) -> None:
+        """Per-step limit ratios of the executable trajectory, name -> (T,), over ``times``
+        (T,) s on executable_time, at ``timing/{variant}/{name}``."""
+        if not self._active():
+            return
+        variant = self._variant(variant)
+        for name, values in ratios.items():
+            self.log_scalars(
+                entity_path("timing", variant=variant, name=name),
+                values,
+                times=times,
+                name=f"{variant} {name.replace('_', ' ')}",
+                color=self.variant_color(variant),
+                timeline=EXECUTABLE_TIME,
             )
 
     def log_barriers(self, variant: str, times: Any, terms: Mapping[str, Any]) -> None:

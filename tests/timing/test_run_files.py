@@ -130,3 +130,17 @@ def test_wrong_number_of_acceleration_limits_is_bad_input():
     config = replace(config, robot=replace(config.robot, acceleration_limits=[1.0, 2.0]))
     with pytest.raises(ConfigFileError, match=r"robot: acceleration limit: 2 values given for 8 joints"):
         limits_from_config(load_robot("armar6", "right"), config)
+
+
+def test_recording_shows_the_executable_trajectory_on_its_own_timeline(tmp_path, table_run):
+    from geodesic_transfer.pipeline.recording import record_experiment
+    from geodesic_transfer.visualization.entities import EXECUTABLE_TIME, entity_path
+    from geodesic_transfer.visualization.replay import read_recording
+
+    result, _ = table_run
+    record_experiment(result, tmp_path)
+    summary = read_recording(tmp_path / "recording.rrd")
+    executable = result.variants["kinetic"].timings.executable
+    assert summary.timelines[EXECUTABLE_TIME].end == pytest.approx(executable.duration, abs=1e-6)
+    ratio = summary.entities[entity_path("timing", variant="kinetic", name="velocity_ratio")]
+    assert ratio.component_rows("Scalars:scalars", EXECUTABLE_TIME) == len(executable.times)

@@ -306,3 +306,23 @@ def test_the_layout_queries_name_logged_paths(recording):
         listed = queries[origins[name][0]]
         assert all(any(f"/metric/{v}/" in q for q in listed) for v in VARIANTS), name
     assert origins["scores"][1] == "/scores" and origins["run status"][1] == "/run/status"
+
+
+def test_executable_trajectory_has_its_own_timeline(tmp_path):
+    """The same robot entities carry the human timing on motion_time and the executable
+    trajectory (longer, at its own steps) on executable_time, with its limit ratios."""
+    from geodesic_transfer.visualization.entities import EXECUTABLE_TIME
+
+    human, executable = np.arange(T_STEPS) * 0.1, np.arange(2 * T_STEPS) * 0.1
+    with RunRecorder(tmp_path, recording_name="timing") as rec:
+        rec.log_robot_trajectory("ours", human, link_transforms(human, phase=1))
+        rec.log_robot_trajectory("ours", executable, link_transforms(executable / 2, phase=1), timeline=EXECUTABLE_TIME)
+        rec.log_timing("ours", executable, {"velocity_ratio": np.linspace(0.0, 1.0, 2 * T_STEPS)})
+    summary = read_recording(tmp_path / "recording.rrd")
+    assert summary.timelines[EXECUTABLE_TIME].num_steps == 2 * T_STEPS
+    assert summary.timelines[EXECUTABLE_TIME].end == pytest.approx((2 * T_STEPS - 1) * 0.1)
+    link = summary.entities[entity_path("robot_link", variant="ours", link="forearm")]
+    assert link.component_rows("Transform3D:translation", MOTION_TIME) == T_STEPS
+    assert link.component_rows("Transform3D:translation", EXECUTABLE_TIME) == 2 * T_STEPS
+    ratio = summary.entities[entity_path("timing", variant="ours", name="velocity_ratio")]
+    assert ratio.component_rows("Scalars:scalars", EXECUTABLE_TIME) == 2 * T_STEPS
