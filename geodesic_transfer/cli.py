@@ -241,7 +241,12 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_file(Path(args.out), args.overwrite)  # before minutes of timing
-    report = run_suite(data_dir=args.data_dir, log=_log(args))
+    if args.retiming:
+        from geodesic_transfer.benchmarks.retiming import run as run_retiming
+
+        report = {"retiming": run_retiming(data_dir=args.data_dir)}
+    else:
+        report = run_suite(data_dir=args.data_dir, log=_log(args))
     text = json.dumps(report, indent=2)
     if args.out:
         from geodesic_transfer.files import write_atomic
@@ -356,6 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
+    bench.add_argument(
+        "--retiming", action="store_true", help="only the retiming cost per geodesic (waving_long, stop vs free)"
+    )
     bench.set_defaults(func=_cmd_benchmark)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")

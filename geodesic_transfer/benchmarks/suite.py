@@ -5,14 +5,15 @@ spread of the table scene's inverse-barrier energy over initial guesses
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import statistics
 import time
 from pathlib import Path
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
+from geodesic_transfer.benchmarks import retiming, sensitivity
 from geodesic_transfer.benchmarks import robot as robot_bench
-from geodesic_transfer.benchmarks import sensitivity
 from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
 
 _STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")
@@ -40,7 +41,8 @@ def _peak_mb(since_reset: bool) -> float:
 def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool = False) -> dict:
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    config = load_shipped_experiment(name, mesh_check=mesh_check)
+    # the solver's time: retiming is measured on its own (benchmarks/retiming.py)
+    config = dataclasses.replace(load_shipped_experiment(name, mesh_check=mesh_check), timing="human")
     own_peak = _reset_peak()  # the peak of this scene's runs, not of the process so far
     totals, per_variant = [], {}
     geodesics = 0
@@ -81,6 +83,11 @@ def run_suite(*, data_dir=None, log=print) -> dict:
     report["scenes"] = scenes
     report["sensitivity"] = sensitivity.energy_spread("table", "inv")
     log("benchmark: sensitivity done")
+    try:
+        report["retiming"] = retiming.run(data_dir=data_dir)
+    except Exception as error:  # noqa: BLE001 - a missing data file must not stop the suite
+        report["retiming"] = {"error": str(error)}
+    log("benchmark: retiming done")
     targets = {"reaching_transfer_all_variants_s": 30.0, "table_per_variant_s": 1.0}
     report["targets"] = targets
     met: dict = {}
