@@ -20,8 +20,7 @@ RATIO_NAMES = ("velocity_limit_ratio", "acceleration_limit_ratio", "torque_limit
 
 def limit_ratios(qd: torch.Tensor, qdd: torch.Tensor, torque: torch.Tensor, limits: DynamicLimits) -> dict:
     """The three ratios (floats, rounded to 1e-4) of samples qd, qdd, torque (T, d); the torque
-    ratio uses the URDF effort limits also when torques were left free in the retiming
-    (``effort_limits: ignore``; then it is None where the file has none)."""
+    ratio is None where torques are not constrained (``effort_limits: ignore``)."""
     effort = limits.effort
     values = (
         (qd.abs() / limits.velocity).max(),

@@ -15,6 +15,7 @@ from geodesic_transfer.collision.providers import link_transforms_with_other_arm
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.evaluation.style import variant_style
+from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
 from geodesic_transfer.robot.chain import transform_points
@@ -33,9 +34,10 @@ def render_run(
             f"{run_dir} has no config.yaml: pass the output directory of `geodesic-transfer "
             "experiment` or `transfer` (for `transfer --arm both`, one arm's sub-directory)."
         )
-    trajectories = {
-        p.stem.removeprefix(TRAJECTORY_PREFIX): np.load(p) for p in sorted(run_dir.glob(f"{TRAJECTORY_PREFIX}*.npz"))
-    }
+    # one path per variant: the human-timed file, else (timing: limits) the executable one
+    files = sorted(run_dir.glob(f"{TRAJECTORY_PREFIX}*.npz"), key=lambda p: not p.stem.endswith(EXECUTABLE_SUFFIX))
+    loaded = {p.stem.removeprefix(TRAJECTORY_PREFIX).removesuffix(EXECUTABLE_SUFFIX): p for p in files}
+    trajectories = {name: np.load(loaded[name]) for name in sorted(loaded)}
     if variant not in trajectories:
         raise RunDirectoryError(
             f"{run_dir} has no trajectory of variant '{variant}' ({TRAJECTORY_PREFIX}{variant}.npz); "
