@@ -49,9 +49,9 @@ def timing_section(results: dict, reference: str = "inv") -> list[str]:
             s = variants[v]
             sentences.append(
                 f"- **{name}** ({v}): the robot needs {s['duration_ratio']:.2f}x the human's time "
-                f"({s['executable_duration_s']:.2f} s instead of {s['human_duration_s']:.2f} s); at the "
-                f"human's pace its joints would move {s['velocity_limit_ratio']:.1f}x and accelerate "
-                f"{s['acceleration_limit_ratio']:.1f}x faster than allowed, with "
-                f"{_num(s['torque_limit_ratio'])}x the effort limit."
+                f"({s['executable_duration_s']:.2f} s instead of {s['human_duration_s']:.2f} s) within its "
+                f"limits; at the human's pace its peak joint speed would be {s['velocity_limit_ratio']:.1f}x, "
+                f"its peak acceleration {s['acceleration_limit_ratio']:.1f}x and its peak torque "
+                f"{_num(s['torque_limit_ratio'])}x the limit."
             )
     return lines + [""] + sentences + [""]
