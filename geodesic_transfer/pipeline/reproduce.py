@@ -135,11 +135,10 @@ def report_markdown(
     for name, variants in results.items():
         for v, scores in variants.items():
             lines.append(f"| {name} | {LABEL.get(v, v)} | " + " | ".join(_fmt(scores.get(k), k) for k in EXTRA) + " |")
-    lines += ["", *timing_section(results)]
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]
-    lines += ["", "## Differences from the paper", "", DIFFERENCES, ""]
+    lines += ["", *timing_section(results), "## Differences from the paper", "", DIFFERENCES, ""]
     return "\n".join(lines)
 
 
