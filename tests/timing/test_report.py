@@ -26,3 +26,22 @@ def test_timing_section_states_the_duration_ratio():
         "its limits; at the human's pace its peak joint speed would be 11.6x, its peak acceleration "
         "121.0x and its peak torque 1.55x the limit."
     ]
+
+
+def test_console_says_when_the_human_timing_is_not_executable():
+    from geodesic_transfer.pipeline.executable import not_executable_message
+
+    scores = {
+        "human_timing_executable": False,
+        "velocity_limit_ratio": 4.48,
+        "acceleration_limit_ratio": 7.05,
+        "torque_limit_ratio": 0.23,
+        "human_duration_s": 2.0,
+        "executable_duration_s": 3.79,
+        "duration_ratio": 1.895,
+    }
+    assert not_executable_message("table", "inv", "armar6/right", scores) == (
+        "[table] inv: the human-timed trajectory is NOT executable on armar6/right: velocity 4.48x, "
+        "acceleration 7.05x the limits; the executable trajectory takes 3.79 s (1.90x the human's 2.00 s)."
+    )
+    assert not_executable_message("table", "inv", "armar6/right", {**scores, "human_timing_executable": True}) is None
