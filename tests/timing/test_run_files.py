@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from geodesic_transfer.cli import main
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import score_trajectory
@@ -92,6 +93,10 @@ def test_timing_choice_and_retiming_an_earlier_run(tmp_path, table_run):
         with np.load(out / "trajectory_kinetic_executable.npz") as b:
             assert a["q"].shape == b["q"].shape and np.abs(a["q"] - b["q"]).max() < 1e-9
             assert np.array_equal(a["knots"], b["knots"])
+    (tmp_path / "trajectory_kinetic_executable.npz").unlink()
+    assert main(["--quiet", "retime", str(tmp_path), "--variants", "kinetic"]) == 0  # the command
+    assert (tmp_path / "trajectory_kinetic_executable.npz").is_file()
+    assert main(["--quiet", "retime", str(tmp_path), "--variants", "nope"]) == 2
     limits_only = run_experiment(table_config("limits"), log=lambda m: None)
     write_outputs(limits_only, tmp_path / "limits")
     assert (tmp_path / "limits" / "trajectory_kinetic_executable.npz").exists()
