@@ -16,6 +16,7 @@ from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
 from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
+from geodesic_transfer.pipeline.timing_report import timing_section
 
 EXPERIMENTS = (
     "reaching",
@@ -192,7 +193,7 @@ def report_markdown(
     if failures:
         lines += ["", "## Experiments that did not run", ""]
         lines += [f"- **{name}**: {reason}" for name, reason in failures.items()]
-    lines += ["", "## Differences from the paper", "", DIFFERENCES, ""]
+    lines += ["", *timing_section(results), "## Differences from the paper", "", DIFFERENCES, ""]
     return "\n".join(lines)
 
 
@@ -247,10 +248,11 @@ DIFFERENCES = """\
 - **Capsules are conservative.** Capsule self-collision percentages can be positive where the
   original meshes do not touch (`mesh_collision_pct`, which counts self-collision and
   obstacle contacts together on every fifth sample by default).
-- **Execution speed.** Each geodesic is executed over the human segment's duration; the
-  robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1 (the paper does
-  not report it). The velocity jumps where one geodesic ends and the next begins; the ratio
-  counts both sides.
+- **Execution speed.** The tables score each geodesic executed over the human segment's
+  duration; the robot's URDF velocity limits are exceeded where `velocity_limit_ratio` > 1
+  (the paper does not report it). The velocity jumps where one geodesic ends and the next
+  begins; the ratio counts both sides. The executable timing (section above) keeps the path
+  and respects the limits.
 """
 
 
