@@ -615,6 +615,32 @@ class _PairProvider:
             d, n, xa, xb = self._eval.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
         return RegionDistances(d, n, self.link_a, None, self.link_b, None, xa, xb)
 
+    def witnesses_of(self, q: torch.Tensor, frames, columns: torch.Tensor) -> RegionDistances:
+        """As :meth:`witnesses` for the output regions ``columns`` (ascending indices) only,
+        each region's values as in the evaluation of all (the kernels are elementwise per
+        region): the active set of a compactly supported barrier. The evaluator of a region
+        set is built once and kept (the most recent 64 sets)."""
+        q2 = self.arm.check_configuration(q)
+        if self._eval is None or len(columns) == 0:
+            return self._empty(q2).select(columns.new_zeros(0))
+        key = tuple(columns.tolist())
+        cache = self.__dict__.setdefault("_subsets", {})
+        sub = cache.pop(key, None)
+        if sub is None:
+            if key[0] < 0 or key[-1] >= len(self._eval.order):
+                raise CollisionModelError(f"witnesses_of: columns out of range ({self.num_regions} regions).")
+            sub = _PairEvaluator(self.capsules, [self._regions[self._eval.order[r]] for r in key])
+            sub = (sub, torch.argsort(torch.tensor(sub.order, dtype=torch.long)))
+            if len(cache) >= 64:
+                cache.pop(next(iter(cache)))
+        cache[key] = sub  # most recently used last
+        evaluator, position = sub
+        d, n, xa, xb = evaluator.evaluate(frames or self.arm.joint_frames(q2), link_frames=False)
+        if not bool((position == torch.arange(len(key))).all()):
+            d, n, xa, xb = (t.index_select(1, position.to(t.device)) for t in (d, n, xa, xb))
+        columns = columns.to(self.link_a.device)
+        return RegionDistances(d, n, self.link_a[columns], None, self.link_b[columns], None, xa, xb)
+
     def signed_distances(self, q: torch.Tensor, frames=None) -> torch.Tensor:
         """Only the signed distances (B, R): cheaper, for checks and scores."""
         q2 = self.arm.check_configuration(q)

@@ -201,6 +201,12 @@ class Barrier:
         """Whether the metric length integral of sqrt(b) from d = 0 diverges (method.md 2.3)."""
         return False
 
+    @property
+    def support(self) -> float | None:
+        """Distance from which on b(d), and so every derivative, is exactly zero (None: no
+        such distance). Region terms need no geometry of regions at d >= support."""
+        return None
+
     # -- exact evaluation ------------------------------------------------------------------
     def __call__(self, d: torch.Tensor) -> torch.Tensor:
         """b(d), elementwise; exact (strict barriers: +inf for d <= 0)."""
@@ -466,6 +472,10 @@ class CompactBarrier(StrictBarrier):
 
     @property
     def length_scale(self) -> float:
+        return self.d0
+
+    @property
+    def support(self) -> float:
         return self.d0
 
     @property

@@ -169,6 +169,21 @@ def provider_witnesses(provider, q: torch.Tensor, frames) -> RegionDistances:
     return witnesses(q, frames) if witnesses is not None else provider.distances(q)
 
 
+def active_witnesses(provider, q: torch.Tensor, frames, below: float) -> RegionDistances:
+    """The regions of a provider with a distance < ``below`` at some configuration of q (the
+    active set of a barrier with support ``below``: every other region's term is exactly
+    zero with a zero gradient), with base-frame points where the provider can give them.
+    The set is chosen from the distances alone (no gradient); the provider's
+    ``witnesses_of`` then evaluates those regions only, else all are evaluated and cut."""
+    fast = getattr(provider, "witnesses_of", None)
+    if fast is None:
+        result = provider_witnesses(provider, q, frames)
+        return result.select(torch.nonzero((result.distance.detach() < below).any(0)).flatten())
+    with torch.no_grad():
+        distance = provider.signed_distances(q, frames)
+    return fast(q, frames, torch.nonzero((distance < below).any(0)).flatten())
+
+
 def distance_gradients(arm, q: torch.Tensor, frames, result: RegionDistances) -> torch.Tensor:
     """grad_q d_r = -J_r^T n_r (B, R, d) of the regions of ``result`` (J_r from the rows of
     :func:`relative_jacobian_rows`)."""
@@ -238,6 +253,22 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
         return signed_distances(self.provider, q)
 
+    @property
+    def active_below(self) -> float | None:
+        """Distance from which a region's term vanishes exactly (the barrier's support, with the
+        sum aggregation), so :meth:`metric_tensor` evaluates the regions nearer than that only;
+        None: every region counts."""
+        return self.barrier.support if self.aggregation == "sum" else None
+
+    def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
+        return self.summed_metric_tensor([self], q)
+
+    def _witnesses(self, q: torch.Tensor, frames) -> RegionDistances:
+        below = self.active_below
+        if below is None:
+            return provider_witnesses(self.provider, q, frames)
+        return active_witnesses(self.provider, q, frames, below)
+
     def region_geometry(self, q: torch.Tensor) -> RegionGeometry:
         with shared_kinematics():
             frames = self.arm.joint_frames(q)
@@ -281,11 +312,13 @@ class TaskSpaceRegionMetric(RegionAvoidingMetric):
         """sum_t G_t(q) of terms with one :meth:`fusion_key`, as ONE region set: the Jacobian
         rows, directions and barrier of all their regions (the providers' results
         concatenated) are computed in one pass instead of one per term (the sum over regions
-        is the same; a softmin aggregation stays one region per provider)."""
+        is the same; a softmin aggregation stays one region per provider). With a compactly
+        supported barrier only the active regions (:func:`active_witnesses`) are evaluated:
+        the same sum without its exactly zero terms."""
         first = terms[0]
         with shared_kinematics():
             frames = first.arm.joint_frames(q)
-            results = [provider_witnesses(t.provider, q, frames) for t in terms]
+            results = [t._witnesses(q, frames) for t in terms]
             result = _concatenate(results, q, first.arm)
             geometry = first._aggregated(first._geometry(q, frames, result), [r.distance.shape[1] for r in results])
             return first.metric_from_geometry(geometry, q)
