@@ -12,7 +12,7 @@ from pathlib import Path
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import robot as robot_bench
-from geodesic_transfer.benchmarks import sensitivity
+from geodesic_transfer.benchmarks import sensitivity, speed
 from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
 
 _STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")
@@ -81,6 +81,8 @@ def run_suite(*, data_dir=None, log=print) -> dict:
     report["scenes"] = scenes
     report["sensitivity"] = sensitivity.energy_spread("table", "inv")
     log("benchmark: sensitivity done")
+    report["speed"] = speed.run(data_dir=data_dir)  # medians, the plain reference beside
+    log("benchmark: speed done")
     targets = {"reaching_transfer_all_variants_s": 30.0, "table_per_variant_s": 1.0}
     report["targets"] = targets
     met: dict = {}

@@ -1,0 +1,196 @@
+"""Speed figures of ``geodesic-transfer benchmark`` (its ``speed`` section), each a median
+over repeats in one process, with the plain reference where one applies:
+
+* ``reference``: the same problems (M + inverse-barrier joint limits + one hand sphere,
+  K = 8, N = 64) solved by :func:`solve_geodesic` and by the textbook solver of
+  :mod:`~geodesic_transfer.benchmarks.reference`; seconds per geodesic and their ratio;
+* ``table_inv``: the table scene's default strict variant from its M start (M's solve
+  included); ``transfers``: a motion's three variants kinetic, exp and inv;
+* ``energy_gradient``: one energy evaluation with gradient of the table metric at 32
+  samples, with the active set of its compact barrier and with every region evaluated;
+* ``throughput``: geodesics per second of the table metric at several batch sizes
+  (problems: the table's end points moved by up to 0.02 rad, from their M geodesics).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import replace
+
+import torch
+
+from geodesic_transfer.benchmarks import geodesic as geodesic_bench
+from geodesic_transfer.benchmarks.reference import ReferenceArm, solve_reference
+from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
+from geodesic_transfer.geodesics.spline import spline_basis
+from geodesic_transfer.metrics.task_space import TaskSpaceRegionMetric
+from geodesic_transfer.robot import load_robot
+
+SPHERE_RADIUS = 0.06 + 0.10  # hand sphere + obstacle sphere of geodesic_bench.metric_for
+
+
+def _median_time(fn, repeats: int) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), out
+
+
+def reference_ratio(problems: int = 6, repeats: int = 3, seed: int = 0) -> dict:
+    """Project vs reference seconds per geodesic on the same problems (end points clear of
+    the sphere), medians over ``repeats`` per problem, then over problems."""
+    arm = load_robot("armar6", "right")
+    ref = ReferenceArm(arm)
+    settings = SolverSettings(num_control_points=8, num_samples=64)
+    q0, q1, centers = geodesic_bench.problems(arm, 4 * problems, seed)
+    rows = []
+    for i in range(len(q0)):
+        metric = geodesic_bench.metric_for(arm, centers[i])
+        if bool((metric.terms[2].region_distances(torch.stack([q0[i], q1[i]])) <= 0).any()):
+            continue
+        t_project, sol = _median_time(lambda: solve_geodesic(metric, q0[i], q1[i], settings), repeats)  # noqa: B023
+        t_ref, (_, energy_ref) = _median_time(lambda: solve_reference(ref, q0[i], q1[i], centers[i], SPHERE_RADIUS), 1)  # noqa: B023
+        rows.append((t_project, t_ref, float(sol.energy[0]), energy_ref, bool(sol.certified[0])))
+        if len(rows) == problems:
+            break
+    project, reference = (statistics.median(r[k] for r in rows) for k in (0, 1))
+    return {
+        "problems": len(rows),
+        "project_s_median": round(project, 4),
+        "reference_s_median": round(reference, 4),
+        "ratio_reference_over_project": round(reference / project, 2),
+        "ratio_median_per_problem": round(statistics.median(r[1] / r[0] for r in rows), 2),
+        "project_certified": sum(r[4] for r in rows),
+        "energy_project_median": round(statistics.median(r[2] for r in rows), 4),
+        "energy_reference_median": round(statistics.median(r[3] for r in rows), 4),
+        "target_ratio": 8.0,
+    }
+
+
+def _scene(name: str, variants=None):
+    from geodesic_transfer.config.experiment import load_shipped_experiment
+
+    config = load_shipped_experiment(name, mesh_check=False)
+    if variants is not None:
+        config = replace(config, variants={v: config.variants[v] for v in variants})
+    return config
+
+
+def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int = 1, data_dir=None) -> dict:
+    """Median solve seconds per variant and of all of them (scoring excluded), certification."""
+    from geodesic_transfer.pipeline.experiment import run_experiment
+
+    config = _scene(name, variants)
+    per_variant: dict[str, list[float]] = {}
+    certified = {}
+    for _ in range(repeats):
+        result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+        for v, r in result.variants.items():
+            per_variant.setdefault(v, []).append(r.scores["solve_seconds"])
+            certified[v] = r.scores["certified"]
+    medians = {v: round(statistics.median(t), 3) for v, t in per_variant.items()}
+    return {
+        "variant_seconds_median": medians,
+        "all_variants_s": round(sum(medians.values()), 3),
+        "certified": certified,
+    }
+
+
+def _table_problem():
+    from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
+    from geodesic_transfer.pipeline.variants import build_metric
+
+    config = _scene("table")
+    scene = prepare_scene(config, log=lambda m: None)
+    metrics = {
+        v: build_metric(scene.arm, config.variants[v], scene.self_provider, scene.obstacle_provider)
+        for v in ("kinetic", "inv")
+    }
+    return scene, metrics, solver_settings(config)
+
+
+def _from_kinetic(metrics, settings, q_i, q_f):
+    kinetic = solve_geodesic(metrics["kinetic"], q_i, q_f, settings)
+    start = kinetic.spline.control_points.detach()
+    return solve_geodesic(metrics["inv"], q_i, q_f, replace(settings, starts=1), initial_control_points=start)
+
+
+def table_inv(repeats: int = 3) -> dict:
+    scene, metrics, settings = _table_problem()
+    q_i, q_f = scene.keys.q[:-1], scene.keys.q[1:]
+    seconds, sol = _median_time(lambda: _from_kinetic(metrics, settings, q_i, q_f), repeats)
+    return {
+        "seconds_median_with_kinetic_start": round(seconds, 3),
+        "iterations": int(sol.iterations[0]),
+        "energy": round(float(sol.energy[0]), 4),
+        "certified": bool(sol.certified.all()),
+        "target_s": 0.25,
+    }
+
+
+def energy_gradient(repeats: int = 15) -> dict:
+    """ms per energy + gradient of the table metric at its M geodesic's 32 samples."""
+    scene, metrics, settings = _table_problem()
+    q_i, q_f = scene.keys.q[:-1], scene.keys.q[1:]
+    K, N = settings.num_control_points, 32
+    c = solve_geodesic(metrics["kinetic"], q_i, q_f, settings).spline.control_points.detach()
+    A0, A1, _ = spline_basis(K, (torch.arange(N, dtype=torch.float64) + 0.5) / N)
+    weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
+
+    def evaluate():
+        x = c.clone().requires_grad_(True)
+        knots = torch.cat([q_i[:, None], x, q_f[:, None]], 1)
+        energy = metrics["inv"].curve_energy(A0 @ knots, A1 @ knots, weights)
+        return torch.autograd.grad(energy.sum(), x)[0]
+
+    active = TaskSpaceRegionMetric.active_below
+    times = {"active_set": [], "all_regions": []}
+    try:
+        for _ in range(repeats + 2):  # alternating, the first two of each dropped
+            for mode in times:
+                TaskSpaceRegionMetric.active_below = active if mode == "active_set" else property(lambda self: None)
+                start = time.perf_counter()
+                evaluate()
+                times[mode].append(time.perf_counter() - start)
+    finally:
+        TaskSpaceRegionMetric.active_below = active
+    ms = {mode: round(1e3 * statistics.median(t[2:]), 2) for mode, t in times.items()}
+    return {"samples": N, "ms_median": ms, "ratio": round(ms["all_regions"] / ms["active_set"], 2), "target_ms": 2.0}
+
+
+def throughput(batches=(1, 16, 64, 256), seed: int = 0) -> dict:
+    """Geodesics per second of the table metric's inv variant (with its M start) per batch."""
+    scene, metrics, settings = _table_problem()
+    q_i, q_f = scene.keys.q[:-1], scene.keys.q[1:]
+    g = torch.Generator().manual_seed(seed)
+    out = {}
+    for B in batches:
+        a, b = (
+            q.expand(B, -1) + 0.02 * (2 * torch.rand(B, q.shape[1], generator=g, dtype=q.dtype) - 1) for q in (q_i, q_f)
+        )
+        start = time.perf_counter()
+        sol = _from_kinetic(metrics, settings, a, b)
+        seconds = time.perf_counter() - start
+        out[str(B)] = {
+            "geodesics_per_s": round(B / seconds, 2),
+            "seconds": round(seconds, 3),
+            "certified": int(sol.certified.sum()),
+        }
+    return out
+
+
+def run(*, data_dir=None, quick: bool = False) -> dict:
+    """All speed figures (``quick``: fewer repeats and batches, for a smoke run)."""
+    return {
+        "torch_threads": torch.get_num_threads(),
+        "energy_gradient": energy_gradient(5 if quick else 15),
+        "reference": reference_ratio(2 if quick else 6, 1 if quick else 3),
+        "table_inv": table_inv(1 if quick else 3),
+        "transfers": {
+            name: transfer_seconds(name, data_dir=data_dir) for name in (() if quick else ("reaching", "waving_long"))
+        },
+        "throughput": throughput((1, 4) if quick else (1, 16, 64, 256)),
+    }
