@@ -188,11 +188,11 @@ def _initial_control_points(q_i, q_f, K, perturbation):
     if perturbation != 0:
         d = q_i.shape[-1]
         delta = q_f - q_i
-        perp = torch.cos(torch.arange(d, dtype=q_i.dtype) * 2.0 + 0.5).expand_as(delta)
+        perp = torch.cos(torch.arange(d, dtype=q_i.dtype, device=q_i.device) * 2.0 + 0.5).expand_as(delta)
         unit = delta / torch.linalg.norm(delta, dim=-1, keepdim=True).clamp(min=1e-12)
         perp = perp - (perp * unit).sum(-1, keepdim=True) * unit
         perp = perp / torch.linalg.norm(perp, dim=-1, keepdim=True).clamp(min=1e-12)
-        tk = torch.arange(1, K + 1, dtype=q_i.dtype) / (K + 1)
+        tk = torch.arange(1, K + 1, dtype=q_i.dtype, device=q_i.device) / (K + 1)
         scale = perturbation * torch.linalg.norm(delta, dim=-1)  # (B,); < 0 bends the other way
         c = c + scale[:, None, None] * torch.sin(math.pi * tk)[None, :, None] * perp[:, None, :]
     return c
@@ -224,7 +224,7 @@ def _minimise(
     """
     precondition = precondition or (lambda v, aux: v)
     B, n = x.shape
-    everyone = torch.arange(B)
+    everyone = torch.arange(B, device=x.device)
     f, gradient, aux = energy(x, everyone)
     g = gradient()
     if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
@@ -235,16 +235,16 @@ def _minimise(
             "and the end points."
         )
     m = settings.history
-    S = torch.zeros(B, m, n, dtype=x.dtype)
+    S = torch.zeros(B, m, n, dtype=x.dtype, device=x.device)
     Y = torch.zeros_like(S)
-    rho = torch.zeros(B, m, dtype=x.dtype)
-    active = torch.ones(B, dtype=torch.bool)
-    converged = torch.zeros(B, dtype=torch.bool)
-    iterations = torch.zeros(B, dtype=torch.long)
+    rho = torch.zeros(B, m, dtype=x.dtype, device=x.device)
+    active = torch.ones(B, dtype=torch.bool, device=x.device)
+    converged = torch.zeros(B, dtype=torch.bool, device=x.device)
+    iterations = torch.zeros(B, dtype=torch.long, device=x.device)
     reasons = ["max_iterations"] * B
     history = [f.clone()]
-    stalling = torch.zeros(B, dtype=torch.bool)
-    restarted = torch.zeros(B, dtype=torch.long)
+    stalling = torch.zeros(B, dtype=torch.bool, device=x.device)
+    restarted = torch.zeros(B, dtype=torch.long, device=x.device)
     slot = 0
     for it in range(settings.max_iterations):
         # two-loop recursion, vectorised over problems; empty slots have rho = 0 and S = Y = 0,
@@ -272,10 +272,10 @@ def _minimise(
         not_descent = slope >= 0
         p = torch.where(not_descent[:, None], -g, p)
         slope = torch.where(not_descent, -(g * g).sum(-1), slope)
-        step = torch.ones(B, dtype=x.dtype)
+        step = torch.ones(B, dtype=x.dtype, device=x.device)
         pending = active.clone()
-        accepted = torch.zeros(B, dtype=torch.bool)
-        tries = torch.zeros(B, dtype=torch.long)  # trial steps spent, max_line_search each
+        accepted = torch.zeros(B, dtype=torch.bool, device=x.device)
+        tries = torch.zeros(B, dtype=torch.long, device=x.device)  # trial steps spent, max_line_search each
         x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
         aux_new = None if aux is None else aux.clone()
         while True:
@@ -401,6 +401,7 @@ def solve_geodesic(
             )
         return _solve_from_several_starts(metric, q_i, q_f, settings, callback)
     B, d = q_i.shape
+    dev = q_i.device  # every tensor of the solve is created there
     K = settings.num_control_points
 
     if initial_control_points is None:
@@ -417,16 +418,16 @@ def solve_geodesic(
         x = initial_control_points.reshape(B, K * d).clone()
 
     def make_energy(N: int):
-        times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
-        A0, A1, _ = spline_basis(K, times)
-        weights = torch.full((N,), 1.0 / N, dtype=torch.float64)
+        times = (torch.arange(N, dtype=torch.float64, device=dev) + 0.5) / N
+        A0, A1, _ = spline_basis(K, times, device=dev)
+        weights = torch.full((N,), 1.0 / N, dtype=torch.float64, device=dev)
         # the guard samples twice as densely as the energy, so that a step rarely tunnels
         # into a region between energy samples (which the dense check would then refine)
-        A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64))[0]
+        A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64, device=dev), device=dev)[0]
         # per problem: the guard sample, check and region of the last refused step, tried first
         # next time, and whether :func:`screen` has already cleared it at the trial evaluated next
-        suspect, suspect_check, suspect_region = (torch.full((B,), -1, dtype=torch.long) for _ in range(3))
-        cleared = torch.zeros(B, dtype=torch.bool)
+        suspect, suspect_check, suspect_region = (torch.full((B,), -1, dtype=torch.long, device=dev) for _ in range(3))
+        cleared = torch.zeros(B, dtype=torch.bool, device=dev)
 
         def guard_knots(b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
             """The guard samples (n, [J,] 2N + 1, d) of problems b (n,) at control points c
@@ -437,8 +438,8 @@ def solve_geodesic(
 
         def energy(c: torch.Tensor, idx: torch.Tensor):
             n = len(idx)
-            E = torch.full((n,), torch.inf, dtype=c.dtype)
-            go = torch.ones(n, dtype=torch.bool)
+            E = torch.full((n,), torch.inf, dtype=c.dtype, device=dev)
+            go = torch.ones(n, dtype=torch.bool, device=dev)
             guarded = torch.nonzero(feasible[idx]).flatten() if strict.checks else idx[:0]
             if len(guarded):
                 # interior line search: a feasible path may not step into a strict region; the
@@ -461,7 +462,7 @@ def solve_geodesic(
                     )
                     go[guarded] = ~refused
             sel = torch.nonzero(go).flatten()
-            G = torch.zeros(n, N, d, d, dtype=c.dtype)  # G at the samples: the preconditioner's
+            G = torch.zeros(n, N, d, d, dtype=c.dtype, device=dev)  # G at the samples: the preconditioner's
             if len(sel):
                 c_go = c[sel].detach().requires_grad_(True)
                 with torch.enable_grad():
@@ -489,16 +490,16 @@ def solve_geodesic(
             distance within ~1e-16 m of the margin (the suspect's region is evaluated alone;
             measured: identical paths on every shipped scene). The suspect's configurations
             come from all 2N + 1 guard samples of each trial, as the guard computes them."""
-            skip = torch.zeros(len(idx), dtype=torch.long)
+            skip = torch.zeros(len(idx), dtype=torch.long, device=dev)
             mine = torch.nonzero(feasible[idx] & (suspect[idx] >= 0)).flatten() if strict.checks else idx[:0]
             if len(mine) == 0:
                 return skip
             b, J = idx[mine], int(limit[mine].max())
             with torch.no_grad():
-                halvings = torch.arange(J, dtype=step.dtype)
+                halvings = torch.arange(J, dtype=step.dtype, device=dev)
                 steps = step[mine, None] * torch.pow(2.0, -halvings)  # exact: as repeated halving
                 trials = c[mine, None] + steps[..., None] * p[mine, None]  # (m, J, K d)
-                at = guard_knots(b, trials)[torch.arange(len(b)), :, suspect[b]]  # (m, J, d)
+                at = guard_knots(b, trials)[torch.arange(len(b), device=dev), :, suspect[b]]  # (m, J, d)
                 refused = strict.suspect_refusals(
                     at, settings.guard_margin, suspect_check[b], suspect_region[b], cheapest=True
                 )
@@ -512,8 +513,8 @@ def solve_geodesic(
     def make_restoration(N: int):
         """Phase 1: sum_k sum_r relu(margin - d_r(zeta(t_k)))^2 plus a small Euclidean
         curve energy that keeps the spline smooth; zero once every sample has margin."""
-        times = torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64)
-        A0, A1, _ = spline_basis(K, times)
+        times = torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64, device=dev)
+        A0, A1, _ = spline_basis(K, times, device=dev)
 
         def penalty(c: torch.Tensor, idx: torch.Tensor):
             n, margin = len(idx), settings.restoration_margin
@@ -547,7 +548,7 @@ def solve_geodesic(
 
     def strict_clearance(x_all: torch.Tensor, N: int) -> torch.Tensor:
         """Smallest distance to a strict region on the dense check, (B,) (+inf without)."""
-        t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
+        t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64, device=dev)
         with torch.no_grad():
             dense_q = CubicSpline(q_i, q_f, x_all.reshape(B, K, d)).positions(t).reshape(-1, d)
             return strict.clearance(dense_q).reshape(B, -1).min(-1).values
@@ -570,23 +571,23 @@ def solve_geodesic(
         return x_all, (strict_clearance(x_all, N) if clear is None else clear)
 
     N = settings.num_samples
-    samples_of = torch.full((B,), N, dtype=torch.long)
-    feasible = torch.zeros(B, dtype=torch.bool)  # guarded line search once restored
+    samples_of = torch.full((B,), N, dtype=torch.long, device=dev)
+    feasible = torch.zeros(B, dtype=torch.bool, device=dev)  # guarded line search once restored
     energy, screen, precondition = make_energy(N)
-    initial_energy = energy(x, torch.arange(B))[0]
+    initial_energy = energy(x, torch.arange(B, device=dev))[0]
     clear = strict_clearance(x, N)
     if bool((clear <= 0).any()):
         x, clear = restore(x, clear <= 0, N)
     feasible = clear > settings.guard_margin
     history: list[torch.Tensor] = []
-    iterations = torch.zeros(B, dtype=torch.long)
-    todo = torch.ones(B, dtype=torch.bool)
-    converged = torch.zeros(B, dtype=torch.bool)
+    iterations = torch.zeros(B, dtype=torch.long, device=dev)
+    todo = torch.ones(B, dtype=torch.bool, device=dev)
+    converged = torch.zeros(B, dtype=torch.bool, device=dev)
     reasons = [""] * B
     final_energy = initial_energy.clone()
     clearances: dict | None = None
     for refinement in range(settings.refinements + 1):
-        dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64)
+        dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64, device=dev)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
         samples_of[sub] = N  # the energy samples each problem was last solved on
         run = _minimise(
@@ -606,7 +607,7 @@ def solve_geodesic(
         for local, b in enumerate(sub.tolist()):
             reasons[b] = run.reasons[local] + (f" (N = {N})" if refinement else "")
         for h in run.history if not history else run.history[1:]:
-            row = torch.full((B,), torch.nan, dtype=torch.float64)
+            row = torch.full((B,), torch.nan, dtype=torch.float64, device=dev)
             row[sub] = h
             history.append(row)
         # the dense check of the problems solved in this round, on this round's grid; a problem
@@ -619,7 +620,7 @@ def solve_geodesic(
         else:
             for kind, value in checked.items():
                 clearances[kind][sub] = value
-        todo = torch.zeros(B, dtype=torch.bool)  # refine only where a strict region is violated
+        todo = torch.zeros(B, dtype=torch.bool, device=dev)  # refine only where a strict region is violated
         for kind in strict.kinds:
             todo[sub] |= checked[kind] <= 0
         if not bool(todo.any()) or refinement == settings.refinements:
@@ -639,7 +640,7 @@ def solve_geodesic(
                 "a logarithmic barrier is negative where the distance exceeds 1), so this is no "
                 "geodesic: use another barrier or a smaller sigma"
             )
-    certified = torch.ones(B, dtype=torch.bool)
+    certified = torch.ones(B, dtype=torch.bool, device=dev)
     for kind, value in clearances.items():
         violated = value <= 0
         certified &= ~violated
@@ -699,7 +700,7 @@ def _solve_from_several_starts(metric, q_i, q_f, settings: SolverSettings, callb
     good = (every.converged & every.certified).reshape(S, B)
     eligible = good | ~good.any(0, keepdim=True)  # no good start: the lowest energy of all
     pick = torch.where(eligible, energy, torch.inf).argmin(0)  # (B,)
-    rows = pick * B + torch.arange(B)
+    rows = pick * B + torch.arange(B, device=q_i.device)
     reasons = tuple(
         f"{every.reasons[r]} (start {int(j) + 1} of {S}; start energies "
         + ", ".join(f"{e:.6g}" for e in energy[:, b].tolist())
@@ -738,7 +739,7 @@ def _gauss_newton_preconditioner(a: torch.Tensor, weights: torch.Tensor):
         if cache.get("key") is not G:
             B, _, d, _ = G.shape
             H = torch.einsum("ki,kj,bkxy->bixjy", weighted, a, G)
-            eye = torch.eye(K * d, dtype=G.dtype)
+            eye = torch.eye(K * d, dtype=G.dtype, device=G.device)
             L, info = torch.linalg.cholesky_ex(H.reshape(B, K * d, K * d) + 1e-10 * eye)
             # a problem whose H is not numerically positive definite gets H0 = I
             cache["key"], cache["L"] = G, torch.where((info > 0)[:, None, None], eye, L)
@@ -754,7 +755,7 @@ def _indefinite_samples(metric: Metric, spline: CubicSpline, N: int) -> dict[int
     library is positive definite except where a logarithmic barrier turns negative (or a
     user's FunctionMetric). G is evaluated as in the energy, with gradients enabled (a
     user's metric may differentiate inside), and detached."""
-    times = (torch.arange(N, dtype=torch.float64) + 0.5) / N
+    times = (torch.arange(N, dtype=torch.float64, device=spline.control_points.device) + 0.5) / N
     with torch.enable_grad():
         q = spline.positions(times).detach()
         B, _, d = q.shape

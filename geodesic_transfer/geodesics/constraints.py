@@ -62,7 +62,11 @@ class Constraints:
         with shared_kinematics():  # the checks share one FK pass (and region evaluation)
             distances = [check.distances(q) for check in self.checks]
         for check, d in zip(self.checks, distances, strict=True):
-            m = d.min(-1).values if d.shape[-1] else torch.full(q.shape[:1], float("inf"), dtype=q.dtype)
+            m = (
+                d.min(-1).values
+                if d.shape[-1]
+                else torch.full(q.shape[:1], float("inf"), dtype=q.dtype, device=q.device)
+            )
             out[check.kind] = torch.minimum(out[check.kind], m) if check.kind in out else m
         return out
 
