@@ -47,7 +47,8 @@ def test_benchmark_command_writes_the_suite_as_json(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["--quiet", "benchmark", "--out", str(out)]) == 0
     report = json.loads(out.read_text())
-    assert {"robot", "geodesic", "scenes", "targets", "targets_met", "sensitivity"} <= set(report)
+    assert {"robot", "geodesic", "scenes", "targets", "targets_met", "sensitivity", "speed"} <= set(report)
+    assert report["speed"]["reference"]["project_certified"] == report["speed"]["reference"]["problems"]
     scenes = report["scenes"]
     assert set(scenes) == {"table", "arms_crossing", "reaching"}
     reaching = scenes["reaching"]
