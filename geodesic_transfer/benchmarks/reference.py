@@ -135,5 +135,9 @@ def solve_reference(ref: ReferenceArm, q_i, q_f, center, radius, K=8, N=64, max_
         E.backward()
         return E
 
-    E = opt.step(closure)
-    return c.detach(), float(E.detach())
+    opt.step(closure)  # returns the first evaluation's energy: the final one is computed below
+    with torch.no_grad():
+        P = torch.cat([q_i[None], c, q_f[None]])
+        qd = A1 @ P
+        E = 0.5 * torch.einsum("ni,nij,nj->", qd, ref.metric(A0 @ P, center, radius), qd) / N
+    return c.detach(), float(E)
