@@ -82,6 +82,7 @@ no push out of a region once a curve is inside.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from dataclasses import MISSING, dataclass, field, fields
@@ -290,8 +291,12 @@ class StrictBarrier(Barrier):
     def taylor_coefficients(
         self, d_min: float | None = None, dtype: torch.dtype = torch.float64
     ) -> tuple[float, float, float]:
-        """(b(f), b'(f), b''(f)) at the floor f, computed in float64, checked to fit ``dtype``."""
-        f = self._resolve_floor(d_min)
+        """(b(f), b'(f), b''(f)) at the floor f, computed in float64, checked to fit ``dtype``
+        (memoised per barrier, floor and dtype: the same floats without a dozen scalar
+        operations per evaluation)."""
+        return _taylor_coefficients(self, self._resolve_floor(d_min), dtype)
+
+    def _taylor_coefficients(self, f: float, dtype: torch.dtype) -> tuple[float, float, float]:
         ft = torch.tensor(f, dtype=torch.float64)
         coeffs = (float(self._b(ft)), float(self._db(ft)), float(self._ddb(ft)))
         limit = torch.finfo(dtype).max
@@ -334,6 +339,11 @@ class StrictBarrier(Barrier):
         """Closed-form second derivative of ``evaluate_clamped``: b''(f) below f."""
         above, d_hi, delta, (_, _, b2) = self._split(d, d_min)
         return torch.where(above, self._ddb(d_hi), b2 + 0.0 * delta)
+
+
+@functools.lru_cache(maxsize=256)
+def _taylor_coefficients(barrier: StrictBarrier, f: float, dtype: torch.dtype) -> tuple[float, float, float]:
+    return barrier._taylor_coefficients(f, dtype)
 
 
 # --------------------------------------------------------------------------------------------
