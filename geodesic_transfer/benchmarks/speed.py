@@ -21,7 +21,7 @@ from dataclasses import replace
 import torch
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
-from geodesic_transfer.benchmarks.reference import ReferenceArm, solve_reference
+from geodesic_transfer.benchmarks.reference import ReferenceArm, bspline_basis, solve_reference
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.spline import spline_basis
 from geodesic_transfer.metrics.task_space import TaskSpaceRegionMetric
@@ -52,8 +52,14 @@ def reference_ratio(problems: int = 6, repeats: int = 3, seed: int = 0) -> dict:
         if bool((metric.terms[2].region_distances(torch.stack([q0[i], q1[i]])) <= 0).any()):
             continue
         t_project, sol = _median_time(lambda: solve_geodesic(metric, q0[i], q1[i], settings), repeats)  # noqa: B023
-        t_ref, (_, energy_ref) = _median_time(lambda: solve_reference(ref, q0[i], q1[i], centers[i], SPHERE_RADIUS), 1)  # noqa: B023
-        rows.append((t_project, t_ref, float(sol.energy[0]), energy_ref, bool(sol.certified[0])))
+        t_ref, (c_ref, energy_ref) = _median_time(
+            lambda: solve_reference(ref, q0[i], q1[i], centers[i], SPHERE_RADIUS),  # noqa: B023
+            1,
+        )
+        dense = bspline_basis(8, torch.linspace(0.0, 1.0, 641, dtype=torch.float64)[:-1])[0]
+        path = dense @ torch.cat([q0[i, None], c_ref, q1[i, None]])
+        clear = bool((metric.terms[2].region_distances(path) > 0).all() and (metric.terms[1].margins(path) > 0).all())
+        rows.append((t_project, t_ref, float(sol.energy[0]), energy_ref, bool(sol.certified[0]), clear))
         if len(rows) == problems:
             break
     project, reference = (statistics.median(r[k] for r in rows) for k in (0, 1))
@@ -64,6 +70,7 @@ def reference_ratio(problems: int = 6, repeats: int = 3, seed: int = 0) -> dict:
         "ratio_reference_over_project": round(reference / project, 2),
         "ratio_median_per_problem": round(statistics.median(r[1] / r[0] for r in rows), 2),
         "project_certified": sum(r[4] for r in rows),
+        "reference_clear_at_640_samples": sum(r[5] for r in rows),
         "energy_project_median": round(statistics.median(r[2] for r in rows), 4),
         "energy_reference_median": round(statistics.median(r[3] for r in rows), 4),
         "target_ratio": 8.0,
