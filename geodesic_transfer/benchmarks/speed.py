@@ -9,7 +9,8 @@ over repeats in one process, with the plain reference where one applies:
 * ``energy_gradient``: one energy evaluation with gradient of the table metric at 32
   samples, with the active set of its compact barrier and with every region evaluated;
 * ``throughput``: geodesics per second of the table metric at several batch sizes
-  (problems: the table's end points moved by up to 0.02 rad, from their M geodesics).
+  (problems: the table's end points moved by up to 0.02 rad and clear of every region by
+  1 mm, from their M geodesics).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import torch
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks.reference import ReferenceArm, bspline_basis, solve_reference
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
+from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.spline import spline_basis
 from geodesic_transfer.metrics.task_space import TaskSpaceRegionMetric
 from geodesic_transfer.robot import load_robot
@@ -168,16 +170,27 @@ def energy_gradient(repeats: int = 15) -> dict:
     return {"samples": N, "ms_median": ms, "ratio": round(ms["all_regions"] / ms["active_set"], 2), "target_ms": 2.0}
 
 
+def _clear_jitter(q: torch.Tensor, B: int, g: torch.Generator, constraints, size: float = 0.02) -> torch.Tensor:
+    """B configurations q (1, d) + uniform noise of +-size rad, each clear of every strict
+    region by 1 mm (noise drawn again where not)."""
+    out = torch.empty(0, q.shape[1], dtype=q.dtype)
+    while len(out) < B:
+        x = q.expand(2 * B, -1) + size * (2 * torch.rand(2 * B, q.shape[1], generator=g, dtype=q.dtype) - 1)
+        with torch.no_grad():
+            margin = torch.stack(list(constraints.clearances(x).values())).min(0).values
+        out = torch.cat([out, x[margin > 1e-3]])
+    return out[:B]
+
+
 def throughput(batches=(1, 16, 64, 256), seed: int = 0) -> dict:
     """Geodesics per second of the table metric's inv variant (with its M start) per batch."""
     scene, metrics, settings = _table_problem()
     q_i, q_f = scene.keys.q[:-1], scene.keys.q[1:]
     g = torch.Generator().manual_seed(seed)
     out = {}
+    clear = constraints_from_metric(metrics["inv"], strict_only=True)
     for B in batches:
-        a, b = (
-            q.expand(B, -1) + 0.02 * (2 * torch.rand(B, q.shape[1], generator=g, dtype=q.dtype) - 1) for q in (q_i, q_f)
-        )
+        a, b = (_clear_jitter(q, B, g, clear) for q in (q_i, q_f))
         start = time.perf_counter()
         sol = _from_kinetic(metrics, settings, a, b)
         seconds = time.perf_counter() - start
