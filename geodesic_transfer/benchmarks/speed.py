@@ -170,6 +170,11 @@ def energy_gradient(repeats: int = 15) -> dict:
     return {"samples": N, "ms_median": ms, "ratio": round(ms["all_regions"] / ms["active_set"], 2), "target_ms": 2.0}
 
 
+def _synchronize(device) -> None:
+    if torch.device(device).type == "cuda":
+        torch.cuda.synchronize(device)
+
+
 def _clear_jitter(q: torch.Tensor, B: int, g: torch.Generator, constraints, size: float = 0.02) -> torch.Tensor:
     """B configurations q (1, d) + uniform noise of +-size rad, each clear of every strict
     region by 1 mm (noise drawn again where not)."""
@@ -182,17 +187,20 @@ def _clear_jitter(q: torch.Tensor, B: int, g: torch.Generator, constraints, size
     return out[:B]
 
 
-def throughput(batches=(1, 16, 64, 256), seed: int = 0) -> dict:
-    """Geodesics per second of the table metric's inv variant (with its M start) per batch."""
+def throughput(batches=(1, 16, 64, 256), seed: int = 0, device: str | torch.device = "cpu") -> dict:
+    """Geodesics per second of the table metric's inv variant (with its M start) per batch,
+    the problems on ``device`` (the solver creates its tensors there)."""
     scene, metrics, settings = _table_problem()
     q_i, q_f = scene.keys.q[:-1], scene.keys.q[1:]
     g = torch.Generator().manual_seed(seed)
     out = {}
     clear = constraints_from_metric(metrics["inv"], strict_only=True)
     for B in batches:
-        a, b = (_clear_jitter(q, B, g, clear) for q in (q_i, q_f))
+        a, b = (_clear_jitter(q, B, g, clear).to(device) for q in (q_i, q_f))
+        _synchronize(device)
         start = time.perf_counter()
         sol = _from_kinetic(metrics, settings, a, b)
+        _synchronize(device)
         seconds = time.perf_counter() - start
         out[str(B)] = {
             "geodesics_per_s": round(B / seconds, 2),
