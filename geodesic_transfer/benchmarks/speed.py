@@ -15,6 +15,7 @@ over repeats in one process, with the plain reference where one applies:
 
 from __future__ import annotations
 
+import contextlib
 import statistics
 import time
 from dataclasses import replace
@@ -88,24 +89,39 @@ def _scene(name: str, variants=None):
     return config
 
 
+@contextlib.contextmanager
+def every_region(enabled: bool = True):
+    """Inside: task-space region terms evaluate every region (no active set), the design the
+    active set replaced, for a same-run comparison."""
+    active = TaskSpaceRegionMetric.active_below
+    if enabled:
+        TaskSpaceRegionMetric.active_below = property(lambda self: None)
+    try:
+        yield
+    finally:
+        TaskSpaceRegionMetric.active_below = active
+
+
 def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int = 1, data_dir=None) -> dict:
-    """Median solve seconds per variant and of all of them (scoring excluded), certification."""
+    """Median solve seconds per variant and of all of them (scoring excluded), certification,
+    and the same with every region evaluated (runs alternating)."""
     from geodesic_transfer.pipeline.experiment import run_experiment
 
     config = _scene(name, variants)
-    per_variant: dict[str, list[float]] = {}
+    seconds: dict[str, dict[str, list[float]]] = {"active_set": {}, "every_region": {}}
     certified = {}
     for _ in range(repeats):
-        result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
-        for v, r in result.variants.items():
-            per_variant.setdefault(v, []).append(r.scores["solve_seconds"])
-            certified[v] = r.scores["certified"]
-    medians = {v: round(statistics.median(t), 3) for v, t in per_variant.items()}
-    return {
-        "variant_seconds_median": medians,
-        "all_variants_s": round(sum(medians.values()), 3),
-        "certified": certified,
-    }
+        for mode, per_variant in seconds.items():
+            with every_region(mode == "every_region"):
+                result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+            for v, r in result.variants.items():
+                per_variant.setdefault(v, []).append(r.scores["solve_seconds"])
+                certified[f"{mode}/{v}"] = r.scores["certified"]
+    out = {}
+    for mode, per_variant in seconds.items():
+        medians = {v: round(statistics.median(t), 3) for v, t in per_variant.items()}
+        out[mode] = {"variant_seconds_median": medians, "all_variants_s": round(sum(medians.values()), 3)}
+    return {**out, "certified": certified}
 
 
 def _table_problem():
@@ -155,17 +171,13 @@ def energy_gradient(repeats: int = 15) -> dict:
         energy = metrics["inv"].curve_energy(A0 @ knots, A1 @ knots, weights)
         return torch.autograd.grad(energy.sum(), x)[0]
 
-    active = TaskSpaceRegionMetric.active_below
     times = {"active_set": [], "all_regions": []}
-    try:
-        for _ in range(repeats + 2):  # alternating, the first two of each dropped
-            for mode in times:
-                TaskSpaceRegionMetric.active_below = active if mode == "active_set" else property(lambda self: None)
+    for _ in range(repeats + 2):  # alternating, the first two of each dropped
+        for mode in times:
+            with every_region(mode == "all_regions"):
                 start = time.perf_counter()
                 evaluate()
                 times[mode].append(time.perf_counter() - start)
-    finally:
-        TaskSpaceRegionMetric.active_below = active
     ms = {mode: round(1e3 * statistics.median(t[2:]), 2) for mode, t in times.items()}
     return {"samples": N, "ms_median": ms, "ratio": round(ms["all_regions"] / ms["active_set"], 2), "target_ms": 2.0}
 
