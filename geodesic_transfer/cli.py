@@ -247,7 +247,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
         report = {"retiming": run_retiming(data_dir=args.data_dir)}
     else:
-        report = run_suite(data_dir=args.data_dir, log=_log(args))
+        report = run_suite(data_dir=args.data_dir, log=_log(args), quick=args.quick)
     text = json.dumps(report, indent=2)
     if args.out:
         from geodesic_transfer.files import write_atomic
@@ -369,6 +369,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
     bench.add_argument(
         "--retiming", action="store_true", help="only the retiming cost per geodesic (waving_long, stop vs free)"
+    )
+    bench.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke run of the speed section (fewer repeats, batches 1 and 4, no transfers): checks, not figures",
     )
     bench.set_defaults(func=_cmd_benchmark)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")

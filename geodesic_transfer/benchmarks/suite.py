@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
-from geodesic_transfer.benchmarks import retiming, sensitivity
+from geodesic_transfer.benchmarks import retiming, sensitivity, speed
 from geodesic_transfer.benchmarks import robot as robot_bench
 from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
 
@@ -69,7 +69,8 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
     }
 
 
-def run_suite(*, data_dir=None, log=print) -> dict:
+def run_suite(*, data_dir=None, log=print, quick: bool = False) -> dict:
+    """Every benchmark as one JSON-ready mapping (``quick``: the speed section as a smoke run)."""
     report = {"robot": robot_bench.run(), "geodesic": geodesic_bench.run()}
     log("benchmark: robot and geodesic done")
     scenes = {}
@@ -88,6 +89,8 @@ def run_suite(*, data_dir=None, log=print) -> dict:
     except Exception as error:  # noqa: BLE001 - a missing data file must not stop the suite
         report["retiming"] = {"error": str(error)}
     log("benchmark: retiming done")
+    report["speed"] = speed.run(data_dir=data_dir, quick=quick)  # medians, the plain reference beside
+    log("benchmark: speed done")
     targets = {"reaching_transfer_all_variants_s": 30.0, "table_per_variant_s": 1.0}
     report["targets"] = targets
     met: dict = {}
