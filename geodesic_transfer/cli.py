@@ -86,65 +86,38 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return _run_config(config, Path(args.out), args)
 
 
-#: Variants that ``transfer --variants`` offers whatever the config defines: the
-#: parameter-free CollisionIK baseline (the config's own entry of that name wins).
-ALWAYS_AVAILABLE_VARIANTS = {"collision_ik": {"metric": "collision_ik"}}
-
-
 def _cmd_transfer(args: argparse.Namespace) -> int:
-    from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.pipeline.transfer import run_transfer, transfer_mapping
 
     where = args.config or CONFIG_DIR / "transfer.yaml"
-    base = load_yaml(where)
-    if not isinstance(base, dict):
-        raise ConfigFileError(f"{where}: a transfer config is a mapping (name, robot, scene, variants, ...).")
-    for key in ("scene", "variants", "robot"):
-        if base.get(key) is not None and not isinstance(base[key], dict):
-            raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
     motion = motion_file(args.motion, args.data_dir)
-    if args.tolerance is not None and not 0 < args.tolerance < float("inf"):
-        raise ConfigFileError(f"--tolerance: must be a finite number > 0 (rad), got {args.tolerance}.")
-    base["scene"] = base.get("scene") or {}
-    given = base["scene"].get("motion") or {}
-    if not isinstance(given, dict):
-        raise ConfigFileError(f"{where}: 'scene.motion' must be a mapping.")
-    base["scene"]["motion"] = dict(given, file=str(motion.resolve()))
-    if args.tolerance is not None:
-        base["scene"]["motion"]["tolerance"] = args.tolerance
-    base["name"] = base.get("name") or motion.stem
-    if args.variants is not None:
-        wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
-        if not wanted:
-            raise ConfigFileError(
-                f"--variants: {args.variants!r} names no variant; give comma-separated names, or leave "
-                "--variants out for all of the config's."
-            )
-        defined = base.get("variants") or {}
-        known = {**defined, **{k: v for k, v in ALWAYS_AVAILABLE_VARIANTS.items() if k not in defined}}
-        unknown = [v for v in wanted if v not in known]
-        if unknown:
-            print(
-                f"error: --variants: unknown {unknown}; the config defines {sorted(defined) or 'none'}, "
-                f"and {', '.join(ALWAYS_AVAILABLE_VARIANTS)} is always available.",
-                file=sys.stderr,
-            )
-            return EXIT_BAD_INPUT
-        # in the config's order (a continuation's initial_guess names an earlier variant)
-        picked = {v: known[v] for v in known if v in wanted}
-        for v, spec in picked.items():
-            source = spec.get("initial_guess") if isinstance(spec, dict) else None
-            if source is not None and source not in picked:
-                print(
-                    f"error: --variants: '{v}' continues from '{source}' (its initial_guess); "
-                    f"add it: --variants {','.join([source, *picked])}.",
-                    file=sys.stderr,
-                )
-                return EXIT_BAD_INPUT
-        base["variants"] = picked
-    if args.arm != "both":
-        return _run_config(load_experiment(_for_arm(base, args.arm, base["name"])), Path(args.out), args)
-    return _transfer_both_arms(base, Path(args.out), args)
+    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants)
+    return _report_transfer(run_transfer(base, args.arm, Path(args.out), _transfer_options(args)), args)
+
+
+def _transfer_options(args):
+    from geodesic_transfer.pipeline.transfer import TransferOptions
+
+    return TransferOptions(
+        data_dir=args.data_dir,
+        overwrite=args.overwrite,
+        record=not args.no_record,
+        log=_log(args),
+        progress=not args.quiet,
+    )
+
+
+def _report_transfer(outcome, args) -> int:
+    """Print a transfer's scores (each arm's, then the two-arm check) and its uncertified
+    variants; returns its exit code."""
+    from geodesic_transfer.pipeline.experiment import report_uncertified
+
+    if not args.quiet:
+        for scores in outcome.scores.values():
+            print(json.dumps(scores["variants"], indent=2))
+        if outcome.two_arms is not None:
+            print(json.dumps(outcome.two_arms["variants"], indent=2))
+    return report_uncertified(outcome.uncertified)
 
 
 def motion_file(given: str, data_dir=None) -> Path:
@@ -164,47 +137,6 @@ def motion_file(given: str, data_dir=None) -> Path:
         f"motion file '{given}' not found (searched {' and '.join(str(c) for c in searched)}; data "
         f"directory {root}); pass --data-dir pointing at your KIT download, or a path to the file."
     )
-
-
-def _for_arm(base: dict, side: str, name: str) -> dict:
-    """A copy of the transfer config ``base`` for one arm: robot and motion arm, run name."""
-    import copy
-
-    config = copy.deepcopy(base)
-    config["robot"] = dict(config.get("robot") or {}, arm=side)
-    config["scene"]["motion"]["arm"] = side
-    config["name"] = name
-    return config
-
-
-def _transfer_both_arms(base: dict, out: Path, args) -> int:
-    """``--arm both``: each arm is transferred on its own (the other held at its rest
-    configuration, as in a single-arm run) into OUT/right and OUT/left; then the two
-    executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
-    from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.outputs import (
-        ARM_DIRECTORIES,
-        TWO_ARMS_REPORT,
-        prepare_output_dir,
-        remove_run_files,
-    )
-    from geodesic_transfer.pipeline.two_arms import two_arm_report
-
-    prepare_output_dir(out, args.overwrite, create=False)
-    configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ARM_DIRECTORIES}
-    # both arms are solved before anything is written: a failure leaves no half a result
-    results = {side: _solve(config, args) for side, config in configs.items()}
-    # an earlier pair report goes first (new arm directories must not pair with it); a single
-    # run's files only once both arms are written (an interruption keeps that run whole)
-    (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
-    codes = [_write_run(results[side], out / side, args) for side in configs]
-    remove_run_files(out)
-    report = two_arm_report(results["right"], results["left"])
-    write_atomic(out / TWO_ARMS_REPORT, json.dumps(report, indent=2) + "\n")
-    if not args.quiet:
-        print(json.dumps(report["variants"], indent=2))
-    return max(codes)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

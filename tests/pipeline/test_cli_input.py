@@ -116,12 +116,12 @@ def test_switching_to_both_arms_keeps_the_earlier_run_until_both_are_written(tmp
     earlier = {"scores.json": "{}", "config.yaml": "name: t\n", "trajectory_kinetic.npz": "x", "notes.txt": "mine"}
     for name, text in earlier.items():
         (out / name).write_text(text)
-    monkeypatch.setattr(cli, "_solve", lambda config, args: object())
+    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", lambda config, **kw: object())
 
-    def interrupted(result, out_dir, args):
+    def interrupted(result, out_dir, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_write_run", interrupted)
+    monkeypatch.setattr(outputs, "write_run", interrupted)
     args = ["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--out", str(out), "--overwrite"]
     assert main(args) == EXIT_INTERRUPTED
     assert {p.name: p.read_text() for p in out.iterdir()} == earlier
