@@ -2,7 +2,7 @@
 
 Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
 error, or a strict-barrier variant that is not certified), 130 interrupted (Ctrl-C), 1
-unexpected error.
+unexpected error; ``batch`` also 4: some motions failed (pipeline/batch.py).
 """
 
 from __future__ import annotations
@@ -139,6 +139,30 @@ def motion_file(given: str, data_dir=None) -> Path:
     )
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from geodesic_transfer.pipeline.batch import BatchOptions, plan, run_batch
+    from geodesic_transfer.pipeline.batch_inputs import collect_items
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigFileError(f"--workers: must be >= 1, got {args.workers}.")
+    options = BatchOptions(
+        out=Path(args.out),
+        arm=args.arm,
+        config=Path(args.config) if args.config else None,
+        tolerance=args.tolerance,
+        variants=args.variants,
+        data_dir=args.data_dir,
+        record=not args.no_record,
+        overwrite=args.overwrite,
+        retry_failed=args.retry_failed,
+        workers=args.workers,
+        address=args.address,
+        log=_log(args),
+        progress=not args.quiet,
+    )
+    return run_batch(plan(collect_items(args.inputs, args.data_dir), options), options)
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from geodesic_transfer.pipeline.reproduce import reproduce
 
@@ -250,6 +274,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _common(transfer)
     transfer.set_defaults(func=_cmd_transfer)
+    batch = sub.add_parser(
+        "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
+    )
+    batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
+    for flag in ("--arm", "--variants", "--config", "--tolerance"):  # as transfer's
+        action = next(a for a in transfer._actions if flag in a.option_strings)
+        batch._add_action(action)
+    batch.add_argument("--workers", type=int, help="motions at a time (default: the CPUs of the machine or cluster)")
+    batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
+    batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")
+    _common(batch)
+    batch.set_defaults(func=_cmd_batch)
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
     reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
