@@ -155,16 +155,14 @@ def _node_names() -> dict[str, str]:
     return names
 
 
-def _start_ray(options: BatchOptions) -> tuple[bool, int]:
-    """Connect to ``options.address`` or start a local Ray; returns (started here, workers)."""
+def _start_ray(options: BatchOptions) -> int:
+    """Connect to ``options.address`` or start a local Ray; returns the tasks to keep running."""
     quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
     if options.address:
         ray.init(address=options.address, **quiet)
-        started = False
     else:
         ray.init(num_cpus=options.workers or os.cpu_count() or 1, **quiet)
-        started = True
-    return started, options.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    return options.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
 def _eta(seconds: float) -> str:
@@ -218,7 +216,7 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
 def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict) -> bool:
     """Run ``todo`` as Ray tasks, at most ``workers`` at a time; returns whether Ctrl-C
     stopped it (the running tasks are cancelled and what they left is removed)."""
-    started, workers = _start_ray(options)
+    workers = _start_ray(options)
     task = ray.remote(num_cpus=1, max_retries=0)(transfer_motion)
     settings = {"data_dir": options.data_dir, "record": options.record}
     nodes = _node_names()
@@ -274,8 +272,7 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
         return True
     finally:
         bar.close()
-        if started:
-            ray.shutdown()
+        ray.shutdown()  # a local Ray stops; a cluster stays, this driver disconnects
 
 
 def _result(ref, job: Job) -> dict:
