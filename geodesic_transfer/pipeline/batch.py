@@ -31,14 +31,13 @@ from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_SOLVER_FAILURE, ConfigFileError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.batch_inputs import BatchItem
-from geodesic_transfer.pipeline.batch_worker import SUMMARY_KEYS, transfer_motion
+from geodesic_transfer.pipeline.batch_worker import transfer_motion
 from geodesic_transfer.pipeline.outputs import STAGING_PREFIX, TWO_ARMS_REPORT, prepare_output_dir
 from geodesic_transfer.pipeline.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.progress import ProgressBar
 
 EXIT_SOME_FAILED = 4
 MANIFEST = "manifest.jsonl"
-__all__ = ["EXIT_SOME_FAILED", "MANIFEST", "BatchOptions", "Job", "run_batch", "SUMMARY_KEYS"]
 
 
 @dataclass(frozen=True)
@@ -161,7 +160,10 @@ def _start_ray(options: BatchOptions) -> int:
     if options.address:
         ray.init(address=options.address, **quiet)
     else:
-        ray.init(num_cpus=options.workers or os.cpu_count() or 1, **quiet)
+        # Ray runs its workers at niceness 15 (to keep a driver responsive); ours only waits,
+        # and at 15 the motions lose to anything else on the machine
+        config = {"worker_niceness": 0}
+        ray.init(num_cpus=options.workers or os.cpu_count() or 1, _system_config=config, **quiet)
     return options.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
@@ -257,14 +259,10 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
         return False
     except KeyboardInterrupt:
         say(f"batch: interrupted; stopping {len(pending)} running motion(s), finished ones stay")
-        for ref in pending:
-            ray.cancel(ref)  # a KeyboardInterrupt in the task: its run directory cleans up
-        ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=20) if pending else ([], [])
-        for ref in ready:  # finished before the cancel reached it: its output is whole
-            record = _result(ref, pending[ref])
-            if record["status"] == "done":
-                record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
-                _append(out / MANIFEST, record)
+        try:
+            _cancel(pending, out, nodes)
+        except Exception:  # a Ray that the Ctrl-C stopped too: what is left is cleaned below
+            pass
         kept = read_manifest(out)
         for job in pending.values():
             if kept.get(job.item.out, {}).get("config_hash") != job.config_hash:
@@ -273,6 +271,19 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
     finally:
         bar.close()
         ray.shutdown()  # a local Ray stops; a cluster stays, this driver disconnects
+
+
+def _cancel(pending: dict, out: Path, nodes: dict) -> None:
+    """Cancel the running tasks (a KeyboardInterrupt in each: its run directory cleans up);
+    record those that finished before the cancel reached them (their output is whole)."""
+    for ref in pending:
+        ray.cancel(ref)
+    ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=20) if pending else ([], [])
+    for ref in ready:
+        record = _result(ref, pending[ref])
+        if record["status"] == "done":
+            record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
+            _append(out / MANIFEST, record)
 
 
 def _result(ref, job: Job) -> dict:

@@ -32,14 +32,16 @@ RECORD_COLUMNS = ("motion", "run", "variant", "status", "seconds", "node", "erro
 def variant_rows(out: Path, records: list[dict]) -> list[dict]:
     """One row per motion, run ('' or the arm of an ``--arm both`` run) and variant: the
     record's status, seconds and node, every score of its scores.json and ``length_ratio_M``;
-    a failed motion is one row with its error."""
+    a failed motion is one row with its error, a done one whose files are gone one 'missing'."""
     rows = []
     for record in records:
         common = {k: record.get(k) for k in ("motion", "status", "seconds", "node", "error")}
-        if record["status"] != "done":
+        runs = ("right", "left") if record.get("arm") == "both" else ("",)
+        if record["status"] == "done" and not all((out / record["motion"] / r / "scores.json").is_file() for r in runs):
+            common.update(status="missing", error="the run directory no longer holds its scores.json")
+        if common["status"] != "done":
             rows.append({**common, "run": "", "variant": ""})
             continue
-        runs = ("right", "left") if record.get("arm") == "both" else ("",)
         for run in runs:
             directory = out / record["motion"] / run
             scores = json.loads((directory / "scores.json").read_text())["variants"]

@@ -103,13 +103,20 @@ def test_the_summaries_hold_every_runs_scores_and_the_failure(batch_run):
 
 @pytest.mark.slow
 @pytest.mark.realdata
-def test_a_second_run_skips_everything(batch_run, capfd):
+def test_a_second_run_skips_everything_and_retries_the_failed_only_when_asked(batch_run, capfd):
     _, out, tmp = batch_run
     before = (out / MANIFEST).read_text()
     code = main(["batch", str(tmp / "kit"), "--out", str(out), "--workers", "2", *FAST])
     assert code == EXIT_SOME_FAILED  # the malformed file is still failed: retried only with --retry-failed
     assert "3 motion(s): 0 to run, 3 skipped" in capfd.readouterr().err
     assert (out / MANIFEST).read_text() == before
+    old = read_manifest(out)
+    assert main(["batch", str(tmp / "kit"), "--out", str(out), "--retry-failed", *FAST]) == EXIT_SOME_FAILED
+    assert "3 motion(s): 1 to run, 2 skipped" in capfd.readouterr().err
+    new = read_manifest(out)
+    assert new["broken"]["finished_at"] >= old["broken"]["finished_at"] and new["broken"]["status"] == "failed"
+    assert new["broken"]["worker_pid"] != old["broken"]["worker_pid"]  # run again, by a new Ray
+    assert all(new[m] == old[m] for m in MOTIONS)
 
 
 def _batch_process(args: list[str]) -> subprocess.Popen:
