@@ -231,6 +231,23 @@ def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
     p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
 
+def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
+    """--arm, --variants, --config and --tolerance of ``transfer`` (and ``batch``)."""
+    p.add_argument(
+        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
+    )
+    p.add_argument(
+        "--variants",
+        help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
+    )
+    p.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="geodesic-transfer",
@@ -259,28 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
     transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
-    transfer.add_argument(
-        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
-    )
-    transfer.add_argument(
-        "--variants",
-        help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
-    )
-    transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
-    transfer.add_argument(
-        "--tolerance",
-        type=float,
-        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
-    )
+    _transfer_options_arguments(transfer)
     _common(transfer)
     transfer.set_defaults(func=_cmd_transfer)
     batch = sub.add_parser(
         "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
     )
     batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
-    for flag in ("--arm", "--variants", "--config", "--tolerance"):  # as transfer's
-        action = next(a for a in transfer._actions if flag in a.option_strings)
-        batch._add_action(action)
+    _transfer_options_arguments(batch)
     batch.add_argument("--workers", type=int, help="motions at a time (default: the CPUs of the machine or cluster)")
     batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
     batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")

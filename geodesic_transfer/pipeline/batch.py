@@ -254,7 +254,8 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
             eta = (time.perf_counter() - began) / finished * (len(todo) - finished)
             note = f"{done} done, {failed} failed, ETA {_eta(eta)}"
             what = "done" if record["status"] == "done" else f"FAILED ({record['error']})"
-            say(f"[{finished}/{len(todo)}] {job.item.out}: {what} in {record['seconds']:.1f} s on {record['node']}")
+            timing = f"in {record['seconds']:.1f} s on {record['node']}; ETA {_eta(eta)}"
+            say(f"[{finished}/{len(todo)}] {job.item.out}: {what} {timing}")
             bar.update(finished, note)
         return False
     except KeyboardInterrupt:

@@ -80,6 +80,7 @@ def transfer_motion(job: dict, out: str, settings: dict) -> dict:
     record["node_id"] = _node_id()
     record["worker_pid"] = os.getpid()
     record["worker_motions"] = _MOTIONS_RUN[0]
+    record["worker_niceness"] = os.nice(0)  # Ray's default for workers is 15
     record["finished_at"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     return record
 

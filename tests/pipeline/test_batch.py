@@ -76,6 +76,7 @@ def test_each_motion_is_a_transfer_run_and_the_malformed_one_fails_alone(batch_r
             np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-9)
     # one worker process ran more than one motion (it keeps its loaded models between them)
     assert max(r["worker_motions"] for r in records.values()) >= 2
+    assert {r["worker_niceness"] for r in records.values()} == {0}  # not Ray's default 15
 
 
 @pytest.mark.slow

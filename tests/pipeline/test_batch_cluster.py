@@ -40,6 +40,7 @@ def two_node_cluster():
     common = ["--num-cpus=1", "--node-ip-address=127.0.0.1", "--disable-usage-stats"]
     try:
         head = [*RAY, "start", "--head", f"--port={port}", "--resources", '{"nodeA": 1}', f"--temp-dir={temp}"]
+        head += ["--system-config", '{"worker_niceness": 0}']  # as the README's cluster command
         subprocess.run([*head, "--include-dashboard=false", *common], env=env, check=True, capture_output=True)
         second = [*RAY, "start", f"--address=127.0.0.1:{port}", "--resources", '{"nodeB": 1}', *common]
         subprocess.run(second, env=env, check=True, capture_output=True)
@@ -75,3 +76,4 @@ def test_batch_on_a_two_node_cluster_uses_both_nodes(shared_data, tmp_path, two_
     assert sorted(records) == sorted(MOTIONS) and all(r["status"] == "done" for r in records.values())
     assert sorted(r["node"].split()[-1] for r in records.values()) == ["nodeA", "nodeB"]
     assert len({r["node_id"] for r in records.values()}) == 2
+    assert [r["worker_niceness"] for r in records.values()] == [0, 0]  # the head's system config, on both nodes
