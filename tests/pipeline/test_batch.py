@@ -155,3 +155,23 @@ def test_an_interrupted_batch_keeps_finished_motions_and_resumes(shared_data, tm
     assert all(resumed[m] == kept[m] for m in kept)  # not run again
     assert [json.loads(line)["motion"] for line in (out / MANIFEST).read_text().splitlines()] == sorted(names)
     assert yaml.safe_load((out / names[0] / "config.yaml").read_text())["scene"]["motion"]["arm"] == "right"
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
+def test_a_yaml_manifest_sets_each_motions_arm_and_directory(tmp_path):
+    reach = REPO_ROOT / "data" / "synthetic_reach.xml"
+    manifest = tmp_path / "motions.yaml"
+    manifest.write_text(f"- {{file: {reach}, arm: both, out: reach/both}}\n- {{file: {reach}, out: reach/right}}\n")
+    out = tmp_path / "out"
+    assert main(["--quiet", "batch", str(manifest), "--out", str(out), "--workers", "2", *FAST]) == EXIT_OK
+    records = read_manifest(out)
+    assert {m: r["arm"] for m, r in records.items()} == {"reach/both": "both", "reach/right": "right"}
+    assert (out / "reach" / "both" / "two_arms.json").is_file()
+    assert sorted(records["reach/both"]["scores"]) == ["left/kinetic", "right/kinetic"]
+    single = json.loads((out / "reach" / "right" / "scores.json").read_text())["variants"]["kinetic"]
+    both_right = json.loads((out / "reach" / "both" / "right" / "scores.json").read_text())["variants"]["kinetic"]
+    assert without_timings(both_right) == without_timings(single)  # the same arm, the same run
+    with open(out / "summary.csv") as handle:
+        runs = sorted((r["motion"], r["run"]) for r in csv.DictReader(handle))
+    assert runs == [("reach/both", "left"), ("reach/both", "right"), ("reach/right", "")]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.errors import EXIT_BAD_INPUT, ConfigFileError
 from geodesic_transfer.pipeline.batch import BatchOptions, plan, read_manifest
 from geodesic_transfer.pipeline.batch_inputs import BatchItem, collect_items
 
@@ -91,3 +91,18 @@ def test_the_manifest_keeps_each_motions_last_line_and_skips_a_torn_one(tmp_path
     lines = [{"motion": "a", "status": "failed"}, {"motion": "b", "status": "done"}, {"motion": "a", "status": "done"}]
     (tmp_path / "manifest.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines) + '{"motion": "c", "sta')
     assert read_manifest(tmp_path) == {"a": lines[2], "b": lines[1]}
+
+
+def test_bad_batch_input_is_refused_before_ray_starts(tree, capsys):
+    from geodesic_transfer.cli import main
+
+    out = tree / "out"
+    assert main(["--quiet", "batch", "nowhere.xml", "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "input 'nowhere.xml' not found" in capsys.readouterr().err
+    assert main(["--quiet", "batch", str(tree / "db"), "--variants", "nope", "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "--variants: unknown ['nope']" in capsys.readouterr().err
+    assert main(["--quiet", "batch", str(tree / "db"), "--workers", "0", "--out", str(out)]) == EXIT_BAD_INPUT
+    assert not out.exists()
+    (out / "mine").mkdir(parents=True)  # not a batch directory (no manifest.jsonl)
+    assert main(["--quiet", "batch", str(tree / "db"), "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "exists and is not empty; pass --overwrite" in capsys.readouterr().err
