@@ -223,6 +223,7 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
     settings = {"data_dir": options.data_dir, "record": options.record}
     nodes = _node_names()
     pending: dict = {}
+    submitted: dict = {}
     queue = list(todo)
     done = failed = 0
     began = time.perf_counter()
@@ -238,10 +239,11 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
             while queue and len(pending) < workers:
                 job = queue.pop(0)
                 job_spec = {"motion": job.item.out, "arm": job.arm, "base": job.base, "hash": job.config_hash}
-                pending[task.remote(job_spec, str(out / job.item.out), settings)] = job
+                ref = task.remote(job_spec, str(out / job.item.out), settings)
+                pending[ref], submitted[ref] = job, time.perf_counter()
             ready, _ = ray.wait(list(pending), num_returns=1)
             job = pending.pop(ready[0])
-            record = _result(ready[0], job)
+            record = _result(ready[0], job, time.perf_counter() - submitted.pop(ready[0]))
             if record.get("node_id") not in nodes:
                 nodes = _node_names()
             record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
@@ -281,14 +283,15 @@ def _cancel(pending: dict, out: Path, nodes: dict) -> None:
         ray.cancel(ref)
     ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=20) if pending else ([], [])
     for ref in ready:
-        record = _result(ref, pending[ref])
+        record = _result(ref, pending[ref], 0.0)
         if record["status"] == "done":
             record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
             _append(out / MANIFEST, record)
 
 
-def _result(ref, job: Job) -> dict:
-    """A task's manifest record; a crashed worker or a cancelled task gives a failed one."""
+def _result(ref, job: Job, seconds: float) -> dict:
+    """A task's manifest record; a crashed worker or a cancelled task gives a failed one
+    (``seconds`` since the task was submitted)."""
     try:
         return ray.get(ref)
     except (ray.exceptions.TaskCancelledError, KeyboardInterrupt):
@@ -302,7 +305,7 @@ def _result(ref, job: Job) -> dict:
         "arm": job.arm,
         "status": "failed",
         "config_hash": job.config_hash,
-        "seconds": 0.0,
+        "seconds": round(seconds, 3),
         "node_id": None,
         "error": reason,
     }

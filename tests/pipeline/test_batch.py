@@ -175,3 +175,45 @@ def test_a_yaml_manifest_sets_each_motions_arm_and_directory(tmp_path):
     with open(out / "summary.csv") as handle:
         runs = sorted((r["motion"], r["run"]) for r in csv.DictReader(handle))
     assert runs == [("reach/both", "left"), ("reach/both", "right"), ("reach/right", "")]
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """The live descendants of process ``pid``: {pid: command line} (from /proc)."""
+    parents, commands = {}, {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                parents[int(entry.name)] = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                commands[int(entry.name)] = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except (OSError, IndexError, ValueError):
+                continue
+    found, frontier = {}, [pid]
+    while frontier:
+        parent = frontier.pop()
+        for child, p in parents.items():
+            if p == parent and child not in found:
+                found[child] = commands[child]
+                frontier.append(child)
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.realdata
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds the Ray worker in /proc (Linux)")
+def test_a_killed_worker_fails_its_motion_only(shared_data, tmp_path):
+    inputs = kit_subset(shared_data, tmp_path / "kit", broken=False)
+    out = tmp_path / "out"
+    process = _batch_process([str(inputs), "--out", str(out), "--workers", "1", *FAST])
+    deadline, worker = time.monotonic() + 240, None
+    while worker is None and time.monotonic() < deadline and process.poll() is None:
+        running = [p for p, command in _descendants(process.pid).items() if command.startswith("ray::transfer_motion")]
+        worker = running[0] if running else time.sleep(0.2)
+    assert worker is not None, process.communicate()
+    os.kill(worker, signal.SIGKILL)  # the worker this batch started, while it runs the first motion
+    _, err = process.communicate(timeout=300)
+    assert process.returncode == EXIT_SOME_FAILED, err
+    records = read_manifest(out)
+    crashed = [r for r in records.values() if r["status"] == "failed"]
+    assert len(crashed) == 1 and crashed[0]["error"].startswith("worker crashed: ")
+    assert not (out / crashed[0]["motion"]).exists()  # nothing half-written is left
+    assert sum(r["status"] == "done" for r in records.values()) == 1  # the batch went on

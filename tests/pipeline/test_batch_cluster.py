@@ -64,7 +64,7 @@ def test_batch_on_a_two_node_cluster_uses_both_nodes(shared_data, tmp_path, two_
             "nodeB",
         ]
         job = Job(BatchItem(Path("x.xml"), "x"), "right", {}, "h")
-        crashed = _result(ray.remote(max_retries=0)(_crash).remote(), job)
+        crashed = _result(ray.remote(max_retries=0)(_crash).remote(), job, 1.0)
         assert crashed["status"] == "failed" and crashed["error"].startswith("worker crashed: ")
     finally:
         ray.shutdown()
