@@ -20,6 +20,7 @@ import os
 import shutil
 import sys
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -196,7 +197,7 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
     interrupted = False
     try:
         if todo:
-            interrupted = _run_on_ray(todo, out, options, earlier)
+            interrupted = _run_on_ray(todo, out, options)
     finally:
         records = {**earlier}
         records.update(read_manifest(out))
@@ -215,7 +216,7 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
     return EXIT_SOLVER_FAILURE if any(r.get("uncertified") for r in mine) else EXIT_OK
 
 
-def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict) -> bool:
+def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
     """Run ``todo`` as Ray tasks, at most ``workers`` at a time; returns whether Ctrl-C
     stopped it (the running tasks are cancelled and what they left is removed)."""
     workers = _start_ray(options)
@@ -224,7 +225,7 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
     nodes = _node_names()
     pending: dict = {}
     submitted: dict = {}
-    queue = list(todo)
+    queue = deque(todo)
     done = failed = 0
     began = time.perf_counter()
     bar = ProgressBar("batch", total=len(todo), enabled=options.progress)
@@ -237,7 +238,7 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions, earlier: dict
     try:
         while queue or pending:
             while queue and len(pending) < workers:
-                job = queue.pop(0)
+                job = queue.popleft()
                 job_spec = {"motion": job.item.out, "arm": job.arm, "base": job.base, "hash": job.config_hash}
                 ref = task.remote(job_spec, str(out / job.item.out), settings)
                 pending[ref], submitted[ref] = job, time.perf_counter()

@@ -1,8 +1,8 @@
 """The Ray task of ``geodesic-transfer batch``: one motion's transfer in a worker process,
 returned as its manifest record (a failure is a record too, never an exception).
 
-A Ray worker process runs many motions one after another: the imported modules, the robot
-and collision models and every cache built for the first motion serve the next ones (the
+A Ray worker process runs many motions one after another: the imported modules and every
+cache built for the first motion (meshes, spline bases) serve the next ones (the
 record's ``worker_pid`` and ``worker_motions`` show which process ran it and how many
 motions that process had run, this one included).
 """
