@@ -86,7 +86,5 @@ def transfer_motion(job: dict, out: str, settings: dict) -> dict:
 
 
 def _node_id() -> str | None:
-    try:
-        return ray.get_runtime_context().get_node_id()
-    except Exception:  # not in a Ray worker (a direct call)
-        return None
+    """The Ray node running this task; None outside Ray (asking would start a Ray)."""
+    return ray.get_runtime_context().get_node_id() if ray.is_initialized() else None
