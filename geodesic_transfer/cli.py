@@ -2,7 +2,7 @@
 
 Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
 error, or a strict-barrier variant that is not certified), 130 interrupted (Ctrl-C), 1
-unexpected error.
+unexpected error; ``batch`` also 4: some motions failed (pipeline/batch.py).
 """
 
 from __future__ import annotations
@@ -99,67 +99,40 @@ def _cmd_retime(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: Variants that ``transfer --variants`` offers whatever the config defines: the
-#: parameter-free CollisionIK baseline (the config's own entry of that name wins).
-ALWAYS_AVAILABLE_VARIANTS = {"collision_ik": {"metric": "collision_ik"}}
-
-
 def _cmd_transfer(args: argparse.Namespace) -> int:
-    from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.pipeline.transfer import run_transfer, transfer_mapping
 
     where = args.config or CONFIG_DIR / "transfer.yaml"
-    base = load_yaml(where)
-    if not isinstance(base, dict):
-        raise ConfigFileError(f"{where}: a transfer config is a mapping (name, robot, scene, variants, ...).")
-    for key in ("scene", "variants", "robot"):
-        if base.get(key) is not None and not isinstance(base[key], dict):
-            raise ConfigFileError(f"{where}: '{key}' must be a mapping, got {type(base[key]).__name__}.")
+    motion = motion_file(args.motion, args.data_dir)
+    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants)
     if args.timing is not None:
         base["timing"] = args.timing
-    motion = motion_file(args.motion, args.data_dir)
-    if args.tolerance is not None and not 0 < args.tolerance < float("inf"):
-        raise ConfigFileError(f"--tolerance: must be a finite number > 0 (rad), got {args.tolerance}.")
-    base["scene"] = base.get("scene") or {}
-    given = base["scene"].get("motion") or {}
-    if not isinstance(given, dict):
-        raise ConfigFileError(f"{where}: 'scene.motion' must be a mapping.")
-    base["scene"]["motion"] = dict(given, file=str(motion.resolve()))
-    if args.tolerance is not None:
-        base["scene"]["motion"]["tolerance"] = args.tolerance
-    base["name"] = base.get("name") or motion.stem
-    if args.variants is not None:
-        wanted = [v.strip() for v in args.variants.split(",") if v.strip()]
-        if not wanted:
-            raise ConfigFileError(
-                f"--variants: {args.variants!r} names no variant; give comma-separated names, or leave "
-                "--variants out for all of the config's."
-            )
-        defined = base.get("variants") or {}
-        known = {**defined, **{k: v for k, v in ALWAYS_AVAILABLE_VARIANTS.items() if k not in defined}}
-        unknown = [v for v in wanted if v not in known]
-        if unknown:
-            print(
-                f"error: --variants: unknown {unknown}; the config defines {sorted(defined) or 'none'}, "
-                f"and {', '.join(ALWAYS_AVAILABLE_VARIANTS)} is always available.",
-                file=sys.stderr,
-            )
-            return EXIT_BAD_INPUT
-        # in the config's order (a continuation's initial_guess names an earlier variant)
-        picked = {v: known[v] for v in known if v in wanted}
-        for v, spec in picked.items():
-            source = spec.get("initial_guess") if isinstance(spec, dict) else None
-            if source is not None and source not in picked:
-                print(
-                    f"error: --variants: '{v}' continues from '{source}' (its initial_guess); "
-                    f"add it: --variants {','.join([source, *picked])}.",
-                    file=sys.stderr,
-                )
-                return EXIT_BAD_INPUT
-        base["variants"] = picked
-    if args.arm != "both":
-        return _run_config(load_experiment(_for_arm(base, args.arm, base["name"])), Path(args.out), args)
-    return _transfer_both_arms(base, Path(args.out), args)
+    return _report_transfer(run_transfer(base, args.arm, Path(args.out), _transfer_options(args)), args)
+
+
+def _transfer_options(args):
+    from geodesic_transfer.pipeline.transfer import TransferOptions
+
+    return TransferOptions(
+        data_dir=args.data_dir,
+        overwrite=args.overwrite,
+        record=not args.no_record,
+        log=_log(args),
+        progress=not args.quiet,
+    )
+
+
+def _report_transfer(outcome, args) -> int:
+    """Print a transfer's scores (each arm's, then the two-arm check) and its uncertified
+    variants; returns its exit code."""
+    from geodesic_transfer.pipeline.experiment import report_uncertified
+
+    if not args.quiet:
+        for scores in outcome.scores.values():
+            print(json.dumps(scores["variants"], indent=2))
+        if outcome.two_arms is not None:
+            print(json.dumps(outcome.two_arms["variants"], indent=2))
+    return report_uncertified(outcome.uncertified)
 
 
 def motion_file(given: str, data_dir=None) -> Path:
@@ -181,45 +154,28 @@ def motion_file(given: str, data_dir=None) -> Path:
     )
 
 
-def _for_arm(base: dict, side: str, name: str) -> dict:
-    """A copy of the transfer config ``base`` for one arm: robot and motion arm, run name."""
-    import copy
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from geodesic_transfer.pipeline.batch import BatchOptions, plan, run_batch
+    from geodesic_transfer.pipeline.batch_inputs import collect_items
 
-    config = copy.deepcopy(base)
-    config["robot"] = dict(config.get("robot") or {}, arm=side)
-    config["scene"]["motion"]["arm"] = side
-    config["name"] = name
-    return config
-
-
-def _transfer_both_arms(base: dict, out: Path, args) -> int:
-    """``--arm both``: each arm is transferred on its own (the other held at its rest
-    configuration, as in a single-arm run) into OUT/right and OUT/left; then the two
-    executed trajectories are checked together for arm-arm contact (OUT/two_arms.json)."""
-    from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.outputs import (
-        ARM_DIRECTORIES,
-        TWO_ARMS_REPORT,
-        prepare_output_dir,
-        remove_run_files,
+    if args.workers is not None and args.workers < 1:
+        raise ConfigFileError(f"--workers: must be >= 1, got {args.workers}.")
+    options = BatchOptions(
+        out=Path(args.out),
+        arm=args.arm,
+        config=Path(args.config) if args.config else None,
+        tolerance=args.tolerance,
+        variants=args.variants,
+        data_dir=args.data_dir,
+        record=not args.no_record,
+        overwrite=args.overwrite,
+        retry_failed=args.retry_failed,
+        workers=args.workers,
+        address=args.address,
+        log=_log(args),
+        progress=not args.quiet,
     )
-    from geodesic_transfer.pipeline.two_arms import two_arm_report
-
-    prepare_output_dir(out, args.overwrite, create=False)
-    configs = {side: load_experiment(_for_arm(base, side, f"{base['name']}_{side}")) for side in ARM_DIRECTORIES}
-    # both arms are solved before anything is written: a failure leaves no half a result
-    results = {side: _solve(config, args) for side, config in configs.items()}
-    # an earlier pair report goes first (new arm directories must not pair with it); a single
-    # run's files only once both arms are written (an interruption keeps that run whole)
-    (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
-    codes = [_write_run(results[side], out / side, args) for side in configs]
-    remove_run_files(out)
-    report = two_arm_report(results["right"], results["left"])
-    write_atomic(out / TWO_ARMS_REPORT, json.dumps(report, indent=2) + "\n")
-    if not args.quiet:
-        print(json.dumps(report["variants"], indent=2))
-    return max(codes)
+    return run_batch(plan(collect_items(args.inputs, args.data_dir), options), options)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -305,6 +261,23 @@ def _timing_option(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
+    """--arm, --variants, --config and --tolerance of ``transfer`` (and ``batch``)."""
+    p.add_argument(
+        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
+    )
+    p.add_argument(
+        "--variants",
+        help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
+    )
+    p.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="geodesic-transfer",
@@ -334,19 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
     transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
-    transfer.add_argument(
-        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
-    )
-    transfer.add_argument(
-        "--variants",
-        help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
-    )
-    transfer.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
-    transfer.add_argument(
-        "--tolerance",
-        type=float,
-        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
-    )
+    _transfer_options_arguments(transfer)
     _common(transfer)
     _timing_option(transfer)
     transfer.set_defaults(func=_cmd_transfer)
@@ -354,6 +315,16 @@ def build_parser() -> argparse.ArgumentParser:
     retime.add_argument("run", help="output directory of an earlier experiment or transfer")
     retime.add_argument("--variants", help="comma-separated variant names (default: all of the run)")
     retime.set_defaults(func=_cmd_retime)
+    batch = sub.add_parser(
+        "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
+    )
+    batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
+    _transfer_options_arguments(batch)
+    batch.add_argument("--workers", type=int, help="motions at a time (default: the CPUs of the machine or cluster)")
+    batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
+    batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")
+    _common(batch)
+    batch.set_defaults(func=_cmd_batch)
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
     reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
