@@ -247,6 +247,18 @@ def check_output_file(path: Path, overwrite: bool) -> None:
     check_writable(path.parent, "--out")
 
 
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from geodesic_transfer.certification.trajectory import certify_trajectory
+
+    certificate, arm = certify_trajectory(args.trajectory, args.robot, args.arm, args.scene, args.geometry)
+    if args.json:
+        print(json.dumps({"trajectory": str(args.trajectory), "robot": arm.name, **certificate.to_json()}, indent=2))
+    elif not args.quiet or not certificate.proven:
+        print(f"{args.trajectory} ({arm.name}):")
+        print("\n".join(certificate.summary()))
+    return EXIT_OK if certificate.proven else EXIT_SOLVER_FAILURE
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from geodesic_transfer.visualization.replay import replay
 
@@ -327,6 +339,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
     bench.set_defaults(func=_cmd_benchmark)
+    certify = sub.add_parser(
+        "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"
+    )
+    certify.add_argument("trajectory", help="trajectory .npz or .csv (a time column, then one column per joint)")
+    certify.add_argument("--robot", default="armar6", help="robot (default armar6)")
+    certify.add_argument("--arm", default="right", help="arm of the trajectory (default right)")
+    certify.add_argument("--scene", help="experiment or scene YAML with obstacles / other_arm (default: none)")
+    certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
+    certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
+    certify.set_defaults(func=_cmd_certify)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")
     replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")
