@@ -316,6 +316,14 @@ class EvaluationConfig:
 
 
 @dataclass(frozen=True)
+class CertifyConfig:
+    """Continuous certification of each strict variant's geodesics (geodesic_transfer.certification),
+    in addition to the solver's sample check; ``geometry``: capsule (the model) or mesh (coal)."""
+
+    geometry: Literal["capsule", "mesh"] = "capsule"
+
+
+@dataclass(frozen=True)
 class ExperimentConfig:
     name: str
     scene: SceneConfig
@@ -323,6 +331,7 @@ class ExperimentConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    certify: CertifyConfig | None = None  # continuous certification (None: the sample check only)
     data_dir: str | None = None
     paper: dict[str, dict[str, float | None]] = field(default_factory=dict)  # published numbers
 

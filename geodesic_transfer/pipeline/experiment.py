@@ -323,6 +323,7 @@ def run_variant(
     mesh_stride: int,
     progress: bool = False,
     initial_control_points: torch.Tensor | None = None,
+    certifier=None,
 ) -> VariantResult:
     """Solve (or, for CollisionIK, track) one variant and score its executed trajectory;
     ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line
@@ -332,6 +333,7 @@ def run_variant(
     energy_history = None
     control_points = None
     reasons: tuple[str, ...] = ()
+    continuous = None  # the continuous certificate (config `certify`)
     if variant.metric == "collision_ik":
         from geodesic_transfer.baselines.collision_ik import solve_collision_ik
 
@@ -364,6 +366,9 @@ def run_variant(
         timed = [time_parameterize(solution.spline.problem(g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd, segment_starts = _concatenate(timed, keys.times[:-1])
         certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
+        if certifier is not None and len(strict.checks):  # between the samples too (config `certify`)
+            continuous = certifier(solution.spline)
+            certified = certified and continuous["proven"]
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
@@ -388,6 +393,9 @@ def run_variant(
         certified=certified,
         solve_seconds=seconds,
     )
+    if continuous is not None:
+        scores["continuous_certification"] = continuous
+        reasons = reasons + tuple(continuous["findings"][:3])
     if variant.metric != "collision_ik":
         barriers = _barrier_series(metric, q)
         if barriers:
@@ -495,6 +503,18 @@ def run_experiment(
     self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
     settings = solver_settings(config)
+    certifier = None
+    if config.certify is not None and scene.self_provider is not None:
+        from geodesic_transfer.certification.solver import SplineCertifier
+
+        certifier = SplineCertifier.build(
+            arm,
+            scene.self_provider.model,
+            obstacles,
+            config.robot.other_arm,
+            config.certify.geometry,
+            settings.dense_factor * settings.num_samples + 1,
+        )
     results = {}
     for name, variant in config.variants.items():
         result = run_variant(
@@ -512,6 +532,7 @@ def run_experiment(
             initial_control_points=None
             if variant.initial_guess is None
             else results[variant.initial_guess].control_points,
+            certifier=certifier,
         )
         sc = result.scores
         log(
