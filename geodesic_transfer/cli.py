@@ -226,7 +226,14 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_file(Path(args.out), args.overwrite)  # before minutes of timing
-    report = run_suite(data_dir=args.data_dir, log=_log(args))
+    if args.fuzz is not None:
+        from geodesic_transfer.benchmarks.fuzz import run_fuzz
+
+        if args.fuzz < 1:
+            raise ConfigFileError(f"--fuzz {args.fuzz}: give the number of problems, >= 1.")
+        report = run_fuzz(args.fuzz, seed=args.seed, log=_log(args))
+    else:
+        report = run_suite(data_dir=args.data_dir, log=_log(args))
     text = json.dumps(report, indent=2)
     if args.out:
         from geodesic_transfer.files import write_atomic
@@ -338,6 +345,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
+    bench.add_argument(
+        "--fuzz", type=int, metavar="N", help="instead: N random problems, every strict variant, continuous mesh check"
+    )
+    bench.add_argument("--seed", type=int, default=0, help="seed of the --fuzz problems (default 0)")
     bench.set_defaults(func=_cmd_benchmark)
     certify = sub.add_parser(
         "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"

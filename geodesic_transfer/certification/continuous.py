@@ -172,10 +172,8 @@ def certify_curve(
         return np.array([cache[k] for k in keys])
 
     checked = regions.checked
-    if mesh:  # the mesh distance wherever the model cannot vouch for it at a sample
-        excluded = np.array([role not in ("kept", "obstacle") for role in regions.roles], dtype=bool)
-        need = (V <= 0) | ~regions.lower_bound[None, :] | (excluded[None, :] & (V <= margin))
-        i, r = np.nonzero(need)
+    if mesh:  # the mesh distance at every sample of a region the model cannot vouch for
+        i, r = np.nonzero(np.broadcast_to(~regions.lower_bound[None, :], V.shape))
         if len(i):
             V[i, r] = exact_at(times[i], r)
             exact[i, r] = True
@@ -207,7 +205,29 @@ def certify_curve(
     j, r = np.nonzero(np.ones((M - 1, R), dtype=bool) & checked[None, :])
     t0, t1 = times[j], times[j + 1]
     v0, v1, e0, e1 = V[j, r], V[j + 1, r], exact[j, r], exact[j + 1, r]
-    depth = np.zeros(len(j), dtype=np.int64)
+    if mesh and len(r):
+        # intervals the model bound proves are done; consecutive ones it cannot prove are merged
+        # per region into one interval, whose ends get mesh distances and which is then halved
+        # on the meshes (the mesh distance is usually far larger than the model's there)
+        B = 0.5 * (v0 + v1 - (curve.variation(t0, t1) * regions.reach[r]).sum(-1))
+        ok = B > 0
+        np.minimum.at(bound, r[ok], np.minimum(B[ok], np.minimum(v0[ok], v1[ok])))
+        lone = ~ok & e0 & e1
+        run = ~ok & ~lone
+        order = np.lexsort((j[run], r[run]))
+        jr, rr = j[run][order], r[run][order]
+        first = np.ones(len(jr), dtype=bool)
+        first[1:] = (rr[1:] != rr[:-1]) | (jr[1:] != jr[:-1] + 1)
+        starts = np.nonzero(first)[0]
+        ends = np.append(starts[1:], len(jr)) - 1
+        t0 = np.concatenate([t0[lone], times[jr[starts]]])
+        t1 = np.concatenate([t1[lone], times[jr[ends] + 1]])
+        v0 = np.concatenate([v0[lone], V[jr[starts], rr[starts]]])
+        v1 = np.concatenate([v1[lone], V[jr[ends] + 1, rr[starts]]])
+        e0 = np.concatenate([e0[lone], exact[jr[starts], rr[starts]]])
+        e1 = np.concatenate([e1[lone], exact[jr[ends] + 1, rr[starts]]])
+        r = np.concatenate([r[lone], rr[starts]])
+    depth = np.zeros(len(r), dtype=np.int64)
     midpoints = 0
     while len(r):
         keep = ~violated[r]
@@ -261,18 +281,26 @@ def certify_curve(
             samples[kind] = float(sample_min[sel].min())
             good = sel & ~violated
             clearance[kind] = float(bound[good].min()) if good.any() else float("nan")
+    # the report of excluded pairs: the smallest sample distance, or in the mesh geometry the
+    # smallest mesh distance computed (where the model bound did not prove the pair)
+    best = {k: (float(V[:, k].min()), float(times[int(np.argmin(V[:, k]))])) for k in range(R)} if M else {}
+    if mesh:
+        on_mesh: dict[int, tuple[float, float]] = {}
+        for (t, k), value in cache.items():
+            if k not in on_mesh or value < on_mesh[k][0]:
+                on_mesh[k] = (value, t)
+        best.update(on_mesh)
     close = []
     for k in range(R):
         by_design = regions.roles[k] == "always_touching" and not checked[k]  # overlap by construction
-        if regions.roles[k] not in ("kept", "obstacle") and not by_design and M and sample_min[k] <= margin:
-            i = int(np.argmin(V[:, k]))
+        if regions.roles[k] not in ("kept", "obstacle") and not by_design and M and best[k][0] <= margin:
             close.append(
                 {
                     "name": regions.names[k],
                     "role": regions.roles[k],
                     "checked": bool(checked[k]),
-                    "min_distance_m": float(sample_min[k]),
-                    "time": float(times[i]),
+                    "min_distance_m": best[k][0],
+                    "time": best[k][1],
                     "margin_m": margin,
                 }
             )

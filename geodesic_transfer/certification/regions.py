@@ -18,7 +18,9 @@ over its parts); in the mesh geometry ``exact`` is the coal distance of the URDF
 meshes (0 when they intersect, minus the depth against a primitive obstacle). A model body
 encloses its mesh when every mesh vertex lies in the (convex) capsule or box; for a region
 whose two bodies both do (``lower_bound``), the model distance is a lower bound of the mesh
-distance, so it may prove a mesh clearance without coal.
+distance, so it may prove a mesh clearance without coal. In the mesh geometry a compound body
+(ARMAR-6's platform: boxes that enclose its surface only together) is replaced, for this
+lower bound, by the box around its mesh vertices, which encloses the mesh as a convex body.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from geodesic_transfer.collision.providers import (
     SelfCollisionProvider,
     link_transforms_with_other_arm,
 )
-from geodesic_transfer.collision.robot_geometry import CollisionPair, CompoundShape
+from geodesic_transfer.collision.robot_geometry import BoxShape, CollisionPair, CompoundShape
 from geodesic_transfer.errors import CollisionModelError
 
 GEOMETRIES = ("capsule", "mesh")
@@ -95,10 +97,25 @@ def _encloses(shape, parts) -> bool:
     return bool((shape.outside_distance(points) <= CONTAIN_TOLERANCE).all())
 
 
+def vertex_box(link: str, parts) -> BoxShape | None:
+    """The axis-aligned box (link frame) around every vertex of a link's meshes: a convex body
+    that encloses them (None without meshes)."""
+    if not parts:
+        return None
+    points = np.concatenate([v for v, _ in parts])
+    lo, hi = points.min(0), points.max(0)
+    return BoxShape(link, 0.5 * (lo + hi), np.eye(3), 0.5 * (hi - lo) + 1e-9)
+
+
 def build_regions(arm, model, obstacles=(), other_arm_q=None, geometry: str = "capsule") -> Regions:
     """The regions of arm ``arm`` (:class:`Regions`), obstacles in the world frame."""
     roles_failing = failing_roles(geometry)
     full = all_pairs_model(model, arm.arm)
+    meshes = {}
+    if geometry == "mesh":  # a compound body's lower bound: the box around its mesh vertices
+        meshes = {n: link_mesh_triangles(arm.urdf, n) for n in full.bodies}
+        boxes = {n: vertex_box(n, meshes[n]) for n, b in full.bodies.items() if isinstance(b, CompoundShape)}
+        full = replace(full, bodies={**full.bodies, **{n: b for n, b in boxes.items() if b is not None}})
     self_provider = SelfCollisionProvider(arm, full, other_arm_q=other_arm_q)
     obstacles = as_obstacles(obstacles)
     obstacle_provider = ObstacleProvider(arm, model, obstacles)
@@ -129,13 +146,12 @@ def build_regions(arm, model, obstacles=(), other_arm_q=None, geometry: str = "c
         return out.scatter_reduce_(1, owner.expand_as(cols), cols, reduce="amin")
 
     links = sorted({a for a, _, _ in pairs} | {b for _, b, _ in pairs if b is not None})
-    extents = {n: shape_extent(model.body(n)) for n in links}
+    extents = {n: max(shape_extent(model.body(n)), shape_extent(full.body(n))) for n in links}
     checked = np.array([r in roles_failing for r in roles])
     exact = None
     lower = np.ones(R, dtype=bool)
     if geometry == "mesh":
-        meshes = {n: link_mesh_triangles(arm.urdf, n) for n in links}
-        encloses = {n: _encloses(model.body(n), meshes[n]) for n in links}
+        encloses = {n: _encloses(full.body(n), meshes[n]) for n in links}
         extents = {n: max(extents[n], mesh_extent(meshes[n])) for n in links}
         lower = np.array([encloses[a] and (b is None or encloses[b]) for a, b, _ in pairs])
         checked &= np.array(

@@ -57,6 +57,8 @@ class SplineCertifier:
             "geometry": self.regions.geometry,
             "clearance": clearance,
             "findings": [f"geodesic {g}: {f.describe()}" for g, c in enumerate(certs) for f in c.findings],
+            "violations": sum(f.status == "violation" for c in certs for f in c.findings),
+            "unproven": sum(f.status == "unproven" for c in certs for f in c.findings),
             "excluded_close": sorted({e["name"] for c in certs for e in c.excluded_close}),
             "midpoints": sum(c.midpoints for c in certs),
             "seconds": round(time.perf_counter() - started, 4),

@@ -366,14 +366,14 @@ def run_variant(
         timed = [time_parameterize(solution.spline.problem(g), float(durations[g]), keys.rate) for g in range(G)]
         times, q, qd, segment_starts = _concatenate(timed, keys.times[:-1])
         certified = bool(solution.certified.all()) and bool(solution.converged.all()) and bool(len(strict.checks))
-        if certifier is not None and len(strict.checks):  # between the samples too (config `certify`)
-            continuous = certifier(solution.spline)
-            certified = certified and continuous["proven"]
         geodesics = G
         energy_history = solution.energy_history
         reasons = solution.reasons
         control_points = solution.spline.control_points.detach()
     seconds = time.perf_counter() - started  # the trajectory is ready: solve + timing
+    if certifier is not None and variant.metric != "collision_ik" and len(strict.checks):
+        continuous = {**certifier(solution.spline), "sample_certified": certified}  # config `certify`
+        certified = certified and continuous["proven"]
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
     scores, series = score_trajectory(
