@@ -21,6 +21,7 @@ inside a region; UNPROVEN, one whose only findings are intervals it could not pr
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import time
@@ -199,6 +200,30 @@ def run_fuzz(problems: int, seed: int = 0, variants=tuple(STRICT_VARIANTS), log=
                 jl_clearance.append(cc["clearance"]["joint_limits"])
                 line.append(f"{v} ok")
         log(f"fuzz {i}: {len(config['scene']['obstacles'])} obstacles; " + ", ".join(line))
+        if (i + 1) % 10 == 0 and i + 1 < problems:  # a long run's partial summary, in the log
+            partial = _summary(
+                i + 1,
+                seed,
+                variants,
+                outcome,
+                violations,
+                reasons,
+                clearance,
+                jl_clearance,
+                ratio,
+                solve_s,
+                cert_s,
+                started,
+            )
+            log(f"fuzz partial: {json.dumps(partial)}")
+    return _summary(
+        problems, seed, variants, outcome, violations, reasons, clearance, jl_clearance, ratio, solve_s, cert_s, started
+    )
+
+
+def _summary(
+    problems, seed, variants, outcome, violations, reasons, clearance, jl_clearance, ratio, solve_s, cert_s, started
+) -> dict:
     runs = problems * len(variants)
     total = Counter()
     for c in outcome.values():
