@@ -140,3 +140,18 @@ def test_an_excluded_pair_brought_into_contact_is_reported(arm, model):
     assert any(f.name == name and f.role == "never_close" and f.status == "violation" for f in cert.findings)
     close = {e["name"]: e for e in cert.excluded_close}
     assert close[name]["role"] == "never_close" and close[name]["min_distance_m"] <= 0
+
+
+def test_tunnelling_is_found_on_the_meshes_too(arm, model):
+    spline, needle = _needle_scene(arm, model)
+    times = np.linspace(0.0, 1.0, 4)
+    regions = build_regions(arm, model, needle, geometry="mesh")
+    cert = _certify(PiecewiseCubic.from_spline(spline), regions, arm, times)
+    hit = [f for f in cert.findings if f.name == "hand_fixed_r1|needle"]
+    assert not cert.proven and len(hit) == 1 and hit[0].interval == (1, 2) and hit[0].distance <= 0
+    assert cert.mesh_evaluations > 0
+    # the mesh distance at the reported time is inside, recomputed by the mesh checker
+    from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
+
+    q = torch.tensor(PiecewiseCubic.from_spline(spline).positions([hit[0].time]))
+    assert bool(MeshCollisionChecker(arm, model, needle, pairs=[]).check(q).obstacle_collision[0])

@@ -1,0 +1,57 @@
+"""The fuzz problems and a seeded handful of them solved and certified on the meshes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from geodesic_transfer.benchmarks.fuzz import CLEAR, fuzz_problem, run_fuzz
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, other_arm
+from geodesic_transfer.collision.robot_geometry import load_collision_model
+from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.robot.registry import load_robot
+
+
+def test_fuzz_problems_are_valid_and_near_the_straight_path():
+    arm, model = load_robot("armar6", "right"), load_collision_model()
+    left = other_arm(arm)
+    kinds, hit = set(), 0
+    for i in range(4):
+        config = fuzz_problem(i, seed=1, arm=arm, model=model)
+        assert config == fuzz_problem(i, seed=1, arm=arm, model=model)  # seeded
+        load_experiment({**config, "variants": {"inv": {"metric": "barrier", "barrier": "inv"}}})
+        held = torch.tensor(config["robot"]["other_arm"], dtype=torch.float64)
+        assert bool(((held >= left.lower) & (held <= left.upper)).all())
+        ends = torch.tensor(
+            [config["scene"]["start"]["joints"], config["scene"]["goal"]["joints"]], dtype=torch.float64
+        )
+        assert bool(((ends > arm.lower) & (ends < arm.upper)).all())
+        assert float(SelfCollisionProvider(arm, model, other_arm_q=held.tolist()).signed_distances(ends).min()) > CLEAR
+        obstacles = config["scene"]["obstacles"]
+        assert 1 <= len(obstacles) <= 4
+        kinds |= {o["type"] for o in obstacles}
+        provider = ObstacleProvider(arm, model, obstacles)
+        assert float(provider.signed_distances(ends).min()) > CLEAR
+        s = torch.linspace(0, 1, 101, dtype=torch.float64)[:, None]
+        hit += float(provider.signed_distances(ends[0] + s * (ends[1] - ends[0])).min()) <= 0.05
+    assert kinds == {"sphere", "box", "capsule"}
+    assert hit >= 2  # the obstacles lie near (or across) the straight joint path
+
+
+def test_seeded_fuzz_handful_inv_is_certified_on_the_meshes():
+    report = run_fuzz(2, seed=0, variants=("inv",))
+    assert report["runs"] == 2 and report["violations_found"] == 0
+    per = report["per_variant"]["inv"]
+    assert sum(per.get(k, 0) for k in ("success", "failure", "violation", "unproven")) == 2
+    assert per.get("success", 0) == 2 and report["clearance_m"]["min"] > 0
+    assert report["certification_cost"]["certify_seconds"]["count"] == 2
+
+
+@pytest.mark.slow
+def test_seeded_fuzz_every_strict_variant():
+    report = run_fuzz(5, seed=3)
+    assert report["violations_found"] == 0
+    for name in ("inv", "inv_pow", "compact"):
+        assert report["per_variant"][name].get("success", 0) >= 4, report["failure_reasons"]
+    assert np.isfinite(report["certification_cost"]["total_ratio"])
