@@ -10,7 +10,8 @@ and TV is additive, so with d(u) = d_u and d(v) = d_v, for every t in [u, v]
 
     d(t) >= max(d_u - delta_r(u, t), d_v - delta_r(t, v)) >= (d_u + d_v - delta_r(u, v)) / 2 =: B.
 
-B > 0 proves the interval free for r, with clearance >= B. Otherwise the interval is cut at
+B > 0 proves the interval free for r, with clearance >= B (an interval with B below half of
+min(d_u, d_v) is halved up to ``TIGHTEN_DEPTH`` times more, for a tighter bound). Otherwise the interval is cut at
 its midpoint m and d(m) evaluated: d(m) <= 0 is a real violation (a configuration on the
 curve inside the region, named with the sample interval it lies in); else both halves are
 tried again, down to ``max_depth`` halvings (an interval still unproven there is reported as
@@ -37,6 +38,7 @@ from geodesic_transfer.certification.regions import Regions
 
 MAX_DEPTH = 30  # halvings of a sample interval (2^-30 of it) before "unproven"
 MAX_EVALUATIONS = 200_000  # midpoint evaluations in all; beyond them the rest is "unproven"
+TIGHTEN_DEPTH = 6  # halvings of a proven interval whose bound is loose (see certify_curve)
 
 
 @dataclass(frozen=True)
@@ -236,7 +238,10 @@ def certify_curve(
             break
         delta = (curve.variation(t0, t1) * regions.reach[r]).sum(-1)
         B = 0.5 * (v0 + v1 - delta)
-        ok = B > 0
+        # proven; a bound below half the end distances is halved a few more times (a tighter
+        # smallest clearance; on exact end values only, and within the evaluation budget)
+        loose = (B < 0.5 * np.minimum(v0, v1)) & (depth < TIGHTEN_DEPTH) & e0 & e1 & (midpoints < max_evaluations)
+        ok = (B > 0) & ~loose
         np.minimum.at(bound, r[ok], np.minimum(B[ok], np.minimum(v0[ok], v1[ok])))
         t0, t1, r, v0, v1, e0, e1, depth = (x[~ok] for x in (t0, t1, r, v0, v1, e0, e1, depth))
         if not len(r):
