@@ -10,7 +10,7 @@ Problem i of seed s draws, from ``numpy.random.default_rng([s, i])``:
   length 10-30 cm radius 2-5 cm, the type uniform) centred near the straight joint path: at
   a random link (forearm, wrist or hand) at a random t in [0.25, 0.75] of the straight line,
   shifted 0-12 cm in a random direction, pushed out along that direction while it comes
-  within 3 cm of the start or goal configuration (dropped after 10 pushes).
+  within 3 cm of the start or goal configuration (dropped after 10 pushes, and another drawn).
 
 Each problem is solved as a one-geodesic experiment with every strict variant (log, inv,
 inv_pow, compact) and ``certify: {geometry: mesh}``: the solver's sample check, then the
@@ -102,7 +102,10 @@ def fuzz_problem(index: int, seed: int = 0, arm=None, model=None) -> dict:
     start, goal = ends
     obstacles = []
     both = torch.tensor(np.stack([start, goal]))
-    for k in range(int(rng.integers(1, 5))):
+    wanted = int(rng.integers(1, 5))
+    for k in range(10 * wanted):  # draws until `wanted` obstacles are placed (a few may be dropped)
+        if len(obstacles) == wanted:
+            break
         kind = ("sphere", "box", "capsule")[int(rng.integers(3))]
         link = NEAR_LINKS[int(rng.integers(len(NEAR_LINKS)))]
         t = rng.uniform(0.25, 0.75)
