@@ -25,9 +25,10 @@ import numpy as np
 from geodesic_transfer.certification.continuous import Certificate, certify_curve
 from geodesic_transfer.certification.curves import PiecewiseCubic
 from geodesic_transfer.certification.regions import build_regions
+from geodesic_transfer.collision.providers import other_arm
 from geodesic_transfer.config.experiment import ObstacleConfig, load_experiment
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
-from geodesic_transfer.errors import ConfigFileError, ConfigurationError
+from geodesic_transfer.errors import ConfigFileError, ConfigurationError, GeodesicTransferError
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,10 @@ def load_scene(path: str | Path | None) -> SceneFile:
         return SceneFile(
             list(config.scene.obstacles), config.robot.other_arm, config.robot.torso_height, dict(config.robot.limits)
         )
-    return parse_dataclass(SceneFile, data)
+    try:
+        return parse_dataclass(SceneFile, data)
+    except ConfigFileError as error:
+        raise ConfigFileError(f"scene '{path}': {error}") from None
 
 
 def _is_time(name: str) -> bool:
@@ -61,8 +65,11 @@ def _is_time(name: str) -> bool:
     return "time" in name or name == "t"
 
 
-def read_trajectory(path: str | Path, joint_names) -> tuple[np.ndarray, np.ndarray]:
-    """(times (M,) s, q (M, d) rad in the order of ``joint_names``) from a csv or npz file."""
+def read_trajectory(
+    path: str | Path, joint_names, other_joints=(), other_arm_hint: str = ""
+) -> tuple[np.ndarray, np.ndarray]:
+    """(times (M,) s, q (M, d) rad in the order of ``joint_names``) from a csv or npz file;
+    ``other_arm_hint`` is added to the error when every unknown column is in ``other_joints``."""
     path = Path(path)
     joint_names = list(joint_names)
     d = len(joint_names)
@@ -112,7 +119,8 @@ def read_trajectory(path: str | Path, joint_names) -> tuple[np.ndarray, np.ndarr
     unknown = [n for n in names if n not in joint_names]
     if unknown:
         raise ConfigFileError(
-            f"{path}: unknown joint column(s) {', '.join(unknown)}; the arm's joints are {', '.join(joint_names)}."
+            f"{path}: unknown joint column(s) {', '.join(unknown)}; the arm's joints are {', '.join(joint_names)}"
+            + (f" ({other_arm_hint})." if other_arm_hint and set(unknown) <= set(other_joints) else ".")
         )
     if len(names) != d or len(set(names)) != d:
         missing = [n for n in joint_names if n not in names]
@@ -142,7 +150,12 @@ def certify_trajectory(
     scene = load_scene(scene)
     limits = {k: (v[0], v[1]) for k, v in scene.limits.items()}
     arm = load_robot(robot, arm_side, limits=limits or None, torso_height=scene.torso_height)
-    times, q = read_trajectory(path, arm.joint_names)
+    try:
+        other = other_arm(arm)
+        hint = (other.joint_names, f"they are the {other.arm} arm's: pass --arm {other.arm}")
+    except GeodesicTransferError:
+        hint = ((), "")
+    times, q = read_trajectory(path, arm.joint_names, *hint)
     try:
         curve = PiecewiseCubic.from_samples(times, q)
     except ConfigurationError as error:

@@ -88,3 +88,36 @@ def test_certify_agrees_with_the_solver_on_our_own_outputs(tmp_path, capsys):
     assert (
         result.variants["inv"].scores["certified"] and result.variants["kinetic"].scores["obstacle_collision_pct"] > 0
     )
+
+
+def test_scene_file_json_output_and_the_other_arms_columns(tmp_path, capsys):
+    """A plain scene file (obstacles, held arm), --json, and a left-arm csv given to --arm right."""
+    import json
+
+    start, _ = _table_ends()
+    path = _write_csv(tmp_path / "still.csv", [0.0, 0.5], np.stack([start, start]))
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(
+        "obstacles:\n  - {type: sphere, center: [0.2, -0.6, 1.6], radius: 0.05, name: lamp}\n"
+        "other_arm: [0, 0, 0, 0, 0, 0, 0, 0]\n"
+    )
+    assert main(["certify", str(path), "--scene", str(scene), "--json"]) == EXIT_OK
+    report = json.loads(capsys.readouterr().out)
+    assert report["proven"] and report["samples"] == 2 and report["clearance"]["obstacle"] > 0
+    assert report["findings"] == [] and report["regions"] == 169 + 9  # 9 links against the lamp
+    (tmp_path / "bad_scene.yaml").write_text("obstacle: []\n")
+    assert main(["certify", str(path), "--scene", str(tmp_path / "bad_scene.yaml")]) == EXIT_BAD_INPUT
+    assert "unknown key(s) obstacle" in capsys.readouterr().err
+    left = _write_csv(tmp_path / "left.csv", [0.0, 1.0], np.zeros((2, 8)), [n.replace("_r1", "_r0") for n in JOINTS])
+    assert main(["certify", str(left), "--arm", "right"]) == EXIT_BAD_INPUT
+    assert "pass --arm left" in capsys.readouterr().err
+    assert main(["certify", str(left), "--arm", "left"]) == EXIT_OK
+
+
+def test_experiment_certify_section_is_strict():
+    data = load_yaml(TABLE)
+    data["certify"] = {"geometry": "triangles"}
+    with pytest.raises(Exception, match="certify.geometry"):
+        load_experiment(data)
+    data["certify"] = {"geometry": "mesh"}
+    assert load_experiment(data).certify.geometry == "mesh"
