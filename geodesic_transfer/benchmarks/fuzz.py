@@ -179,8 +179,8 @@ def run_fuzz(problems: int, seed: int = 0, variants=tuple(STRICT_VARIANTS), log=
             continue
         line = []
         for v, res in result.variants.items():
-            cc = res.scores["continuous_certification"]
-            solve, cert = float(res.scores["solve_seconds"]), float(cc["seconds"])
+            cc = res.scores
+            solve, cert = float(cc["solve_seconds"]), float(cc["continuous_seconds"])
             solve_s.append(solve)
             cert_s.append(cert)
             ratio.append(cert / solve if solve > 0 else float("nan"))
@@ -189,18 +189,18 @@ def run_fuzz(problems: int, seed: int = 0, variants=tuple(STRICT_VARIANTS), log=
                 for r in dict.fromkeys(res.reasons) or ("not certified by the sample check",):
                     reasons[f"{v}: {_reason(r)}"] += 1
                 line.append(f"{v} failed")
-            elif cc["violations"]:
+            elif cc["continuous_violations"]:
                 outcome[v]["violation"] += 1
-                violations.append({"problem": i, "variant": v, "findings": cc["findings"][:3]})
+                violations.append({"problem": i, "variant": v, "findings": list(res.reasons)[-3:]})
                 line.append(f"{v} VIOLATION")
-            elif not cc["proven"]:
+            elif not cc["continuous_certified"]:
                 outcome[v]["unproven"] += 1
-                reasons[f"{v}: unproven: {_reason(cc['findings'][0])}"] += 1
+                reasons[f"{v}: unproven: {_reason(res.reasons[-1] if res.reasons else '')}"] += 1
                 line.append(f"{v} unproven")
             else:
                 outcome[v]["success"] += 1
-                clearance.append(min(cc["clearance"].get("self", np.inf), cc["clearance"].get("obstacle", np.inf)))
-                jl_clearance.append(cc["clearance"]["joint_limits"])
+                clearance.append(cc["continuous_clearance_m"])
+                jl_clearance.append(cc["continuous_joint_margin_rad"])
                 line.append(f"{v} ok")
         log(f"fuzz {i}: {len(config['scene']['obstacles'])} obstacles; " + ", ".join(line))
         if (i + 1) % 10 == 0 and i + 1 < problems:  # a long run's partial summary, in the log

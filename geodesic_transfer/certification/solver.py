@@ -63,3 +63,21 @@ class SplineCertifier:
             "midpoints": sum(c.midpoints for c in certs),
             "seconds": round(time.perf_counter() - started, 4),
         }
+
+    @staticmethod
+    def scores(summary: dict) -> dict:
+        """The flat score entries of a summary (scores.json, the recording's table): the solver's
+        own ``sample_certified`` verdict (in ``summary`` as the pipeline passes it), whether the
+        certificate is proven, its smallest proven distance (m; self and obstacles), joint margin
+        (rad), the numbers of violations and unproven findings, and its seconds."""
+        distances = [v for k, v in summary["clearance"].items() if k != "joint_limits"]
+        return {
+            "sample_certified": bool(summary.get("sample_certified", True)),
+            "continuous_certified": bool(summary["proven"]),
+            "continuous_geometry": summary["geometry"],
+            "continuous_clearance_m": round(min(distances), 6) if distances else None,
+            "continuous_joint_margin_rad": round(summary["clearance"]["joint_limits"], 6),
+            "continuous_violations": int(summary["violations"]),
+            "continuous_unproven": int(summary["unproven"]),
+            "continuous_seconds": summary["seconds"],
+        }

@@ -394,7 +394,7 @@ def run_variant(
         solve_seconds=seconds,
     )
     if continuous is not None:
-        scores["continuous_certification"] = continuous
+        scores.update(certifier.scores(continuous))
         reasons = reasons + tuple(continuous["findings"][:3])
     if variant.metric != "collision_ik":
         barriers = _barrier_series(metric, q)
