@@ -31,13 +31,15 @@ def _write_csv(path: Path, times, q, names=JOINTS, time_header="time") -> Path:
     return path
 
 
-def test_straight_line_through_the_table_fails_with_the_interval_named(tmp_path, capsys):
+@pytest.mark.parametrize("geometry", ["capsule", "mesh"])
+def test_straight_line_through_the_table_fails_with_the_interval_named(tmp_path, capsys, geometry):
     start, goal = _table_ends()
     s = np.linspace(0.0, 1.0, 41)
     path = _write_csv(tmp_path / "line.csv", 2.0 * s, start + s[:, None] * (goal - start))
-    assert main(["certify", str(path), "--robot", "armar6", "--scene", str(TABLE)]) == EXIT_SOLVER_FAILURE
+    args = ["certify", str(path), "--robot", "armar6", "--scene", str(TABLE), "--geometry", geometry]
+    assert main(args) == EXIT_SOLVER_FAILURE
     out = capsys.readouterr().out
-    assert "NOT certified" in out
+    assert f"NOT certified ({geometry} geometry" in out
     assert "obstacle[0] (obstacle): inside the region" in out and "in the interval between samples" in out
 
 
