@@ -202,6 +202,12 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         from geodesic_transfer.benchmarks.retiming import run as run_retiming
 
         report = {"retiming": run_retiming(data_dir=args.data_dir)}
+    elif args.fuzz is not None:
+        from geodesic_transfer.benchmarks.fuzz import run_fuzz
+
+        if args.fuzz < 1:
+            raise ConfigFileError(f"--fuzz {args.fuzz}: give the number of problems, >= 1.")
+        report = run_fuzz(args.fuzz, seed=args.seed, log=_log(args))
     else:
         report = run_suite(data_dir=args.data_dir, log=_log(args), quick=args.quick)
     text = json.dumps(report, indent=2)
@@ -222,6 +228,18 @@ def check_output_file(path: Path, overwrite: bool) -> None:
     if path.exists() and not overwrite:
         raise ConfigFileError(f"--out '{path}' exists; pass --overwrite to replace it or choose another file.")
     check_writable(path.parent, "--out")
+
+
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from geodesic_transfer.certification.trajectory import certify_trajectory
+
+    certificate, arm = certify_trajectory(args.trajectory, args.robot, args.arm, args.scene, args.geometry)
+    if args.json:
+        print(json.dumps({"trajectory": str(args.trajectory), "robot": arm.name, **certificate.to_json()}, indent=2))
+    elif not args.quiet or not certificate.proven:
+        print(f"{args.trajectory} ({arm.name}):")
+        print("\n".join(certificate.summary()))
+    return EXIT_OK if certificate.proven else EXIT_SOLVER_FAILURE
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -346,7 +364,21 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a smoke run of the speed section (fewer repeats, batches 1 and 4, no transfers): checks, not figures",
     )
+    bench.add_argument(
+        "--fuzz", type=int, metavar="N", help="instead: N random problems, every strict variant, continuous mesh check"
+    )
+    bench.add_argument("--seed", type=int, default=0, help="seed of the --fuzz problems (default 0)")
     bench.set_defaults(func=_cmd_benchmark)
+    certify = sub.add_parser(
+        "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"
+    )
+    certify.add_argument("trajectory", help="trajectory .npz or .csv (a time column, then one column per joint)")
+    certify.add_argument("--robot", default="armar6", help="robot (default armar6)")
+    certify.add_argument("--arm", default="right", help="arm of the trajectory (default right)")
+    certify.add_argument("--scene", help="experiment or scene YAML with obstacles / other_arm (default: none)")
+    certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
+    certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
+    certify.set_defaults(func=_cmd_certify)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")
     replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")

@@ -330,6 +330,7 @@ def run_variant(
     mesh_stride: int,
     progress: bool = False,
     initial_control_points: torch.Tensor | None = None,
+    certifier=None,
 ) -> VariantResult:
     """Solve (or, for CollisionIK, track) one variant and score its executed trajectory;
     ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line
@@ -339,6 +340,7 @@ def run_variant(
     energy_history = None
     control_points = None
     reasons: tuple[str, ...] = ()
+    continuous = None  # the continuous certificate (config `certify`)
     if variant.metric == "collision_ik":
         from geodesic_transfer.baselines.collision_ik import solve_collision_ik
 
@@ -376,6 +378,9 @@ def run_variant(
         reasons = solution.reasons
         control_points = solution.spline.control_points.detach()
     seconds = time.perf_counter() - started  # the trajectory is ready: solve + timing
+    if certifier is not None and variant.metric != "collision_ik" and len(strict.checks):
+        continuous = {**certifier(solution.spline), "sample_certified": certified}  # config `certify`
+        certified = certified and continuous["proven"]
     key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
     reference = _reference_on(times, keys)
     scores, series = score_trajectory(
@@ -395,6 +400,9 @@ def run_variant(
         certified=certified,
         solve_seconds=seconds,
     )
+    if continuous is not None:
+        scores.update(certifier.scores(continuous))
+        reasons = reasons + tuple(continuous["findings"][:3])
     if variant.metric != "collision_ik":
         barriers = _barrier_series(metric, q)
         if barriers:
@@ -518,6 +526,18 @@ def run_experiment(
     self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
     log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
     settings = solver_settings(config)
+    certifier = None
+    if config.certify is not None and scene.self_provider is not None:
+        from geodesic_transfer.certification.solver import SplineCertifier
+
+        certifier = SplineCertifier.build(
+            arm,
+            scene.self_provider.model,
+            obstacles,
+            config.robot.other_arm,
+            config.certify.geometry,
+            settings.dense_factor * settings.num_samples + 1,
+        )
     results = {}
     for name, variant in config.variants.items():
         result = run_variant(
@@ -535,6 +555,7 @@ def run_experiment(
             initial_control_points=None
             if variant.initial_guess is None
             else results[variant.initial_guess].control_points,
+            certifier=certifier,
         )
         sc = result.scores
         log(
