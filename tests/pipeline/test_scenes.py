@@ -26,8 +26,21 @@ def test_table_scene_scores_and_files(table_run):
     assert code == 0
     scores = json.loads((out / "scores.json").read_text())["variants"]
     assert set(scores) == {"kinetic", "exp", "inv_paper", "inv", "collision_ik"}
-    for variant in scores.values():
-        assert set(variant) == set(SCORE_KEYS) | set(COMPARISON_KEYS)
+    timing = {  # the scores of both timings (geodesic_transfer.pipeline.executable)
+        "human_duration_s",
+        "acceleration_limit_ratio",
+        "torque_limit_ratio",
+        "human_timing_executable",
+        "executable_duration_s",
+        "duration_ratio",
+        "executable_velocity_limit_ratio",
+        "executable_acceleration_limit_ratio",
+        "executable_torque_limit_ratio",
+        "retime_seconds",
+    }
+    for name, variant in scores.items():
+        assert set(SCORE_KEYS) | set(COMPARISON_KEYS) <= set(variant), name
+        assert set(variant) - set(SCORE_KEYS) - set(COMPARISON_KEYS) <= timing, name
     inv, m = scores["inv"], scores["kinetic"]
     assert inv["certified"] is True
     assert inv["joint_limit_violation_pct"] == 0 and inv["self_collision_pct"] == 0
@@ -176,7 +189,7 @@ def test_recording_of_a_run_reads_back(table_run):
     subprocess.run([str(rerun), "rrd", "verify", str(rrd)], check=True, capture_output=True)
     summary = read_recording(rrd)
     assert {"motion_time", "iteration"} <= set(summary.timelines)
-    assert summary.variants == ["kinetic", "exp", "inv", "collision_ik"]  # the run's order
+    assert summary.variants == ["kinetic", "exp", "inv_paper", "inv", "collision_ik"]  # the run's order
     trajectory = np.load(out / "trajectory_inv.npz")
     steps = len(trajectory["times"])
     link = summary.entities["robot/inv/links/arm_t56_r1"]
