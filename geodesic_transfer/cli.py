@@ -137,11 +137,11 @@ def _report_transfer(outcome, args) -> int:
 
 def motion_file(given: str, data_dir=None) -> Path:
     """A motion argument as a file: the path as given (relative to the current directory),
-    else relative to the data directory (``--data-dir``, default ../shared/data)."""
-    from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
+    else relative to the data directory (``--data-dir``, default :func:`default_data_dir`)."""
+    from geodesic_transfer.config.experiment import default_data_dir
 
     path = Path(given)
-    root = Path(data_dir or DEFAULT_DATA_DIR).resolve()
+    root = Path(data_dir or default_data_dir()).resolve()
     searched = [path] if path.is_absolute() else [path, root / path]
     for candidate in searched:
         if candidate.is_file():
@@ -266,7 +266,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
     p.add_argument("--out", default=out_default, required=out_default is None, help="output directory")
     p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty output directory")
-    p.add_argument("--data-dir", help="directory the motion paths resolve against (default ../shared/data)")
+    p.add_argument(
+        "--data-dir",
+        help="directory the motion paths resolve against (default $GEODESIC_TRANSFER_DATA)",
+    )
     p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
 
@@ -355,7 +358,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    bench.add_argument("--data-dir", help="directory the reaching motion resolves against (default ../shared/data)")
+    bench.add_argument(
+        "--data-dir",
+        help="directory the reaching motion resolves against (default $GEODESIC_TRANSFER_DATA)",
+    )
     bench.add_argument(
         "--retiming", action="store_true", help="only the retiming cost per geodesic (waving_long, stop vs free)"
     )

@@ -3,7 +3,7 @@ of a short MMM clip, written to ``OUT/`` with a ``report.md``.
 
 Without a motion file the clip is the project's own SYNTHETIC reach
 (``data/synthetic_reach.xml``, made by ``scripts/make_synthetic_motion.py``); given a KIT
-recording (e.g. ``../shared/data/kit/take_book_from_shelf_right_arm_01.xml``) the same
+recording (e.g. ``kit/take_book_from_shelf_right_arm_01.xml`` in the data directory) the same
 command transfers that instead.
 """
 

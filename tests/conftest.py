@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 
+from geodesic_transfer.config.experiment import DATA_ENV, default_data_dir
 from geodesic_transfer.runtime import configure_threads
 
 configure_threads()  # one torch thread: see geodesic_transfer/runtime.py
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-DATA_ENV = "GEODESIC_TRANSFER_DATA"
 
 
 def _in_ci() -> bool:
@@ -26,9 +26,7 @@ def _in_ci() -> bool:
 
 def shared_data_dir() -> Path:
     """The real-data directory; skips the calling test when absent (fails when ``CI=true``)."""
-    override = os.environ.get(DATA_ENV)
-    path = Path(override).expanduser() if override else REPO_ROOT / ".." / "shared" / "data"
-    path = path.resolve()
+    path = default_data_dir().expanduser().resolve()
     if not (path / "kit").is_dir():
         msg = (
             f"real data not found: expected a 'kit' folder in {path} "

@@ -17,7 +17,7 @@ import warnings
 from pathlib import Path
 
 from geodesic_transfer.benchmarks.timing import torch_threads
-from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
+from geodesic_transfer.config.experiment import default_data_dir
 from geodesic_transfer.motion import load_motion
 from geodesic_transfer.retarget import ReachabilityWarning, map_key_poses, solve_key_configurations
 from geodesic_transfer.robot import load_robot
@@ -58,7 +58,7 @@ def run(
     distance: str = "joint",
     robot_shoulder_link: str | None = None,
 ) -> dict:
-    path = Path(data_dir or DEFAULT_DATA_DIR) / "kit" / MOTION
+    path = Path(data_dir or default_data_dir()) / "kit" / MOTION
     arm = load_robot("armar6", "right")
     results = {}
     for n in threads:

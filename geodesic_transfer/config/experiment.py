@@ -27,6 +27,7 @@ pose (the goal from the start): ``goal: {hand: [0.62, -0.25, 1.02]}``.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
@@ -34,7 +35,17 @@ from typing import Literal
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError
 
-DEFAULT_DATA_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "data"
+#: the environment variable naming the directory motion paths resolve against
+DATA_ENV = "GEODESIC_TRANSFER_DATA"
+_CHECKOUT_DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # a source checkout's
+
+
+def default_data_dir() -> Path:
+    """The data directory when neither ``--data-dir`` nor a config's ``data_dir`` gives one:
+    ``$GEODESIC_TRANSFER_DATA``, else the data folder of ``shared`` beside a source checkout."""
+    return Path(os.environ.get(DATA_ENV) or _CHECKOUT_DATA_DIR)
+
+
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"  # the shipped experiment configs
 COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle model (collision/)
 
@@ -301,20 +312,7 @@ class VariantConfig:
         does not take. Defaults pass, so a run's own config.yaml loads again."""
         defaults = VariantConfig()
         if self.metric != "barrier":
-            for key in (
-                "barrier",
-                "sigma",
-                "lam",
-                "n",
-                "d0",
-                "form",
-                "direction",
-                "damping",
-                "scale",
-                "aggregation",
-                "temperature",
-                *_TERMS,
-            ):
+            for key in _BARRIER_SETTINGS:
                 _require(
                     getattr(self, key) == getattr(defaults, key),
                     f"{path}.{key}",
@@ -344,6 +342,10 @@ class VariantConfig:
             if value is not None:
                 params[key] = value
         return params
+
+
+#: every field of a variant that only a barrier variant uses
+_BARRIER_SETTINGS = tuple(f.name for f in fields(VariantConfig) if f.name not in ("metric", "initial_guess"))
 
 
 @dataclass(frozen=True)
@@ -457,7 +459,7 @@ class ExperimentConfig:
         return {v: c.initial_guess for v, c in self.variants.items() if c.initial_guess is not None}
 
     def resolve_data_dir(self, override: str | Path | None = None) -> Path:
-        return Path(override or self.data_dir or DEFAULT_DATA_DIR).resolve()
+        return Path(override or self.data_dir or default_data_dir()).resolve()
 
     def motion_path(self, override_data_dir=None) -> Path:
         assert self.scene.motion is not None

@@ -71,6 +71,8 @@ ROWS: dict[str, tuple[str, dict]] = {
     "compact_rel_m_line": ("compact, rel. M, from the straight line", {**_COMPACT, **_REGIONS_D0, "scale": "kinetic"}),
 }
 
+#: the scores each cell of the exponential grid keeps (the first two also M's)
+GRID_KEYS = ("joint_limit_violation_pct", "self_collision_pct", "length_ratio_to_kinetic")
 #: the scores each row keeps, per motion
 KEPT = (
     "joint_limit_violation_pct",
@@ -128,10 +130,7 @@ def run_ablation(
                 {
                     "sigma": s,
                     "lam": lam,
-                    **{
-                        k: result.variants[names[s, lam]].scores.get(k)
-                        for k in ("joint_limit_violation_pct", "self_collision_pct", "length_ratio_to_kinetic")
-                    },
+                    **{k: result.variants[names[s, lam]].scores.get(k) for k in GRID_KEYS},
                 }
                 for s in EXP_SIGMAS
                 for lam in EXP_LAMBDAS

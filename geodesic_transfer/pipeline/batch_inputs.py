@@ -44,9 +44,9 @@ class BatchItem:
 
 def collect_items(inputs: list[str], data_dir: str | Path | None = None) -> list[BatchItem]:
     """Every motion of ``inputs``, in order; the same output twice is refused (bad input)."""
-    from geodesic_transfer.config.experiment import DEFAULT_DATA_DIR
+    from geodesic_transfer.config.experiment import default_data_dir
 
-    root = Path(data_dir or DEFAULT_DATA_DIR).resolve()
+    root = Path(data_dir or default_data_dir()).resolve()
     items: list[BatchItem] = []
     for given in inputs:
         items.extend(_expand(given, _resolve(given, [Path.cwd(), root], "input"), root))

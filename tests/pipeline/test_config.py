@@ -1,5 +1,7 @@
 """Experiment configs are loaded strictly; bad input is refused before any work starts."""
 
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -467,3 +469,15 @@ def test_an_arm_the_robot_lacks_is_named_where_the_config_sets_it():
     }
     with pytest.raises(ConfigFileError, match=r"^scene.motion.arm: robot 'panda' has no arm 'right'"):
         build_arm(load_experiment(raw))
+
+
+def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_path):
+    from geodesic_transfer.config.experiment import DATA_ENV, default_data_dir
+
+    monkeypatch.setenv(DATA_ENV, str(tmp_path))
+    assert default_data_dir() == tmp_path
+    config = load_experiment(CONFIG_DIR / "reaching.yaml")
+    assert config.resolve_data_dir() == tmp_path.resolve()
+    assert config.resolve_data_dir("elsewhere") == Path("elsewhere").resolve()  # --data-dir wins
+    monkeypatch.delenv(DATA_ENV)
+    assert default_data_dir().name == "data" and default_data_dir().parent.name == "shared"
