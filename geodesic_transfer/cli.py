@@ -65,7 +65,7 @@ def _run_config(config, out: Path, args) -> int:
 def _solve(config, args):
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    return run_experiment(config, data_dir=args.data_dir, log=_log(args), progress=not args.quiet)
+    return run_experiment(config, log=_log(args), progress=not args.quiet)
 
 
 def _write_run(result, out: Path, args) -> int:
@@ -83,7 +83,7 @@ def _write_run(result, out: Path, args) -> int:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
 
-    config = load_experiment(args.config)
+    config = load_experiment(args.config, data_dir=args.data_dir)
     if args.timing is not None:
         config = dataclasses.replace(config, timing=args.timing)
     return _run_config(config, Path(args.out), args)

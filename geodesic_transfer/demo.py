@@ -25,7 +25,7 @@ def _transfer_name(motion: Path | None) -> str:
     return f"transfer_{(Path(motion) if motion else SYNTHETIC_CLIP).stem}"
 
 
-def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
+def demo_configs(motion: Path | None = None, arm: str = "right", data_dir=None) -> dict:
     name = _transfer_name(motion)
     motion = Path(motion) if motion else SYNTHETIC_CLIP
     if not motion.is_file():
@@ -38,7 +38,7 @@ def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
     return {
         "table": load_experiment(CONFIG_DIR / "table.yaml"),
         "arms_crossing": load_experiment(CONFIG_DIR / "arms_crossing.yaml"),
-        name: load_experiment(transfer),
+        name: load_experiment(transfer, data_dir=data_dir),
     }
 
 
@@ -53,7 +53,7 @@ def run_demo(
     record: bool = True,
     progress: bool = False,
 ) -> int:
-    configs = demo_configs(motion, arm)
+    configs = demo_configs(motion, arm, data_dir)
     transfer = _transfer_name(motion)
     if motion is None:
         what = "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers"
@@ -71,7 +71,6 @@ def run_demo(
     return run_many(
         configs,
         out,
-        data_dir=data_dir,
         overwrite=overwrite,
         log=log,
         record=record,

@@ -19,9 +19,9 @@ def run(scene: str = "waving_long", variant: str = "kinetic", *, data_dir=None) 
     ``boundary='stop'`` and ``'free'``; seconds are wall times of :func:`retime_path`."""
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    config = load_shipped_experiment(scene, mesh_check=False)
+    config = load_shipped_experiment(scene, mesh_check=False, data_dir=data_dir)
     config = replace(config, variants={variant: config.variants[variant]}, timing="human")
-    result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+    result = run_experiment(config, log=lambda m: None)
     arm, keys = result.arm, result.keys
     knots = geodesic_knots(keys.q, result.variants[variant].control_points)
     limits = limits_from_config(arm, config)

@@ -80,10 +80,10 @@ def reference_ratio(problems: int = 6, repeats: int = 3, seed: int = 0) -> dict:
     }
 
 
-def _scene(name: str, variants=None):
+def _scene(name: str, variants=None, data_dir=None):
     from geodesic_transfer.config.experiment import load_shipped_experiment
 
-    config = load_shipped_experiment(name, mesh_check=False)
+    config = load_shipped_experiment(name, mesh_check=False, data_dir=data_dir)
     if variants is not None:
         config = replace(config, variants={v: config.variants[v] for v in variants})
     return config
@@ -107,13 +107,13 @@ def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int
     and the same with every region evaluated (runs alternating)."""
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    config = _scene(name, variants)
+    config = _scene(name, variants, data_dir)
     seconds: dict[str, dict[str, list[float]]] = {"active_set": {}, "every_region": {}}
     certified = {}
     for _ in range(repeats):
         for mode, per_variant in seconds.items():
             with every_region(mode == "every_region"):
-                result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+                result = run_experiment(config, log=lambda m: None)
             for v, r in result.variants.items():
                 per_variant.setdefault(v, []).append(r.scores["solve_seconds"])
                 certified[f"{mode}/{v}"] = r.scores["certified"]

@@ -42,13 +42,14 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
     from geodesic_transfer.pipeline.experiment import run_experiment
 
     # the solver's time: retiming is measured on its own (benchmarks/retiming.py)
-    config = dataclasses.replace(load_shipped_experiment(name, mesh_check=mesh_check), timing="human")
+    config = load_shipped_experiment(name, mesh_check=mesh_check, data_dir=data_dir)
+    config = dataclasses.replace(config, timing="human")
     own_peak = _reset_peak()  # the peak of this scene's runs, not of the process so far
     totals, per_variant = [], {}
     geodesics = 0
     for _ in range(repeats):
         start = time.perf_counter()
-        result = run_experiment(config, data_dir=data_dir, log=lambda m: None)
+        result = run_experiment(config, log=lambda m: None)
         totals.append(time.perf_counter() - start)
         for v, r in result.variants.items():
             per_variant.setdefault(v, []).append(r.scores["solve_seconds"])

@@ -458,21 +458,40 @@ class ExperimentConfig:
         """Variant -> the variant it continues from (``initial_guess``), for those that do."""
         return {v: c.initial_guess for v, c in self.variants.items() if c.initial_guess is not None}
 
-    def resolve_data_dir(self, override: str | Path | None = None) -> Path:
-        return Path(override or self.data_dir or default_data_dir()).resolve()
+    def with_data_dir(self, data_dir: str | Path | None = None) -> ExperimentConfig:
+        """This config with the data directory its motion resolves against made absolute:
+        ``data_dir`` (``--data-dir``) wins over the config's own, else :func:`default_data_dir`.
+        The one place a motion path is resolved (:func:`load_experiment` calls it); the config
+        records the directory, so a run's config.yaml reproduces it. A scene without a motion
+        is returned as it is."""
+        if self.scene.motion is None:
+            return self
+        return replace(self, data_dir=str(Path(data_dir or self.data_dir or default_data_dir()).resolve()))
 
-    def motion_path(self, override_data_dir=None) -> Path:
-        assert self.scene.motion is not None
+    @property
+    def motion_path(self) -> Path | None:
+        """The motion file (None without a motion): ``scene.motion.file`` if absolute, else
+        relative to ``data_dir`` (resolved by :meth:`with_data_dir` when the config loads)."""
+        if self.scene.motion is None:
+            return None
         file = Path(self.scene.motion.file)
         if file.is_absolute():
-            path = file
-        else:
-            data_dir = self.resolve_data_dir(override_data_dir)
-            path = data_dir / file
+            return file
+        if self.data_dir is None:
+            raise ConfigFileError(
+                f"scene.motion.file: '{file}' is relative, and no data directory was resolved; load the "
+                "config with load_experiment (or call with_data_dir) first."
+            )
+        return Path(self.data_dir) / file
+
+    def existing_motion_path(self) -> Path:
+        """:attr:`motion_path`, refused (bad input) when it is not a file."""
+        path = self.motion_path
+        assert path is not None, "a scene without a motion has no motion file"
         if not path.is_file():
             raise ConfigFileError(
                 f"scene.motion.file: '{self.scene.motion.file}' not found (searched {path}; data "
-                f"directory {self.resolve_data_dir(override_data_dir)}). Set data_dir in the config "
+                f"directory {self.data_dir}). Set data_dir in the config "
                 "or pass --data-dir pointing at your KIT download."
             )
         return path
@@ -488,13 +507,16 @@ def continuation_sources(initial_guesses: dict[str, str], name: str) -> list[str
     return sources
 
 
-def load_experiment(source: str | Path | dict) -> ExperimentConfig:
+def load_experiment(source: str | Path | dict, *, data_dir: str | Path | None = None) -> ExperimentConfig:
     """Load and validate an experiment from a YAML file or a mapping. Barrier parameters left
     out take the barrier's default (the compact barrier's n), written into the config, so a
-    run's config.yaml keeps reproducing it if a default changes."""
+    run's config.yaml keeps reproducing it if a default changes. A motion's data directory is
+    resolved here (:meth:`ExperimentConfig.with_data_dir`; ``data_dir``, e.g. ``--data-dir``,
+    wins over the config's)."""
     data = load_yaml(source) if not isinstance(source, dict) else source
     config = parse_dataclass(ExperimentConfig, data)
-    return replace(config, variants={name: _with_barrier_defaults(v) for name, v in config.variants.items()})
+    config = replace(config, variants={name: _with_barrier_defaults(v) for name, v in config.variants.items()})
+    return config.with_data_dir(data_dir)
 
 
 def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
@@ -510,10 +532,10 @@ def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
     return replace(variant, **defaults) if defaults else variant
 
 
-def load_shipped_experiment(name: str, *, mesh_check: bool | None = None) -> ExperimentConfig:
+def load_shipped_experiment(name: str, *, mesh_check: bool | None = None, data_dir=None) -> ExperimentConfig:
     """``configs/<name>.yaml``, with ``evaluation.mesh_check`` set when given (benchmarks
-    leave the slow mesh check out)."""
+    leave the slow mesh check out), its motion resolved against ``data_dir`` when given."""
     data = load_yaml(CONFIG_DIR / f"{name}.yaml")
     if mesh_check is not None:
         data.setdefault("evaluation", {})["mesh_check"] = mesh_check
-    return load_experiment(data)
+    return load_experiment(data, data_dir=data_dir)

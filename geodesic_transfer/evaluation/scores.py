@@ -35,7 +35,9 @@ from dataclasses import dataclass
 
 import torch
 
+from geodesic_transfer.geodesics.timing import interpolate
 from geodesic_transfer.metrics.task_space import signed_distances
+from geodesic_transfer.scene import KeyConfigurations, Scene
 
 
 @dataclass(frozen=True)
@@ -75,25 +77,52 @@ def _pct(mask: torch.Tensor) -> float:
     return round(100.0 * float(mask.double().mean()), 2) if mask.numel() else 0.0
 
 
-def score_trajectory(
-    arm,
-    times: torch.Tensor,
-    q: torch.Tensor,
-    qd: torch.Tensor,
-    *,
-    self_provider=None,
-    obstacle_provider=None,
-    mesh_checker=None,
-    mesh_stride: int = 5,
-    keypose_indices=None,
-    keypose_targets: torch.Tensor | None = None,
-    hand_reference: torch.Tensor | None = None,
-    segment_starts: SegmentStarts | None = None,
-    geodesics: int = 1,
-    certified: bool = False,
-    solve_seconds: float = 0.0,
-) -> tuple[dict, dict]:
-    """Scores (dict of SCORE_KEYS) and per-sample series (for plots and logging)."""
+@dataclass(frozen=True)
+class Trajectory:
+    """An executed trajectory: samples q (T, d) and qd (T, d) at times (T,) s, and where its
+    segments start (None: one segment, or a path without geodesics)."""
+
+    times: torch.Tensor
+    q: torch.Tensor
+    qd: torch.Tensor
+    segment_starts: SegmentStarts | None = None
+
+
+@dataclass(frozen=True)
+class SolveInfo:
+    """What the solver says of a trajectory: its number of geodesics, whether it is certified
+    and the seconds it took (solve and timing)."""
+
+    geodesics: int = 1
+    certified: bool = False
+    seconds: float = 0.0
+
+
+def points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Piecewise-linear interpolation of points (N, 3) given at times xp (N,) -> (T, 3)."""
+    return torch.stack([interpolate(times, xp, points[:, i]) for i in range(points.shape[1])], -1)
+
+
+def hand_reference_on(times: torch.Tensor, keys: KeyConfigurations | None) -> torch.Tensor | None:
+    """The scaled human hand path of ``keys`` at ``times`` (T,) -> (T, 3) (None without one)."""
+    if keys is None or keys.hand_reference is None or keys.reference_times is None:
+        return None
+    return points_at(times, keys.reference_times, keys.hand_reference)
+
+
+def score_trajectory(trajectory: Trajectory, scene: Scene, solve_info: SolveInfo = SolveInfo()) -> tuple[dict, dict]:
+    """Scores (dict of SCORE_KEYS) and per-sample series (for plots and logging) of
+    ``trajectory`` in ``scene``: its arm, regions and mesh check; the key poses at the samples
+    nearest the key times, the human hand path at the samples' times."""
+    arm, times, q, qd = scene.arm, trajectory.times, trajectory.q, trajectory.qd
+    self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
+    segment_starts = trajectory.segment_starts
+    keys = scene.keys
+    keypose_indices = keypose_targets = None
+    if keys is not None and keys.hand_targets is not None:
+        keypose_indices = [int(torch.argmin((times - t).abs())) for t in keys.times]
+        keypose_targets = keys.hand_targets
+    hand_reference = hand_reference_on(times, keys)
     with torch.no_grad():
         lower, upper = arm.lower.to(q), arm.upper.to(q)
         margins = torch.minimum(q - lower, upper - q)  # (T, d)
@@ -127,9 +156,9 @@ def score_trajectory(
             n = min(len(hand_reference), len(hand))
             deviation = float(torch.linalg.norm(hand[:n] - hand_reference[:n], dim=-1).mean())
     mesh_pct = float("nan")
-    if mesh_checker is not None:
-        sub = q[::mesh_stride]
-        result = mesh_checker.check(sub, distances=False)
+    if scene.mesh_checker is not None:
+        sub = q[:: scene.mesh_stride]
+        result = scene.mesh_checker.check(sub, distances=False)
         mesh_pct = round(100.0 * result.collision_fraction, 2)
     min_distance = float(torch.minimum(min_self, min_obst).min())
     scores = {
@@ -143,9 +172,9 @@ def score_trajectory(
         "velocity_limit_ratio": round(ratio, 4),
         "keypose_error_m": round(keypose_error, 5) if math.isfinite(keypose_error) else None,
         "hand_path_deviation_m": round(deviation, 5) if math.isfinite(deviation) else None,
-        "geodesics": int(geodesics),
-        "certified": bool(certified),
-        "solve_seconds": round(float(solve_seconds), 3),
+        "geodesics": int(solve_info.geodesics),
+        "certified": bool(solve_info.certified),
+        "solve_seconds": round(float(solve_info.seconds), 3),
     }
     if not math.isfinite(mesh_pct):
         scores["mesh_collision_pct"] = None

@@ -23,7 +23,6 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import CONFIG_DIR, ExperimentConfig, load_experiment
@@ -95,12 +94,10 @@ def _with_variants(config: ExperimentConfig, variants: dict[str, dict]) -> Exper
     raw["variants"] = {"kinetic": {"metric": "kinetic"}, **variants}
     raw.pop("paper", None)
     raw["evaluation"] = {**(raw.get("evaluation") or {}), "mesh_check": False}
-    return replace(load_experiment(raw), data_dir=config.data_dir)
+    return load_experiment(raw, data_dir=config.data_dir)
 
 
-def run_ablation(
-    configs: dict[str, ExperimentConfig], out: Path, *, data_dir=None, log: Callable[[str], None] = print
-) -> dict:
+def run_ablation(configs: dict[str, ExperimentConfig], out: Path, *, log: Callable[[str], None] = print) -> dict:
     """Run :data:`ROWS` and the exponential grid on the motion experiments among ``configs``
     and write ``OUT/ablation.json``; returns its content (empty when no motion is among them)."""
     motions = [name for name in MOTIONS if name in configs]
@@ -110,7 +107,7 @@ def run_ablation(
     for motion in motions:
         log(f"[ablation] {motion}: {len(ROWS)} variants")
         config = _with_variants(configs[motion], {name: spec for name, (_, spec) in ROWS.items()})
-        result = run_experiment(config, data_dir=data_dir, log=lambda message: None)
+        result = run_experiment(config, log=lambda message: None)
         kinetic[motion] = {k: result.variants["kinetic"].scores.get(k) for k in KEPT}
         for name in ROWS:
             rows[name]["motions"][motion] = {k: result.variants[name].scores.get(k) for k in KEPT}
@@ -121,7 +118,7 @@ def run_ablation(
         variants = {
             name: {"metric": "barrier", "barrier": "exp", "sigma": s, "lam": lam} for (s, lam), name in names.items()
         }
-        result = run_experiment(_with_variants(configs[motion], variants), data_dir=data_dir, log=lambda m: None)
+        result = run_experiment(_with_variants(configs[motion], variants), log=lambda m: None)
         grid[motion] = {
             "kinetic": {
                 k: result.variants["kinetic"].scores[k] for k in ("joint_limit_violation_pct", "self_collision_pct")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -29,8 +29,12 @@ from geodesic_transfer.errors import (
 )
 from geodesic_transfer.evaluation.scores import (
     SegmentStarts,
+    SolveInfo,
+    Trajectory,
     compare_to_kinetic,
+    hand_reference_on,
     kinetic_free_samples,
+    points_at,
     score_trajectory,
 )
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
@@ -40,22 +44,9 @@ from geodesic_transfer.pipeline.executable import Timings, not_executable_messag
 from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.scene import KeyConfigurations, Scene
 
 RATE_SINGLE = 100.0  # Hz, sampling of single-geodesic scenes
-
-
-@dataclass(frozen=True)
-class KeyConfigurations:
-    """Robot configurations at the key poses (G+1, d), their times (G+1,) s, the hand targets
-    (G+1, 3) in the base frame (None for joint-space targets), and the sampling rate."""
-
-    q: torch.Tensor
-    times: torch.Tensor
-    hand_targets: torch.Tensor | None
-    rate: float
-    hand_reference: torch.Tensor | None = None  # (T, 3) scaled human hand path, base frame
-    reference_times: torch.Tensor | None = None
-    info: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -76,13 +67,27 @@ class VariantResult:
 @dataclass(frozen=True)
 class ExperimentResult:
     config: ExperimentConfig
-    arm: object
-    keys: KeyConfigurations
+    scene: Scene
     variants: dict[str, VariantResult]
-    obstacles: list[dict]
     T_world_base: torch.Tensor
     seconds: float
-    collision_model: object | None = None  # the model the providers used (None for other robots)
+
+    @property
+    def arm(self):
+        return self.scene.arm
+
+    @property
+    def keys(self) -> KeyConfigurations:
+        return self.scene.keys
+
+    @property
+    def obstacles(self) -> list[dict]:
+        return self.scene.obstacles
+
+    @property
+    def collision_model(self):
+        """The model the providers used (None for robots without one)."""
+        return self.scene.self_provider.model if self.scene.self_provider is not None else None
 
     def in_world(self, points: torch.Tensor) -> np.ndarray:
         """Base-frame points (..., 3) in the world frame, as numpy."""
@@ -227,14 +232,14 @@ def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
     return KeyConfigurations(torch.stack(qs), times, torch.stack(hands), RATE_SINGLE)
 
 
-def motion_keys(arm, config: ExperimentConfig, data_dir=None, providers=()) -> KeyConfigurations:
+def motion_keys(arm, config: ExperimentConfig, motion_path, providers=()) -> KeyConfigurations:
     from geodesic_transfer.motion import load_motion
     from geodesic_transfer.retarget import retarget_motion
     from geodesic_transfer.retarget.clearance import clear_key_configurations
     from geodesic_transfer.retarget.keyposes import map_key_poses
 
     mc = config.scene.motion
-    motion = load_motion(config.motion_path(data_dir), repair_nan=mc.repair_nan)
+    motion = load_motion(motion_path, repair_nan=mc.repair_nan)
     end = mc.end_frame if mc.end_frame is not None else motion.num_frames
     if mc.start_frame >= motion.num_frames:
         raise ConfigFileError(
@@ -318,25 +323,30 @@ def _concatenate(timed_segments, offsets):
     return torch.cat(times), torch.cat(q), torch.cat(qd), starts
 
 
+@dataclass(frozen=True)
+class RunSettings:
+    """How the variants of a run are solved: the geodesic solver's settings, the continuous
+    certifier (config ``certify``; None: the sample check only) and progress bars."""
+
+    solver: SolverSettings
+    certifier: object = None
+    progress: bool = False
+
+
 def run_variant(
-    name,
+    name: str,
     variant,
-    arm,
-    keys: KeyConfigurations,
-    settings: SolverSettings,
-    self_provider,
-    obstacle_provider,
-    mesh_checker,
-    mesh_stride: int,
-    progress: bool = False,
+    scene: Scene,
+    settings: RunSettings,
+    *,
     initial_control_points: torch.Tensor | None = None,
-    certifier=None,
 ) -> VariantResult:
-    """Solve (or, for CollisionIK, track) one variant and score its executed trajectory;
-    ``initial_control_points`` (G, K, d) start the geodesic solve instead of the straight line
-    (as its one start: ``settings.starts`` bends straight lines)."""
+    """Solve (or, for CollisionIK, track) one variant in ``scene`` and score its executed
+    trajectory; ``initial_control_points`` (G, K, d) start the geodesic solve instead of the
+    straight line (as its one start: ``settings.solver.starts`` bends straight lines)."""
     started = time.perf_counter()
-    G = len(keys.q) - 1
+    arm, keys, solver, certifier = scene.arm, scene.keys, settings.solver, settings.certifier
+    G = scene.num_geodesics
     energy_history = None
     control_points = None
     reasons: tuple[str, ...] = ()
@@ -346,24 +356,24 @@ def run_variant(
 
         times = torch.arange(0.0, float(keys.times[-1]) + 0.5 / keys.rate, 1.0 / keys.rate, dtype=torch.float64)
         targets = _interpolate_hand(keys, times, arm)
-        q = solve_collision_ik(arm, keys.q[0], targets, providers=(self_provider, obstacle_provider))
+        q = solve_collision_ik(arm, keys.q[0], targets, providers=scene.providers)
         qd = torch.gradient(q, spacing=(times,), dim=0)[0]
         certified, geodesics, segment_starts = False, 0, None
     else:
-        metric = build_metric(arm, variant, self_provider, obstacle_provider)
+        metric = build_metric(arm, variant, scene.self_provider, scene.obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
         from geodesic_transfer.progress import ProgressBar
 
         # solve_geodesic refuses end points inside a region (naming the problems); the variant
         # name is added here, where it is known
-        most = settings.max_iterations * (settings.refinements + 1)  # each refinement may run again
-        with ProgressBar(f"  {name}: {G} geodesic(s)", most, enabled=progress) as bar:
+        most = solver.max_iterations * (solver.refinements + 1)  # each refinement may run again
+        with ProgressBar(f"  {name}: {G} geodesic(s)", most, enabled=settings.progress) as bar:
             try:
                 solution = solve_geodesic(
                     metric,
                     keys.q[:-1],
                     keys.q[1:],
-                    settings if initial_control_points is None else replace(settings, starts=1),
+                    solver if initial_control_points is None else replace(solver, starts=1),
                     initial_control_points=initial_control_points,
                     callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
                 )
@@ -381,24 +391,8 @@ def run_variant(
     if certifier is not None and variant.metric != "collision_ik" and len(strict.checks):
         continuous = {**certifier(solution.spline), "sample_certified": certified}  # config `certify`
         certified = certified and continuous["proven"]
-    key_idx = [int(torch.argmin((times - t).abs())) for t in keys.times]
-    reference = _reference_on(times, keys)
     scores, series = score_trajectory(
-        arm,
-        times,
-        q,
-        qd,
-        self_provider=self_provider,
-        obstacle_provider=obstacle_provider,
-        mesh_checker=mesh_checker,
-        mesh_stride=mesh_stride,
-        keypose_indices=key_idx,
-        keypose_targets=keys.hand_targets,
-        hand_reference=reference,
-        segment_starts=segment_starts,
-        geodesics=geodesics,
-        certified=certified,
-        solve_seconds=seconds,
+        Trajectory(times, q, qd, segment_starts), scene, SolveInfo(geodesics, certified, seconds)
     )
     if continuous is not None:
         scores.update(certifier.scores(continuous))
@@ -431,26 +425,13 @@ def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
     return out
 
 
-def _points_at(times: torch.Tensor, xp: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """Piecewise-linear interpolation of points (N, 3) given at times xp (N,) -> (T, 3)."""
-    from geodesic_transfer.geodesics.timing import interpolate
-
-    return torch.stack([interpolate(times, xp, points[:, i]) for i in range(points.shape[1])], -1)
-
-
 def _interpolate_hand(keys: KeyConfigurations, times: torch.Tensor, arm) -> torch.Tensor:
     """Hand targets for CollisionIK: the scaled human hand path, else the key poses."""
-    reference = _reference_on(times, keys)
+    reference = hand_reference_on(times, keys)
     if reference is not None:
         return reference
     targets = keys.hand_targets if keys.hand_targets is not None else arm.link_pose(keys.q)[:, :3, 3]
-    return _points_at(times, keys.times, targets)
-
-
-def _reference_on(times: torch.Tensor, keys: KeyConfigurations):
-    if keys.hand_reference is None or keys.reference_times is None:
-        return None
-    return _points_at(times, keys.reference_times, keys.hand_reference)
+    return points_at(times, keys.times, targets)
 
 
 def solver_settings(config: ExperimentConfig) -> SolverSettings:
@@ -465,35 +446,30 @@ def solver_settings(config: ExperimentConfig) -> SolverSettings:
     )
 
 
-@dataclass(frozen=True)
-class Scene:
-    """What every variant of an experiment shares: the arm, the obstacles (world-frame
-    mappings), the distance providers (None for arms without a collision model), the mesh
-    checker (None without ``evaluation.mesh_check``) and the key configurations."""
-
-    arm: object
-    obstacles: list
-    self_provider: object
-    obstacle_provider: object
-    mesh_checker: object
-    keys: KeyConfigurations
-
-
-def prepare_scene(config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print) -> Scene:
-    """The :class:`Scene` of ``config``: a motion is retargeted, a start and goal are checked
-    against the joint limits and the collision model (bad input, before any solve)."""
-    if config.scene.motion is not None:
-        config.motion_path(data_dir)  # a missing motion file is bad input, before any work
+def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = print) -> Scene:
+    """The :class:`~geodesic_transfer.scene.Scene` of ``config``: a motion is retargeted (its
+    path resolved when the config loaded), a start and goal are checked against the joint
+    limits and the collision model (bad input, before any solve)."""
+    motion_path = config.existing_motion_path() if config.scene.motion is not None else None  # before any work
     arm = build_arm(config)
     obstacles = [o.to_mapping() for o in config.scene.obstacles]
     self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
-    if config.scene.motion is not None:
+    if motion_path is not None:
         log(f"[{config.name}] retargeting {config.scene.motion.file} ({config.scene.motion.arm} arm)")
-        keys = motion_keys(arm, config, data_dir, (self_provider, obstacle_provider))
+        keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider))
     else:
         keys = single_scene_keys(arm, config)
         _check_end_points(arm, keys, self_provider, obstacle_provider)
-    return Scene(arm, obstacles, self_provider, obstacle_provider, mesh_checker, keys)
+    return Scene(
+        arm,
+        keys,
+        obstacles,
+        self_provider,
+        obstacle_provider,
+        mesh_checker,
+        config.evaluation.mesh_check_stride,
+        motion_path,
+    )
 
 
 def _with_kinetic_comparison(results: dict[str, VariantResult]) -> dict[str, VariantResult]:
@@ -513,19 +489,16 @@ def _with_kinetic_comparison(results: dict[str, VariantResult]) -> dict[str, Var
 
 
 def run_experiment(
-    config: ExperimentConfig, *, data_dir=None, log: Callable[[str], None] = print, progress: bool = False
+    config: ExperimentConfig, *, log: Callable[[str], None] = print, progress: bool = False
 ) -> ExperimentResult:
-    """Run every variant of ``config``; returns trajectories and scores (writes nothing).
-    The result's config records the data directory a motion was read from (``--data-dir``
-    included), so its ``config.yaml`` reproduces the run."""
+    """Run every variant of ``config`` (loaded by ``load_experiment``, which resolved its
+    motion's data directory and records it, so the result's ``config.yaml`` reproduces the
+    run); returns trajectories and scores (writes nothing)."""
     started = time.perf_counter()
-    if config.scene.motion is not None:
-        config = replace(config, data_dir=str(config.resolve_data_dir(data_dir)))
-    scene = prepare_scene(config, data_dir=data_dir, log=log)
-    arm, keys, obstacles = scene.arm, scene.keys, scene.obstacles
-    self_provider, obstacle_provider = scene.self_provider, scene.obstacle_provider
-    log(f"[{config.name}] {len(keys.q) - 1} geodesic(s), {len(config.variants)} variant(s)")
-    settings = solver_settings(config)
+    scene = prepare_scene(config, log=log)
+    arm, keys = scene.arm, scene.keys
+    log(f"[{config.name}] {scene.num_geodesics} geodesic(s), {len(config.variants)} variant(s)")
+    solver = solver_settings(config)
     certifier = None
     if config.certify is not None and scene.self_provider is not None:
         from geodesic_transfer.certification.solver import SplineCertifier
@@ -533,29 +506,23 @@ def run_experiment(
         certifier = SplineCertifier.build(
             arm,
             scene.self_provider.model,
-            obstacles,
+            scene.obstacles,
             config.robot.other_arm,
             config.certify.geometry,
-            settings.dense_factor * settings.num_samples + 1,
+            solver.dense_factor * solver.num_samples + 1,
         )
+    settings = RunSettings(solver, certifier, progress)
     results = {}
     for name, variant in config.variants.items():
         result = run_variant(
             name,
             variant,
-            arm,
-            keys,
+            scene,
             settings,
-            self_provider,
-            obstacle_provider,
-            scene.mesh_checker,
-            config.evaluation.mesh_check_stride,
-            progress=progress,
             # a continuation: the geodesics of an earlier variant (the config checks the order)
             initial_control_points=None
             if variant.initial_guess is None
             else results[variant.initial_guess].control_points,
-            certifier=certifier,
         )
         sc = result.scores
         log(
@@ -581,5 +548,4 @@ def run_experiment(
     from geodesic_transfer.collision.obstacles import base_from_world
 
     T_world_base = torch.linalg.inv(base_from_world(arm))
-    model = self_provider.model if self_provider is not None else None
-    return ExperimentResult(config, arm, keys, results, obstacles, T_world_base, time.perf_counter() - started, model)
+    return ExperimentResult(config, scene, results, T_world_base, time.perf_counter() - started)

@@ -260,7 +260,6 @@ def run_many(
     configs: dict,
     out: Path,
     *,
-    data_dir=None,
     overwrite=False,
     log=print,
     record: bool = True,
@@ -270,7 +269,8 @@ def run_many(
     note: str | None = None,
     ablation: bool = False,
 ) -> int:
-    """Run several experiments into ``OUT/<name>/`` and write ``OUT/report.md``. Returns the
+    """Run several experiments (loaded configs: their motions resolved) into ``OUT/<name>/``
+    and write ``OUT/report.md``. Returns the
     exit code (``ablation``: also run :mod:`geodesic_transfer.pipeline.ablation` on the motion
     experiments): 0; 2 when an experiment was refused (bad input: a missing motion file, a
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
@@ -280,13 +280,13 @@ def run_many(
     created = created_directories(out)
     out = prepare_output_dir(out, overwrite)
     try:
-        return _run_all(configs, out, data_dir, log, record, title, progress, paper_only_rows, note, ablation)
+        return _run_all(configs, out, log, record, title, progress, paper_only_rows, note, ablation)
     except KeyboardInterrupt:
         remove_created(created)  # where nothing was written yet: no empty directories left
         raise
 
 
-def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows, note, ablation) -> int:
+def _run_all(configs: dict, out: Path, log, record, title, progress, paper_only_rows, note, ablation) -> int:
     from geodesic_transfer.files import write_atomic
     from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
     from geodesic_transfer.pipeline.outputs import write_run
@@ -297,7 +297,7 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
     for i, (name, config) in enumerate(configs.items(), start=1):  # before any solve
         paper[name] = config.paper
         try:
-            check_motion(config, data_dir)
+            check_motion(config)
         except GeodesicTransferError as error:
             failures[name] = str(error)
             bad_input = True
@@ -307,7 +307,7 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
             continue
         log(f"[{i}/{len(configs)}] {name}")
         try:
-            result = run_experiment(config, data_dir=data_dir, log=log, progress=progress)
+            result = run_experiment(config, log=log, progress=progress)
         except GeodesicTransferError as error:
             failures[name] = str(error)
             solver_failed |= isinstance(error, SolverError)
@@ -320,9 +320,7 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
         uncertified[name] = result.uncertified()
     ablation_content = {}
     if ablation:
-        ablation_content = run_ablation(
-            {n: c for n, c in configs.items() if n in results}, out, data_dir=data_dir, log=log
-        )
+        ablation_content = run_ablation({n: c for n, c in configs.items() if n in results}, out, log=log)
         if ablation_content.get("exp_grid"):
             plot_exp_grid(ablation_content["exp_grid"], out / "exp_grid.png")
     if any(len(v) > 1 for v in results.values()):
@@ -349,14 +347,14 @@ def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, p
     return EXIT_SOLVER_FAILURE if solver_failed else code
 
 
-def check_motion(config, data_dir=None) -> None:
+def check_motion(config) -> None:
     """Refuse an experiment whose motion file is missing or not a readable MMM motion (a
     cheap check, so that every experiment's bad input is reported before the first solve)."""
     if config.scene.motion is None:
         return
     from geodesic_transfer.motion import load_motion
 
-    load_motion(config.motion_path(data_dir), repair_nan=config.scene.motion.repair_nan)
+    load_motion(config.existing_motion_path(), repair_nan=config.scene.motion.repair_nan)
 
 
 def reproduce(
@@ -381,11 +379,10 @@ def reproduce(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
-    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
+    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml", data_dir=data_dir) for n in names}  # all checked first
     return run_many(
         configs,
         out,
-        data_dir=data_dir,
         overwrite=overwrite,
         log=log,
         record=record,

@@ -91,14 +91,18 @@ def for_arm(base: dict, side: str, name: str) -> dict:
     return config
 
 
-def arm_configs(base: dict, arm: str) -> dict:
+def arm_configs(base: dict, arm: str, data_dir=None) -> dict:
     """The loaded experiment config of each run of ``arm`` ('right', 'left' or 'both'), keyed
-    by its run directory below OUT ('' for a single arm, else 'right' and 'left')."""
+    by its run directory below OUT ('' for a single arm, else 'right' and 'left'); ``data_dir``
+    is recorded as the directory motion paths resolve against."""
     if arm not in ARMS:
         raise ConfigFileError(f"arm: '{arm}' is not one of {', '.join(ARMS)}.")
     if arm != "both":
-        return {"": load_experiment(for_arm(base, arm, base["name"]))}
-    return {side: load_experiment(for_arm(base, side, f"{base['name']}_{side}")) for side in ARM_DIRECTORIES}
+        return {"": load_experiment(for_arm(base, arm, base["name"]), data_dir=data_dir)}
+    return {
+        side: load_experiment(for_arm(base, side, f"{base['name']}_{side}"), data_dir=data_dir)
+        for side in ARM_DIRECTORIES
+    }
 
 
 @dataclass(frozen=True)
@@ -136,10 +140,10 @@ def run_transfer(base: dict, arm: str, out: Path, options: TransferOptions) -> T
     are checked together for arm-arm contact (OUT/two_arms.json). Every run is solved before
     anything is written: a failure leaves no half a result."""
     out = Path(out)
-    configs = arm_configs(base, arm)
+    configs = arm_configs(base, arm, options.data_dir)
     prepare_output_dir(out, options.overwrite, create=False)  # refused before any work
     results = {
-        where: experiment.run_experiment(config, data_dir=options.data_dir, log=options.log, progress=options.progress)
+        where: experiment.run_experiment(config, log=options.log, progress=options.progress)
         for where, config in configs.items()
     }
     if arm != "both":

@@ -87,15 +87,17 @@ def test_energy_spread_reports_each_initial_guess():
 
     import torch
 
-    from geodesic_transfer.evaluation.scores import score_trajectory
+    from geodesic_transfer.evaluation.scores import Trajectory, score_trajectory
     from geodesic_transfer.geodesics.bvp import solve_geodesic
     from geodesic_transfer.metrics import KineticEnergyMetric
     from geodesic_transfer.robot import load_robot
+    from geodesic_transfer.scene import Scene
 
     arm = load_robot("armar6", "right")
     solution = solve_geodesic(KineticEnergyMetric(arm), arm.lower + 0.3, arm.upper - 0.4)
     t = torch.linspace(0.0, 1.0, 2001, dtype=torch.float64)
-    scores, _ = score_trajectory(arm, t, solution.spline.positions(t)[0], solution.spline.velocities(t)[0])
+    path = Trajectory(t, solution.spline.positions(t)[0], solution.spline.velocities(t)[0])
+    scores, _ = score_trajectory(path, Scene(arm))
     assert kinetic_length(arm, solution) == pytest.approx(scores["length_kinetic"], abs=1e-4)
 
 

@@ -201,11 +201,12 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
 
     monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", solving)
     gone = load_experiment(
-        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}}
+        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}},
+        data_dir=tmp_path,
     )
     configs = {"table": load_experiment(CONFIG_DIR / "table.yaml"), "gone": gone}
     with pytest.raises(AssertionError, match="reported first"):
-        run_many(configs, tmp_path / "out", data_dir=tmp_path, log=lambda message: None, record=False)
+        run_many(configs, tmp_path / "out", log=lambda message: None, record=False)
     _no_work(monkeypatch)
     text = tmp_path / "notes.xml"
     text.write_text("not a motion\n")

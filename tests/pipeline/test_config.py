@@ -234,7 +234,7 @@ def test_missing_motion_names_the_data_directory(tmp_path):
     with pytest.raises(
         ConfigFileError, match=rf"scene.motion.file: 'kit/nope.xml' not found \(searched .*data directory {tmp_path}"
     ):
-        loaded.motion_path()
+        loaded.existing_motion_path()
 
 
 def test_start_inside_an_obstacle_is_refused_before_solving():
@@ -477,7 +477,10 @@ def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_
     monkeypatch.setenv(DATA_ENV, str(tmp_path))
     assert default_data_dir() == tmp_path
     config = load_experiment(CONFIG_DIR / "reaching.yaml")
-    assert config.resolve_data_dir() == tmp_path.resolve()
-    assert config.resolve_data_dir("elsewhere") == Path("elsewhere").resolve()  # --data-dir wins
+    assert config.data_dir == str(tmp_path.resolve())  # resolved when the config loads
+    assert config.motion_path == tmp_path.resolve() / config.scene.motion.file
+    elsewhere = load_experiment(CONFIG_DIR / "reaching.yaml", data_dir="elsewhere")  # --data-dir wins
+    assert elsewhere.motion_path == Path("elsewhere").resolve() / config.scene.motion.file
+    assert load_experiment(CONFIG_DIR / "table.yaml").motion_path is None
     monkeypatch.delenv(DATA_ENV)
     assert default_data_dir().name == "data" and default_data_dir().parent.name == "shared"

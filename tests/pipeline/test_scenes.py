@@ -479,9 +479,10 @@ def test_reproduce_prints_skipped_experiments_even_when_quiet(tmp_path, capsys):
     from geodesic_transfer.pipeline.reproduce import run_many
 
     config = load_experiment(
-        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}}
+        {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}},
+        data_dir=tmp_path,
     )
-    code = run_many({"gone": config}, tmp_path / "out", data_dir=tmp_path, log=lambda message: None, record=False)
+    code = run_many({"gone": config}, tmp_path / "out", log=lambda message: None, record=False)
     assert code == 2
     err = capsys.readouterr().err
     assert "error: [1/1] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
@@ -516,9 +517,9 @@ def test_key_poses_moved_out_of_collision_warn_about_their_hand_error(shared_dat
     from geodesic_transfer.pipeline.experiment import prepare_scene
     from geodesic_transfer.retarget.ik import ReachabilityWarning
 
-    config = load_shipped_experiment("waving_short", mesh_check=False)
+    config = load_shipped_experiment("waving_short", mesh_check=False, data_dir=shared_data)
     with pytest.warns(ReachabilityWarning, match=r"moved out of collision now miss their hand target") as caught:
-        scene = prepare_scene(config, data_dir=shared_data, log=lambda message: None)
+        scene = prepare_scene(config, log=lambda message: None)
     message = str(next(w.message for w in caught if "now miss their hand target" in str(w.message)))
     errors = [float(value) for value in re.findall(r"\d+: ([\d.]+) mm", message)]
     hands = scene.arm.link_pose(scene.keys.q)[:, :3, 3]

@@ -5,19 +5,28 @@ import math
 import pytest
 import torch
 
-from geodesic_transfer.evaluation.scores import SCORE_KEYS, score_trajectory
+from geodesic_transfer.evaluation.scores import SCORE_KEYS, Trajectory, score_trajectory
 from geodesic_transfer.metrics.task_space import PointSphereProvider
 from geodesic_transfer.robot.planar import planar_arm
+from geodesic_transfer.scene import KeyConfigurations, Scene
 
 ARM = planar_arm(limit=1.0)
 TIMES = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
 
 
-def _scores(q, qd, **kwargs):
+def _scores(q, qd, key_indices=None, targets=None, reference=None, segment_starts=None):
     """Scores of the planar arm's path q (101, 2) over TIMES, with a 0.1 m sphere on its tip
-    against a 0.2 m sphere at (2, 0, 0) (a 0.3 m clearance)."""
+    against a 0.2 m sphere at (2, 0, 0) (a 0.3 m clearance); key poses ``targets`` at the
+    samples ``key_indices``, the human hand path ``reference`` at TIMES."""
     obstacle = PointSphereProvider(ARM, ["tip"], [[0.0, 0.0, 0.0]], [0.1], [[2.0, 0.0, 0.0]], [0.2])
-    return score_trajectory(ARM, TIMES, q, qd, obstacle_provider=obstacle, **kwargs)
+    keys = None
+    if targets is not None or reference is not None:
+        index = list(key_indices) if key_indices is not None else [0, len(TIMES) - 1]
+        keys = KeyConfigurations(
+            q[index], TIMES[index], targets, 100.0, reference, TIMES if reference is not None else None
+        )
+    scene = Scene(ARM, keys, obstacle_provider=obstacle)
+    return score_trajectory(Trajectory(TIMES, q, qd, segment_starts), scene)
 
 
 def test_scores_of_a_known_trajectory():
@@ -25,7 +34,7 @@ def test_scores_of_a_known_trajectory():
     q = torch.stack([1.2 * torch.sin(torch.pi * times), torch.zeros_like(times)], -1)  # joint 1 passes its limit
     qd = torch.gradient(q, spacing=(times,), dim=0)[0]
     targets = torch.tensor([[2.0, 0, 0], [2.0, 0, 0]], dtype=torch.float64)
-    scores, series = _scores(q, qd, keypose_indices=[0, 100], keypose_targets=targets)
+    scores, series = _scores(q, qd, key_indices=[0, 100], targets=targets)
     assert set(scores) == set(SCORE_KEYS)
     beyond = (q[:, 0].abs() > 1.0).double().mean() * 100
     assert scores["joint_limit_violation_pct"] == pytest.approx(float(beyond), abs=0.01)
@@ -50,7 +59,7 @@ def test_scores_of_an_asymmetric_trajectory_are_exact():
     tip = arm.link_pose(q, "tip")[:, :3, 3]
     targets = torch.stack([tip[0], tip[60] + torch.tensor([0.0, 0.03, 0.04], dtype=torch.float64)])
     reference = tip + torch.tensor([0.0, 0.0, 0.01], dtype=torch.float64)  # 1 cm above the path
-    scores, _ = _scores(q, qd, keypose_indices=[0, 60], keypose_targets=targets, hand_reference=reference)
+    scores, _ = _scores(q, qd, key_indices=[0, 60], targets=targets, reference=reference)
     M11 = float(arm.mass_matrix(torch.zeros(1, 2, dtype=torch.float64))[0, 0, 0])
     speed = math.sqrt(M11) * qd[:, 0].abs()
     trapezoid = float((0.5 * (speed[1:] + speed[:-1]) * torch.diff(times)).sum())

@@ -39,13 +39,13 @@ def _check(run_dir, arm, scores):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in EXPERIMENTS if n != "table"])  # table: test_run_files
 def test_shipped_experiment_executable_within_limits(name, tmp_path, shared_data):
-    config = load_experiment(CONFIG_DIR / f"{name}.yaml")
+    config = load_experiment(CONFIG_DIR / f"{name}.yaml", data_dir=shared_data)
     config = replace(
         config,
         variants={"kinetic": config.variants["kinetic"]},
         evaluation=replace(config.evaluation, mesh_check=False),
     )
-    result = run_experiment(config, data_dir=shared_data, log=lambda m: None)
+    result = run_experiment(config, log=lambda m: None)
     write_outputs(result, tmp_path)
     _check(tmp_path, result.arm, result.variants["kinetic"].scores)
 

@@ -8,9 +8,10 @@ import torch
 from geodesic_transfer.cli import main
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import ConfigFileError
-from geodesic_transfer.evaluation.scores import score_trajectory
+from geodesic_transfer.evaluation.scores import Trajectory, score_trajectory
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
+from geodesic_transfer.scene import Scene
 from geodesic_transfer.timing.files import retime_run
 from tests.timing.oracle import recomputed_ratios
 
@@ -64,8 +65,9 @@ def test_path_only_scores_are_the_same_for_both_timings(table_run):
     result, _ = table_run
     v = result.variants["kinetic"]
     ex = v.timings.executable
-    human, human_series = score_trajectory(result.arm, v.times, v.q, v.qd, segment_starts=v.segment_starts)
-    executable, exec_series = score_trajectory(result.arm, ex.times, ex.q, ex.qd)
+    path_only = Scene(result.arm)  # no regions, key poses or human reference: the path alone
+    human, human_series = score_trajectory(Trajectory(v.times, v.q, v.qd, v.segment_starts), path_only)
+    executable, exec_series = score_trajectory(Trajectory(ex.times, ex.q, ex.qd), path_only)
     assert human["length_kinetic"] == pytest.approx(v.scores["length_kinetic"], abs=1e-4)
     assert executable["length_kinetic"] == pytest.approx(human["length_kinetic"], rel=2e-3)
     deepest_h = float(human_series["joint_margin"].min())
