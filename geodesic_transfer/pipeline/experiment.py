@@ -41,12 +41,11 @@ from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
 from geodesic_transfer.pipeline.executable import Timings, not_executable_message, time_variant
+from geodesic_transfer.pipeline.keys import check_end_points, motion_keys, single_scene_keys
 from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.scene import KeyConfigurations, Scene
-
-RATE_SINGLE = 100.0  # Hz, sampling of single-geodesic scenes
 
 
 @dataclass(frozen=True)
@@ -196,107 +195,6 @@ def _check_other_arm(arm, values: list[float]) -> None:
             f"robot.other_arm[{i}]: {values[i]} is outside the limits [{lo!r}, {hi!r}] of "
             f"{other.joint_names[i]}; give a value within them."
         )
-
-
-def single_scene_keys(arm, config: ExperimentConfig) -> KeyConfigurations:
-    from geodesic_transfer.collision.obstacles import base_from_world
-    from geodesic_transfer.retarget.ik import neutral_configuration, solve_ik
-
-    T_base_world = base_from_world(arm)
-    qs, hands = [], []
-    q_prev = neutral_configuration(arm)  # the first hand target is solved from the neutral pose
-    for name in ("start", "goal"):
-        end = getattr(config.scene, name)
-        if end.joints is not None:
-            if len(end.joints) != arm.dof:
-                raise ConfigFileError(
-                    f"scene.{name}.joints: {len(end.joints)} values given; {arm.name} has "
-                    f"{arm.dof} joints ({', '.join(arm.joint_names)})."
-                )
-            q = torch.tensor(end.joints, dtype=torch.float64)
-            hands.append(arm.link_pose(q)[:3, 3])
-        else:
-            target = transform_points(T_base_world, torch.tensor(end.hand, dtype=torch.float64))
-            solution = solve_ik(arm, target, q_prev)
-            if not solution.reachable:
-                raise ConfigFileError(
-                    f"scene.{name}.hand: {end.hand} is out of reach of {arm.name}: the nearest "
-                    f"reachable hand position is {1e3 * solution.residual_m:.0f} mm away; move the "
-                    "target or give joints instead."
-                )
-            q = solution.q
-            hands.append(target)
-        qs.append(q)
-        q_prev = q
-    times = torch.tensor([0.0, config.scene.duration], dtype=torch.float64)
-    return KeyConfigurations(torch.stack(qs), times, torch.stack(hands), RATE_SINGLE)
-
-
-def motion_keys(arm, config: ExperimentConfig, motion_path, providers=()) -> KeyConfigurations:
-    from geodesic_transfer.motion import load_motion
-    from geodesic_transfer.retarget import retarget_motion
-    from geodesic_transfer.retarget.clearance import clear_key_configurations
-    from geodesic_transfer.retarget.keyposes import map_key_poses
-
-    mc = config.scene.motion
-    motion = load_motion(motion_path, repair_nan=mc.repair_nan)
-    end = mc.end_frame if mc.end_frame is not None else motion.num_frames
-    if mc.start_frame >= motion.num_frames:
-        raise ConfigFileError(
-            f"scene.motion.start_frame: {mc.start_frame} is beyond the motion's {motion.num_frames} "
-            f"frames; choose 0 <= start_frame < {motion.num_frames}."
-        )
-    if end > motion.num_frames:
-        raise ConfigFileError(
-            f"scene.motion.end_frame: {end} is beyond the motion's {motion.num_frames} frames; "
-            f"choose end_frame <= {motion.num_frames} or leave it out (the motion's end)."
-        )
-    motion = motion.slice_frames(mc.start_frame, end)
-    result = retarget_motion(motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method)
-    segmentation, keyposes, robot_keys = result[:3]
-    # the scaled human hand path at every frame: the reference of hand_path_deviation_m
-    every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)))
-    reference = torch.as_tensor(every_frame.positions_robot, dtype=torch.float64).clone()
-    reference_times = every_frame.times - every_frame.times[0]
-    times = torch.as_tensor(robot_keys.times, dtype=torch.float64)
-    times = times - times[0]
-    targets = torch.as_tensor(keyposes.positions_robot, dtype=torch.float64)
-    q_keys, _ = clear_key_configurations(arm, torch.as_tensor(robot_keys.q, dtype=torch.float64), targets, providers)
-    return KeyConfigurations(
-        q_keys,
-        times,
-        targets,
-        float(motion.frame_rate),
-        hand_reference=reference,
-        reference_times=reference_times,
-        info={"motion": motion, "segmentation": segmentation, "keyposes": keyposes, "robot_keys": robot_keys},
-    )
-
-
-def _check_end_points(arm, keys: KeyConfigurations, self_provider, obstacle_provider) -> None:
-    """Refuse a start or goal beyond a joint limit, in self-collision or inside an obstacle."""
-    with torch.no_grad():
-        for i, field_name in enumerate(("scene.start", "scene.goal")):
-            q = keys.q[i : i + 1]
-            margin = torch.minimum(q - arm.lower, arm.upper - q)[0]
-            if bool((margin <= 0).any()):
-                j = int(torch.argmin(margin))
-                raise ConfigFileError(
-                    f"{field_name}: joint '{arm.joint_names[j]}' = {float(q[0, j]):.4g} is outside "
-                    f"its limits [{float(arm.lower[j]):.4g}, {float(arm.upper[j]):.4g}]."
-                )
-            for kind, provider in (("self-collision", self_provider), ("an obstacle", obstacle_provider)):
-                if provider is None or not provider.num_regions:
-                    continue
-                d = provider.distances(q).distance[0]
-                if bool((d <= 0).any()):
-                    r = int(torch.argmin(d))
-                    names = getattr(provider, "region_names", None)
-                    what = f" ({names[r]})" if names else ""
-                    raise ConfigFileError(
-                        f"{field_name}: the configuration is in {kind}{what}, distance "
-                        f"{float(d[r]):.4g} m; move it or the obstacle (scene.obstacles)."
-                    )
 
 
 def _concatenate(timed_segments, offsets):
@@ -459,7 +357,7 @@ def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = prin
         keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider))
     else:
         keys = single_scene_keys(arm, config)
-        _check_end_points(arm, keys, self_provider, obstacle_provider)
+        check_end_points(arm, keys, self_provider, obstacle_provider)
     return Scene(
         arm,
         keys,

@@ -4,7 +4,9 @@
 scaled by the ratio of arm lengths, into the robot's base frame (the frame conventions are worked
 out in that module's docstring); :func:`solve_key_configurations` (:mod:`.ik`) solves their IK
 within joint limits, warm-started and nearest in the kinetic-energy metric;
-:func:`retarget_motion` composes segmentation, mapping and IK.
+:func:`retarget_key_poses` (:mod:`.stage`) is the stage: key poses -> key configurations
+(IK, then moved out of collision, :mod:`.clearance`). The pipeline composes it with the motion,
+its segmentation and the human model (``pipeline/keys.py``).
 """
 
 from geodesic_transfer.retarget.ik import (
@@ -24,20 +26,21 @@ from geodesic_transfer.retarget.keyposes import (
     map_key_poses,
     robot_body_axes,
 )
-from geodesic_transfer.retarget.pipeline_stage import retarget_motion
+from geodesic_transfer.retarget.stage import RetargetedKeys, retarget_key_poses
 
 __all__ = [
     "IKSettings",
     "IKSolution",
     "KeyPoses",
     "ReachabilityWarning",
+    "RetargetedKeys",
     "RobotKeyConfigurations",
     "hand_alignment",
     "human_hand_poses",
     "map_hand_poses",
     "map_key_poses",
     "neutral_configuration",
-    "retarget_motion",
+    "retarget_key_poses",
     "robot_body_axes",
     "solve_ik",
     "solve_key_configurations",

@@ -295,7 +295,8 @@ def test_hand_targets_are_solved_by_ik_and_unreachable_ones_refused():
     """``start``/``goal`` given as world hand positions: the key configurations put the hand
     there (within the IK's 5 mm reach tolerance); a target out of reach names its YAML path."""
     from geodesic_transfer.collision.obstacles import base_from_world
-    from geodesic_transfer.pipeline.experiment import build_arm, single_scene_keys
+    from geodesic_transfer.pipeline.experiment import build_arm
+    from geodesic_transfer.pipeline.keys import single_scene_keys
     from geodesic_transfer.robot.chain import transform_points
 
     raw = base()

@@ -12,12 +12,12 @@ import torch
 from geodesic_transfer.errors import MotionError, RetargetingError
 from geodesic_transfer.human import mmm_arm
 from geodesic_transfer.motion import Motion, load_motion
+from geodesic_transfer.pipeline.keys import retarget_motion
 from geodesic_transfer.retarget import (
     IKSettings,
     ReachabilityWarning,
     map_key_poses,
     neutral_configuration,
-    retarget_motion,
     robot_body_axes,
     solve_ik,
     solve_key_configurations,
@@ -46,7 +46,8 @@ def transfers(shared_data, robots):
         motion = load_motion(shared_data / "kit" / f"{name}.xml")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            seg, kp23, rk23 = retarget_motion(motion, side, robots[side], tolerance=0.2)
+            retargeted = retarget_motion(motion, side, robots[side], tolerance=0.2)
+            seg, kp23, rk23 = retargeted.segmentation, retargeted.key_poses, retargeted.keys.ik
             kp = map_key_poses(
                 motion, side, robots[side], seg.boundaries, robot_shoulder_link=f"arm_t12_{R_SUFFIX[side]}"
             )
@@ -268,24 +269,26 @@ def test_left_arm_motion_maps_to_r0(transfers, robots):
 
 
 @pytest.mark.realdata
-def test_both_arms(shared_data):
+def test_both_arms(shared_data, robots):
     motion = load_motion(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ReachabilityWarning)
-        out = retarget_motion(motion, "both", tolerance=0.3, method="euclidean", mapping_options=None)
-    assert set(out) == {"right", "left"}
-    assert out["left"][2].robot_arm == "armar6/left"
-    assert out["right"][2].robot_arm == "armar6/right"
+        out = {
+            side: retarget_motion(motion, side, robots[side], tolerance=0.3, method="euclidean")
+            for side in ("right", "left")
+        }
+    assert out["left"].keys.ik.robot_arm == "armar6/left"
+    assert out["right"].keys.ik.robot_arm == "armar6/right"
     # the left arm hangs still in this motion: few segments
-    assert out["left"][0].num_segments <= out["right"][0].num_segments
+    assert out["left"].segmentation.num_segments <= out["right"].segmentation.num_segments
 
 
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.realdata
 def test_bad_input_errors(shared_data, robots):
     motion = load_motion(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
-    with pytest.raises(RetargetingError, match="unknown arm 'middle'; valid arms are: 'right', 'left', 'both'"):
-        retarget_motion(motion, "middle", tolerance=0.1)
+    with pytest.raises(RetargetingError, match="unknown arm 'middle'; valid arms are: 'right', 'left'"):
+        retarget_motion(motion, "middle", robots["right"], tolerance=0.1)
     with pytest.raises(RetargetingError, match="unknown arm 'centre'"):
         map_key_poses(motion, "centre", robots["right"], (0,))
     names = [n for n in motion.joint_names if not n.startswith("LS")]
@@ -300,7 +303,7 @@ def test_bad_input_errors(shared_data, robots):
         motion.subject_mass,
     )
     with pytest.raises(MotionError, match="the left arm joint 'LSx_joint' is not in the motion"):
-        retarget_motion(no_left, "left", tolerance=0.1)
+        retarget_motion(no_left, "left", robots["left"], tolerance=0.1)
     for tolerance in (0.0, -0.05):
         with pytest.raises(RetargetingError, match="tolerance must be a positive finite number"):
             retarget_motion(motion, "right", robots["right"], tolerance=tolerance)
