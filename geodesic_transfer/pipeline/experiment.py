@@ -1,5 +1,6 @@
-"""Run one experiment: key configurations -> one batched geodesic solve per variant ->
-executed trajectory at the motion's rate -> scores.
+"""Run one experiment: its scene (:func:`prepare_scene`: the arm, the regions and the key
+configurations, ``pipeline/keys.py``) -> one batched geodesic solve per variant
+(:func:`run_variant`) -> executed trajectory at the motion's rate -> scores.
 
 Independent geodesics (all segments of a motion) are solved in ONE batched call per
 variant. The trajectory of a segment g is its geodesic traversed over the human segment's
@@ -359,14 +360,14 @@ def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = prin
         keys = single_scene_keys(arm, config)
         check_end_points(arm, keys, self_provider, obstacle_provider)
     return Scene(
-        arm,
-        keys,
-        obstacles,
-        self_provider,
-        obstacle_provider,
-        mesh_checker,
-        config.evaluation.mesh_check_stride,
-        motion_path,
+        arm=arm,
+        keys=keys,
+        obstacles=obstacles,
+        self_provider=self_provider,
+        obstacle_provider=obstacle_provider,
+        mesh_checker=mesh_checker,
+        mesh_stride=config.evaluation.mesh_check_stride,
+        motion_path=motion_path,
     )
 
 
