@@ -5,18 +5,22 @@ fixed ends) minimises
 
     E(c) = sum_k 1/2 zeta'(t_k)^T G(zeta(t_k)) zeta'(t_k) / N,   t_k = (k + 1/2) / N,
 
-by a batched L-BFGS with one history and one backtracking (Armijo) line search per problem,
-so B independent problems solve in one call as they would alone: the same steps, up to
+by the batched L-BFGS of :mod:`~geodesic_transfer.geodesics.lbfgs` (one history and one
+backtracking line search per problem) on the guarded energy of
+:class:`~geodesic_transfer.geodesics.energy.SplineEnergy`, so B independent problems solve
+in one call as they would alone: the same steps, up to
 rounding in the batched products (1e-9 on smooth problems; a rough barrier energy can turn a
 last-bit difference into another local minimum: the table scene's inverse-barrier path ends at
 energy 185.5 alone and 184.6 batched with a second copy). Energies and gradients come from
 torch autograd in float64; the backward pass runs only for accepted trial steps. The
 initial inverse Hessian is the Gauss-Newton one of the metric frozen at the current samples,
-H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k)) (:func:`_gauss_newton_preconditioner`).
+H = sum_k w_k (a_k a_k^T) (x) G(zeta(t_k))
+(:func:`~geodesic_transfer.geodesics.energy.gauss_newton_preconditioner`).
 A problem whose line search finds no acceptable step, or stalls, starts again from an empty
 memory (up to ``restarts`` times) before it counts as converged.
 
-Infeasible initial guesses (the straight line through a table) are first restored: a rank-one
+Infeasible initial guesses (the straight line through a table) are first restored
+(:mod:`~geodesic_transfer.geodesics.restoration`): a rank-one
 barrier metric only penalises velocity TOWARDS a region, so a path lying inside a region and
 moving along it would cost little. Phase 1 minimises sum relu(margin - d)^2 over the samples
 until every sample clears every region, then phase 2 minimises the barrier energy, which
@@ -34,96 +38,22 @@ between dense samples; the table is 4 cm thick).
 from __future__ import annotations
 
 import math
-import numbers
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import torch
 
 from geodesic_transfer.errors import SolverError
 from geodesic_transfer.geodesics.constraints import Constraints, constraints_from_metric
-from geodesic_transfer.geodesics.spline import CubicSpline, spline_basis
+from geodesic_transfer.geodesics.energy import SplineEnergy
+from geodesic_transfer.geodesics.lbfgs import LbfgsResult, minimise
+from geodesic_transfer.geodesics.restoration import restore, strict_clearance
+from geodesic_transfer.geodesics.settings import SolverSettings
+from geodesic_transfer.geodesics.spline import CubicSpline
 from geodesic_transfer.metrics.base import Metric
-from geodesic_transfer.robot.chain import shared_kinematics
 
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """Discretisation and optimiser settings of :func:`solve_geodesic`."""
-
-    num_control_points: int = 6  # K
-    num_samples: int = 32  # N energy samples
-    max_iterations: int = 150
-    energy_tolerance: float = 1e-6  # stop when |dE| <= tol * max(1, E)
-    gradient_tolerance: float = 1e-8  # or when max |dE/dc| <= tol
-    # or when two steps in a row needed 6 or more halvings and each gained less than
-    # stall_tolerance x E: the energy is not smooth there (a crease where the closest features
-    # of two bodies switch) and further progress costs many evaluations for little; the
-    # energy can end up to ~10 x stall_tolerance higher (measured: 3.5e-4 on a creased
-    # quadratic, 2.1e-6 on the table scene's exponential-barrier path, 28 instead of 30
-    # iterations); 0 disables the rule
-    stall_tolerance: float = 1e-4
-    history: int = 8  # L-BFGS memory
-    # times a problem whose line search failed or stalled starts again from an empty memory
-    # (the preconditioned gradient) before it counts as converged: curvature pairs gathered
-    # across a crease can point the quasi-Newton step into a dead end (measured on the table
-    # scene with damping 3e-2: "no further descent step" at E = 535 where a fresh step gains
-    # 103; with the default damping, ten initial guesses ended at median energy 208 instead
-    # of 224 and never higher than without restarts)
-    restarts: int = 2
-    max_line_search: int = 25
-    dense_factor: int = 10  # certification samples = dense_factor * num_samples
-    initial_perturbation: float = 1e-3  # breaks the symmetry of a path through a region centre
-    refinements: int = 2  # times N is doubled when the dense check finds a violation
-    restoration_margin: float = 0.01  # phase-1 target clearance of every sample (m or rad)
-    guard_margin: float = 0.002  # phase-2 steps may not bring a sample closer than this
-    # initial guesses per problem, solved as one batch; the best is kept (certified and
-    # converged first, then the lowest energy). Start j bends the straight line by
-    # initial_perturbation x (1, -1, 2, -2, 1/2, -1/2, 4, -4, ...)[j]: the barrier energy has
-    # several local minima and which one a start reaches can hinge on that bend
-    starts: int = 1
-
-    def __post_init__(self):
-        for name in (
-            "num_control_points",
-            "num_samples",
-            "max_iterations",
-            "history",
-            "max_line_search",
-            "dense_factor",
-            "refinements",
-            "restarts",
-            "starts",
-        ):
-            value, least = getattr(self, name), 0 if name in ("refinements", "restarts") else 1
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
-                raise SolverError(f"SolverSettings.{name} must be an integer >= {least}, got {value!r}.")
-        for name in (
-            "energy_tolerance",
-            "gradient_tolerance",
-            "stall_tolerance",
-            "restoration_margin",
-            "guard_margin",
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0 <= value < math.inf:
-                raise SolverError(f"SolverSettings.{name} must be a finite number >= 0, got {value!r}.")
-        value = self.initial_perturbation
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-            raise SolverError(
-                f"SolverSettings.initial_perturbation must be a finite number, got {self.initial_perturbation!r}."
-            )
-        if self.starts > 1 and self.initial_perturbation == 0:
-            raise SolverError(
-                f"SolverSettings.starts={self.starts} needs initial_perturbation != 0 (the starts "
-                "differ only in the bend of the initial guess)."
-            )
-        if self.dense_factor < 10 or self.dense_factor % 2:
-            raise SolverError(
-                f"SolverSettings.dense_factor={self.dense_factor}: certification needs an even factor of "
-                "at least 10 x the optimisation samples (even, so that the line-search guard's "
-                "2 N + 1 samples are among the dense check's)."
-            )
+__all__ = ["GeodesicSolution", "SolverSettings", "solve_geodesic", "start_factors"]
 
 
 @dataclass(frozen=True)
@@ -198,165 +128,6 @@ def _initial_control_points(q_i, q_f, K, perturbation):
     return c
 
 
-@dataclass
-class _LbfgsResult:
-    x: torch.Tensor
-    f: torch.Tensor
-    iterations: torch.Tensor
-    converged: torch.Tensor
-    reasons: list
-    history: list
-
-
-def _minimise(
-    energy, x, settings: SolverSettings, callback, iteration_offset: int, precondition=None, screen=None
-) -> _LbfgsResult:
-    """Batched L-BFGS: independent histories and Armijo backtracking per problem.
-
-    ``energy(x, idx)`` returns the energies (n,) of the problems ``idx`` at x (n, dim), a
-    function that gives their gradients (n, dim) (called only when a trial step is accepted,
-    so rejected steps cost no backward pass) and per-problem auxiliary data (n, ...) or None.
-    ``precondition(v, aux)`` applies the initial inverse-Hessian H0 at the current iterate,
-    whose auxiliary data it gets (default: identity); H0 is scaled each iteration by
-    s.y / (y.H0 y). ``screen(x, p, step, idx, limit)``, optional, tells how many of the next
-    trial steps step 2^-j (j < limit) along p the energy would refuse (n,), so the
-    backtracking skips them unevaluated.
-    """
-    precondition = precondition or (lambda v, aux: v)
-    B, n = x.shape
-    everyone = torch.arange(B, device=x.device)
-    f, gradient, aux = energy(x, everyone)
-    g = gradient()
-    if not bool(torch.isfinite(f).all()) or not bool(torch.isfinite(g).all()):
-        bad = torch.nonzero(~torch.isfinite(f) | ~torch.isfinite(g).all(-1)).flatten().tolist()
-        raise SolverError(
-            f"the initial guess of problem(s) {bad} has a non-finite energy or gradient "
-            f"(energy {f[bad[0]].item()}); check the metric parameters (barrier floor, sigma) "
-            "and the end points."
-        )
-    m = settings.history
-    S = torch.zeros(B, m, n, dtype=x.dtype, device=x.device)
-    Y = torch.zeros_like(S)
-    rho = torch.zeros(B, m, dtype=x.dtype, device=x.device)
-    active = torch.ones(B, dtype=torch.bool, device=x.device)
-    converged = torch.zeros(B, dtype=torch.bool, device=x.device)
-    iterations = torch.zeros(B, dtype=torch.long, device=x.device)
-    reasons = ["max_iterations"] * B
-    history = [f.clone()]
-    stalling = torch.zeros(B, dtype=torch.bool, device=x.device)
-    restarted = torch.zeros(B, dtype=torch.long, device=x.device)
-    slot = 0
-    for it in range(settings.max_iterations):
-        # two-loop recursion, vectorised over problems; empty slots have rho = 0 and S = Y = 0,
-        # and a slot empty for every problem is skipped (it would add exact zeros)
-        filled = (rho != 0).any(0).tolist()
-        q = g.clone()
-        order = [(slot - 1 - j) % m for j in range(m)]
-        S_j, Y_j, rho_j = S.unbind(1), Y.unbind(1), rho.unbind(1)
-        alphas = {}
-        for j in order:
-            if filled[j]:
-                alphas[j] = a = rho_j[j] * (S_j[j] * q).sum(-1)
-                q = q - a[:, None] * Y_j[j]
-        newest = order[0]
-        sy = (S_j[newest] * Y_j[newest]).sum(-1)
-        yHy = (Y_j[newest] * precondition(Y_j[newest], aux)).sum(-1)
-        gamma = torch.where(rho_j[newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
-        r = gamma[:, None] * precondition(q, aux)
-        for j in reversed(order):
-            if filled[j]:
-                b = rho_j[j] * (Y_j[j] * r).sum(-1)
-                r = r + S_j[j] * (alphas[j] - b)[:, None]
-        p = -r
-        slope = (p * g).sum(-1)
-        not_descent = slope >= 0
-        p = torch.where(not_descent[:, None], -g, p)
-        slope = torch.where(not_descent, -(g * g).sum(-1), slope)
-        step = torch.ones(B, dtype=x.dtype, device=x.device)
-        pending = active.clone()
-        accepted = torch.zeros(B, dtype=torch.bool, device=x.device)
-        tries = torch.zeros(B, dtype=torch.long, device=x.device)  # trial steps spent, max_line_search each
-        x_new, f_new, g_new = x.clone(), f.clone(), g.clone()
-        aux_new = None if aux is None else aux.clone()
-        while True:
-            if screen is not None and bool(pending.any()):  # steps known to be refused: skipped
-                idx = torch.nonzero(pending).flatten()
-                skip = screen(x[idx], p[idx], step[idx], idx, settings.max_line_search - tries[idx])
-                step[idx] = step[idx] * torch.pow(2.0, -skip.to(x.dtype))
-                tries[idx] += skip
-                pending &= tries < settings.max_line_search
-            if not bool(pending.any()):
-                break
-            trial = x + step[:, None] * p
-            idx = torch.nonzero(pending).flatten()  # evaluate only the problems still searching
-            f_t, g_t = torch.full_like(f, torch.inf), torch.zeros_like(g)
-            f_t[idx], gradient, aux_t = energy(trial[idx], idx)
-            ok = pending & torch.isfinite(f_t) & (f_t <= f + 1e-4 * step * slope)
-            if bool(ok.any()):
-                g_t[idx] = gradient()
-                if aux_new is not None:
-                    take = torch.nonzero(ok[idx]).flatten()
-                    aux_new[idx[take]] = aux_t[take]
-            nan = pending & torch.isnan(f_t) | ok & torch.isnan(g_t).any(-1)
-            if bool(nan.any()):
-                raise SolverError(
-                    f"NaN energy or gradient at iteration {iteration_offset + it} for problem(s) "
-                    f"{torch.nonzero(nan).flatten().tolist()}; the metric produced NaN (check the "
-                    "barrier parameters and the distance provider)."
-                )
-            x_new = torch.where(ok[:, None], trial, x_new)
-            f_new = torch.where(ok, f_t, f_new)
-            g_new = torch.where(ok[:, None], g_t, g_new)
-            accepted |= ok
-            tries += pending.long()
-            pending = pending & ~ok
-            step = torch.where(pending, step * 0.5, step)
-            pending &= tries < settings.max_line_search
-        failed = active & ~accepted  # no acceptable step: at the precision limit
-        moved = active & ~failed
-        s_vec, y_vec = x_new - x, g_new - g
-        sy_new = (s_vec * y_vec).sum(-1)
-        good = moved & (sy_new > 1e-12 * (s_vec.norm(dim=-1) * y_vec.norm(dim=-1)).clamp(min=1e-300))
-        S[:, slot] = torch.where(good[:, None], s_vec, S[:, slot])
-        Y[:, slot] = torch.where(good[:, None], y_vec, Y[:, slot])
-        rho[:, slot] = torch.where(good, 1.0 / sy_new.clamp(min=1e-300), rho[:, slot])
-        slot = (slot + 1) % m
-        change = (f - f_new).abs()
-        x, f, g, aux = x_new, f_new, g_new, aux_new
-        iterations += active.long()
-        small_change = moved & (change <= settings.energy_tolerance * f.abs().clamp(min=1.0))
-        small_grad = active & (g.abs().max(-1).values <= settings.gradient_tolerance)
-        short_gain = moved & (step <= 1.0 / 64) & (change <= settings.stall_tolerance * f.abs().clamp(min=1.0))
-        stalled = short_gain & stalling  # twice in a row
-        stalling = short_gain
-        # a failed or stalled problem with restarts left forgets its curvature pairs instead
-        retry = active & (stalled | failed) & ~small_change & ~small_grad & (restarted < settings.restarts)
-        if bool(retry.any()):
-            S[retry], Y[retry], rho[retry] = 0.0, 0.0, 0.0
-            restarted += retry.long()
-            stalling &= ~retry
-            stalled, failed = stalled & ~retry, failed & ~retry
-        done = active & (small_change | small_grad | stalled | failed)
-        for b in torch.nonzero(done).flatten().tolist():
-            converged[b] = True
-            reasons[b] = (
-                "converged (no further descent step)"
-                if failed[b]
-                else "converged"
-                if small_change[b] or small_grad[b]
-                else "converged (stalled: tiny gains from short steps)"
-            )
-            if restarted[b]:
-                reasons[b] += f" after {int(restarted[b])} restart{'s' if restarted[b] > 1 else ''}"
-        history.append(torch.where(active, f, torch.nan))
-        active &= ~done
-        if callback is not None:
-            callback(iteration_offset + it, f.clone())
-        if not bool(active.any()):
-            break
-    return _LbfgsResult(x, f, iterations, converged, reasons, history)
-
-
 def solve_geodesic(
     metric: Metric,
     q_start: torch.Tensor,
@@ -364,7 +135,7 @@ def solve_geodesic(
     settings: SolverSettings | None = None,
     *,
     initial_control_points: torch.Tensor | None = None,
-    callback=None,
+    callback: Callable[[int, torch.Tensor], None] | None = None,
 ) -> GeodesicSolution:
     """Solve B boundary-value geodesic problems at once.
 
@@ -378,16 +149,12 @@ def solve_geodesic(
             the metric's barrier terms (else SolverError).
         initial_control_points: (B, K, d) initial guess (default: the straight line).
         callback: called as ``callback(iteration, energy (B,))`` after each iteration.
+
+    Returns:
+        a :class:`GeodesicSolution` whose per-problem fields lead with the batch axis B.
     """
     settings = settings or SolverSettings()
-    if not isinstance(metric, Metric):
-        raise SolverError(
-            f"metric must be a Metric (e.g. KineticEnergyMetric(arm) + ...), got {type(metric).__name__}."
-        )
-    if not isinstance(settings, SolverSettings):
-        raise SolverError(
-            f"settings must be a SolverSettings, got {type(settings).__name__}; e.g. SolverSettings(num_samples=16)."
-        )
+    _check_types(metric, settings)
     started = time.perf_counter()
     q_i, q_f = (_as_points(q, name) for q, name in ((q_start, "start"), (q_goal, "goal")))
     constraints = constraints_from_metric(metric)
@@ -401,269 +168,167 @@ def solve_geodesic(
             )
         return _solve_from_several_starts(metric, q_i, q_f, settings, callback)
     B, d = q_i.shape
-    dev = q_i.device  # every tensor of the solve is created there
-    K = settings.num_control_points
+    dev, K, N = q_i.device, settings.num_control_points, settings.num_samples  # every tensor is made on dev
+    x = _initial_guess(q_i, q_f, settings, initial_control_points)  # (B, K d)
 
-    if initial_control_points is None:
-        x = _initial_control_points(q_i, q_f, K, settings.initial_perturbation).reshape(B, K * d)
-    else:
-        initial_control_points = _as_points(initial_control_points, "initial_control_points", batch=False)
-        if initial_control_points.shape != (B, K, d):
-            raise SolverError(
-                f"initial_control_points has shape {tuple(initial_control_points.shape)}; "
-                f"expected (B, K, d) = ({B}, {K}, {d})."
-            )
-        if not bool(torch.isfinite(initial_control_points).all()):
-            raise SolverError("initial_control_points contains NaN or inf; pass finite joint values.")
-        x = initial_control_points.reshape(B, K * d).clone()
-
-    def make_energy(N: int):
-        times = (torch.arange(N, dtype=torch.float64, device=dev) + 0.5) / N
-        A0, A1, _ = spline_basis(K, times, device=dev)
-        weights = torch.full((N,), 1.0 / N, dtype=torch.float64, device=dev)
-        # the guard samples twice as densely as the energy, so that a step rarely tunnels
-        # into a region between energy samples (which the dense check would then refine)
-        A_guard = spline_basis(K, torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64, device=dev), device=dev)[0]
-        # per problem: the guard sample, check and region of the last refused step, tried first
-        # next time, and whether :func:`screen` has already cleared it at the trial evaluated next
-        suspect, suspect_check, suspect_region = (torch.full((B,), -1, dtype=torch.long, device=dev) for _ in range(3))
-        cleared = torch.zeros(B, dtype=torch.bool, device=dev)
-
-        def guard_knots(b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-            """The guard samples (n, [J,] 2N + 1, d) of problems b (n,) at control points c
-            (n, [J,] K d)."""
-            lead = c.shape[:-1]
-            ends = [q[b].reshape(len(b), *(1,) * (len(lead) - 1), 1, d).expand(*lead, 1, d) for q in (q_i, q_f)]
-            return A_guard @ torch.cat([ends[0], c.reshape(*lead, K, d), ends[1]], -2)
-
-        def energy(c: torch.Tensor, idx: torch.Tensor):
-            n = len(idx)
-            E = torch.full((n,), torch.inf, dtype=c.dtype, device=dev)
-            go = torch.ones(n, dtype=torch.bool, device=dev)
-            guarded = torch.nonzero(feasible[idx]).flatten() if strict.checks else idx[:0]
-            if len(guarded):
-                # interior line search: a feasible path may not step into a strict region; the
-                # check comes first, so rejected trial steps cost no energy gradient
-                with torch.no_grad():
-                    b = idx[guarded]
-                    tried_first = torch.where(cleared[b], -1, suspect[b])
-                    cleared[b] = False
-                    sample, check, region = strict.violation(
-                        guard_knots(b, c[guarded]),
-                        settings.guard_margin,
-                        (tried_first, suspect_check[b], suspect_region[b]),
-                    )
-                    refused = sample >= 0
-                    new = b[refused]
-                    suspect[new], suspect_check[new], suspect_region[new] = (
-                        sample[refused],
-                        check[refused],
-                        region[refused],
-                    )
-                    go[guarded] = ~refused
-            sel = torch.nonzero(go).flatten()
-            G = torch.zeros(n, N, d, d, dtype=c.dtype, device=dev)  # G at the samples: the preconditioner's
-            if len(sel):
-                c_go = c[sel].detach().requires_grad_(True)
-                with torch.enable_grad():
-                    m = len(sel)
-                    knots = torch.cat([q_i[idx[sel], None], c_go.reshape(m, K, d), q_f[idx[sel], None]], 1)
-                    E_go, G_go = metric.curve_energy(A0 @ knots, A1 @ knots, weights, return_metric=True)
-                E[sel] = E_go.detach()
-                G[sel] = G_go.detach()
-
-            def gradient() -> torch.Tensor:  # the backward pass, only for accepted steps
-                g = torch.zeros_like(c)
-                if len(sel):
-                    (g[sel],) = torch.autograd.grad(E_go.sum(), c_go)
-                return g
-
-            return E, gradient, G
-
-        def screen(c: torch.Tensor, p: torch.Tensor, step: torch.Tensor, idx: torch.Tensor, limit: torch.Tensor):
-            """How many of the trial steps step 2^-j (j < limit, (n,)) along p of problems idx
-            their guard's suspect refuses, (n,): the guard would refuse each of them (the
-            suspect's region is within the margin at one of its samples), so the line search
-            skips them all for one evaluation of that region at every step. The suspect then
-            passes at the first step not skipped, which its guard need not try again. The
-            accepted steps stay those of a plain halving search, up to the rounding of a
-            distance within ~1e-16 m of the margin (the suspect's region is evaluated alone;
-            measured: identical paths on every shipped scene). The suspect's configurations
-            come from all 2N + 1 guard samples of each trial, as the guard computes them."""
-            skip = torch.zeros(len(idx), dtype=torch.long, device=dev)
-            mine = torch.nonzero(feasible[idx] & (suspect[idx] >= 0)).flatten() if strict.checks else idx[:0]
-            if len(mine) == 0:
-                return skip
-            b, J = idx[mine], int(limit[mine].max())
-            with torch.no_grad():
-                halvings = torch.arange(J, dtype=step.dtype, device=dev)
-                steps = step[mine, None] * torch.pow(2.0, -halvings)  # exact: as repeated halving
-                trials = c[mine, None] + steps[..., None] * p[mine, None]  # (m, J, K d)
-                at = guard_knots(b, trials)[torch.arange(len(b), device=dev), :, suspect[b]]  # (m, J, d)
-                refused = strict.suspect_refusals(
-                    at, settings.guard_margin, suspect_check[b], suspect_region[b], cheapest=True
-                )
-            refused &= halvings[None] < limit[mine, None]
-            skip[mine] = refused.long().cumprod(1).sum(1)
-            cleared[b] = skip[mine] < limit[mine]
-            return skip
-
-        return energy, screen, _gauss_newton_preconditioner(A1[:, 1:-1], weights)
-
-    def make_restoration(N: int):
-        """Phase 1: sum_k sum_r relu(margin - d_r(zeta(t_k)))^2 plus a small Euclidean
-        curve energy that keeps the spline smooth; zero once every sample has margin."""
-        times = torch.linspace(0.0, 1.0, 2 * N + 1, dtype=torch.float64, device=dev)
-        A0, A1, _ = spline_basis(K, times, device=dev)
-
-        def penalty(c: torch.Tensor, idx: torch.Tensor):
-            n, margin = len(idx), settings.restoration_margin
-
-            def spline(c_):
-                knots = torch.cat([q_i[idx, None], c_.reshape(n, K, d), q_f[idx, None]], 1)
-                smooth = 1e-4 * (A1 @ knots).pow(2).sum((-1, -2)) / len(times)
-                return (A0 @ knots).reshape(-1, d), smooth
-
-            with torch.no_grad(), shared_kinematics():
-                q, smooth = spline(c)
-                depth = [torch.relu(margin - check.distances(q)) for check in strict.checks]
-                P = sum(v.pow(2).sum(-1) for v in depth).reshape(n, -1).sum(-1) + smooth
-
-            def gradient() -> torch.Tensor:
-                """Through the samples with a region within the margin only (the others
-                contribute nothing), for accepted steps only."""
-                c_ = c.detach().requires_grad_(True)
-                with torch.enable_grad():
-                    q_, smooth_ = spline(c_)
-                    total = smooth_.sum()
-                    for check, v in zip(strict.checks, depth, strict=True):
-                        rows = torch.nonzero((v > 0).any(-1)).flatten()
-                        if len(rows):
-                            total = total + torch.relu(margin - check.distances(q_[rows])).pow(2).sum()
-                    return torch.autograd.grad(total, c_)[0]
-
-            return P, gradient, None
-
-        return penalty
-
-    def strict_clearance(x_all: torch.Tensor, N: int) -> torch.Tensor:
-        """Smallest distance to a strict region on the dense check, (B,) (+inf without)."""
-        t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64, device=dev)
-        with torch.no_grad():
-            dense_q = CubicSpline(q_i, q_f, x_all.reshape(B, K, d)).positions(t).reshape(-1, d)
-            return strict.clearance(dense_q).reshape(B, -1).min(-1).values
-
-    def restore(x_all: torch.Tensor, which: torch.Tensor, N: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """Phase 1 in chunks of 10 iterations, stopping as soon as every sample clears.
-        Returns the control points and their dense strict clearance (B,)."""
-        x_all = x_all.clone()
-        penalty = make_restoration(N)
-        chunk = replace(settings, max_iterations=10)
-        clear = None
-        for _ in range(max(1, settings.max_iterations // 10)):
-            sub = torch.nonzero(which).flatten()
-            if len(sub) == 0:
-                break
-            run = _minimise(lambda c, idx, sub=sub: penalty(c, sub[idx]), x_all[sub], chunk, None, 0)
-            x_all[sub] = run.x
-            clear = strict_clearance(x_all, N)
-            which = which & (clear <= settings.restoration_margin / 2)
-        return x_all, (strict_clearance(x_all, N) if clear is None else clear)
-
-    N = settings.num_samples
-    samples_of = torch.full((B,), N, dtype=torch.long, device=dev)
-    feasible = torch.zeros(B, dtype=torch.bool, device=dev)  # guarded line search once restored
-    energy, screen, precondition = make_energy(N)
-    initial_energy = energy(x, torch.arange(B, device=dev))[0]
-    clear = strict_clearance(x, N)
-    if bool((clear <= 0).any()):
-        x, clear = restore(x, clear <= 0, N)
-    feasible = clear > settings.guard_margin
-    history: list[torch.Tensor] = []
-    iterations = torch.zeros(B, dtype=torch.long, device=dev)
+    energy = SplineEnergy(metric, q_i, q_f, K, N, strict, settings.guard_margin)
+    outcome = _Outcome.start(energy(x, torch.arange(B, device=dev))[0], N)
+    clear = strict_clearance(strict, q_i, q_f, x, settings.dense_factor * N)
+    if bool((clear <= 0).any()):  # phase 1: an infeasible initial guess is restored first
+        x, clear = restore(strict, q_i, q_f, x, clear <= 0, N, settings)
+    energy.feasible = clear > settings.guard_margin  # phase 2 keeps these feasible
     todo = torch.ones(B, dtype=torch.bool, device=dev)
-    converged = torch.zeros(B, dtype=torch.bool, device=dev)
-    reasons = [""] * B
-    final_energy = initial_energy.clone()
-    clearances: dict | None = None
     for refinement in range(settings.refinements + 1):
-        dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64, device=dev)
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
-        samples_of[sub] = N  # the energy samples each problem was last solved on
-        run = _minimise(
+        run = minimise(
             lambda c, idx, e=energy, sub=sub: e(c, sub[idx]),
             x[sub],
             settings,
             # the callback sees all B energies, also in a refinement round that solves a subset
-            None if callback is None else (lambda it, f, sub=sub: callback(it, final_energy.index_copy(0, sub, f))),
-            int(iterations.max()),
-            precondition=precondition,
-            screen=lambda c, p, step, idx, limit, s=screen, sub=sub: s(c, p, step, sub[idx], limit),
+            None if callback is None else (lambda it, f, sub=sub: callback(it, outcome.energy.index_copy(0, sub, f))),
+            int(outcome.iterations.max()),
+            precondition=energy.precondition,
+            screen=lambda c, p, step, idx, limit, e=energy, sub=sub: e.screen(c, p, step, sub[idx], limit),
         )
         x[sub] = run.x
-        final_energy[sub] = run.f
-        iterations[sub] += run.iterations
-        converged[sub] = run.converged
-        for local, b in enumerate(sub.tolist()):
-            reasons[b] = run.reasons[local] + (f" (N = {N})" if refinement else "")
-        for h in run.history if not history else run.history[1:]:
-            row = torch.full((B,), torch.nan, dtype=torch.float64, device=dev)
-            row[sub] = h
-            history.append(row)
-        # the dense check of the problems solved in this round, on this round's grid; a problem
-        # certified in an earlier round keeps that round's check (else certifying it would
-        # depend on whether another problem of the batch needed a refinement)
-        spline = CubicSpline(q_i[sub], q_f[sub], x[sub].reshape(len(sub), K, d))
-        checked = _dense_clearances(spline, constraints, dense_t, len(sub), d)
-        if clearances is None:  # the first round solves every problem
-            clearances = checked
-        else:
-            for kind, value in checked.items():
-                clearances[kind][sub] = value
+        outcome.add_round(sub, run, N, refinement)
+        dense_t = torch.linspace(0.0, 1.0, settings.dense_factor * N + 1, dtype=torch.float64, device=dev)
+        checked = _dense_clearances(
+            CubicSpline(q_i[sub], q_f[sub], x[sub].reshape(len(sub), K, d)), constraints, dense_t
+        )
+        outcome.add_dense_check(sub, checked)
         todo = torch.zeros(B, dtype=torch.bool, device=dev)  # refine only where a strict region is violated
         for kind in strict.kinds:
             todo[sub] |= checked[kind] <= 0
         if not bool(todo.any()) or refinement == settings.refinements:
             break
         N *= 2
-        energy, screen, precondition = make_energy(N)
-        x, clear = restore(x, todo, N)
-        feasible = clear > settings.guard_margin
-    for n in samples_of.unique().tolist():  # each problem on the samples its energy used
-        group = torch.nonzero(samples_of == n).flatten()
-        spline = CubicSpline(q_i[group], q_f[group], x[group].reshape(len(group), K, d))
-        for local, count in _indefinite_samples(metric, spline, n).items():
-            b = int(group[local])
-            converged[b] = False  # no minimum of a curve energy: the metric is no metric there
-            reasons[b] += (
-                f"; the metric is not positive definite at {count} of the {n} energy samples (e.g. "
-                "a logarithmic barrier is negative where the distance exceeds 1), so this is no "
-                "geodesic: use another barrier or a smaller sigma"
-            )
-    certified = torch.ones(B, dtype=torch.bool, device=dev)
-    for kind, value in clearances.items():
-        violated = value <= 0
-        certified &= ~violated
-        for b in torch.nonzero(violated).flatten().tolist():
-            reasons[b] += f"; path violates a '{kind}' region on the dense check (min distance {value[b].item():.4g})"
-    for b in range(B):
-        if not converged[b]:
-            reasons[b] = reasons[b].replace(
-                "max_iterations", f"not converged after {settings.max_iterations} iterations"
-            )
-    return GeodesicSolution(
-        spline=CubicSpline(q_i, q_f, x.reshape(B, K, d).detach()),
-        energy=final_energy,
-        initial_energy=initial_energy,
-        energy_history=torch.stack(history),
-        iterations=iterations,
-        converged=converged,
-        certified=certified,
-        min_clearance=clearances,
-        reasons=tuple(reasons),
-        settings=settings,
-        seconds=time.perf_counter() - started,
-    )
+        energy = SplineEnergy(metric, q_i, q_f, K, N, strict, settings.guard_margin)
+        x, clear = restore(strict, q_i, q_f, x, todo, N, settings)
+        energy.feasible = clear > settings.guard_margin
+    outcome.flag_indefinite(metric, q_i, q_f, x.reshape(B, K, d))
+    return outcome.solution(CubicSpline(q_i, q_f, x.reshape(B, K, d).detach()), settings, time.perf_counter() - started)
+
+
+@dataclass
+class _Outcome:
+    """What the rounds of :func:`solve_geodesic` gather per problem (B,): the energy,
+    iterations, whether the optimiser converged and why it stopped, the energy history, the
+    number of energy samples each problem was last solved on and its dense clearances."""
+
+    initial_energy: torch.Tensor
+    energy: torch.Tensor
+    iterations: torch.Tensor
+    converged: torch.Tensor
+    reasons: list[str]
+    samples_of: torch.Tensor
+    history: list[torch.Tensor] = field(default_factory=list)
+    clearances: dict[str, torch.Tensor] = field(default_factory=dict)
+
+    @classmethod
+    def start(cls, initial_energy: torch.Tensor, num_samples: int) -> _Outcome:
+        B, dev = len(initial_energy), initial_energy.device
+        return cls(
+            initial_energy=initial_energy,
+            energy=initial_energy.clone(),
+            iterations=torch.zeros(B, dtype=torch.long, device=dev),
+            converged=torch.zeros(B, dtype=torch.bool, device=dev),
+            reasons=[""] * B,
+            samples_of=torch.full((B,), num_samples, dtype=torch.long, device=dev),
+        )
+
+    def add_round(self, sub: torch.Tensor, run: LbfgsResult, num_samples: int, refinement: int) -> None:
+        """The optimiser's result for the problems ``sub`` solved on ``num_samples`` samples."""
+        B, dev = len(self.energy), self.energy.device
+        self.samples_of[sub] = num_samples
+        self.energy[sub] = run.f
+        self.iterations[sub] += run.iterations
+        self.converged[sub] = run.converged
+        for local, b in enumerate(sub.tolist()):
+            self.reasons[b] = run.reasons[local] + (f" (N = {num_samples})" if refinement else "")
+        for h in run.history if not self.history else run.history[1:]:
+            row = torch.full((B,), torch.nan, dtype=torch.float64, device=dev)
+            row[sub] = h
+            self.history.append(row)
+
+    def add_dense_check(self, sub: torch.Tensor, checked: dict[str, torch.Tensor]) -> None:
+        """The dense check of the problems solved in this round, on this round's grid; a
+        problem certified in an earlier round keeps that round's check (else certifying it
+        would depend on whether another problem of the batch needed a refinement)."""
+        if not self.clearances:  # the first round solves every problem
+            self.clearances = checked
+        else:
+            for kind, value in checked.items():
+                self.clearances[kind][sub] = value
+
+    def flag_indefinite(self, metric: Metric, q_i: torch.Tensor, q_f: torch.Tensor, c: torch.Tensor) -> None:
+        """Unconverge the problems whose metric is indefinite at their energy samples (no
+        minimum of a curve energy: the metric is no metric there); control points c (B, K, d)."""
+        for n in self.samples_of.unique().tolist():  # each problem on the samples its energy used
+            group = torch.nonzero(self.samples_of == n).flatten()
+            for local, count in _indefinite_samples(metric, CubicSpline(q_i[group], q_f[group], c[group]), n).items():
+                b = int(group[local])
+                self.converged[b] = False
+                self.reasons[b] += (
+                    f"; the metric is not positive definite at {count} of the {n} energy samples (e.g. "
+                    "a logarithmic barrier is negative where the distance exceeds 1), so this is no "
+                    "geodesic: use another barrier or a smaller sigma"
+                )
+
+    def solution(self, spline: CubicSpline, settings: SolverSettings, seconds: float) -> GeodesicSolution:
+        """Certify (every region of the dense check at positive distance) and finish the reasons."""
+        certified = torch.ones(len(self.energy), dtype=torch.bool, device=self.energy.device)
+        for kind, value in self.clearances.items():
+            violated = value <= 0
+            certified &= ~violated
+            for b in torch.nonzero(violated).flatten().tolist():
+                self.reasons[b] += (
+                    f"; path violates a '{kind}' region on the dense check (min distance {value[b].item():.4g})"
+                )
+        for b in range(len(self.energy)):
+            if not self.converged[b]:
+                self.reasons[b] = self.reasons[b].replace(
+                    "max_iterations", f"not converged after {settings.max_iterations} iterations"
+                )
+        return GeodesicSolution(
+            spline=spline,
+            energy=self.energy,
+            initial_energy=self.initial_energy,
+            energy_history=torch.stack(self.history),
+            iterations=self.iterations,
+            converged=self.converged,
+            certified=certified,
+            min_clearance=self.clearances,
+            reasons=tuple(self.reasons),
+            settings=settings,
+            seconds=seconds,
+        )
+
+
+def _check_types(metric: Metric, settings: SolverSettings) -> None:
+    if not isinstance(metric, Metric):
+        raise SolverError(
+            f"metric must be a Metric (e.g. KineticEnergyMetric(arm) + ...), got {type(metric).__name__}."
+        )
+    if not isinstance(settings, SolverSettings):
+        raise SolverError(
+            f"settings must be a SolverSettings, got {type(settings).__name__}; e.g. SolverSettings(num_samples=16)."
+        )
+
+
+def _initial_guess(
+    q_i: torch.Tensor, q_f: torch.Tensor, settings: SolverSettings, initial_control_points: torch.Tensor | None
+) -> torch.Tensor:
+    """The initial control points (B, K d): the given ones (checked), or the bent straight line."""
+    (B, d), K = q_i.shape, settings.num_control_points
+    if initial_control_points is None:
+        return _initial_control_points(q_i, q_f, K, settings.initial_perturbation).reshape(B, K * d)
+    c = _as_points(initial_control_points, "initial_control_points", batch=False)
+    if c.shape != (B, K, d):
+        raise SolverError(f"initial_control_points has shape {tuple(c.shape)}; expected (B, K, d) = ({B}, {K}, {d}).")
+    if not bool(torch.isfinite(c).all()):
+        raise SolverError("initial_control_points contains NaN or inf; pass finite joint values.")
+    return c.reshape(B, K * d).clone()
 
 
 def start_factors(starts: int) -> list[float]:
@@ -723,31 +388,6 @@ def _solve_from_several_starts(metric, q_i, q_f, settings: SolverSettings, callb
     )
 
 
-def _gauss_newton_preconditioner(a: torch.Tensor, weights: torch.Tensor):
-    """H0 v = H^-1 v with H the energy Hessian for a metric frozen at the current samples:
-    E = 1/2 sum_k w_k zeta'_k^T G_k zeta'_k is quadratic in the control points for constant
-    G_k, with Hessian H = sum_k w_k (a_k a_k^T) (x) G_k, a_k row k of ``a`` (N, K), the
-    interior part of the spline's derivative basis A1, and ``weights`` w (N,) those of the
-    energy (Gauss-Newton: the curvature of G itself is left to the L-BFGS pairs). The G_k
-    come with every energy evaluation (the ``aux`` of :func:`_minimise`), so H0 follows the
-    iterate: (B, N, d, d) -> v (B, K d)."""
-    cache: dict = {}
-    K = a.shape[1]
-    weighted = a * weights[:, None]
-
-    def apply(v: torch.Tensor, G: torch.Tensor) -> torch.Tensor:
-        if cache.get("key") is not G:
-            B, _, d, _ = G.shape
-            H = torch.einsum("ki,kj,bkxy->bixjy", weighted, a, G)
-            eye = torch.eye(K * d, dtype=G.dtype, device=G.device)
-            L, info = torch.linalg.cholesky_ex(H.reshape(B, K * d, K * d) + 1e-10 * eye)
-            # a problem whose H is not numerically positive definite gets H0 = I
-            cache["key"], cache["L"] = G, torch.where((info > 0)[:, None, None], eye, L)
-        return torch.cholesky_solve(v[..., None], cache["L"])[..., 0]
-
-    return apply
-
-
 def _indefinite_samples(metric: Metric, spline: CubicSpline, N: int) -> dict[int, int]:
     """Problem -> number of its N energy samples where G has a clearly negative eigenvalue,
     below -1e-10 x the largest magnitude (round-off of a huge barrier term on a positive
@@ -766,7 +406,9 @@ def _indefinite_samples(metric: Metric, spline: CubicSpline, N: int) -> dict[int
     return {b: int(n) for b, n in enumerate(bad.tolist()) if n}
 
 
-def _dense_clearances(spline: CubicSpline, constraints: Constraints, t, B: int, d: int) -> dict:
+def _dense_clearances(spline: CubicSpline, constraints: Constraints, t: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Smallest distance per kind of constraint (B,) of the B splines at the times t."""
+    B, _, d = spline.control_points.shape
     with torch.no_grad():
         dense_q = spline.positions(t).reshape(-1, d)
         return {kind: value.reshape(B, -1).min(-1).values for kind, value in constraints.clearances(dense_q).items()}

@@ -195,7 +195,7 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
     rule stops it after two short steps (<= 1/64) in a row that each gained less than
     stall_tolerance x E, with fewer evaluations and an energy within 10 x stall_tolerance
     of the run without the rule (3.5e-4 here)."""
-    from geodesic_transfer.geodesics.bvp import _minimise
+    from geodesic_transfer.geodesics.lbfgs import minimise
 
     scale = torch.logspace(0, 2, 12, dtype=torch.float64)
     evaluations = {}
@@ -213,8 +213,8 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
         return energy
 
     x0 = torch.linspace(-1.0, 1.3, 12, dtype=torch.float64)[None]
-    strict = _minimise(make("off"), x0, SolverSettings(stall_tolerance=0.0, restarts=0), None, 0)
-    stalled = _minimise(make("on"), x0, SolverSettings(restarts=0), None, 0)
+    strict = minimise(make("off"), x0, SolverSettings(stall_tolerance=0.0, restarts=0), None, 0)
+    stalled = minimise(make("on"), x0, SolverSettings(restarts=0), None, 0)
     assert strict.reasons[0] == "converged"
     assert stalled.reasons[0] == "converged (stalled: tiny gains from short steps)"
     assert evaluations["on"] < evaluations["off"]
@@ -223,7 +223,7 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
     # with a restart (the default allows two) the stalled problem forgets its curvature
     # pairs once and goes on from the preconditioned gradient: a lower energy, and the run
     # still ends by a stopping rule, not by max_iterations
-    restarted = _minimise(make("restart"), x0, SolverSettings(), None, 0)
+    restarted = minimise(make("restart"), x0, SolverSettings(), None, 0)
     assert restarted.reasons[0] == "converged after 1 restart"
     assert float(strict.f[0]) <= float(restarted.f[0]) < float(stalled.f[0]) - 1e-5
     assert int(restarted.iterations[0]) < SolverSettings().max_iterations
@@ -232,7 +232,7 @@ def test_stall_rule_stops_at_a_kink_with_a_small_loss():
 def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():
     """H0^-1 of the preconditioner equals the autograd Hessian of the energy with G frozen
     at the samples; a problem with a non-positive-definite G falls back to H0 = I."""
-    from geodesic_transfer.geodesics.bvp import _gauss_newton_preconditioner
+    from geodesic_transfer.geodesics.energy import gauss_newton_preconditioner
     from geodesic_transfer.geodesics.spline import spline_basis
 
     K, d, N = 4, 3, 16
@@ -248,7 +248,7 @@ def test_gauss_newton_preconditioner_is_the_frozen_metric_hessian():
         return 0.5 * torch.einsum("ki,kij,kj->", qd, G[0], qd) / N
 
     H = torch.autograd.functional.hessian(energy, torch.zeros(K * d, dtype=torch.float64))
-    apply = _gauss_newton_preconditioner(A1[:, 1:-1], torch.full((N,), 1.0 / N, dtype=torch.float64))
+    apply = gauss_newton_preconditioner(A1[:, 1:-1], torch.full((N,), 1.0 / N, dtype=torch.float64))
     v = torch.randn(1, K * d, generator=g, dtype=torch.float64)
     assert torch.allclose(apply(v, G)[0], torch.linalg.solve(H, v[0]), rtol=1e-9, atol=1e-12)
     bad = torch.cat([G, -G])  # the second problem's "metric" is negative definite
@@ -293,13 +293,13 @@ def test_adaptive_integration_refuses_a_bad_initial_step(planar):
 
 
 def test_screened_line_search_is_the_halving_search_with_fewer_evaluations():
-    """_minimise with a screen that names the trial steps the energy will refuse (here: inside
+    """minimise with a screen that names the trial steps the energy will refuse (here: inside
     a ball around each problem's target, for most problems) takes the same steps as without
     it, problem by problem in a batch, also where the line search runs out of trial steps:
     each skipped step stands for exactly one refused evaluation."""
     from dataclasses import replace
 
-    from geodesic_transfer.geodesics.bvp import _minimise
+    from geodesic_transfer.geodesics.lbfgs import minimise
 
     def run(seed: int, max_line_search: int, screening: bool):
         g = torch.Generator().manual_seed(seed)
@@ -334,7 +334,7 @@ def test_screened_line_search_is_the_halving_search_with_fewer_evaluations():
             return skip
 
         settings = replace(SolverSettings(), max_line_search=max_line_search, max_iterations=60)
-        result = _minimise(energy, x0, settings, None, 0, screen=screen if screening else None)
+        result = minimise(energy, x0, settings, None, 0, screen=screen if screening else None)
         return result, evaluations, skipped
 
     out_of_steps = skips = 0

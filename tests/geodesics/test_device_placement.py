@@ -22,7 +22,7 @@ FACTORIES = {
     torch.randn,
     torch.tensor,
 }
-SOLVER_MODULES = ("geodesics/bvp.py", "geodesics/constraints.py")
+SOLVER_MODULES = tuple(f"geodesics/{name}.py" for name in ("bvp", "constraints", "energy", "lbfgs", "restoration"))
 
 
 class DevicelessFactories(torch.overrides.TorchFunctionMode):
