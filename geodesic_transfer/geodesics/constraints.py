@@ -1,6 +1,7 @@
 """What a path must satisfy, independent of the metric used to find it.
 
-A :class:`Constraints` is a list of named checks, each mapping configurations q (M, d) to
+A :class:`Constraints` is a list of named checks
+(:class:`~geodesic_transfer.metrics.base.RegionCheck`), each mapping configurations q (M, d) to
 exact signed distances (M, R) (joint-limit margins in rad, task-space distances in m);
 a configuration satisfies the constraints when every distance is > 0. They are collected
 from a metric's own region terms (:func:`constraints_from_metric`) or built for scoring
@@ -10,44 +11,23 @@ regions as a barrier path.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import torch
 
-from geodesic_transfer.metrics.base import Metric, SumMetric
-from geodesic_transfer.metrics.joint_limits import JointLimitMetric
-from geodesic_transfer.metrics.regions import RegionAvoidingMetric
+from geodesic_transfer.metrics.base import Metric, RegionCheck
 from geodesic_transfer.robot.chain import shared_kinematics
-
-DistanceFn = Callable[[torch.Tensor], torch.Tensor]
-
-
-@dataclass(frozen=True)
-class Check:
-    kind: str  # "joint_limits", "self", "obstacle", "configuration", ...
-    distances: DistanceFn  # q (M, d) -> (M, R) exact signed distances
-    cost: float = 1.0  # relative cost of one evaluation (cheap checks run first in all_clear)
-    # optional: q (M, d), regions (M,) -> (M,) the distance of region regions[m] at q[m], the
-    # same values as ``distances`` but cheaper (the guard's suspects name one region)
-    region_distances: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None
-
-    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
-        """The distance (M,) of region ``regions[m]`` at configuration ``q[m]``."""
-        if self.region_distances is not None:
-            return self.region_distances(q, regions)
-        return self.distances(q).gather(1, regions[:, None])[:, 0]
 
 
 @dataclass(frozen=True)
 class Constraints:
-    checks: tuple[Check, ...] = field(default_factory=tuple)
+    checks: tuple[RegionCheck, ...] = field(default_factory=tuple)
 
     @staticmethod
-    def joint_limits(lower: torch.Tensor, upper: torch.Tensor) -> Check:
+    def joint_limits(lower: torch.Tensor, upper: torch.Tensor) -> RegionCheck:
         lower = torch.as_tensor(lower, dtype=torch.float64)
         upper = torch.as_tensor(upper, dtype=torch.float64)
-        return Check("joint_limits", lambda q: torch.cat([q - lower.to(q), upper.to(q) - q], -1))
+        return RegionCheck("joint_limits", lambda q: torch.cat([q - lower.to(q), upper.to(q) - q], -1))
 
     def __add__(self, other: Constraints) -> Constraints:
         return Constraints(self.checks + other.checks)
@@ -164,28 +144,10 @@ class Constraints:
 
 
 def constraints_from_metric(metric: Metric, strict_only: bool = False) -> Constraints:
-    """The regions that a metric's own barrier terms avoid, as exact checks.
+    """The regions that a metric's own barrier terms avoid (:meth:`Metric.region_checks`),
+    as exact checks.
 
     ``strict_only``: keep only terms whose barrier tends to infinity at the boundary (the
     ones that promise avoidance); soft (exponential) terms are then left out.
     """
-    terms = metric.terms if isinstance(metric, SumMetric) else (metric,)
-    checks = []
-    for term in terms:
-        barrier = getattr(term, "barrier", None)
-        if strict_only and not getattr(barrier, "is_strict", False):
-            continue
-        if isinstance(term, JointLimitMetric):
-            checks.append(Check("joint_limits", lambda q, t=term: t.margins(q).flatten(-2), cost=0.0))
-        elif isinstance(term, RegionAvoidingMetric):
-            provider = getattr(term, "provider", None)
-            checks.append(
-                Check(
-                    term.kind,
-                    lambda q, t=term: t.region_distances(q),
-                    cost=float(getattr(provider, "num_regions", 1)),
-                    # one region alone where the provider can (the guard's suspects)
-                    region_distances=getattr(provider, "distances_of", None),
-                )
-            )
-    return Constraints(tuple(checks))
+    return Constraints(metric.region_checks(strict_only))

@@ -12,18 +12,43 @@ For a metric G(q) (B, d, d), symmetric positive definite:
   computed with one forward-mode and one reverse-mode pass instead of all of dG.
 
 Metrics add: ``M + G_joint + G_obst`` is a :class:`SumMetric`.
+
+A metric whose barrier terms avoid regions declares them by :meth:`Metric.region_checks`:
+exact signed distances q (M, d) -> (M, R), > 0 outside every region, which solvers use to
+restore, guard and certify paths (a sum gathers its terms' regions; default: none).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import torch
 from torch.func import jvp
 
 from geodesic_transfer.errors import ConfigurationError, MetricError
 from geodesic_transfer.robot.chain import shared_kinematics
+
+DistanceFn = Callable[[torch.Tensor], torch.Tensor]
+
+
+@dataclass(frozen=True)
+class RegionCheck:
+    """Regions of one kind as exact signed distances, > 0 outside every region."""
+
+    kind: str  # "joint_limits", "self", "obstacle", "configuration", ...
+    distances: DistanceFn  # q (M, d) -> (M, R) exact signed distances (rad or m)
+    cost: float = 1.0  # relative cost of one evaluation (cheap checks run first)
+    # optional: q (M, d), regions (M,) -> (M,) the distance of region regions[m] at q[m], the
+    # same values as ``distances`` but cheaper (a line-search guard's suspects name one region)
+    region_distances: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None
+
+    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
+        """The distance (M,) of region ``regions[m]`` at configuration ``q[m]``."""
+        if self.region_distances is not None:
+            return self.region_distances(q, regions)
+        return self.distances(q).gather(1, regions[:, None])[:, 0]
 
 
 class Metric(ABC):
@@ -41,6 +66,15 @@ class Metric(ABC):
         single = q.dim() == 1
         G = self.metric_tensor(q[None] if single else q)
         return G[0] if single else G
+
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """The regions this metric's barrier terms avoid, as exact checks (default: none).
+
+        ``strict_only``: only those whose barrier tends to infinity at the boundary (the ones
+        that promise avoidance; soft, e.g. exponential, terms are left out). A new metric type
+        with regions overrides this.
+        """
+        return ()
 
     def fusion_key(self):
         """Terms of a :class:`SumMetric` with equal keys (not None) are evaluated together, by
@@ -192,6 +226,10 @@ class SumMetric(Metric):
             raise MetricError(f"cannot add metrics of different dimensions {sorted(dofs)}.")
         self.terms = tuple(flat)
         self.dof = flat[0].dof
+
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """The regions of every term, in the order of the terms."""
+        return tuple(check for term in self.terms for check in term.region_checks(strict_only))
 
     def groups(self) -> list[tuple[Metric, ...]]:
         """The terms, with terms of equal :meth:`Metric.fusion_key` gathered into one group at

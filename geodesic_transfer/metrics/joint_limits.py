@@ -18,7 +18,7 @@ import torch
 
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
-from geodesic_transfer.metrics.base import Metric, floating_point
+from geodesic_transfer.metrics.base import Metric, RegionCheck, floating_point
 from geodesic_transfer.metrics.regions import check_relative_to
 
 
@@ -56,6 +56,12 @@ class JointLimitMetric(Metric):
         lo = self.lower.to(q)
         hi = self.upper.to(q)
         return torch.stack([q - lo, hi - q], dim=-1)
+
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """The 2 d limit margins (rad or m), a check of kind "joint_limits" that costs nothing."""
+        if strict_only and not self.barrier.is_strict:
+            return ()
+        return (RegionCheck("joint_limits", lambda q: self.margins(q).flatten(-2), cost=0.0),)
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
         b = self.barrier.evaluate_clamped(self.margins(q), self.floor).sum(-1)

@@ -42,7 +42,7 @@ import torch
 
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
-from geodesic_transfer.metrics.base import Metric, floating_point
+from geodesic_transfer.metrics.base import Metric, RegionCheck, floating_point
 
 FORMS = ("rank_one", "isotropic", "pullback")
 AGGREGATIONS = ("sum", "softmin")
@@ -93,6 +93,22 @@ class RegionAvoidingMetric(Metric):
     def region_distances(self, q: torch.Tensor) -> torch.Tensor:
         """Exact signed distances d_r(q) (B, R), without directions (cheaper)."""
         return self.region_geometry(q).distance
+
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """:meth:`region_distances` as a check of this term's kind; its cost is the number of
+        regions of its distance provider (one for a term without), and a provider that can
+        evaluate one region alone (``distances_of``) serves the guard's suspects."""
+        if strict_only and not self.barrier.is_strict:
+            return ()
+        provider = getattr(self, "provider", None)
+        return (
+            RegionCheck(
+                self.kind,
+                self.region_distances,
+                cost=float(getattr(provider, "num_regions", 1)),
+                region_distances=getattr(provider, "distances_of", None),
+            ),
+        )
 
     def barrier_values(self, q: torch.Tensor) -> torch.Tensor:
         """b(d_r(q)) with the solver extension, (B, R)."""

@@ -2,7 +2,8 @@
 
 import torch
 
-from geodesic_transfer.geodesics.constraints import Check, Constraints
+from geodesic_transfer.geodesics.constraints import Constraints
+from geodesic_transfer.metrics.base import RegionCheck
 
 
 def test_all_clear_matches_clearance_and_skips_failed_groups():
@@ -13,7 +14,7 @@ def test_all_clear_matches_clearance_and_skips_failed_groups():
         return 1.0 - q.abs()  # clear while |q| < 1 - margin
 
     limits = Constraints.joint_limits(torch.tensor([-0.5]), torch.tensor([0.5]))
-    constraints = Constraints((Check("ball", expensive, cost=10.0), limits))
+    constraints = Constraints((RegionCheck("ball", expensive, cost=10.0), limits))
     q = torch.tensor([[[0.0], [0.2]], [[0.0], [0.7]], [[0.0], [0.45]]], dtype=torch.float64)  # (3, 2, 1)
     ok = constraints.all_clear(q, margin=0.1)
     assert ok.tolist() == [True, False, False]
@@ -65,7 +66,7 @@ def test_a_nan_distance_fails_the_guard_in_the_cheapest_check():
         return 1.0 - q.abs()
 
     limits = Constraints.joint_limits(torch.tensor([-2.0]), torch.tensor([2.0]))
-    constraints = Constraints((Check("ball", expensive, cost=10.0), limits))
+    constraints = Constraints((RegionCheck("ball", expensive, cost=10.0), limits))
     q = torch.tensor([[[0.0], [float("nan")], [0.95]], [[0.0], [0.1], [0.2]]], dtype=torch.float64)
     for suspects in (None, (torch.tensor([2, -1]), torch.tensor([0, -1]), torch.tensor([0, -1]))):
         calls.clear()
@@ -104,7 +105,7 @@ def test_suspect_refusals_checks_one_region_of_each_suspect_at_several_configura
             assert by_suspect.tolist() == refused[[0, 2], j].tolist()
 
 
-def _two_region_ball(calls: list, one_by_one: bool = True) -> Check:
+def _two_region_ball(calls: list, one_by_one: bool = True) -> RegionCheck:
     """An expensive check with two regions, |q| < 1 and |q - 0.5| < 2, that logs its calls
     ("all", M) and, with ``one_by_one``, has one-region distances that log ("one", M)."""
 
@@ -119,4 +120,33 @@ def _two_region_ball(calls: list, one_by_one: bool = True) -> Check:
         calls.append(("one", len(q)))
         return values(q).gather(1, regions[:, None])[:, 0]
 
-    return Check("ball", expensive, cost=10.0, region_distances=one_region if one_by_one else None)
+    return RegionCheck("ball", expensive, cost=10.0, region_distances=one_region if one_by_one else None)
+
+
+def test_a_new_metric_type_declares_its_own_strict_regions():
+    """A metric outside the library's classes names its regions through region_checks; a
+    sum gathers them, and the solver refuses an end point inside one (strict) while a soft
+    one is left out of the strict checks."""
+    import pytest
+
+    from geodesic_transfer.errors import SolverError
+    from geodesic_transfer.geodesics.bvp import solve_geodesic
+    from geodesic_transfer.geodesics.constraints import constraints_from_metric
+    from geodesic_transfer.metrics.base import EuclideanMetric
+
+    class Walled(EuclideanMetric):
+        def __init__(self, strict: bool):
+            super().__init__(2)
+            self.strict = strict
+
+        def region_checks(self, strict_only: bool = False):
+            if strict_only and not self.strict:
+                return ()
+            return (RegionCheck("wall", lambda q: 1.0 - q[:, :1]),)  # x < 1
+
+    metric = EuclideanMetric(2) + Walled(strict=True) + Walled(strict=False)
+    assert constraints_from_metric(metric).kinds == ("wall",)
+    assert len(constraints_from_metric(metric).checks) == 2
+    assert len(constraints_from_metric(metric, strict_only=True).checks) == 1
+    with pytest.raises(SolverError, match="goal configuration of problem\\(s\\) \\[0\\] is inside a 'wall' region"):
+        solve_geodesic(metric, torch.zeros(2, dtype=torch.float64), torch.tensor([2.0, 0.0], dtype=torch.float64))
