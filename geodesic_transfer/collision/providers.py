@@ -51,7 +51,8 @@ from geodesic_transfer.collision.robot_geometry import (
 )
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import RegionDistances
-from geodesic_transfer.robot.chain import forget_at_block_exit, homogeneous, in_shared_kinematics
+from geodesic_transfer.robot.chain import homogeneous
+from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit, in_shared_kinematics
 
 F64 = torch.float64
 
@@ -710,7 +711,7 @@ class SharedEvaluation:
     def evaluate(self, frames):
         """(distance, normal, position_a, position_b) of all regions, base frame. The result
         is kept for the frames object it was computed for, until the next call or, inside a
-        :func:`~geodesic_transfer.robot.chain.shared_kinematics` block, until the block ends
+        :func:`~geodesic_transfer.robot.kinematics_cache.shared_kinematics` block, until the block ends
         (so no autograd graph outlives the energy evaluation that built it)."""
         if self._last is None or self._last[0] is not frames:
             self._last = (frames, self._eval.evaluate(frames, link_frames=False))
@@ -719,7 +720,7 @@ class SharedEvaluation:
 
     def signed_distances(self, frames) -> torch.Tensor:
         """The distances (B, R) of all regions, kept for ``frames`` until the enclosing
-        :func:`~geodesic_transfer.robot.chain.shared_kinematics` block ends."""
+        :func:`~geodesic_transfer.robot.kinematics_cache.shared_kinematics` block ends."""
         if self._last_distances is None or self._last_distances[0] is not frames:
             distances = self._eval.evaluate(frames, distance_only=True)
             if not forget_at_block_exit(self._forget):

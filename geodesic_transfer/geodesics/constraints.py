@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import torch
 
 from geodesic_transfer.metrics.base import Metric, RegionCheck
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 
 @dataclass(frozen=True)

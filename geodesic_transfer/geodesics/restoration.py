@@ -23,7 +23,7 @@ from geodesic_transfer.geodesics.constraints import Constraints
 from geodesic_transfer.geodesics.lbfgs import minimise
 from geodesic_transfer.geodesics.settings import SolverSettings
 from geodesic_transfer.geodesics.spline import CubicSpline, spline_basis
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 
 def restoration_penalty(

@@ -28,7 +28,7 @@ import torch
 from torch.func import jvp
 
 from geodesic_transfer.errors import ConfigurationError, MetricError
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 DistanceFn = Callable[[torch.Tensor], torch.Tensor]
 

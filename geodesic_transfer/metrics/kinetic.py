@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from geodesic_transfer.metrics.base import Metric
-from geodesic_transfer.robot.chain import forget_at_block_exit
+from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit
 
 
 class KineticEnergyMetric(Metric):
@@ -13,7 +13,7 @@ class KineticEnergyMetric(Metric):
 
     Geodesics of M are the passive motions of the arm: M qdd + C(q, qd) qd = 0.
 
-    Inside a :func:`~geodesic_transfer.robot.chain.shared_kinematics` block, M(q) and the
+    Inside a :func:`~geodesic_transfer.robot.kinematics_cache.shared_kinematics` block, M(q) and the
     Cholesky factor of M(q) are memoised for the same q tensor, so region terms that are
     measured relative to M (:mod:`geodesic_transfer.metrics.regions`) share one evaluation.
     """

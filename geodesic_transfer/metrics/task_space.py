@@ -28,7 +28,7 @@ import torch
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
 from geodesic_transfer.metrics.regions import AGGREGATIONS, RegionAvoidingMetric, RegionGeometry, aggregate_softmin
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 DIRECTIONS = ("pinv", "gradient")
 

@@ -14,14 +14,14 @@ and second derivatives (pytorch-kinematics' default backward returns zero Hessia
 from __future__ import annotations
 
 import weakref
-from collections.abc import Callable, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
 from geodesic_transfer.errors import ConfigurationError, RobotModelError
+from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit, in_shared_kinematics
 from geodesic_transfer.robot.urdf import MOVABLE_TYPES, UrdfJoint, UrdfModel
 
 
@@ -57,45 +57,6 @@ class LinkPoses(Mapping):
 def transform_points(T: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
     """Points x (..., 3) mapped by the homogeneous transform T (4, 4): R x + p."""
     return x @ T[:3, :3].T + T[:3, 3]
-
-
-_FORGET: list[Callable[[], None]] | None = None  # while a shared_kinematics block is open
-
-
-@contextmanager
-def shared_kinematics():
-    """Within this block, chains reuse joint frames computed for the same q tensor object.
-
-    Used by summed metrics: M(q), joint-limit and collision terms evaluate FK once. The
-    memo is dropped on exit, so in-place changes of q outside the block are always seen.
-    Nested blocks share the outermost one's memo (an inner block must not drop it). Other
-    memos keyed by what the block computes register with :func:`forget_at_block_exit`.
-    """
-    global _FORGET
-    if _FORGET is not None:
-        yield
-        return
-    _FORGET = []
-    try:
-        yield
-    finally:
-        forget, _FORGET = _FORGET, None
-        for f in forget:
-            f()
-
-
-def in_shared_kinematics() -> bool:
-    """Whether a :func:`shared_kinematics` block is open (memos made now are dropped at its end)."""
-    return _FORGET is not None
-
-
-def forget_at_block_exit(forget: Callable[[], None]) -> bool:
-    """Inside a :func:`shared_kinematics` block: call ``forget`` when the outermost block
-    ends and return True; outside one: False (nothing is registered)."""
-    if _FORGET is None:
-        return False
-    _FORGET.append(forget)
-    return True
 
 
 def homogeneous(R: torch.Tensor, p: torch.Tensor) -> torch.Tensor:

@@ -348,7 +348,7 @@ def test_distances_of_one_region_each_equal_the_full_query(right, model):
     configurations can round differently), also where that is shared with another provider
     inside one kinematics block."""
     from geodesic_transfer.collision.providers import share_evaluation
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     q = random_q(right, 40, seed=5)
     g = torch.Generator().manual_seed(6)
@@ -387,7 +387,7 @@ def test_shared_evaluation_gives_the_same_witnesses_and_gradients(right, model):
     first = shared.evaluate(frames)
     assert shared.evaluate(frames) is first  # memo for the same frames
     assert shared.evaluate(right.joint_frames(q)) is not first  # new frames, new pass
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     with shared_kinematics():
         inside = shared.evaluate(right.joint_frames(q))
@@ -404,7 +404,7 @@ def test_shared_signed_distances_inside_a_block_are_one_pass_with_equal_values(r
     kernel once for all their regions; the values equal each provider alone, bit for bit.
     Outside a block each provider evaluates its own regions only."""
     from geodesic_transfer.collision.providers import share_evaluation
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     alone = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
     together = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table()]))
@@ -432,7 +432,7 @@ def test_a_tilted_box_does_not_change_the_axis_aligned_boxes_evaluated_with_it(r
 
     from geodesic_transfer.collision.obstacles import BoxObstacle
     from geodesic_transfer.collision.providers import share_evaluation
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     tilted = BoxObstacle((0.7, 0.0, 0.8), (0.3, 1.0, 0.04), rotation=Rotation.from_euler("z", 0.3).as_matrix())
     alone = (SelfCollisionProvider(right, model), ObstacleProvider(right, model, obstacles=[table(), tilted]))

@@ -11,7 +11,7 @@ from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.metrics import KineticEnergyMetric, TaskSpaceRegionMetric, make_barrier
 from geodesic_transfer.metrics.task_space import PointSphereProvider, active_witnesses
 from geodesic_transfer.robot import load_robot
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 DT = torch.float64
 # right hand under / at the table (tests/collision/test_providers.py): several regions near

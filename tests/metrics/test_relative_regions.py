@@ -17,7 +17,7 @@ from geodesic_transfer.metrics.barriers import geodesic_acceleration_1d
 from geodesic_transfer.metrics.regions import ConfigurationSpaceHalfSpace, aggregate_softmin
 from geodesic_transfer.metrics.task_space import PointSphereProvider, signed_distances
 from geodesic_transfer.robot import load_robot
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 from geodesic_transfer.robot.planar import planar_arm
 
 DT = torch.float64

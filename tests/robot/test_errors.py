@@ -84,7 +84,7 @@ def test_a_configuration_changed_in_place_is_checked_again_inside_a_kinematics_b
     """Inside shared_kinematics the last tensor found finite is not checked again, unless it
     changed in place since (its version); a NaN in it or in another tensor is still refused,
     and outside the block nothing is remembered."""
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     arm = load_robot("armar6", "right")
     q = torch.zeros(2, 8, dtype=torch.float64)

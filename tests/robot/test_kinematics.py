@@ -110,7 +110,7 @@ def test_mass_matrix_is_symmetric_positive_definite(arm):
 def test_nested_shared_kinematics_blocks_keep_the_outer_memo(armar, monkeypatch):
     """A summed metric shares one FK pass among its terms even when a term opens its own
     block (TaskSpaceRegionMetric.region_geometry does): the inner exit must not drop it."""
-    from geodesic_transfer.robot.chain import shared_kinematics
+    from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
     calls = []
     original = type(armar)._constants
