@@ -47,7 +47,7 @@ import torch
 from geodesic_transfer.errors import SolverError
 from geodesic_transfer.geodesics.constraints import Constraints, constraints_from_metric
 from geodesic_transfer.geodesics.energy import SplineEnergy
-from geodesic_transfer.geodesics.lbfgs import LbfgsResult, minimise
+from geodesic_transfer.geodesics.lbfgs import LbfgsResult, minimise, restrict, restrict_screen
 from geodesic_transfer.geodesics.restoration import restore, strict_clearance
 from geodesic_transfer.geodesics.settings import SolverSettings
 from geodesic_transfer.geodesics.spline import CubicSpline
@@ -181,14 +181,13 @@ def solve_geodesic(
     for refinement in range(settings.refinements + 1):
         sub = torch.nonzero(todo).flatten()  # only problems whose path still violates
         run = minimise(
-            lambda c, idx, e=energy, sub=sub: e(c, sub[idx]),
+            restrict(energy, sub),
             x[sub],
             settings,
-            # the callback sees all B energies, also in a refinement round that solves a subset
-            None if callback is None else (lambda it, f, sub=sub: callback(it, outcome.energy.index_copy(0, sub, f))),
+            None if callback is None else _report_all(callback, outcome.energy, sub),
             int(outcome.iterations.max()),
             precondition=energy.precondition,
-            screen=lambda c, p, step, idx, limit, e=energy, sub=sub: e.screen(c, p, step, sub[idx], limit),
+            screen=restrict_screen(energy.screen, sub),
         )
         x[sub] = run.x
         outcome.add_round(sub, run, N, refinement)
@@ -303,6 +302,14 @@ class _Outcome:
             settings=settings,
             seconds=seconds,
         )
+
+
+def _report_all(
+    callback: Callable[[int, torch.Tensor], None], energy: torch.Tensor, sub: torch.Tensor
+) -> Callable[[int, torch.Tensor], None]:
+    """The callback of a round that solves the problems ``sub``: it sees all B energies, the
+    others' as in ``energy`` (B,)."""
+    return lambda it, f: callback(it, energy.index_copy(0, sub, f))
 
 
 def _check_types(metric: Metric, settings: SolverSettings) -> None:

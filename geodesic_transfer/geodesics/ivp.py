@@ -127,7 +127,7 @@ def integrate_adaptive(
                 f"{duration}); loosen rtol/atol or raise max_steps."
             )
         h = min(h, duration - t)
-        ks = []
+        ks: list[tuple[torch.Tensor, torch.Tensor]] = []
         for i in range(7):
             dq = sum((a * k[0] for a, k in zip(_A[i], ks, strict=False)), torch.zeros_like(q))
             dqd = sum((a * k[1] for a, k in zip(_A[i], ks, strict=False)), torch.zeros_like(q))

@@ -29,16 +29,20 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import torch
 
 from geodesic_transfer.errors import SolverError
 
 Gradient = Callable[[], torch.Tensor]
-Objective = Callable[[torch.Tensor, torch.Tensor], tuple[torch.Tensor, Gradient, "torch.Tensor | None"]]
-Precondition = Callable[[torch.Tensor, "torch.Tensor | None"], torch.Tensor]
+#: x (n, dim), idx (n,) -> f (n,), gradient, auxiliary data (n, ...) or None
+Objective = Callable[[torch.Tensor, torch.Tensor], tuple[torch.Tensor, Gradient, Any]]
+#: v (B, dim), auxiliary data -> H0 v (B, dim)
+Precondition = Callable[[torch.Tensor, Any], torch.Tensor]
+#: x, p (n, dim), step (n,), idx (n,), limit (n,) -> trial steps to skip (n,)
 Screen = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+#: iteration, f (B,)
 Callback = Callable[[int, torch.Tensor], None]
 
 
@@ -89,8 +93,19 @@ class LbfgsResult:
     history: list[torch.Tensor]
 
 
-def _identity(v: torch.Tensor, aux: torch.Tensor | None) -> torch.Tensor:
+def _identity(v: torch.Tensor, aux: Any) -> torch.Tensor:
     return v
+
+
+def restrict(objective: Objective, problems: torch.Tensor) -> Objective:
+    """``objective`` seen by a minimisation of the problems ``problems`` (n,) of its batch:
+    problem i of that minimisation is problem problems[i] of the objective."""
+    return lambda x, idx: objective(x, problems[idx])
+
+
+def restrict_screen(screen: Screen, problems: torch.Tensor) -> Screen:
+    """``screen`` for a minimisation of the problems ``problems`` (n,), as :func:`restrict`."""
+    return lambda x, p, step, idx, limit: screen(x, p, step, problems[idx], limit)
 
 
 def minimise(
@@ -136,7 +151,7 @@ def minimise(
     restarted = torch.zeros(B, dtype=torch.long, device=x.device)
     slot = 0
     for it in range(settings.max_iterations):
-        p, slope = _direction(g, S, Y, rho, slot, lambda v, aux=aux: precondition(v, aux))
+        p, slope = _direction(g, S, Y, rho, slot, precondition, aux)
         x_new, f_new, g_new, aux_new, step, accepted = _line_search(
             objective, x, f, g, aux, p, slope, active, settings.max_line_search, screen, iteration_offset + it
         )
@@ -191,7 +206,8 @@ def _direction(
     Y: torch.Tensor,
     rho: torch.Tensor,
     slot: int,
-    precondition: Callable[[torch.Tensor], torch.Tensor],
+    precondition: Precondition,
+    aux: Any,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The two-loop recursion p = -H g, vectorised over problems, and the slope p . g (B,);
     the gradient direction where p is no descent direction. Empty slots have rho = 0 and
@@ -208,9 +224,9 @@ def _direction(
             q = q - a[:, None] * Y_j[j]
     newest = order[0]
     sy = (S_j[newest] * Y_j[newest]).sum(-1)
-    yHy = (Y_j[newest] * precondition(Y_j[newest])).sum(-1)
+    yHy = (Y_j[newest] * precondition(Y_j[newest], aux)).sum(-1)
     gamma = torch.where(rho_j[newest] > 0, sy / yHy.clamp(min=1e-300), 1.0)
-    r = gamma[:, None] * precondition(q)
+    r = gamma[:, None] * precondition(q, aux)
     for j in reversed(order):
         if filled[j]:
             b = rho_j[j] * (Y_j[j] * r).sum(-1)
@@ -228,14 +244,14 @@ def _line_search(
     x: torch.Tensor,
     f: torch.Tensor,
     g: torch.Tensor,
-    aux: torch.Tensor | None,
+    aux: Any,
     p: torch.Tensor,
     slope: torch.Tensor,
     active: torch.Tensor,
     max_line_search: int,
     screen: Screen | None,
     iteration: int,
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None, torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, Any, torch.Tensor, torch.Tensor]:
     """Armijo backtracking by halving for the ``active`` problems along p: the new x, f, g,
     aux (the old ones where no step was accepted), the last step (B,) and which problems
     accepted one (B,)."""

@@ -16,11 +16,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from typing import cast
 
 import torch
 
 from geodesic_transfer.geodesics.constraints import Constraints
-from geodesic_transfer.geodesics.lbfgs import minimise
+from geodesic_transfer.geodesics.lbfgs import minimise, restrict
 from geodesic_transfer.geodesics.settings import SolverSettings
 from geodesic_transfer.geodesics.spline import CubicSpline, spline_basis
 from geodesic_transfer.robot.kinematics_cache import shared_kinematics
@@ -51,7 +52,7 @@ def restoration_penalty(
         with torch.no_grad(), shared_kinematics():
             q, smooth = spline(c)
             depth = [torch.relu(margin - check.distances(q)) for check in strict.checks]
-            P = sum(v.pow(2).sum(-1) for v in depth).reshape(n, -1).sum(-1) + smooth
+            P = cast(torch.Tensor, sum(v.pow(2).sum(-1) for v in depth)).reshape(n, -1).sum(-1) + smooth
 
         def gradient() -> torch.Tensor:
             """Through the samples with a region within the margin only (the others
@@ -107,7 +108,7 @@ def restore(
         sub = torch.nonzero(which).flatten()
         if len(sub) == 0:
             break
-        run = minimise(lambda c, idx, sub=sub: penalty(c, sub[idx]), x[sub], chunk)
+        run = minimise(restrict(penalty, sub), x[sub], chunk)
         x[sub] = run.x
         clear = strict_clearance(strict, q_start, q_goal, x, dense)
         which = which & (clear <= settings.restoration_margin / 2)

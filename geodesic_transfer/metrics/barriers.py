@@ -562,7 +562,7 @@ def make_barrier(kind: str, **params: object) -> Barrier:
             f"barrier {kind!r} is missing required parameter(s) {', '.join(missing)}; "
             f"its parameters are {', '.join(allowed)}; add e.g. {missing[0]}: {1 if missing[0] == 'n' else 1.0}."
         )
-    return cls(**params)  # type: ignore[arg-type]
+    return cls(**params)
 
 
 # --------------------------------------------------------------------------------------------

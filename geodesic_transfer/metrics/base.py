@@ -21,7 +21,7 @@ restore, guard and certify paths (a sum gathers its terms' regions; default: non
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import torch
@@ -81,6 +81,15 @@ class Metric(ABC):
         ``type(term).summed_metric_tensor(terms, q)``: the same sum in fewer passes (e.g.
         self-collision and obstacle regions under one barrier). None: evaluated alone."""
         return None
+
+    @staticmethod
+    def summed_metric_tensor(terms: Sequence[Metric], q: torch.Tensor) -> torch.Tensor:
+        """G(q) (B, d, d) of the sum of ``terms`` of equal :meth:`fusion_key` (a type that fuses
+        its terms overrides this with a single pass)."""
+        G = terms[0].metric_tensor(q)
+        for term in terms[1:]:
+            G = G + term.metric_tensor(q)
+        return G
 
     def __add__(self, other: Metric) -> SumMetric:
         if not isinstance(other, Metric):
@@ -195,7 +204,7 @@ class Metric(ABC):
             raise ConfigurationError("qd contains NaN or inf; pass finite velocities.")
         with torch.enable_grad():
             q_ = q.detach().requires_grad_(True)
-            G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))
+            G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))[:2]
             quadratic = torch.einsum("bi,bij,bj->b", qd, G, qd).sum()
             (grad,) = torch.autograd.grad(quadratic, q_)
         rhs = torch.einsum("bij,bj->bi", dG_qd.detach(), qd) - 0.5 * grad
@@ -216,6 +225,8 @@ def floating_point(q: torch.Tensor, name: str = "q") -> torch.Tensor:
 
 class SumMetric(Metric):
     """G(q) = sum_i G_i(q)."""
+
+    terms: tuple[Metric, ...]
 
     def __init__(self, terms: list[Metric]):
         flat: list[Metric] = []
@@ -241,12 +252,14 @@ class SumMetric(Metric):
         return [tuple(group) for group in groups.values()]
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
-        G = None
+        G: torch.Tensor | None = None
         with shared_kinematics():  # the terms share one forward-kinematics pass
             for group in self.groups():
                 term = group[0]
                 G_group = term.metric_tensor(q) if len(group) == 1 else type(term).summed_metric_tensor(group, q)
                 G = G_group if G is None else G + G_group
+        if G is None:
+            raise MetricError("a SumMetric needs at least one term.")
         return G
 
     def __repr__(self) -> str:

@@ -56,8 +56,8 @@ class RegionDistances:
         """The same for the regions ``regions`` (indices) only."""
         cut = lambda t: None if t is None else t.index_select(1, regions)  # noqa: E731
         return RegionDistances(
-            cut(self.distance),
-            cut(self.normal),
+            self.distance.index_select(1, regions),
+            self.normal.index_select(1, regions),
             self.link_a[regions],
             cut(self.point_a),
             self.link_b[regions],
@@ -95,8 +95,10 @@ def base_positions(arm, q: torch.Tensor, result: RegionDistances) -> tuple[torch
     x_a = arm.point_positions(q, result.link_a, result.point_a)
     moving = torch.nonzero(result.link_b >= 0).flatten()
     x_b = result.point_b
+    if x_b is None:
+        raise MetricError("a distance provider's RegionDistances needs point_b, or both position_a and position_b.")
     if len(moving):
-        x_b = x_b.index_copy(1, moving, arm.point_positions(q, result.link_b[moving], result.point_b[:, moving]))
+        x_b = x_b.index_copy(1, moving, arm.point_positions(q, result.link_b[moving], x_b[:, moving]))
     return x_a, x_b
 
 

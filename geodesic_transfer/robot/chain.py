@@ -214,11 +214,11 @@ class KinematicChain:
                     T_anchor[joint.child] = T_anchor[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
         T_base_root = _T_inverse(T_root[self.base_link])
         # Fixed transform into each arm joint frame from the previous arm joint's frame.
-        fix = []
+        fix_list = []
         prev_T = T_root[self.base_link]
         for joint in self.joints:
             T_joint_origin = T_root[joint.parent] @ joint.T_parent_joint
-            fix.append(_T_inverse(prev_T) @ T_joint_origin)
+            fix_list.append(_T_inverse(prev_T) @ T_joint_origin)
             prev_T = T_joint_origin  # the joint frame at q_j = 0
         self.link_names = tuple(n for n in urdf.links)
         self.link_anchor = tuple(anchor[n] for n in self.link_names)
@@ -228,7 +228,7 @@ class KinematicChain:
         dt = torch.float64
         self._T_link = torch.tensor(np.stack(static), dtype=dt)  # (L, 4, 4)
         self._anchor = torch.tensor(self.link_anchor, dtype=torch.long)
-        fix = np.stack(fix)
+        fix = np.stack(fix_list)
         axes = np.stack([j.axis for j in self.joints])
         K = np.stack([_skew(a) for a in axes])
         R_fix = fix[:, :3, :3]
@@ -243,8 +243,9 @@ class KinematicChain:
         revolute_mask = torch.tensor(self._revolute, dtype=dt)[:, None, None]
         self._RK = self._RK * revolute_mask
         self._RKK = self._RKK * revolute_mask
-        self._frames_cache = None
-        self._finite_last = None  # (weakref to the last tensor found finite, its version)
+        self._frames_cache: tuple[torch.Tensor, int, JointFrames] | None = None
+        # (weakref to the last tensor found finite, its version)
+        self._finite_last: tuple[weakref.ref[torch.Tensor], int] | None = None
         self._link_index = {n: i for i, n in enumerate(self.link_names)}
         self._cache: dict[tuple, dict[str, torch.Tensor]] = {}
 

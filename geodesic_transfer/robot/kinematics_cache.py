@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-_FORGET: list[Callable[[], None]] | None = None  # while a shared_kinematics block is open
+_FORGET: list[Callable[[], object]] | None = None  # while a shared_kinematics block is open
 
 
 @contextmanager
@@ -47,7 +47,7 @@ def in_shared_kinematics() -> bool:
     return _FORGET is not None
 
 
-def forget_at_block_exit(forget: Callable[[], None]) -> bool:
+def forget_at_block_exit(forget: Callable[[], object]) -> bool:
     """Inside a :func:`shared_kinematics` block: call ``forget`` when the outermost block
     ends and return True; outside one: False (nothing is registered)."""
     if _FORGET is None:

@@ -62,7 +62,7 @@ def _package_file(distribution: str, suffix: str) -> Path:
         raise RobotModelError(f"this robot needs the package '{distribution}': pip install {distribution}") from error
     for f in files:
         if str(f).endswith(suffix):
-            return Path(importlib.metadata.distribution(distribution).locate_file(f))
+            return Path(str(importlib.metadata.distribution(distribution).locate_file(f)))
     raise RobotModelError(f"'{suffix}' not found in the installed package '{distribution}'.")
 
 

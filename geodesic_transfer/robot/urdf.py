@@ -30,9 +30,9 @@ class UrdfGeometry:
     kind: str  # "mesh", "box", "cylinder", "sphere"
     T_link_geom: np.ndarray
     filename: str | None = None  # resolved absolute path for meshes, else None
-    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    scale: tuple[float, ...] = (1.0, 1.0, 1.0)  # (sx, sy, sz)
     size: tuple[float, ...] = ()  # box: (sx, sy, sz); cylinder: (radius, length); sphere: (r,)
-    rgba: tuple[float, float, float, float] | None = None
+    rgba: tuple[float, ...] | None = None  # (r, g, b, a)
 
 
 @dataclass(frozen=True)
