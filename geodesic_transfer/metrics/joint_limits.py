@@ -23,7 +23,11 @@ from geodesic_transfer.metrics.regions import check_relative_to
 
 
 class JointLimitMetric(Metric):
-    """Diagonal barrier metric keeping q inside [lower, upper] (rad or m).
+    """Diagonal barrier metric keeping q inside [lower, upper] (rad or m), lower and upper (d,):
+
+        G(q) = diag_j( b(q_j - lower_j) + b(upper_j - q_j) ),   q (B, d) -> (B, d, d)
+
+    (each entry divided by (M^-1)_jj with ``relative_to`` = M, a dimensionless barrier).
 
     ``floor``: distance below which strict barriers use their finite Taylor extension
     (see :mod:`geodesic_transfer.metrics.barriers`), so solvers can start beyond a limit.

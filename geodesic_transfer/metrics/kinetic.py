@@ -9,7 +9,8 @@ from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit
 
 
 class KineticEnergyMetric(Metric):
-    """G(q) = M(q) of a chain with a ``mass_matrix`` (robot arm or human arm model).
+    """G(q) = M(q) of a chain with a ``mass_matrix`` (robot arm or human arm model):
+    q (B, d) -> (B, d, d), kg m^2, symmetric positive definite.
 
     Geodesics of M are the passive motions of the arm: M qdd + C(q, qd) qd = 0.
 

@@ -65,7 +65,9 @@ def safe_normalize(v: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
 
 
 class RegionAvoidingMetric(Metric):
-    """Base class: subclasses return :class:`RegionGeometry` from :meth:`region_geometry`."""
+    """Base class: subclasses return :class:`RegionGeometry` from :meth:`region_geometry`
+    (distances (B, R) and directions (B, R, d) of R regions at q (B, d)); G(q) is (B, d, d)
+    in the form of the module docstring."""
 
     kind = "region"
 

@@ -209,7 +209,13 @@ def _concatenate(results: list[RegionDistances], q: torch.Tensor, arm) -> Region
 
 
 class TaskSpaceRegionMetric(RegionAvoidingMetric):
-    """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
+    """Region-avoiding metric of a task-space distance provider, pulled back to joint space.
+
+    For the provider's R regions (distances d_r(q) (B, R), m) G(q) (B, d, d) is, in the
+    rank-one form, sum_r b(d_r) u_r u_r^T with u_r the joint-space direction of region r
+    (see :mod:`geodesic_transfer.metrics.regions` for the forms and ``relative_to``).
+    ``arm``: the :class:`~geodesic_transfer.robot.model.RobotArm` the provider was built for.
+    """
 
     def __init__(
         self,
