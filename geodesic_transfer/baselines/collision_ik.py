@@ -73,7 +73,8 @@ class _WaypointProblem:
         self.end_link = torch.tensor([arm.link_index(arm.end_link)])
         self.origin = torch.zeros(1, 3, dtype=torch.float64)
         self.eye = torch.eye(arm.dof, dtype=torch.float64)
-        self._cached = None  # (q, geometry): a waypoint starts where the previous one ended
+        # (q, geometry): a waypoint starts where the previous one ended
+        self._cached: tuple[torch.Tensor, tuple] | None = None
 
     def geometry(self, q: torch.Tensor):
         """Hand position and Jacobian, and per provider the distances d_r within the margin

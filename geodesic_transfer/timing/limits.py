@@ -75,7 +75,7 @@ def _positive(values, names: Sequence[str], what: str, how: str) -> torch.Tensor
 
 def limits_for(
     arm,
-    acceleration: float | Sequence[float] | None = None,
+    acceleration: float | Sequence[float] | torch.Tensor | None = None,
     *,
     velocity: Sequence[float] | None = None,
     effort: str | Sequence[float] = "urdf",
