@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import geodesic_transfer
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,3 +69,13 @@ def test_importing_the_package_is_light():
         "print(any(m in sys.modules for m in ('rerun', 'ray')))"
     )
     assert out.split() == ["False", "False"]
+
+
+@pytest.mark.slow
+def test_transfer_motion_is_the_transfer_command_as_a_function(tmp_path):
+    """The synthetic reach motion (shipped in data/), its M variant only: one run directory
+    with the scores it returns."""
+    outcome = geodesic_transfer.transfer_motion(ROOT / "data" / "synthetic_reach.xml", tmp_path, variants="kinetic")
+    assert outcome.code == 0 and list(outcome.scores) == [""]
+    assert list(outcome.scores[""]["variants"]) == ["kinetic"]
+    assert (tmp_path / "scores.json").is_file() and not (tmp_path / "recording.rrd").exists()
