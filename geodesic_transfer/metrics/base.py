@@ -12,18 +12,43 @@ For a metric G(q) (B, d, d), symmetric positive definite:
   computed with one forward-mode and one reverse-mode pass instead of all of dG.
 
 Metrics add: ``M + G_joint + G_obst`` is a :class:`SumMetric`.
+
+A metric whose barrier terms avoid regions declares them by :meth:`Metric.region_checks`:
+exact signed distances q (M, d) -> (M, R), > 0 outside every region, which solvers use to
+restore, guard and certify paths (a sum gathers its terms' regions; default: none).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import torch
 from torch.func import jvp
 
 from geodesic_transfer.errors import ConfigurationError, MetricError
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
+
+DistanceFn = Callable[[torch.Tensor], torch.Tensor]
+
+
+@dataclass(frozen=True)
+class RegionCheck:
+    """Regions of one kind as exact signed distances, > 0 outside every region."""
+
+    kind: str  # "joint_limits", "self", "obstacle", "configuration", ...
+    distances: DistanceFn  # q (M, d) -> (M, R) exact signed distances (rad or m)
+    cost: float = 1.0  # relative cost of one evaluation (cheap checks run first)
+    # optional: q (M, d), regions (M,) -> (M,) the distance of region regions[m] at q[m], the
+    # same values as ``distances`` but cheaper (a line-search guard's suspects name one region)
+    region_distances: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None
+
+    def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> torch.Tensor:
+        """The distance (M,) of region ``regions[m]`` at configuration ``q[m]``."""
+        if self.region_distances is not None:
+            return self.region_distances(q, regions)
+        return self.distances(q).gather(1, regions[:, None])[:, 0]
 
 
 class Metric(ABC):
@@ -42,11 +67,29 @@ class Metric(ABC):
         G = self.metric_tensor(q[None] if single else q)
         return G[0] if single else G
 
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """The regions this metric's barrier terms avoid, as exact checks (default: none).
+
+        ``strict_only``: only those whose barrier tends to infinity at the boundary (the ones
+        that promise avoidance; soft, e.g. exponential, terms are left out). A new metric type
+        with regions overrides this.
+        """
+        return ()
+
     def fusion_key(self):
         """Terms of a :class:`SumMetric` with equal keys (not None) are evaluated together, by
         ``type(term).summed_metric_tensor(terms, q)``: the same sum in fewer passes (e.g.
         self-collision and obstacle regions under one barrier). None: evaluated alone."""
         return None
+
+    @staticmethod
+    def summed_metric_tensor(terms: Sequence[Metric], q: torch.Tensor) -> torch.Tensor:
+        """G(q) (B, d, d) of the sum of ``terms`` of equal :meth:`fusion_key` (a type that fuses
+        its terms overrides this with a single pass)."""
+        G = terms[0].metric_tensor(q)
+        for term in terms[1:]:
+            G = G + term.metric_tensor(q)
+        return G
 
     def __add__(self, other: Metric) -> SumMetric:
         if not isinstance(other, Metric):
@@ -161,7 +204,7 @@ class Metric(ABC):
             raise ConfigurationError("qd contains NaN or inf; pass finite velocities.")
         with torch.enable_grad():
             q_ = q.detach().requires_grad_(True)
-            G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))
+            G, dG_qd = jvp(self.metric_tensor, (q_,), (qd.detach(),))[:2]
             quadratic = torch.einsum("bi,bij,bj->b", qd, G, qd).sum()
             (grad,) = torch.autograd.grad(quadratic, q_)
         rhs = torch.einsum("bij,bj->bi", dG_qd.detach(), qd) - 0.5 * grad
@@ -183,6 +226,8 @@ def floating_point(q: torch.Tensor, name: str = "q") -> torch.Tensor:
 class SumMetric(Metric):
     """G(q) = sum_i G_i(q)."""
 
+    terms: tuple[Metric, ...]
+
     def __init__(self, terms: list[Metric]):
         flat: list[Metric] = []
         for term in terms:
@@ -192,6 +237,10 @@ class SumMetric(Metric):
             raise MetricError(f"cannot add metrics of different dimensions {sorted(dofs)}.")
         self.terms = tuple(flat)
         self.dof = flat[0].dof
+
+    def region_checks(self, strict_only: bool = False) -> tuple[RegionCheck, ...]:
+        """The regions of every term, in the order of the terms."""
+        return tuple(check for term in self.terms for check in term.region_checks(strict_only))
 
     def groups(self) -> list[tuple[Metric, ...]]:
         """The terms, with terms of equal :meth:`Metric.fusion_key` gathered into one group at
@@ -203,12 +252,14 @@ class SumMetric(Metric):
         return [tuple(group) for group in groups.values()]
 
     def metric_tensor(self, q: torch.Tensor) -> torch.Tensor:
-        G = None
+        G: torch.Tensor | None = None
         with shared_kinematics():  # the terms share one forward-kinematics pass
             for group in self.groups():
                 term = group[0]
                 G_group = term.metric_tensor(q) if len(group) == 1 else type(term).summed_metric_tensor(group, q)
                 G = G_group if G is None else G + G_group
+        if G is None:
+            raise MetricError("a SumMetric needs at least one term.")
         return G
 
     def __repr__(self) -> str:

@@ -28,7 +28,7 @@ import torch
 from geodesic_transfer.errors import MetricError
 from geodesic_transfer.metrics.barriers import Barrier
 from geodesic_transfer.metrics.regions import AGGREGATIONS, RegionAvoidingMetric, RegionGeometry, aggregate_softmin
-from geodesic_transfer.robot.chain import shared_kinematics
+from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 
 DIRECTIONS = ("pinv", "gradient")
 
@@ -56,8 +56,8 @@ class RegionDistances:
         """The same for the regions ``regions`` (indices) only."""
         cut = lambda t: None if t is None else t.index_select(1, regions)  # noqa: E731
         return RegionDistances(
-            cut(self.distance),
-            cut(self.normal),
+            self.distance.index_select(1, regions),
+            self.normal.index_select(1, regions),
             self.link_a[regions],
             cut(self.point_a),
             self.link_b[regions],
@@ -95,8 +95,10 @@ def base_positions(arm, q: torch.Tensor, result: RegionDistances) -> tuple[torch
     x_a = arm.point_positions(q, result.link_a, result.point_a)
     moving = torch.nonzero(result.link_b >= 0).flatten()
     x_b = result.point_b
+    if x_b is None:
+        raise MetricError("a distance provider's RegionDistances needs point_b, or both position_a and position_b.")
     if len(moving):
-        x_b = x_b.index_copy(1, moving, arm.point_positions(q, result.link_b[moving], result.point_b[:, moving]))
+        x_b = x_b.index_copy(1, moving, arm.point_positions(q, result.link_b[moving], x_b[:, moving]))
     return x_a, x_b
 
 
@@ -207,7 +209,13 @@ def _concatenate(results: list[RegionDistances], q: torch.Tensor, arm) -> Region
 
 
 class TaskSpaceRegionMetric(RegionAvoidingMetric):
-    """Region-avoiding metric of a task-space distance provider, pulled back to joint space."""
+    """Region-avoiding metric of a task-space distance provider, pulled back to joint space.
+
+    For the provider's R regions (distances d_r(q) (B, R), m) G(q) (B, d, d) is, in the
+    rank-one form, sum_r b(d_r) u_r u_r^T with u_r the joint-space direction of region r
+    (see :mod:`geodesic_transfer.metrics.regions` for the forms and ``relative_to``).
+    ``arm``: the :class:`~geodesic_transfer.robot.model.RobotArm` the provider was built for.
+    """
 
     def __init__(
         self,
