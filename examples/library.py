@@ -16,11 +16,11 @@ from geodesic_transfer import (
 arm = load_robot("armar6", "right")  # kinematics in the arm's base frame ("torso")
 table = BoxObstacle(center=[0.7, -0.1, 0.8], size=[0.3, 0.8, 0.04])  # world frame (m), z up
 M = KineticEnergyMetric(arm)
-inv = make_barrier("inv", sigma=1.0)
-G = (
+joints, regions = make_barrier("compact", sigma=0.1, d0=0.2), make_barrier("compact", sigma=0.1, d0=0.05)
+G = (  # the default strict variant: compact inverse barriers relative to M, exactly M beyond d0
     M
-    + JointLimitMetric(arm.lower, arm.upper, inv, floor=1e-3)
-    + TaskSpaceRegionMetric(arm, ObstacleProvider(arm, obstacles=[table]), inv, floor=1e-3)
+    + JointLimitMetric(arm.lower, arm.upper, joints, floor=1e-3, relative_to=M)
+    + TaskSpaceRegionMetric(arm, ObstacleProvider(arm, obstacles=[table]), regions, floor=1e-3, relative_to=M)
 )
 q_start = torch.tensor([0.642, 0.286, -0.085, 0.157, 0.095, -0.617, 0.542, -1.295], dtype=torch.float64)
 q_goal = torch.tensor([1.296, 1.529, -0.14, -0.353, 1.873, -0.12, 0.333, 0.836], dtype=torch.float64)
