@@ -90,7 +90,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
-    from geodesic_transfer.timing.files import retime_run
+    from geodesic_transfer.pipeline.retime_run import retime_run
 
     variants = [v.strip() for v in args.variants.split(",")] if args.variants else None
     report = retime_run(Path(args.run), variants=variants, log=_log(args))

@@ -38,14 +38,16 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # Collision geometry and distance providers; motion segmentation; geodesic solvers; time
     # parametrisation of solved paths within velocity, acceleration and torque limits.
     ("collision", "segmentation", "geodesics", "timing"),
-    # Key poses and IK; scores, plots and their styles; the baselines compared against;
-    # certification of trajectories against the collision geometry.
-    ("retarget", "evaluation", "baselines", "certification"),
-    # The experiment-config schema (``config.experiment`` validates names against the
-    # obstacles, barriers, robots and scores below it; ``config.strict`` is its YAML reader);
-    # visualization: Rerun logging, replay and renders of plain data (meshes, poses, arrays).
-    # It reads results and never builds scenes: ``pipeline`` builds them and drives it.
-    ("config", "visualization"),
+    # Key poses and IK; scores, plots and their styles; the baselines compared against.
+    ("retarget", "evaluation", "baselines"),
+    # The experiment-config schema: ``config.experiment`` validates names against the
+    # obstacles, barriers, robots and scores below it; ``config.strict`` is its YAML reader.
+    ("config",),
+    # Certification of trajectories against the collision geometry (a trajectory file is
+    # certified in the scene of its experiment config); visualization: Rerun logging, replay
+    # and renders of plain data (meshes, poses, arrays). Visualization reads results and never
+    # builds scenes: ``pipeline`` builds them and drives it.
+    ("certification", "visualization"),
     # Experiments, transfers, batches, run directories, recordings and renders of runs.
     ("pipeline",),
     # Micro-benchmarks of the stages and of the pipeline; the one-command demo.
@@ -116,6 +118,15 @@ def _resolve(node: ast.ImportFrom, module: str, is_package: bool) -> str:
     return ".".join(base + ([node.module] if node.module else []))
 
 
+def _is_module(dotted: str, root: Path) -> bool:
+    """Whether ``dotted`` names a module or package of the package at ``root``."""
+    parts = dotted.split(".")
+    if parts[0] != PACKAGE or len(parts) < 2:
+        return False
+    rel = Path(*parts[1:])
+    return (root / rel).with_suffix(".py").is_file() or (root / rel / "__init__.py").is_file()
+
+
 def _is_type_checking(node: ast.If) -> bool:
     test = node.test
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
@@ -145,12 +156,11 @@ def imports_of(path: Path, root: Path) -> list[Import]:
                     found.append(Import(path, child.lineno, source_unit, alias.name, local))
             elif isinstance(child, ast.ImportFrom):
                 target = _resolve(child, module, is_package)
-                if target == PACKAGE:
-                    # ``from geodesic_transfer import errors`` imports the submodule ``errors``.
-                    for alias in child.names:
-                        found.append(Import(path, child.lineno, source_unit, f"{PACKAGE}.{alias.name}", local))
-                else:
-                    found.append(Import(path, child.lineno, source_unit, target, local))
+                for alias in child.names:
+                    # ``from geodesic_transfer.human import mmm_tables`` imports the submodule.
+                    submodule = f"{target}.{alias.name}"
+                    named = submodule if _is_module(submodule, root) else target
+                    found.append(Import(path, child.lineno, source_unit, named, local))
             visit(child, inner)
 
     visit(tree, False)
@@ -216,6 +226,7 @@ def check(root: Path) -> list[str]:
     all_imports: list[Import] = []
     for path in sorted(root.rglob("*.py")):
         all_imports.extend(imports_of(path, root))
+    all_imports = list(dict.fromkeys(all_imports))  # one entry per statement and target module
 
     edges: dict[str, set[str]] = {}
     witnesses: dict[tuple[str, str], Import] = {}
@@ -261,12 +272,9 @@ def check(root: Path) -> list[str]:
 def _module_file(target: str, root: Path) -> str:
     """The module a dotted target names: ``a.b.name`` is module ``a.b`` when ``name`` is not a file."""
     parts = target.split(".")
-    while len(parts) > 1:
-        rel = Path(*parts[1:])
-        if (root / rel).with_suffix(".py").exists() or (root / rel / "__init__.py").exists():
-            return ".".join(parts)
+    while len(parts) > 1 and not _is_module(".".join(parts), root):
         parts = parts[:-1]
-    return PACKAGE
+    return ".".join(parts)
 
 
 def main(argv: list[str]) -> int:

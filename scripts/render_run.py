@@ -4,7 +4,7 @@ import argparse
 import sys
 
 from geodesic_transfer.errors import EXIT_BAD_INPUT, GeodesicTransferError
-from geodesic_transfer.visualization.render_run import render_run
+from geodesic_transfer.pipeline.render_run import render_run
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("run_dir")

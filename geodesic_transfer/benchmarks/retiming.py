@@ -10,6 +10,7 @@ from dataclasses import replace
 
 from geodesic_transfer.config.experiment import load_shipped_experiment
 from geodesic_transfer.pipeline.executable import geodesic_knots, limits_from_config
+from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.robot.inverse_dynamics import InverseDynamics
 from geodesic_transfer.timing.retime import DEFAULT_GRIDPOINTS, retime_path
 
@@ -17,8 +18,6 @@ from geodesic_transfer.timing.retime import DEFAULT_GRIDPOINTS, retime_path
 def run(scene: str = "waving_long", variant: str = "kinetic", *, data_dir=None) -> dict:
     """Solve ``scene``'s ``variant`` once (human timing), then retime each geodesic with
     ``boundary='stop'`` and ``'free'``; seconds are wall times of :func:`retime_path`."""
-    from geodesic_transfer.pipeline.experiment import run_experiment
-
     config = load_shipped_experiment(scene, mesh_check=False)
     config = replace(config, variants={variant: config.variants[variant]}, timing="human")
     result = run_experiment(config, data_dir=data_dir, log=lambda m: None)

@@ -21,13 +21,18 @@ from dataclasses import replace
 
 import torch
 
+from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
+from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.geodesics.bvp import solve_geodesic
+from geodesic_transfer.metrics import KineticEnergyMetric
+from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
+from geodesic_transfer.pipeline.variants import build_metric
+
 PERTURBATIONS = (0.5e-3, 0.8e-3, 1e-3, 1.2e-3, 2e-3)
 
 
 def kinetic_length(arm, solution, samples: int = 2001) -> float:
     """l_M = integral of sqrt(qd^T M(q) qd) dt of the solved spline(s) on [0, 1], summed."""
-    from geodesic_transfer.metrics import KineticEnergyMetric
-
     t = torch.linspace(0.0, 1.0, samples, dtype=torch.float64)
     q, qd = solution.spline.positions(t), solution.spline.velocities(t)
     weights = torch.full((samples,), 1.0 / (samples - 1), dtype=torch.float64)
@@ -39,12 +44,6 @@ def kinetic_length(arm, solution, samples: int = 2001) -> float:
 def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTURBATIONS) -> dict:
     """Solve variant ``variant`` of the single-geodesic scene ``configs/<name>.yaml`` once per
     initial perturbation; returns the runs and the min / median / max final energy."""
-    from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
-    from geodesic_transfer.errors import ConfigFileError
-    from geodesic_transfer.geodesics.bvp import solve_geodesic
-    from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
-    from geodesic_transfer.pipeline.variants import build_metric
-
     config = load_shipped_experiment(name, mesh_check=False)
     if config.scene.motion is not None:
         raise ConfigFileError(f"energy_spread needs a single-geodesic scene; '{name}' transfers a motion file.")

@@ -24,10 +24,13 @@ import torch
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks.reference import ReferenceArm, bspline_basis, solve_reference
+from geodesic_transfer.config.experiment import load_shipped_experiment
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.spline import spline_basis
 from geodesic_transfer.metrics.task_space import TaskSpaceRegionMetric
+from geodesic_transfer.pipeline.experiment import prepare_scene, run_experiment, solver_settings
+from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.robot import load_robot
 
 SPHERE_RADIUS = 0.06 + 0.10  # hand sphere + obstacle sphere of geodesic_bench.metric_for
@@ -81,8 +84,6 @@ def reference_ratio(problems: int = 6, repeats: int = 3, seed: int = 0) -> dict:
 
 
 def _scene(name: str, variants=None):
-    from geodesic_transfer.config.experiment import load_shipped_experiment
-
     config = load_shipped_experiment(name, mesh_check=False)
     if variants is not None:
         config = replace(config, variants={v: config.variants[v] for v in variants})
@@ -105,8 +106,6 @@ def every_region(enabled: bool = True):
 def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int = 1, data_dir=None) -> dict:
     """Median solve seconds per variant and of all of them (scoring excluded), certification,
     and the same with every region evaluated (runs alternating)."""
-    from geodesic_transfer.pipeline.experiment import run_experiment
-
     config = _scene(name, variants)
     seconds: dict[str, dict[str, list[float]]] = {"active_set": {}, "every_region": {}}
     certified = {}
@@ -125,9 +124,6 @@ def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int
 
 
 def _table_problem():
-    from geodesic_transfer.pipeline.experiment import prepare_scene, solver_settings
-    from geodesic_transfer.pipeline.variants import build_metric
-
     config = _scene("table")
     scene = prepare_scene(config, log=lambda m: None)
     metrics = {

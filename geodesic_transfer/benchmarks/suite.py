@@ -15,6 +15,7 @@ from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import retiming, sensitivity, speed
 from geodesic_transfer.benchmarks import robot as robot_bench
 from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
+from geodesic_transfer.pipeline.experiment import run_experiment
 
 _STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")
 
@@ -39,8 +40,6 @@ def _peak_mb(since_reset: bool) -> float:
 
 
 def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool = False) -> dict:
-    from geodesic_transfer.pipeline.experiment import run_experiment
-
     # the solver's time: retiming is measured on its own (benchmarks/retiming.py)
     config = dataclasses.replace(load_shipped_experiment(name, mesh_check=mesh_check), timing="human")
     own_peak = _reset_peak()  # the peak of this scene's runs, not of the process so far

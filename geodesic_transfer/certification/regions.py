@@ -33,6 +33,7 @@ import torch
 
 from geodesic_transfer.certification.reach import mesh_extent, pair_reach, shape_extent
 from geodesic_transfer.collision.fitting import link_mesh_triangles
+from geodesic_transfer.collision.mesh_check import MeshPairChecker, _check_pair, _coal, _obstacle_geometry, _transform
 from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
 from geodesic_transfer.collision.providers import (
     ObstacleProvider,
@@ -169,8 +170,6 @@ class MeshDistances:
     """coal distances of the URDF collision meshes for regions (link_a, link_b or None, info)."""
 
     def __init__(self, arm, obstacles, other_arm_q, pairs):
-        from geodesic_transfer.collision.mesh_check import MeshPairChecker, _coal, _obstacle_geometry
-
         self.coal = _coal()
         self.arm = arm
         self.other_arm_q = other_arm_q
@@ -183,8 +182,6 @@ class MeshDistances:
 
     def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> np.ndarray:
         """The mesh distance (m,) of region ``regions[i]`` at configuration ``q[i]`` (m)."""
-        from geodesic_transfer.collision.mesh_check import _check_pair, _transform
-
         coal = self.coal
         q = torch.as_tensor(q, dtype=torch.float64).reshape(-1, self.arm.dof)
         regions = np.asarray(regions).reshape(-1)

@@ -26,9 +26,11 @@ from geodesic_transfer.certification.continuous import Certificate, certify_curv
 from geodesic_transfer.certification.curves import PiecewiseCubic
 from geodesic_transfer.certification.regions import build_regions
 from geodesic_transfer.collision.providers import other_arm
+from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import ObstacleConfig, load_experiment
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError, ConfigurationError, GeodesicTransferError
+from geodesic_transfer.robot.registry import load_robot
 
 
 @dataclass(frozen=True)
@@ -144,9 +146,6 @@ def certify_trajectory(
     path, robot: str = "armar6", arm_side: str = "right", scene=None, geometry: str = "capsule"
 ) -> tuple[Certificate, object]:
     """Read, then certify a trajectory file (:func:`certify_curve`); returns (certificate, arm)."""
-    from geodesic_transfer.collision.robot_geometry import load_collision_model
-    from geodesic_transfer.robot.registry import load_robot
-
     scene = load_scene(scene)
     limits = {k: (v[0], v[1]) for k, v in scene.limits.items()}
     arm = load_robot(robot, arm_side, limits=limits or None, torso_height=scene.torso_height)

@@ -32,6 +32,7 @@ from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_SOLVER_FAILURE, ConfigFileError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.batch_inputs import BatchItem
+from geodesic_transfer.pipeline.batch_summary import write_summaries
 from geodesic_transfer.pipeline.batch_worker import transfer_motion
 from geodesic_transfer.pipeline.outputs import STAGING_PREFIX, TWO_ARMS_REPORT, prepare_output_dir
 from geodesic_transfer.pipeline.transfer import arm_configs, transfer_mapping
@@ -182,8 +183,6 @@ def _eta(seconds: float) -> str:
 def run_batch(jobs: list[Job], options: BatchOptions) -> int:
     """Run the jobs not already done into ``options.out``; write the manifest and summaries;
     returns the exit code (see the module docstring)."""
-    from geodesic_transfer.pipeline.batch_summary import write_summaries
-
     out = Path(options.out)
     _prepare(out, options.overwrite)
     earlier = read_manifest(out)

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path, PurePosixPath
 
+from geodesic_transfer.config.experiment import default_data_dir
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.pipeline.transfer import ARMS
@@ -44,8 +45,6 @@ class BatchItem:
 
 def collect_items(inputs: list[str], data_dir: str | Path | None = None) -> list[BatchItem]:
     """Every motion of ``inputs``, in order; the same output twice is refused (bad input)."""
-    from geodesic_transfer.config.experiment import default_data_dir
-
     root = Path(data_dir or default_data_dir()).resolve()
     items: list[BatchItem] = []
     for given in inputs:

@@ -31,6 +31,7 @@ from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX, geodesic_knots
+from geodesic_transfer.pipeline.recording import record_experiment
 from geodesic_transfer.timing.files import write_executable
 
 STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
@@ -83,8 +84,6 @@ def check_writable(directory: Path, what: str) -> None:
 def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = True) -> dict:
     """Create ``out_dir`` (refusing a non-empty one unless ``overwrite``), write every file of
     ``result`` and, with ``record``, its ``recording.rrd``; returns the scores."""
-    from geodesic_transfer.pipeline.recording import record_experiment
-
     created = created_directories(out_dir)
     out_dir = prepare_output_dir(out_dir, overwrite)
     stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))

@@ -13,7 +13,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from geodesic_transfer.collision.obstacles import drawing_shapes
 from geodesic_transfer.collision.providers import link_transforms_with_other_arm
+from geodesic_transfer.collision.robot_geometry import body_parts
+from geodesic_transfer.human import world_arm_points
 from geodesic_transfer.visualization.entities import EXECUTABLE_TIME
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.rerun_log import RunRecorder
@@ -102,8 +105,6 @@ def _collision_bodies(arm, model) -> tuple[dict, dict]:
     radius) and its boxes (center, half_size, rotation), in the link frame."""
     if model is None:
         return {}, {}
-    from geodesic_transfer.collision.robot_geometry import body_parts
-
     capsules, boxes = {}, {}
     for link, body in model.bodies.items():
         if link not in arm.link_names:
@@ -119,8 +120,6 @@ def _collision_bodies(arm, model) -> tuple[dict, dict]:
 
 
 def _log_obstacles(rec, obstacles: list[dict]) -> None:
-    from geodesic_transfer.collision.obstacles import drawing_shapes
-
     rec.log_obstacles(**drawing_shapes(obstacles))  # it skips kinds without shapes
 
 
@@ -129,8 +128,6 @@ def _log_human(rec, result) -> None:
     motion = info.get("motion")
     if motion is None:
         return
-    from geodesic_transfer.human import world_arm_points
-
     side = result.config.scene.motion.arm
     points = world_arm_points(motion, side)
     order = ("shoulder", "elbow", "wrist", "tcp")

@@ -15,7 +15,11 @@ from pathlib import Path
 from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
+from geodesic_transfer.files import write_atomic
+from geodesic_transfer.motion import load_motion
 from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
+from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
+from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created, write_run
 from geodesic_transfer.pipeline.timing_report import timing_section
 
 EXPERIMENTS = (
@@ -275,8 +279,6 @@ def run_many(
     experiments): 0; 2 when an experiment was refused (bad input: a missing motion file, a
     refused configuration); 3 on a solver failure (a solver error, or a strict-barrier
     variant that is not certified: ``uncertified`` in ``OUT/scores.json``)."""
-    from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created
-
     created = created_directories(out)
     out = prepare_output_dir(out, overwrite)
     try:
@@ -287,10 +289,6 @@ def run_many(
 
 
 def _run_all(configs: dict, out: Path, data_dir, log, record, title, progress, paper_only_rows, note, ablation) -> int:
-    from geodesic_transfer.files import write_atomic
-    from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
-    from geodesic_transfer.pipeline.outputs import write_run
-
     results, paper, failures, uncertified = {}, {}, {}, {}
     bad_input = solver_failed = False
     started = time.perf_counter()
@@ -354,8 +352,6 @@ def check_motion(config, data_dir=None) -> None:
     cheap check, so that every experiment's bad input is reported before the first solve)."""
     if config.scene.motion is None:
         return
-    from geodesic_transfer.motion import load_motion
-
     load_motion(config.motion_path(data_dir), repair_nan=config.scene.motion.repair_nan)
 
 

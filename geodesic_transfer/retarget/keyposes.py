@@ -53,7 +53,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.errors import RetargetingError
+from geodesic_transfer.human.mmm_arm import mmm_arm
 
 __all__ = [
     "ARM_SIDES",
@@ -128,8 +130,6 @@ def robot_body_axes(robot_arm, forward_world=WORLD_FORWARD, up_world=WORLD_UP) -
 
     The world frame is the URDF root link's (:func:`base_from_world`; ARMAR-6: ``'world'``).
     """
-    from geodesic_transfer.collision.obstacles import base_from_world
-
     R_base_world = base_from_world(robot_arm)[:3, :3]
     forward = R_base_world @ torch.tensor(forward_world, dtype=torch.float64)
     up = R_base_world @ torch.tensor(up_world, dtype=torch.float64)
@@ -174,8 +174,6 @@ def map_key_poses(
     ``robot_arm.shoulder_link``) anchors the mapping; ``robot_arm_length`` (m, default the
     stretched length from that link) sets the scale with the human arm length.
     """
-    from geodesic_transfer.human.mmm_arm import mmm_arm
-
     check_side(side)
     check_robot_side(robot_arm, side)
     frames = tuple(int(f) for f in frames)

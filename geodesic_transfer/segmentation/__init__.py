@@ -14,6 +14,8 @@ deviation of each segment, the tolerance, distance and method).
 from __future__ import annotations
 
 from geodesic_transfer.errors import RetargetingError
+from geodesic_transfer.human.mmm_arm import mmm_arm
+from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 from geodesic_transfer.segmentation.euclidean import (
     DISTANCES,
     PARAMETERS,
@@ -64,9 +66,6 @@ def segment_motion(
 ) -> Segmentation:
     """Segment the ``side`` ('right' | 'left') arm of ``motion`` (its 7 MMM arm joints) under
     the subject's human metric (``human_arm`` defaults to ``mmm_arm(side, height, mass)``)."""
-    from geodesic_transfer.human.mmm_arm import mmm_arm
-    from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
-
     if side not in ARM_SIDES:
         raise RetargetingError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
     arm = human_arm or mmm_arm(side, motion.subject_height, motion.subject_mass)

@@ -53,6 +53,8 @@ from dataclasses import dataclass, field
 import torch
 
 from geodesic_transfer.errors import MotionError, RetargetingError
+from geodesic_transfer.metrics.base import Metric
+from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 
 __all__ = [
     "DISTANCES",
@@ -299,9 +301,6 @@ Evaluator = Callable[[int, list[int]], tuple[torch.Tensor, torch.Tensor]]
 def as_metric(metric):
     """A :class:`Metric` as is; a human or robot arm (anything with a ``mass_matrix``) as its
     :class:`KineticEnergyMetric`; None stays None."""
-    from geodesic_transfer.metrics.base import Metric
-    from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
-
     if metric is None or isinstance(metric, Metric):
         return metric
     if not hasattr(metric, "mass_matrix"):

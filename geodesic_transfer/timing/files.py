@@ -1,4 +1,4 @@
-"""The executable trajectory's files, and retiming an earlier run without solving again.
+"""The executable trajectory's files.
 
 ``trajectory_<variant>_executable.npz`` holds ``times`` (T,) s, ``q``, ``qd``, ``qdd`` (T, d)
 and ``torque`` (T, d) N m, the limits it was timed under (``velocity_limits``,
@@ -6,7 +6,8 @@ and ``torque`` (T, d) N m, the limits it was timed under (``velocity_limits``,
 geodesics' ``knots`` (G, K+2, d), ``key_times`` (G+1,) s of the human timing, ``rate`` Hz,
 ``segment_start`` (G,) and ``segment_durations`` (G,) s. The ``.csv`` has one row per sample:
 ``time_s``, then q, qd, qdd and torque of every joint. The knots are the whole path:
-:func:`retime_run` retimes a run's geodesics under other limits from them alone.
+:func:`geodesic_transfer.pipeline.retime_run.retime_run` retimes a run's geodesics under
+other limits from them alone.
 """
 
 from __future__ import annotations
@@ -18,11 +19,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.timing.limits import DynamicLimits
-from geodesic_transfer.timing.ratios import limit_ratios
-from geodesic_transfer.timing.retime import ExecutableTrajectory, retime_geodesics
+from geodesic_transfer.timing.retime import ExecutableTrajectory
 
 
 def executable_npz(arm, executable: ExecutableTrajectory, limits: DynamicLimits, knots, key_times, rate) -> bytes:
@@ -63,52 +62,3 @@ def write_executable(out_dir: Path, stem: str, arm, executable, limits, knots, k
     """Write ``<stem>.npz`` and ``<stem>.csv`` into ``out_dir``."""
     write_atomic(Path(out_dir) / f"{stem}.npz", executable_npz(arm, executable, limits, knots, key_times, rate))
     write_atomic(Path(out_dir) / f"{stem}.csv", executable_csv(arm, executable))
-
-
-def retime_run(run_dir: Path, limits: DynamicLimits | None = None, variants=None, log=print) -> dict:
-    """Retime the geodesics of an earlier run in ``run_dir`` (from the knots in its
-    ``trajectory_<variant>.npz`` files, no solve) under ``limits`` (default: those of its
-    ``config.yaml``), write ``trajectory_<variant>_executable.npz/csv`` there and return the
-    scores per variant (duration, ratios)."""
-    from geodesic_transfer.config.experiment import load_experiment
-    from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX, limits_from_config
-    from geodesic_transfer.pipeline.experiment import build_arm
-    from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
-
-    run_dir = Path(run_dir)
-    if not (run_dir / "config.yaml").is_file():
-        raise RunDirectoryError(f"'{run_dir}' holds no config.yaml: give the output directory of a run.")
-    config = load_experiment(run_dir / "config.yaml")
-    arm = build_arm(config)
-    limits = limits or limits_from_config(arm, config)
-    names = list(variants) if variants else list(config.variants)
-    out = {}
-    for name in names:
-        path = run_dir / f"{TRAJECTORY_PREFIX}{name}.npz"
-        if not path.is_file():
-            path = run_dir / f"{TRAJECTORY_PREFIX}{name}{EXECUTABLE_SUFFIX}.npz"
-        if not path.is_file():
-            raise RunDirectoryError(
-                f"'{run_dir}' holds no trajectory of variant '{name}'; variants: {', '.join(config.variants)}."
-            )
-        with np.load(path) as data:
-            if "knots" not in data or not len(data["knots"]):
-                log(f"{name}: no geodesics to retime (CollisionIK, or a run written before knots were saved)")
-                continue
-            knots = torch.as_tensor(data["knots"])
-            key_times, rate = data["key_times"], float(data["rate"])
-        executable = retime_geodesics(arm, knots, limits, rate)
-        write_executable(
-            run_dir, f"{TRAJECTORY_PREFIX}{name}{EXECUTABLE_SUFFIX}", arm, executable, limits, knots, key_times, rate
-        )
-        human = float(key_times[-1] - key_times[0])
-        out[name] = {
-            "executable_duration_s": round(executable.duration, 4),
-            "duration_ratio": round(executable.duration / human, 4) if human > 0 else None,
-            **{
-                f"executable_{k}": v
-                for k, v in limit_ratios(executable.qd, executable.qdd, executable.torque, limits).items()
-            },
-        }
-        log(f"{name}: {executable.duration:.2f} s ({out[name]['duration_ratio']}x the human's {human:.2f} s)")
-    return out

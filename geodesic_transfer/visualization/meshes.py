@@ -6,6 +6,7 @@ A :class:`LinkMesh` is in its LINK frame; poses come from the kinematics.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
 from collections.abc import Iterable, Sequence
@@ -148,8 +149,6 @@ def mesh_cache_dir() -> Path | None:
 @lru_cache(maxsize=256)
 def _decimated_mesh_file(filename: str, max_faces: int) -> tuple[np.ndarray, np.ndarray]:
     """A mesh file's vertices (V, 3) and faces (F, 3), merged and decimated (cached)."""
-    import hashlib
-
     stat = Path(filename).stat()
     resolved = Path(filename).resolve()
     key = f"{MESH_CACHE_VERSION}|{resolved}|{stat.st_size}|{stat.st_mtime_ns}|{max_faces}"

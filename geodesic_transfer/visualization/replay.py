@@ -14,6 +14,7 @@ row/frame counts, timelines with their time ranges, and the variants (``robot/{v
 
 from __future__ import annotations
 
+import argparse
 import os
 import shutil
 import subprocess
@@ -358,8 +359,6 @@ def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = F
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
-
     parser = argparse.ArgumentParser(description="Replay a geodesic-transfer Rerun recording.")
     parser.add_argument("path", help="run directory (holding recording.rrd) or .rrd file")
     parser.add_argument("--summary", action="store_true", help="print the summary, no viewer")

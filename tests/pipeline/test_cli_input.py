@@ -19,6 +19,7 @@ def _no_work(monkeypatch):
         raise AssertionError("work started before the input was refused")
 
     monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", refuse)
+    monkeypatch.setattr("geodesic_transfer.pipeline.reproduce.run_experiment", refuse)
     monkeypatch.setattr("geodesic_transfer.benchmarks.suite.run_suite", refuse)
 
 
@@ -199,7 +200,7 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
         assert "error: [2/2] gone skipped: scene.motion.file: 'kit/nope.xml' not found" in err
         raise AssertionError("reported first")  # enough: the table would be solved now
 
-    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", solving)
+    monkeypatch.setattr("geodesic_transfer.pipeline.reproduce.run_experiment", solving)
     gone = load_experiment(
         {"name": "gone", "scene": {"motion": {"file": "kit/nope.xml"}}, "variants": {"kinetic": {"metric": "kinetic"}}}
     )
@@ -220,7 +221,7 @@ def test_an_interrupted_reproduce_leaves_no_empty_directory(tmp_path, monkeypatc
     def interrupted(config, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("geodesic_transfer.pipeline.experiment.run_experiment", interrupted)
+    monkeypatch.setattr("geodesic_transfer.pipeline.reproduce.run_experiment", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_many({"table": load_experiment(CONFIG_DIR / "table.yaml")}, tmp_path / "a" / "b", log=lambda m: None)
     assert not (tmp_path / "a").exists()

@@ -241,7 +241,7 @@ def test_render_run_draws_the_run_and_refuses_what_it_lacks(table_run, tmp_path)
 
     from geodesic_transfer.errors import RunDirectoryError
     from geodesic_transfer.evaluation.style import STYLE
-    from geodesic_transfer.visualization.render_run import render_run
+    from geodesic_transfer.pipeline.render_run import render_run
 
     _, out = table_run
     png = render_run(out, tmp_path / "run.png", variant="inv", instants=2, size=(900, 400))
@@ -293,7 +293,7 @@ def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, mon
     interruption while recording (after every other file was written) changes no file of the
     earlier run and leaves no staging directory; a staging directory left by a killed
     process is removed by the next --overwrite run."""
-    import geodesic_transfer.pipeline.recording as recording
+    import geodesic_transfer.pipeline.outputs as outputs
     from geodesic_transfer.pipeline.outputs import STAGING_PREFIX
 
     out = tmp_path / "run"
@@ -305,7 +305,7 @@ def test_an_interrupted_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, mon
         assert (out_dir / "scores.json").exists() and out_dir.name.startswith(STAGING_PREFIX)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(recording, "record_experiment", killed)
+    monkeypatch.setattr(outputs, "record_experiment", killed)
     assert main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(out), "--overwrite"]) == 130
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     monkeypatch.undo()
@@ -332,7 +332,6 @@ def test_publishing_removes_the_old_scores_first_and_a_failed_recording_keeps_th
     from pathlib import Path
 
     import geodesic_transfer.pipeline.outputs as outputs
-    import geodesic_transfer.pipeline.recording as recording
 
     out = tmp_path / "run"
     assert main(["--quiet", "experiment", _kinetic_table(tmp_path, ("kinetic", "old")), "--out", str(out)]) == 0
@@ -355,7 +354,7 @@ def test_publishing_removes_the_old_scores_first_and_a_failed_recording_keeps_th
         raise RuntimeError("recorder failed")
 
     fresh = tmp_path / "fresh"
-    monkeypatch.setattr(recording, "record_experiment", failing)
+    monkeypatch.setattr(outputs, "record_experiment", failing)
     with pytest.raises(RuntimeError, match="recorder failed"):
         main(["--quiet", "experiment", _kinetic_table(tmp_path), "--out", str(fresh)])
     monkeypatch.undo()

@@ -11,7 +11,7 @@ from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import score_trajectory
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
-from geodesic_transfer.timing.files import retime_run
+from geodesic_transfer.pipeline.retime_run import retime_run
 from tests.timing.oracle import recomputed_ratios
 
 TOLERANCE = 1.001
