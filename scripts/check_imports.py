@@ -7,7 +7,8 @@ without importing anything) and fails on:
     e.g. ``errors``);
 (b) an import against :data:`LAYERS`: a unit may import units of lower layers, and units of
     its own layer only while that makes no cycle;
-(c) a function-local import (an import inside a ``def``), unless :data:`LAZY_ALLOWED` names
+(c) an import of an offline tool (:data:`OFFLINE`) from another unit;
+(d) a function-local import (an import inside a ``def``), unless :data:`LAZY_ALLOWED` names
     it: lazy imports are kept for optional or heavy third-party dependencies only, and for
     ``cli`` so that ``--help`` answers without importing torch.
 
@@ -38,8 +39,9 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # Collision geometry and distance providers; motion segmentation; geodesic solvers; time
     # parametrisation of solved paths within velocity, acceleration and torque limits.
     ("collision", "segmentation", "geodesics", "timing"),
-    # Key poses and IK; scores, plots and their styles; the baselines compared against.
-    ("retarget", "evaluation", "baselines"),
+    # Key poses and IK; scores, plots and their styles; the baselines compared against; the
+    # offline builder of the collision model (see OFFLINE).
+    ("retarget", "evaluation", "baselines", "collision_fitting"),
     # The experiment-config schema: ``config.experiment`` validates names against the
     # obstacles, barriers, robots and scores below it; ``config.strict`` is its YAML reader.
     ("config",),
@@ -57,6 +59,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # The command line.
     ("cli",),
 )
+
+#: Offline tools inside the package: driven by scripts, imported by no other unit, so they stay
+#: outside the runtime import graph.
+OFFLINE: tuple[str, ...] = ("collision_fitting",)
 
 #: Function-local imports that are allowed: ``(unit, imported top-level name) -> reason``.
 #: ``imported`` is the first component of the imported module (``rerun``, ``matplotlib``) or
@@ -243,6 +249,8 @@ def check(root: Path) -> list[str]:
         if target_unit not in layers:
             offences.append(f"{rel}:{imp.line}: imported unit {target_unit!r} is not placed in LAYERS")
             continue
+        if target_unit in OFFLINE:
+            offences.append(f"{rel}:{imp.line}: {imp.source_unit} imports the offline tool {imp.target}")
         edges.setdefault(imp.source_unit, set()).add(target_unit)
         witnesses.setdefault((imp.source_unit, target_unit), imp)
         if layers[target_unit] > layers[imp.source_unit]:

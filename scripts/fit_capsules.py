@@ -1,12 +1,13 @@
 """Fit capsules/boxes to ARMAR-6's collision meshes, derive the self-collision pair sets and
-write ``data/armar6_collision.json`` (see geodesic_transfer.collision.fitting)."""
+write ``data/armar6_collision.json`` (see geodesic_transfer.collision_fitting.fitting)."""
 
 import argparse
 import sys
 from collections import Counter
 
-from geodesic_transfer.collision.fitting import BOX_FACTOR, build_collision_model
 from geodesic_transfer.collision.robot_geometry import default_model_path, save_collision_model
+from geodesic_transfer.collision_fitting.build import build_collision_model
+from geodesic_transfer.collision_fitting.fitting import BOX_FACTOR
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--robot", default="armar6")

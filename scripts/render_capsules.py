@@ -1,11 +1,11 @@
 """Render the fitted capsules/boxes over ARMAR-6's collision meshes at a few poses to
-runs/capsules/*.png (see geodesic_transfer.collision.fitting.render_poses)."""
+runs/capsules/*.png (see geodesic_transfer.collision_fitting.render.render_poses)."""
 
 import argparse
 
-from geodesic_transfer.collision.fitting import render_poses
 from geodesic_transfer.collision.obstacles import table
 from geodesic_transfer.collision.robot_geometry import load_collision_model
+from geodesic_transfer.collision_fitting.render import render_poses
 
 # Joint values (rad) found by IK in the tests' hand-picked poses (tests/collision).
 POSES = {

@@ -90,3 +90,8 @@ def test_a_cycle_between_modules_of_one_unit_is_found(checker, tmp_path):
         },
     )
     assert any("cycle between modules" in o for o in checker.check(root))
+
+
+def test_no_unit_imports_the_offline_asset_builder(checker, tmp_path):
+    root = _package(tmp_path, {"pipeline/__init__.py": "from geodesic_transfer.collision_fitting import x\n"})
+    assert any("offline tool" in o for o in checker.check(root))

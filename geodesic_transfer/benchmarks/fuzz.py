@@ -31,7 +31,8 @@ import numpy as np
 import torch
 
 from geodesic_transfer.collision.obstacles import base_from_world
-from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, other_arm
+from geodesic_transfer.collision.other_arm import other_arm
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import GeodesicTransferError, SolverError

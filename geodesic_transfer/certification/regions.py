@@ -2,7 +2,7 @@
 
 The metric's self-collision model keeps some pairs and excludes others (``adjacent``,
 ``always_touching``, ``never_close``, ``mesh_never_close``: see
-:mod:`~geodesic_transfer.collision.self_collision`). Excluded from the metric is not excluded
+:mod:`~geodesic_transfer.collision_fitting.pairs`). Excluded from the metric is not excluded
 from the check: here every pair but the adjacent ones is a region with a ROLE (the reason,
 or ``kept`` / ``obstacle``). Which roles can fail a certificate depends on the geometry:
 
@@ -32,14 +32,17 @@ import numpy as np
 import torch
 
 from geodesic_transfer.certification.reach import mesh_extent, pair_reach, shape_extent
-from geodesic_transfer.collision.fitting import link_mesh_triangles
-from geodesic_transfer.collision.mesh_check import MeshPairChecker, _check_pair, _coal, _obstacle_geometry, _transform
-from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
-from geodesic_transfer.collision.providers import (
-    ObstacleProvider,
-    SelfCollisionProvider,
-    link_transforms_with_other_arm,
+from geodesic_transfer.collision.link_meshes import link_mesh_triangles
+from geodesic_transfer.collision.mesh_check import (
+    MeshPairChecker,
+    check_pair,
+    coal_transform,
+    load_coal,
+    obstacle_geometry,
 )
+from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
+from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import BoxShape, CollisionPair, CompoundShape
 from geodesic_transfer.errors import CollisionModelError
 
@@ -170,14 +173,14 @@ class MeshDistances:
     """coal distances of the URDF collision meshes for regions (link_a, link_b or None, info)."""
 
     def __init__(self, arm, obstacles, other_arm_q, pairs):
-        self.coal = _coal()
+        self.coal = load_coal()
         self.arm = arm
         self.other_arm_q = other_arm_q
         self.pairs = pairs
         checker = MeshPairChecker(arm.urdf)
         self.mesh = {n: checker.mesh(n) for p in pairs for n in p[:2] if n is not None}
         T_bw = base_from_world(arm).numpy()
-        self.obstacles = [_obstacle_geometry(self.coal, ob, T_bw) for ob in obstacles]
+        self.obstacles = [obstacle_geometry(self.coal, ob, T_bw) for ob in obstacles]
         self.evaluations = 0
 
     def distances_of(self, q: torch.Tensor, regions: torch.Tensor) -> np.ndarray:
@@ -190,12 +193,12 @@ class MeshDistances:
         creq, dreq = coal.CollisionRequest(), coal.DistanceRequest()
         for i, r in enumerate(regions.tolist()):
             a, b, info = self.pairs[r]
-            tf_a = _transform(coal, T[i, self.arm.link_index(a)])
+            tf_a = coal_transform(coal, T[i, self.arm.link_index(a)])
             if b is None:
                 geom, T_ob = self.obstacles[info["obstacle"]]
-                g2, tf2 = geom, _transform(coal, T_ob)
+                g2, tf2 = geom, coal_transform(coal, T_ob)
             else:
-                g2, tf2 = self.mesh[b], _transform(coal, T[i, self.arm.link_index(b)])
-            out[i] = _check_pair(coal, self.mesh[a], tf_a, g2, tf2, creq, dreq, True)[1]
+                g2, tf2 = self.mesh[b], coal_transform(coal, T[i, self.arm.link_index(b)])
+            out[i] = check_pair(coal, self.mesh[a], tf_a, g2, tf2, creq, dreq, True)[1]
         self.evaluations += len(regions)
         return out

@@ -25,7 +25,7 @@ import numpy as np
 from geodesic_transfer.certification.continuous import Certificate, certify_curve
 from geodesic_transfer.certification.curves import PiecewiseCubic
 from geodesic_transfer.certification.regions import build_regions
-from geodesic_transfer.collision.providers import other_arm
+from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import ObstacleConfig, load_experiment
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass

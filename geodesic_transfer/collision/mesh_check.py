@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from geodesic_transfer.collision.fitting import link_mesh_triangles
+from geodesic_transfer.collision.link_meshes import link_mesh_triangles
 from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
-from geodesic_transfer.collision.providers import other_arm_link_poses
+from geodesic_transfer.collision.other_arm import other_arm_link_poses
 from geodesic_transfer.errors import CollisionModelError
 
 
@@ -55,7 +55,7 @@ class MeshCheckResult:
         return float(self.collision.mean()) if len(self.collision) else 0.0
 
 
-def _coal():
+def load_coal():
     try:
         import coal
     except ImportError as error:  # pragma: no cover - coal comes with pin
@@ -63,7 +63,7 @@ def _coal():
     return coal
 
 
-def _bvh(coal, parts):
+def bvh_geometry(coal, parts):
     model = coal.BVHModelOBBRSS()
     n_v = sum(len(v) for v, _ in parts)
     n_f = sum(len(f) for _, f in parts)
@@ -77,14 +77,14 @@ def _bvh(coal, parts):
     return model
 
 
-def _transform(coal, T: np.ndarray):
+def coal_transform(coal, T: np.ndarray):
     tf = coal.Transform3s()
     tf.setRotation(np.ascontiguousarray(T[:3, :3], dtype=np.float64))
     tf.setTranslation(np.ascontiguousarray(T[:3, 3], dtype=np.float64))
     return tf
 
 
-def _obstacle_geometry(coal, obstacle, T_base_world: np.ndarray):
+def obstacle_geometry(coal, obstacle, T_base_world: np.ndarray):
     """coal geometry and its pose in the base frame."""
     T = np.eye(4)
     if obstacle.kind == "box":
@@ -106,7 +106,7 @@ def _obstacle_geometry(coal, obstacle, T_base_world: np.ndarray):
     return geom, T_base_world @ T
 
 
-def _check_pair(coal, g1, tf1, g2, tf2, creq, dreq, distances: bool) -> tuple[bool, float]:
+def check_pair(coal, g1, tf1, g2, tf2, creq, dreq, distances: bool) -> tuple[bool, float]:
     """(collide, distance) of two coal geometries at two poses: the distance is <= 0 when they
     collide (coal reports 0 for meshes that intersect); with ``distances=False`` it is 0 for a
     collision and NaN otherwise."""
@@ -121,7 +121,7 @@ class MeshPairChecker:
     """coal BVH models of links' original collision meshes, for pairs at explicit poses."""
 
     def __init__(self, urdf):
-        self.coal = _coal()
+        self.coal = load_coal()
         self.urdf = urdf
         self._mesh = {}
 
@@ -130,7 +130,7 @@ class MeshPairChecker:
             parts = link_mesh_triangles(self.urdf, link)
             if not parts:
                 raise CollisionModelError(f"link '{link}' has no collision mesh to check.")
-            self._mesh[link] = _bvh(self.coal, parts)
+            self._mesh[link] = bvh_geometry(self.coal, parts)
         return self._mesh[link]
 
     def check(
@@ -146,8 +146,8 @@ class MeshPairChecker:
         dist = np.full(n, np.nan)
         creq, dreq = coal.CollisionRequest(), coal.DistanceRequest()
         for t in range(n):
-            tf_a, tf_b = _transform(coal, T_a[t]), _transform(coal, T_b[t])
-            coll[t], d = _check_pair(coal, ga, tf_a, gb, tf_b, creq, dreq, distances)
+            tf_a, tf_b = coal_transform(coal, T_a[t]), coal_transform(coal, T_b[t])
+            coll[t], d = check_pair(coal, ga, tf_a, gb, tf_b, creq, dreq, distances)
             if distances:
                 dist[t] = d
         return coll, dist
@@ -165,7 +165,7 @@ class MeshCollisionChecker:
     """
 
     def __init__(self, arm, model, obstacles=(), other_arm_q=None, pairs: Sequence[tuple[str, str]] | None = None):
-        coal = _coal()
+        coal = load_coal()
         self.arm = arm
         self.coal = coal
         if pairs is None:
@@ -191,7 +191,7 @@ class MeshCollisionChecker:
                 if name in self._static:
                     self._static[name] = T.numpy()
         T_bw = base_from_world(arm).numpy()
-        self._obstacles = [_obstacle_geometry(coal, ob, T_bw) for ob in self.obstacles]
+        self._obstacles = [obstacle_geometry(coal, ob, T_bw) for ob in self.obstacles]
         self.pairs = self.self_pairs + tuple(
             (link, ob.name or f"obstacle[{k}]") for k, ob in enumerate(self.obstacles) for link in self.obstacle_links
         )
@@ -216,19 +216,19 @@ class MeshCollisionChecker:
             def pose(name, t=t, tfs=tfs):
                 if name not in tfs:
                     T = self._static[name] if name in self._static else T_all[t, idx[name]]
-                    tfs[name] = _transform(coal, T)
+                    tfs[name] = coal_transform(coal, T)
                 return tfs[name]
 
             k = 0
             for a, b in self.self_pairs:
-                coll[t, k], dist[t, k] = _check_pair(
+                coll[t, k], dist[t, k] = check_pair(
                     coal, self._mesh[a], pose(a), self._mesh[b], pose(b), creq, dreq, distances
                 )
                 k += 1
             for geom, T in self._obstacles:
-                tf_ob = _transform(coal, T)
+                tf_ob = coal_transform(coal, T)
                 for link in self.obstacle_links:
-                    coll[t, k], dist[t, k] = _check_pair(
+                    coll[t, k], dist[t, k] = check_pair(
                         coal, self._mesh[link], pose(link), geom, tf_ob, creq, dreq, distances
                     )
                     k += 1

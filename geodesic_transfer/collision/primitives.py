@@ -43,6 +43,16 @@ from dataclasses import dataclass
 
 import torch
 
+from geodesic_transfer.collision.kernels import (
+    TINY_SQ,
+    any_perpendicular,
+    capsule_capsule_rows,
+    capsule_sphere_rows,
+    dot,
+    normalize,
+    segment_box_closest,
+    segment_box_penetration_rows,
+)
 from geodesic_transfer.errors import CollisionModelError
 
 __all__ = [
@@ -58,10 +68,6 @@ __all__ = [
 ]
 
 _WORK = torch.float64
-# squared lengths (m^2) below this count as zero: segments shorter than 1e-12 m are points
-_TINY_SQ = 1e-24
-# relative threshold on (a e - b^2) / (a e) = sin^2(angle) below which segments are parallel
-_PARALLEL_SIN2 = 1e-14
 # tolerance on |n| - 1 and R^T R - I
 _ORTHO_TOL = 1e-5
 
@@ -206,7 +212,7 @@ class Box:
         r = rotation.detach().to(_WORK)
         err = (r.transpose(-1, -2) @ r - torch.eye(3, dtype=_WORK, device=r.device)).abs()
         # det as the triple product of the columns (torch.linalg.det is ~1000x slower here)
-        det = _dot(r[..., 0], torch.linalg.cross(r[..., 1], r[..., 2]))
+        det = dot(r[..., 0], torch.linalg.cross(r[..., 1], r[..., 2]))
         if r.numel() and (float(err.max()) > _ORTHO_TOL or bool((det <= 0).any())):
             raise CollisionModelError(
                 f"Box.rotation must be a proper rotation matrix (R^T R = I within "
@@ -280,163 +286,8 @@ def _out_dtype(*tensors: torch.Tensor) -> torch.dtype:
     return dtype
 
 
-def _dot(u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    # einsum lowers to a batched matmul: ~3x faster than (u * v).sum(-1) over a size-3 dim
-    return torch.einsum("...i,...i->...", u, v)
-
-
-def _safe_norm(v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """``(|v|, |v|^2 > tiny)`` with a zero (not NaN) gradient where ``v == 0``."""
-    sq = _dot(v, v)
-    ok = sq > _TINY_SQ
-    return torch.where(ok, torch.sqrt(torch.where(ok, sq, 1.0)), 0.0), ok
-
-
-def _any_perpendicular(v: torch.Tensor) -> torch.Tensor:
-    """A unit vector perpendicular to ``v`` (``e_z`` where ``v == 0``)."""
-    ex = torch.zeros_like(v)
-    ex[..., 0] = 1.0
-    ey = torch.zeros_like(v)
-    ey[..., 1] = 1.0
-    ez = torch.zeros_like(v)
-    ez[..., 2] = 1.0
-    # cross with the world axis least aligned with v
-    axis = torch.where((v[..., 0].abs() <= v[..., 1].abs()).unsqueeze(-1), ex, ey)
-    axis = torch.where(
-        (v[..., 2].abs() < torch.minimum(v[..., 0].abs(), v[..., 1].abs())).unsqueeze(-1),
-        ez,
-        axis,
-    )
-    w = torch.linalg.cross(v, axis)
-    n, ok = _safe_norm(w)
-    return torch.where(ok.unsqueeze(-1), w / torch.where(ok, n, 1.0).unsqueeze(-1), ez)
-
-
-def _normalize(v: torch.Tensor, fallback: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """``(v / |v|, |v|)``; ``fallback`` (a unit vector) where ``v`` is (nearly) zero."""
-    n, ok = _safe_norm(v)
-    unit = v / torch.where(ok, n, 1.0).unsqueeze(-1)
-    return torch.where(ok.unsqueeze(-1), unit, fallback), n
-
-
 def _expand(t: torch.Tensor, batch: torch.Size, tail: tuple[int, ...] = ()) -> torch.Tensor:
     return t.to(_WORK).expand(tuple(batch) + tail)
-
-
-def _closest_point_segment(p: torch.Tensor, a: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
-    """Parameter ``t in [0, 1]`` of the point of ``a + t d`` closest to ``p``.
-
-    ``t = clamp((p - a) . d / (d . d), 0, 1)``; ``t = 0`` for a zero-length segment.
-    """
-    dd = _dot(d, d)
-    ok = dd > _TINY_SQ
-    t = _dot(p - a, d) / torch.where(ok, dd, 1.0)
-    return torch.where(ok, t.clamp(0.0, 1.0), 0.0)
-
-
-def _closest_segment_segment(
-    p1: torch.Tensor, d1: torch.Tensor, p2: torch.Tensor, d2: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Parameters ``(s, t)`` in ``[0, 1]^2`` minimising ``|p1 + s d1 - p2 - t d2|``.
-
-    Closed form of Ericson (Real-Time Collision Detection, 5.1.9): the line-line
-    optimum ``s = (b f - c e) / (a e - b^2)`` clamped to ``[0, 1]``, ``t = (b s + f) / e``;
-    when ``t`` leaves ``[0, 1]`` it is clamped and ``s`` recomputed as the optimum for that
-    ``t``. Parallel segments (``a e - b^2 <= 1e-14 a e``) start from ``s = 0`` (every ``s`` is
-    optimal on the line, the clamping picks a closest pair); zero-length segments
-    reduce to point-segment problems. Here ``a = d1.d1, e = d2.d2, b = d1.d2,
-    c = d1.r, f = d2.r, r = p1 - p2``.
-    """
-    r = p1 - p2
-    a = _dot(d1, d1)
-    e = _dot(d2, d2)
-    b = _dot(d1, d2)
-    c = _dot(d1, r)
-    f = _dot(d2, r)
-    deg1 = a <= _TINY_SQ
-    deg2 = e <= _TINY_SQ
-    a_s = torch.where(deg1, 1.0, a)
-    e_s = torch.where(deg2, 1.0, e)
-    denom = a * e - b * b
-    nonpar = denom > _PARALLEL_SIN2 * a_s * e_s
-    s = torch.where(nonpar, ((b * f - c * e) / torch.where(nonpar, denom, 1.0)).clamp(0, 1), 0.0)
-    t = (b * s + f) / e_s
-    s_t0 = (-c / a_s).clamp(0.0, 1.0)
-    s_t1 = ((b - c) / a_s).clamp(0.0, 1.0)
-    s = torch.where(t < 0, s_t0, torch.where(t > 1, s_t1, s))
-    t = t.clamp(0.0, 1.0)
-    # degenerate segments
-    s = torch.where(deg2, s_t0, s)
-    t = torch.where(deg2, 0.0, t)
-    t = torch.where(deg1, torch.where(deg2, 0.0, (f / e_s).clamp(0.0, 1.0)), t)
-    s = torch.where(deg1, 0.0, s)
-    return s, t
-
-
-def _segment_box_closest(
-    a: torch.Tensor, b: torch.Tensor, h: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Closest points between segment ``a-b`` and the box ``|y_i| <= h_i`` (box frame).
-
-    ``f(t) = sum_i max(|a_i + t d_i| - h_i, 0)^2`` (``d = b - a``) is the squared distance
-    from ``p(t)`` to the box; it is convex, C^1 and quadratic between the break points
-    ``t = (+-h_i - a_i) / d_i`` (clamped to ``[0, 1]`` and sorted with 0 and 1: 7 pieces).
-    On a piece ``[lo, hi]``, ``f = sum_active (c_i + t d_i)^2`` (the axes outside their
-    slab at the piece's midpoint, ``c_i = a_i -+ h_i``) is minimal at the stationary point
-    ``t = -sum c_i d_i / sum d_i^2`` clamped to ``[lo, hi]`` (``lo`` for a constant piece).
-    ``f`` is evaluated at these 7 candidates and the smallest is taken: the exact minimiser.
-
-    Returns ``(s, x, sq)``: the point on the segment, the point of the box
-    (``x = clamp(s, -h, h)``) and ``sq = |s - x|^2``.
-    """
-    d = b - a
-    valid = d.abs() > 1e-15
-    d_safe = torch.where(valid, d, 1.0)
-    t_hi = torch.where(valid, ((h - a) / d_safe).clamp(0.0, 1.0), 0.0)
-    t_lo = torch.where(valid, ((-h - a) / d_safe).clamp(0.0, 1.0), 0.0)
-    zero = torch.zeros_like(t_hi[..., :1])
-    bps = torch.cat([zero, zero + 1.0, t_hi, t_lo], dim=-1).sort(dim=-1).values  # (..., 8)
-    lo, hi = bps[..., :-1], bps[..., 1:]  # (..., 7) pieces
-    a_, d_, h_ = a.unsqueeze(-2), d.unsqueeze(-2), h.unsqueeze(-2)
-    pm = a_ + (0.5 * (lo + hi)).unsqueeze(-1) * d_  # (..., 7, 3) piece midpoints
-    up, dn = pm > h_, pm < -h_
-    cvec = torch.where(up, a_ - h_, torch.where(dn, a_ + h_, 0.0))
-    dvec = torch.where(up | dn, d_, 0.0)
-    qa = _dot(dvec, dvec)
-    ok = qa > 1e-30
-    t_st = -_dot(cvec, dvec) / torch.where(ok, qa, 1.0)
-    cand = torch.where(ok, torch.minimum(torch.maximum(t_st, lo), hi), lo)  # (..., 7)
-    pc = a_ + cand.unsqueeze(-1) * d_
-    ec = pc - torch.minimum(torch.maximum(pc, -h_), h_)
-    k = _dot(ec, ec).argmin(dim=-1, keepdim=True)
-    t = cand.gather(-1, k)
-    s = a + t * d
-    x = torch.minimum(torch.maximum(s, -h), h)
-    e = s - x
-    return s, x, _dot(e, e)
-
-
-def _segment_box_penetration(a: torch.Tensor, b: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Penetration depth of segment ``a-b`` into the box ``|y_i| <= h_i`` (box frame).
-
-    The segment overlaps the box iff the origin lies in the zonotope
-    ``P = box (+) (-segment)``, whose facet normals are the box axes ``e_i`` and
-    ``d x e_i``. The depth (length of the smallest translation of the segment, along
-    ``-u``, that separates it) is ``min_u [max(u.a, u.b) + sum_i h_i |u_i|]`` over these
-    12 signed unit directions (exact: distance from an interior point to the boundary
-    of a polytope). Returns ``(depth, u)`` with ``u`` the minimising direction.
-    """
-    d = b - a
-    eye = torch.eye(3, dtype=a.dtype, device=a.device).expand(*a.shape[:-1], 3, 3)
-    cross = torch.linalg.cross(d.unsqueeze(-2).expand_as(eye), eye)  # d x e_i
-    cu, _ = _normalize(cross, eye)
-    u = torch.cat([eye, cu], dim=-2)
-    u = torch.cat([u, -u], dim=-2)  # (..., 12, 3)
-    depth = torch.maximum(_dot(u, a.unsqueeze(-2)), _dot(u, b.unsqueeze(-2)))
-    depth = depth + _dot(u.abs(), h.unsqueeze(-2))
-    k = depth.argmin(dim=-1, keepdim=True)
-    u_min = u.gather(-2, k.unsqueeze(-1).expand(*k.shape, 3)).squeeze(-2)
-    return depth.gather(-1, k).squeeze(-1), u_min
 
 
 def _result(dist, pa, pb, n, dtype) -> DistanceResult:
@@ -469,17 +320,7 @@ def capsule_capsule(c1: Capsule, c2: Capsule) -> DistanceResult:
     a1, b1 = _expand(c1.a, batch, (3,)), _expand(c1.b, batch, (3,))
     a2, b2 = _expand(c2.a, batch, (3,)), _expand(c2.b, batch, (3,))
     r1, r2 = _expand(c1.radius, batch), _expand(c2.radius, batch)
-    d1, d2 = b1 - a1, b2 - a2
-    s, t = _closest_segment_segment(a1, d1, a2, d2)
-    p = a1 + s.unsqueeze(-1) * d1
-    q = a2 + t.unsqueeze(-1) * d2
-    fallback, _ = _normalize(
-        torch.linalg.cross(d1, d2),
-        _any_perpendicular(torch.where((_dot(d1, d1) > _TINY_SQ).unsqueeze(-1), d1, d2)),
-    )
-    n, _ = _normalize(q - p, fallback)
-    gap = _dot(q - p, n)  # = |q - p|; gradient = normal (not 0) where the axes intersect
-    return _result(gap - r1 - r2, p + r1.unsqueeze(-1) * n, q - r2.unsqueeze(-1) * n, n, dtype)
+    return _result(*capsule_capsule_rows(a1, b1, r1, a2, b2, r2), dtype)
 
 
 def capsule_sphere(c: Capsule, s: Sphere) -> DistanceResult:
@@ -501,11 +342,7 @@ def capsule_sphere(c: Capsule, s: Sphere) -> DistanceResult:
     a, b = _expand(c.a, batch, (3,)), _expand(c.b, batch, (3,))
     m = _expand(s.center, batch, (3,))
     rc, rs = _expand(c.radius, batch), _expand(s.radius, batch)
-    d = b - a
-    p = a + _closest_point_segment(m, a, d).unsqueeze(-1) * d
-    n, _ = _normalize(m - p, _any_perpendicular(d))
-    gap = _dot(m - p, n)  # = |m - p|; gradient = normal (not 0) where m is on the axis
-    return _result(gap - rc - rs, p + rc.unsqueeze(-1) * n, m - rs.unsqueeze(-1) * n, n, dtype)
+    return _result(*capsule_sphere_rows(a, b, rc, m, rs), dtype)
 
 
 def capsule_halfspace(c: Capsule, h: HalfSpace) -> DistanceResult:
@@ -527,7 +364,7 @@ def capsule_halfspace(c: Capsule, h: HalfSpace) -> DistanceResult:
     a, b = _expand(c.a, batch, (3,)), _expand(c.b, batch, (3,))
     r = _expand(c.radius, batch)
     nrm, off = _expand(h.normal, batch, (3,)), _expand(h.offset, batch)
-    ha, hb = _dot(nrm, a) - off, _dot(nrm, b) - off
+    ha, hb = dot(nrm, a) - off, dot(nrm, b) - off
     pick = (ha <= hb).unsqueeze(-1)
     e = torch.where(pick, a, b)
     dist = torch.minimum(ha, hb) - r
@@ -542,11 +379,11 @@ def capsule_box(c: Capsule, box: Box) -> DistanceResult:
 
     * segment outside the box: ``distance = min_t |p(t) - clamp(p(t), -h, h)| - r``,
       minimised exactly over the pieces of the piecewise quadratic squared distance
-      (see ``_segment_box_closest``); ``normal`` = unit vector from the segment point
+      (see ``kernels.segment_box_closest``); ``normal`` = unit vector from the segment point
       ``s`` to the box point ``x``; ``point_a = s + r normal``, ``point_b = x``. This
       also covers a capsule penetrating with its axis still outside the box.
     * axis segment intersecting the box: ``distance = -(depth + r)`` with ``depth`` the
-      exact translational penetration depth of the segment (``_segment_box_penetration``,
+      exact translational penetration depth of the segment (``kernels.segment_box_penetration``,
       the minimum over the facet normals of ``box (+) (-segment)``), so ``-distance`` is
       the length of the smallest translation separating capsule and box, as coal's
       GJK/EPA returns. ``normal = u`` is the direction of that translation for the box;
@@ -571,18 +408,18 @@ def capsule_box(c: Capsule, box: Box) -> DistanceResult:
     # box frame: y = R^T (x - c)
     al = torch.einsum("nji,nj->ni", rot, a - ctr)
     bl = torch.einsum("nji,nj->ni", rot, b - ctr)
-    s, x, sq = _segment_box_closest(al, bl, h)
-    outside = sq > _TINY_SQ
-    n, _ = _normalize(x - s, _any_perpendicular(bl - al))
-    dist = _dot(x - s, n)  # = |x - s| where outside
+    s, x, sq = segment_box_closest(al, bl, h)
+    outside = sq > TINY_SQ
+    n, _ = normalize(x - s, any_perpendicular(bl - al))
+    dist = dot(x - s, n)  # = |x - s| where outside
     inside = torch.nonzero(~outside).squeeze(-1)
     if inside.numel():
         # the axis intersects the box (rare in use: handled on that subset only). The
         # witness is the contact of the segment moved out of the box by -depth u.
         ai, bi, hi = al[inside], bl[inside], h[inside]
-        depth, u = _segment_box_penetration(ai, bi, hi)
+        depth, u = segment_box_penetration_rows(ai, bi, hi)
         shift = depth.unsqueeze(-1) * u
-        s_in, _, _ = _segment_box_closest(ai - shift, bi - shift, hi)
+        s_in, _, _ = segment_box_closest(ai - shift, bi - shift, hi)
         dist = dist.index_put((inside,), -depth)
         n = n.index_put((inside,), u)
         s = s.index_put((inside,), s_in + shift)

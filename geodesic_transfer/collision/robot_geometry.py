@@ -1,8 +1,8 @@
 """The robot's collision model: one capsule or box per link, and the self-collision pair set.
 
 The model lives in a project-owned JSON file, ``data/armar6_collision.json``, written by
-``scripts/fit_capsules.py`` (see :mod:`geodesic_transfer.collision.fitting` and
-:mod:`geodesic_transfer.collision.self_collision`). Format (lengths in metres, every shape
+``scripts/fit_capsules.py`` (see :mod:`geodesic_transfer.collision_fitting.fitting` and
+:mod:`geodesic_transfer.collision_fitting.pairs`). Format (lengths in metres, every shape
 in its link's frame)::
 
     {
@@ -44,6 +44,8 @@ import torch
 
 from geodesic_transfer.collision.primitives import Box, Capsule
 from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.robot.registry import ROBOTS
+from geodesic_transfer.robot.urdf import load_urdf
 
 FORMAT = "geodesic_transfer.collision_model"
 VERSION = 1
@@ -401,9 +403,6 @@ def parse_collision_model(
 
 
 def _robot_links(robot: str, where: str) -> list[str]:
-    from geodesic_transfer.robot.registry import ROBOTS
-    from geodesic_transfer.robot.urdf import load_urdf
-
     if robot not in ROBOTS:
         raise _fail(where, "robot", f"unknown robot '{robot}'; known: {', '.join(ROBOTS)}")
     return list(load_urdf(ROBOTS[robot].urdf_path()).links)

@@ -173,7 +173,7 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
 def _check_other_arm(arm, values: list[float]) -> None:
     """``robot.other_arm``: one value per joint of the other arm, within its limits."""
-    from geodesic_transfer.collision.providers import first_beyond_limits, other_arm
+    from geodesic_transfer.collision.other_arm import first_beyond_limits, other_arm
 
     try:
         other = other_arm(arm)

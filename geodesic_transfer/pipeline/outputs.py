@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.collision.providers import other_arm, other_arm_link_poses
+from geodesic_transfer.collision.other_arm import other_arm, other_arm_link_poses
 from geodesic_transfer.config.strict import dump_yaml, to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from geodesic_transfer.collision.obstacles import drawing_shapes
-from geodesic_transfer.collision.providers import link_transforms_with_other_arm
+from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
 from geodesic_transfer.collision.robot_geometry import body_parts
 from geodesic_transfer.human import world_arm_points
 from geodesic_transfer.visualization.entities import EXECUTABLE_TIME

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import torch
 
-from geodesic_transfer.collision.providers import two_arm_distances
+from geodesic_transfer.collision.pair_evaluator import two_arm_distances
 
 NOTE = (
     "Each arm was solved with the other arm held at its rest configuration; these are the "

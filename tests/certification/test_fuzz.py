@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from geodesic_transfer.benchmarks.fuzz import CLEAR, fuzz_problem, run_fuzz
-from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, other_arm
+from geodesic_transfer.collision.other_arm import other_arm
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.robot.registry import load_robot

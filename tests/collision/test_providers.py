@@ -13,12 +13,9 @@ import torch
 
 from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
 from geodesic_transfer.collision.obstacles import base_from_world, table
+from geodesic_transfer.collision.other_arm import other_arm_link_poses
 from geodesic_transfer.collision.primitives import Box, Capsule, capsule_box, capsule_capsule
-from geodesic_transfer.collision.providers import (
-    ObstacleProvider,
-    SelfCollisionProvider,
-    other_arm_link_poses,
-)
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import body_parts, load_collision_model
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import relative_jacobians
@@ -316,7 +313,7 @@ def test_one_kernel_call_for_both_capsule_groups_keeps_values_and_gradients(righ
     """With gradients, the moving and the static capsule pairs are evaluated in one kernel
     call: each region's witnesses and their gradients equal those of an evaluator holding that
     group's regions alone, bit for bit (the inputs are concatenated group by group)."""
-    from geodesic_transfer.collision.providers import _PairEvaluator
+    from geodesic_transfer.collision.pair_evaluator import PairEvaluator
 
     provider = SelfCollisionProvider(right, model)
     evaluator = provider._eval
@@ -330,7 +327,7 @@ def test_one_kernel_call_for_both_capsule_groups_keeps_values_and_gradients(righ
     g = torch.Generator().manual_seed(9)
     both = evaluator.evaluate(right.joint_frames(q), link_frames=False)
     for cols in columns.values():
-        alone = _PairEvaluator(provider.capsules, [provider._regions[evaluator.order[c]] for c in cols])
+        alone = PairEvaluator(provider.capsules, [provider._regions[evaluator.order[c]] for c in cols])
         single = alone.evaluate(right.joint_frames(q), link_frames=False)
         index = torch.tensor(cols)
         for merged, own in zip(both, single, strict=True):
@@ -480,7 +477,7 @@ def test_summed_region_terms_equal_the_term_by_term_sum(right, model, form, shar
 def test_two_arm_distances_equal_the_self_provider_with_the_other_arm_posed(right, left, model):
     """Both arms moving: at each instant the distances equal those of the right arm's
     self-collision provider with the left arm held at that instant's configuration."""
-    from geodesic_transfer.collision.providers import two_arm_distances
+    from geodesic_transfer.collision.pair_evaluator import two_arm_distances
 
     q_r, q_l = random_q(right, 4, seed=5), random_q(left, 4, seed=6)
     d, names = two_arm_distances(right, q_r, left, q_l, model)

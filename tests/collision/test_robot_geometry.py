@@ -13,12 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geodesic_transfer.collision.fitting import (
-    fit_box,
-    fit_capsule,
-    fit_split_boxes,
-    load_link_mesh,
-)
 from geodesic_transfer.collision.robot_geometry import (
     EXCLUSION_REASONS,
     CompoundShape,
@@ -26,7 +20,13 @@ from geodesic_transfer.collision.robot_geometry import (
     default_model_path,
     load_collision_model,
 )
-from geodesic_transfer.collision.self_collision import are_adjacent, candidate_pairs
+from geodesic_transfer.collision_fitting.fitting import (
+    fit_box,
+    fit_capsule,
+    fit_split_boxes,
+    load_link_mesh,
+)
+from geodesic_transfer.collision_fitting.pairs import are_adjacent, candidate_pairs
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.robot import load_robot
 

@@ -529,7 +529,7 @@ def test_the_held_other_arm_is_drawn_where_the_collision_model_puts_it():
     """arms_crossing holds the left hand at about (0.45, -0.05, 0.95) m in the world: the
     recording's and render_run's link poses place it there (they used the frozen rest pose)."""
     from geodesic_transfer.collision.obstacles import base_from_world
-    from geodesic_transfer.collision.providers import link_transforms_with_other_arm, other_arm
+    from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm, other_arm
     from geodesic_transfer.config.experiment import load_shipped_experiment
     from geodesic_transfer.pipeline.experiment import build_arm
 

@@ -64,6 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from geodesic_transfer.collision.mesh_check import MeshPairChecker
 from geodesic_transfer.collision.primitives import Box, Capsule, capsule_box, capsule_capsule
 from geodesic_transfer.collision.robot_geometry import (
     CollisionModel,
@@ -228,8 +229,6 @@ def mesh_pair_statistics(
     arms: dict, pair: tuple[str, str], samples: Samples, index: torch.Tensor, checker=None
 ) -> dict:
     """Mesh contact fraction and min mesh distance of ``pair`` over the samples ``index``."""
-    from geodesic_transfer.collision.mesh_check import MeshPairChecker
-
     checker = checker or MeshPairChecker(next(iter(arms.values())).urdf)
     if len(index) == 0:
         return {"mesh_samples": 0}
@@ -337,8 +336,6 @@ def derive_pair_sets(
     dist = pair_distance_matrix(arms, model, union, drawn, chunk)
     checker = None
     if mesh_margin is not None:
-        from geodesic_transfer.collision.mesh_check import MeshPairChecker
-
         checker = MeshPairChecker(next(iter(arms.values())).urdf)
     kept, excluded = {}, {}
     for s in arms:
