@@ -49,6 +49,10 @@ class RetargetingError(GeodesicTransferError):
     """Key-pose mapping or inverse kinematics got invalid input."""
 
 
+class SegmentationError(GeodesicTransferError):
+    """Motion segmentation got invalid settings or a motion it cannot segment."""
+
+
 class ConfigFileError(GeodesicTransferError):
     """An experiment YAML file has an unknown key, a wrong type or an impossible value."""
 

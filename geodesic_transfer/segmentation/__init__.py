@@ -13,7 +13,7 @@ deviation of each segment, the tolerance, distance and method).
 
 from __future__ import annotations
 
-from geodesic_transfer.errors import RetargetingError
+from geodesic_transfer.errors import SegmentationError
 from geodesic_transfer.human.mmm_arm import mmm_arm
 from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 from geodesic_transfer.segmentation.euclidean import (
@@ -49,7 +49,7 @@ def segment_trajectory(
         return segment_riemannian(q, metric, tolerance=tolerance, distance=distance, **options)
     if method == "euclidean":
         return segment_euclidean(q, tolerance=tolerance, distance=distance, metric=metric, **options)
-    raise RetargetingError(
+    raise SegmentationError(
         f"unknown segmentation method {method!r}; valid methods are: {', '.join(repr(m) for m in METHODS)}."
     )
 
@@ -67,7 +67,7 @@ def segment_motion(
     """Segment the ``side`` ('right' | 'left') arm of ``motion`` (its 7 MMM arm joints) under
     the subject's human metric (``human_arm`` defaults to ``mmm_arm(side, height, mass)``)."""
     if side not in ARM_SIDES:
-        raise RetargetingError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
+        raise SegmentationError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
     arm = human_arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     q = arm.arm_configuration(motion)
     return segment_trajectory(

@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-from geodesic_transfer.errors import MotionError, RetargetingError
+from geodesic_transfer.errors import MotionError, SegmentationError
 from geodesic_transfer.metrics.base import Metric
 from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
 
@@ -162,18 +162,18 @@ class SegmentationSearch:
         except (TypeError, ValueError):
             tol = float("nan")
         if not (math.isfinite(tol) and tol > 0):
-            raise RetargetingError(
+            raise SegmentationError(
                 f"segmentation tolerance must be a positive finite number, got {tolerance!r}; "
                 "give it in rad for distance='joint' (e.g. 0.1) or in sqrt(kg) m for "
                 "distance='riemannian'."
             )
         if distance not in DISTANCES:
-            raise RetargetingError(
+            raise SegmentationError(
                 f"unknown segmentation distance {distance!r}; valid distances are: "
                 f"{', '.join(repr(d) for d in DISTANCES)}."
             )
         if parameter not in PARAMETERS:
-            raise RetargetingError(
+            raise SegmentationError(
                 f"unknown segmentation parameter {parameter!r}; valid parameters are: "
                 f"{', '.join(repr(p) for p in PARAMETERS)}."
             )
@@ -184,18 +184,18 @@ class SegmentationSearch:
             ("initial_candidates", initial_candidates),
         ):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise RetargetingError(f"{name} must be an integer >= 1, got {value!r}.")
+                raise SegmentationError(f"{name} must be an integer >= 1, got {value!r}.")
         max_frames = num_frames - 1 if max_segment_frames is None else max_segment_frames
         if isinstance(max_frames, bool) or not isinstance(max_frames, int):
-            raise RetargetingError(f"max_segment_frames must be an integer or None, got {max_segment_frames!r}.")
+            raise SegmentationError(f"max_segment_frames must be an integer or None, got {max_segment_frames!r}.")
         if max_segment_frames is None and max_frames < 2 * min_segment_frames:
-            raise RetargetingError(
+            raise SegmentationError(
                 f"the motion has {num_frames} frames; segmenting it with min_segment_frames="
                 f"{min_segment_frames} needs at least {2 * min_segment_frames + 1} (take a longer "
                 "slice of the motion or a smaller min_segment_frames)."
             )
         if max_frames < 2 * min_segment_frames:
-            raise RetargetingError(
+            raise SegmentationError(
                 f"max_segment_frames={max_frames} must be at least twice min_segment_frames="
                 f"{min_segment_frames} (so the last segment can always respect the minimum)."
             )
@@ -304,7 +304,7 @@ def as_metric(metric):
     if metric is None or isinstance(metric, Metric):
         return metric
     if not hasattr(metric, "mass_matrix"):
-        raise RetargetingError(f"metric must be a Metric or an arm with a mass_matrix, got {type(metric).__name__}.")
+        raise SegmentationError(f"metric must be a Metric or an arm with a mass_matrix, got {type(metric).__name__}.")
     return KineticEnergyMetric(metric)
 
 
@@ -500,7 +500,7 @@ def segment_euclidean(
         initial_candidates,
     )
     if distance == "riemannian" and metric is None:
-        raise RetargetingError(
+        raise SegmentationError(
             "distance='riemannian' needs the human metric: pass "
             "metric=KineticEnergyMetric(mmm_arm(side, height, mass))."
         )

@@ -46,7 +46,7 @@ from dataclasses import replace
 
 import torch
 
-from geodesic_transfer.errors import RetargetingError
+from geodesic_transfer.errors import SegmentationError
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.metrics.base import Metric
 from geodesic_transfer.segmentation.euclidean import (
@@ -176,7 +176,7 @@ def segment_riemannian(
     """
     started = time.perf_counter()
     if metric is None:
-        raise RetargetingError(
+        raise SegmentationError(
             "Riemannian segmentation needs the human metric: pass "
             "KineticEnergyMetric(mmm_arm(side, height, mass)) or the HumanArm itself."
         )

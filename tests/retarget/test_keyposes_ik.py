@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from geodesic_transfer.errors import MotionError, RetargetingError
+from geodesic_transfer.errors import MotionError, RetargetingError, SegmentationError
 from geodesic_transfer.human import mmm_arm
 from geodesic_transfer.motion import Motion, load_motion
 from geodesic_transfer.retarget import (
@@ -302,7 +302,7 @@ def test_bad_input_errors(shared_data, robots):
     with pytest.raises(MotionError, match="the left arm joint 'LSx_joint' is not in the motion"):
         retarget_motion(no_left, "left", tolerance=0.1)
     for tolerance in (0.0, -0.05):
-        with pytest.raises(RetargetingError, match="tolerance must be a positive finite number"):
+        with pytest.raises(SegmentationError, match="tolerance must be a positive finite number"):
             retarget_motion(motion, "right", robots["right"], tolerance=tolerance)
     with pytest.raises(RetargetingError, match=r"key frame\(s\) \[500\] are outside"):
         map_key_poses(motion, "right", robots["right"], (0, 500))

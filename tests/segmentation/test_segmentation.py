@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from geodesic_transfer.errors import MotionError, RetargetingError
+from geodesic_transfer.errors import MotionError, SegmentationError
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.human import mmm_arm
 from geodesic_transfer.metrics import KineticEnergyMetric
@@ -189,22 +189,22 @@ def test_non_positive_tolerance_is_rejected(tolerance):
         lambda: segment_euclidean(q, tolerance=tolerance),
         lambda: segment_riemannian(q, mmm_arm("right", 1.8, 100.0), tolerance=tolerance),
     ):
-        with pytest.raises(RetargetingError, match="tolerance must be a positive finite number"):
+        with pytest.raises(SegmentationError, match="tolerance must be a positive finite number"):
             call()
 
 
 def test_bad_options_are_rejected():
     q = torch.zeros(20, 7, dtype=torch.float64)
-    with pytest.raises(RetargetingError, match="unknown segmentation distance 'cosine'"):
+    with pytest.raises(SegmentationError, match="unknown segmentation distance 'cosine'"):
         segment_euclidean(q, tolerance=0.1, distance="cosine")
-    with pytest.raises(RetargetingError, match="unknown segmentation method 'spline'"):
+    with pytest.raises(SegmentationError, match="unknown segmentation method 'spline'"):
         segment_trajectory(q, None, tolerance=0.1, method="spline")
-    with pytest.raises(RetargetingError, match="needs the human metric"):
+    with pytest.raises(SegmentationError, match="needs the human metric"):
         segment_euclidean(q, tolerance=0.1, distance="riemannian")
-    with pytest.raises(RetargetingError, match="at least twice min_segment_frames"):
+    with pytest.raises(SegmentationError, match="at least twice min_segment_frames"):
         segment_euclidean(q, tolerance=0.1, min_segment_frames=8, max_segment_frames=10)
     # a motion too short to segment is named as such (not by a parameter the caller never set)
-    with pytest.raises(RetargetingError, match="the motion has 10 frames; .* needs at least 11"):
+    with pytest.raises(SegmentationError, match="the motion has 10 frames; .* needs at least 11"):
         segment_euclidean(q[:10], tolerance=0.1)
     with pytest.raises(MotionError, match="T >= 2 frames"):
         segment_euclidean(q[:1], tolerance=0.1)
@@ -215,7 +215,7 @@ def test_bad_options_are_rejected():
 @pytest.mark.realdata
 def test_unknown_arm_is_rejected(recorded):
     motion = recorded["take_book"][0]
-    with pytest.raises(RetargetingError, match="unknown arm 'both'"):
+    with pytest.raises(SegmentationError, match="unknown arm 'both'"):
         segment_motion(motion, "both", tolerance=0.1)
 
 
@@ -283,3 +283,10 @@ def test_segments_beyond_the_tolerance_are_named_in_a_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert segment_euclidean(torch.stack([0.01 * t] * 7, -1), tolerance=0.01).num_segments == 1
+
+
+def test_segmentation_errors_are_the_package_errors_of_their_own_stage():
+    from geodesic_transfer.errors import GeodesicTransferError, RetargetingError
+
+    assert issubclass(SegmentationError, GeodesicTransferError)
+    assert not issubclass(SegmentationError, RetargetingError)
