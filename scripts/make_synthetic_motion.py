@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-from geodesic_transfer.motion.mmm_xml import write_motion_legacy
+from geodesic_transfer.motion.mmm_writer import write_motion_legacy
 from geodesic_transfer.motion.synthetic import synthetic_reach
 
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
