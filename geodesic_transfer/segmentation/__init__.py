@@ -5,7 +5,9 @@
 kinetic-energy metric, and segments that arm's 7 recorded joints. Methods:
 
 * ``'riemannian'`` (:mod:`.riemannian`): geodesics of the human metric M(q) (paper Sec. VI-A);
-* ``'euclidean'`` (:mod:`.euclidean`): straight joint-space lines, the baseline.
+* ``'euclidean'`` (:mod:`.euclidean`): straight joint-space lines, the baseline;
+
+the search both share is :mod:`.search`.
 
 Both return a frozen :class:`Segmentation` (boundary frames incl. 0 and T - 1, the maximum
 deviation of each segment, the tolerance, distance and method).
@@ -16,13 +18,9 @@ from __future__ import annotations
 from geodesic_transfer.errors import SegmentationError
 from geodesic_transfer.human.mmm_arm import mmm_arm
 from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
-from geodesic_transfer.segmentation.euclidean import (
-    DISTANCES,
-    PARAMETERS,
-    Segmentation,
-    segment_euclidean,
-)
+from geodesic_transfer.segmentation.euclidean import segment_euclidean
 from geodesic_transfer.segmentation.riemannian import SEGMENTATION_SOLVER, segment_riemannian
+from geodesic_transfer.segmentation.search import DISTANCES, PARAMETERS, Segmentation
 
 __all__ = [
     "DISTANCES",

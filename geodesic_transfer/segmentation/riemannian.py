@@ -49,7 +49,7 @@ import torch
 from geodesic_transfer.errors import SegmentationError
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.metrics.base import Metric
-from geodesic_transfer.segmentation.euclidean import (
+from geodesic_transfer.segmentation.search import (
     Segmentation,
     SegmentationSearch,
     SegmentFrames,

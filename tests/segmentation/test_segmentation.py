@@ -223,7 +223,7 @@ def test_a_failing_tail_too_short_to_split_is_cut_again():
     """Deviation 0.1 per frame, tolerance 1.0, at least 8 frames: the greedy cut (0, 10, 20,
     35) leaves a last segment of 15 frames at 1.5 that it cannot split (< 2 x 8); the last two
     segments are cut again into the fewest within tolerance, the first ones longest."""
-    from geodesic_transfer.segmentation.euclidean import SegmentationSearch, grow_segments
+    from geodesic_transfer.segmentation.search import SegmentationSearch, grow_segments
 
     search = SegmentationSearch.from_arguments(36, 1.0, "joint", "arclength", 8, None, 1, 16, 4)
 
@@ -249,7 +249,7 @@ def test_a_failing_tail_too_short_to_split_is_cut_again():
 def test_an_unconverged_solve_is_not_accepted_as_within_tolerance():
     """A candidate whose geodesic solve did not converge is a failure even when its deviation
     looks small: ends beyond frame 12 report 0.01 but not converged, so no segment ends there."""
-    from geodesic_transfer.segmentation.euclidean import SegmentationSearch, grow_segments
+    from geodesic_transfer.segmentation.search import SegmentationSearch, grow_segments
 
     search = SegmentationSearch.from_arguments(40, 1.0, "joint", "arclength", 4, None, 1, 16, 4)
 
@@ -268,7 +268,7 @@ def test_segments_beyond_the_tolerance_are_named_in_a_warning():
     the fix (it used to be returned silently); a smooth line gives no warning."""
     import warnings
 
-    from geodesic_transfer.segmentation.euclidean import ToleranceWarning
+    from geodesic_transfer.segmentation.search import ToleranceWarning
 
     t = torch.arange(40, dtype=torch.float64)
     teeth = torch.stack([0.05 * (t % 4 - 1.5).abs()] + [0.01 * t] * 6, -1)
