@@ -242,7 +242,7 @@ def write_outputs(result, out_dir: Path) -> dict:
             upper=arm.upper.numpy(),
             segment_start_index=np.zeros(0, np.int64) if starts is None else starts.index.numpy(),
             segment_start_qd=np.zeros((0, d)) if starts is None else starts.velocity.numpy(),
-            # the path itself, to retime without solving again (timing/files.py: retime_run)
+            # the path itself, to retime without solving again (pipeline/retime_run.py)
             knots=np.zeros((0, 0, d))
             if v.control_points is None
             else geodesic_knots(result.keys.q, v.control_points).numpy(),

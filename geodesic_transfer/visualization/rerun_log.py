@@ -13,6 +13,10 @@ Timelines and entity paths: :mod:`geodesic_transfer.visualization.entities`; lin
 
 Per-step series are sent with ``send_columns`` (one call per entity), so logging a typical
 transfer (3 variants x 424 steps x 25 links) takes well under a second.
+
+It is one concept, hence one module over the usual length: :class:`RunRecorder`, with one
+``log_*`` method per kind of entity of a run, kept beside the blueprint that lays those
+entities out, so the recording's whole layout reads in one place.
 """
 
 from __future__ import annotations
