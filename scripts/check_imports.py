@@ -69,6 +69,7 @@ OFFLINE: tuple[str, ...] = ("collision_fitting",)
 #: ``PACKAGE`` for the package's own modules.
 LAZY_ALLOWED: dict[tuple[str, str], str] = {
     ("cli", PACKAGE): "the command line imports its commands lazily, so `--help` answers without torch",
+    ("cli", "torch"): "the command line imports torch only for commands that compute, so `--help` is quick",
     ("*", "rerun"): "rerun is an optional viewer dependency (`pip install .[viz]`)",
     ("*", "matplotlib"): "matplotlib is heavy and only needed for plots",
     ("*", "mpl_toolkits"): "matplotlib's 3-D toolkit, as heavy as matplotlib",
