@@ -18,6 +18,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
+from geodesic_transfer.baselines.collision_ik import solve_collision_ik
+from geodesic_transfer.certification.solver import SplineCertifier
+from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
+from geodesic_transfer.collision.obstacles import base_from_world
+from geodesic_transfer.collision.other_arm import first_beyond_limits, other_arm
+from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
+from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import COLLISION_MODELS, ExperimentConfig
 from geodesic_transfer.errors import (
     EXIT_OK,
@@ -41,9 +48,13 @@ from geodesic_transfer.evaluation.scores import (
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
+from geodesic_transfer.metrics import JointLimitMetric, SumMetric
+from geodesic_transfer.metrics.barriers import BARRIER_KINDS
+from geodesic_transfer.metrics.regions import RegionAvoidingMetric
 from geodesic_transfer.pipeline.executable import Timings, not_executable_message, time_variant
 from geodesic_transfer.pipeline.keys import check_end_points, motion_keys, single_scene_keys
 from geodesic_transfer.pipeline.variants import build_metric
+from geodesic_transfer.progress import ProgressBar
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.scene import KeyConfigurations, Scene
@@ -106,7 +117,6 @@ class ExperimentResult:
 def has_strict_barrier(variant) -> bool:
     """Whether a variant promises avoidance (a strict barrier: log, inv, inv_pow, compact) and so
     can be certified; M, the exponential barrier and CollisionIK cannot."""
-    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
 
     return variant.metric == "barrier" and BARRIER_KINDS[variant.barrier].is_strict
 
@@ -156,9 +166,6 @@ def build_arm(config: ExperimentConfig):
 def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     if arm.robot not in COLLISION_MODELS:  # the config refuses obstacles for such robots
         return None, None, None
-    from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
-    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
-    from geodesic_transfer.collision.robot_geometry import load_collision_model
 
     model = load_collision_model()
     other = config.robot.other_arm
@@ -178,7 +185,6 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
 
 def _check_other_arm(arm, values: list[float]) -> None:
     """``robot.other_arm``: one value per joint of the other arm, within its limits."""
-    from geodesic_transfer.collision.providers import first_beyond_limits, other_arm
 
     try:
         other = other_arm(arm)
@@ -251,8 +257,6 @@ def run_variant(
     reasons: tuple[str, ...] = ()
     continuous = None  # the continuous certificate (config `certify`)
     if variant.metric == "collision_ik":
-        from geodesic_transfer.baselines.collision_ik import solve_collision_ik
-
         times = torch.arange(0.0, float(keys.times[-1]) + 0.5 / keys.rate, 1.0 / keys.rate, dtype=torch.float64)
         targets = _interpolate_hand(keys, times, arm)
         q = solve_collision_ik(arm, keys.q[0], targets, providers=scene.providers)
@@ -261,7 +265,6 @@ def run_variant(
     else:
         metric = build_metric(arm, variant, scene.self_provider, scene.obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
-        from geodesic_transfer.progress import ProgressBar
 
         # solve_geodesic refuses end points inside a region (naming the problems); the variant
         # name is added here, where it is known
@@ -307,8 +310,6 @@ def _barrier_series(metric, q: torch.Tensor) -> dict[str, torch.Tensor]:
     """Per time step, the largest barrier value of each barrier term (for logging). Computed
     from all regions: b(min d) would not do, the exponential barrier is not monotone inside
     a region."""
-    from geodesic_transfer.metrics import JointLimitMetric, SumMetric
-    from geodesic_transfer.metrics.regions import RegionAvoidingMetric
 
     out = {}
     with torch.no_grad():
@@ -400,8 +401,6 @@ def run_experiment(
     solver = solver_settings(config)
     certifier = None
     if config.certify is not None and scene.self_provider is not None:
-        from geodesic_transfer.certification.solver import SplineCertifier
-
         certifier = SplineCertifier.build(
             arm,
             scene.self_provider.model,
@@ -444,7 +443,6 @@ def run_experiment(
         results[name] = result
     if "kinetic" in results and config.variants["kinetic"].metric == "kinetic":
         results = _with_kinetic_comparison(results)
-    from geodesic_transfer.collision.obstacles import base_from_world
 
     T_world_base = torch.linalg.inv(base_from_world(arm))
     return ExperimentResult(config, scene, results, T_world_base, time.perf_counter() - started)

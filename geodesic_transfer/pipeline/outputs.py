@@ -25,12 +25,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.collision.providers import other_arm, other_arm_link_poses
+from geodesic_transfer.collision.other_arm import other_arm, other_arm_link_poses
 from geodesic_transfer.config.strict import dump_yaml, to_plain
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.plots import plot_hand_paths, plot_joint_trajectories
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX, geodesic_knots
+from geodesic_transfer.pipeline.recording import record_experiment
 from geodesic_transfer.timing.files import write_executable
 
 STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into first
@@ -83,8 +84,6 @@ def check_writable(directory: Path, what: str) -> None:
 def write_run(result, out_dir: Path, *, overwrite: bool = False, record: bool = True) -> dict:
     """Create ``out_dir`` (refusing a non-empty one unless ``overwrite``), write every file of
     ``result`` and, with ``record``, its ``recording.rrd``; returns the scores."""
-    from geodesic_transfer.pipeline.recording import record_experiment
-
     created = created_directories(out_dir)
     out_dir = prepare_output_dir(out_dir, overwrite)
     stage = Path(tempfile.mkdtemp(dir=out_dir, prefix=STAGING_PREFIX))
@@ -243,7 +242,7 @@ def write_outputs(result, out_dir: Path) -> dict:
             upper=arm.upper.numpy(),
             segment_start_index=np.zeros(0, np.int64) if starts is None else starts.index.numpy(),
             segment_start_qd=np.zeros((0, d)) if starts is None else starts.velocity.numpy(),
-            # the path itself, to retime without solving again (timing/files.py: retime_run)
+            # the path itself, to retime without solving again (pipeline/retime_run.py)
             knots=np.zeros((0, 0, d))
             if v.control_points is None
             else geodesic_knots(result.keys.q, v.control_points).numpy(),

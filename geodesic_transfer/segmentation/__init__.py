@@ -5,7 +5,9 @@
 kinetic-energy metric, and segments that arm's 7 recorded joints. Methods:
 
 * ``'riemannian'`` (:mod:`.riemannian`): geodesics of the human metric M(q) (paper Sec. VI-A);
-* ``'euclidean'`` (:mod:`.euclidean`): straight joint-space lines, the baseline.
+* ``'euclidean'`` (:mod:`.euclidean`): straight joint-space lines, the baseline;
+
+the search both share is :mod:`.search`.
 
 Both return a frozen :class:`Segmentation` (boundary frames incl. 0 and T - 1, the maximum
 deviation of each segment, the tolerance, distance and method).
@@ -13,14 +15,12 @@ deviation of each segment, the tolerance, distance and method).
 
 from __future__ import annotations
 
-from geodesic_transfer.errors import RetargetingError
-from geodesic_transfer.segmentation.euclidean import (
-    DISTANCES,
-    PARAMETERS,
-    Segmentation,
-    segment_euclidean,
-)
+from geodesic_transfer.errors import SegmentationError
+from geodesic_transfer.human.mmm_arm import mmm_arm
+from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
+from geodesic_transfer.segmentation.euclidean import segment_euclidean
 from geodesic_transfer.segmentation.riemannian import SEGMENTATION_SOLVER, segment_riemannian
+from geodesic_transfer.segmentation.search import DISTANCES, PARAMETERS, Segmentation
 
 __all__ = [
     "DISTANCES",
@@ -47,7 +47,7 @@ def segment_trajectory(
         return segment_riemannian(q, metric, tolerance=tolerance, distance=distance, **options)
     if method == "euclidean":
         return segment_euclidean(q, tolerance=tolerance, distance=distance, metric=metric, **options)
-    raise RetargetingError(
+    raise SegmentationError(
         f"unknown segmentation method {method!r}; valid methods are: {', '.join(repr(m) for m in METHODS)}."
     )
 
@@ -64,11 +64,8 @@ def segment_motion(
 ) -> Segmentation:
     """Segment the ``side`` ('right' | 'left') arm of ``motion`` (its 7 MMM arm joints) under
     the subject's human metric (``human_arm`` defaults to ``mmm_arm(side, height, mass)``)."""
-    from geodesic_transfer.human.mmm_arm import mmm_arm
-    from geodesic_transfer.metrics.kinetic import KineticEnergyMetric
-
     if side not in ARM_SIDES:
-        raise RetargetingError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
+        raise SegmentationError(f"unknown arm {side!r}; segment one arm at a time: 'right' or 'left'.")
     arm = human_arm or mmm_arm(side, motion.subject_height, motion.subject_mass)
     q = arm.arm_configuration(motion)
     return segment_trajectory(
