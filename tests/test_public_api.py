@@ -66,8 +66,8 @@ def test_importing_the_package_is_light():
     out = _run(
         "import sys, geodesic_transfer; print('torch' in sys.modules); "
         "from geodesic_transfer import load_robot, solve_geodesic, transfer_motion, run_experiment; "
-        "print(any(m in sys.modules for m in ('rerun', 'ray')))"
-    )
+        "print('ray' in sys.modules)"
+    )  # rerun comes with the pipeline (its run directories hold a recording); ray only with `batch`
     assert out.split() == ["False", "False"]
 
 
