@@ -14,7 +14,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR
+from geodesic_transfer import __version__
+from geodesic_transfer.config.data_dir import motion_file
 from geodesic_transfer.errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -24,6 +25,7 @@ from geodesic_transfer.errors import (
     GeodesicTransferError,
     SolverError,
 )
+from geodesic_transfer.resources import TRANSFER_CONFIG, config_file, copy_configs, shipped_config, shipped_configs
 
 
 def _log(args):
@@ -83,7 +85,7 @@ def _write_run(result, out: Path, args) -> int:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from geodesic_transfer.config.experiment import load_experiment
 
-    config = load_experiment(args.config)
+    config = load_experiment(config_file(args.config))
     if args.timing is not None:
         config = dataclasses.replace(config, timing=args.timing)
     return _run_config(config, Path(args.out), args)
@@ -102,7 +104,7 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from geodesic_transfer.pipeline.transfer import run_transfer, transfer_mapping
 
-    where = args.config or CONFIG_DIR / "transfer.yaml"
+    where = config_file(args.config) if args.config else shipped_config(TRANSFER_CONFIG)
     motion = motion_file(args.motion, args.data_dir)
     base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants)
     if args.timing is not None:
@@ -135,25 +137,6 @@ def _report_transfer(outcome, args) -> int:
     return report_uncertified(outcome.uncertified)
 
 
-def motion_file(given: str, data_dir=None) -> Path:
-    """A motion argument as a file: the path as given (relative to the current directory),
-    else relative to the data directory (``--data-dir``, default :func:`default_data_dir`)."""
-    from geodesic_transfer.config.experiment import default_data_dir
-
-    path = Path(given)
-    root = Path(data_dir or default_data_dir()).resolve()
-    searched = [path] if path.is_absolute() else [path, root / path]
-    for candidate in searched:
-        if candidate.is_file():
-            return candidate
-    if any(candidate.is_dir() for candidate in searched):
-        raise ConfigFileError(f"motion '{given}' is a directory; give an MMM .xml file.")
-    raise ConfigFileError(
-        f"motion file '{given}' not found (searched {' and '.join(str(c) for c in searched)}; data "
-        f"directory {root}); pass --data-dir pointing at your KIT download, or a path to the file."
-    )
-
-
 def _cmd_batch(args: argparse.Namespace) -> int:
     from geodesic_transfer.pipeline.batch import BatchOptions, plan, run_batch
     from geodesic_transfer.pipeline.batch_inputs import collect_items
@@ -163,7 +146,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     options = BatchOptions(
         out=Path(args.out),
         arm=args.arm,
-        config=Path(args.config) if args.config else None,
+        config=config_file(args.config) if args.config else None,
         tolerance=args.tolerance,
         variants=args.variants,
         data_dir=args.data_dir,
@@ -233,7 +216,9 @@ def check_output_file(path: Path, overwrite: bool) -> None:
 def _cmd_certify(args: argparse.Namespace) -> int:
     from geodesic_transfer.certification.trajectory import certify_trajectory
 
-    certificate, arm = certify_trajectory(args.trajectory, args.robot, args.arm, args.scene, args.geometry)
+    certificate, arm = certify_trajectory(
+        args.trajectory, args.robot, args.arm, config_file(args.scene) if args.scene else None, args.geometry
+    )
     if args.json:
         print(json.dumps({"trajectory": str(args.trajectory), "robot": arm.name, **certificate.to_json()}, indent=2))
     elif not args.quiet or not certificate.proven:
@@ -246,6 +231,20 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from geodesic_transfer.visualization.replay import replay
 
     return replay(Path(args.path), spawn_viewer=not args.summary)
+
+
+def _cmd_configs(args: argparse.Namespace) -> int:
+    if args.copy:
+        written = copy_configs(args.copy, overwrite=args.overwrite)
+        if not args.quiet:
+            print(
+                f"copied {len(written)} configs to {args.copy}; run one with: geodesic-transfer experiment "
+                f"{Path(args.copy) / 'table.yaml'}"
+            )
+        return EXIT_OK
+    for name, path in shipped_configs().items():
+        print(f"{name:24s} {path}")
+    return EXIT_OK
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -291,11 +290,13 @@ def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
         "--variants",
         help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
     )
-    p.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
+    p.add_argument(
+        "--config", help="transfer config: a YAML file, or a shipped config's name (default: the shipped 'transfer')"
+    )
     p.add_argument(
         "--tolerance",
         type=float,
-        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
+        help="segmentation tolerance (rad; default: the config's, 0.15 in the shipped 'transfer')",
     )
 
 
@@ -304,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="geodesic-transfer",
         description="Human motion to humanoid robot motion as collision-safe geodesics.",
     )
+    parser.add_argument("--version", action="version", version=f"geodesic-transfer {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
     sub = parser.add_subparsers(dest="command", required=True)
     robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
@@ -314,7 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
         "(of MOTION, or of the project's synthetic clip)",
     )
     demo.add_argument(
-        "motion", nargs="?", help="MMM XML motion, a path or relative to --data-dir (default: data/synthetic_reach.xml)"
+        "motion",
+        nargs="?",
+        help="MMM XML motion, a path or relative to --data-dir (default: the shipped synthetic_reach.xml)",
     )
     demo.add_argument(
         "--arm", choices=("right", "left"), default="right", help="arm of the motion transfer (default right)"
@@ -322,12 +326,16 @@ def build_parser() -> argparse.ArgumentParser:
     _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
     experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
-    experiment.add_argument("config", help="experiment YAML (see configs/)")
+    experiment.add_argument(
+        "config", help="experiment config: a YAML file, or a shipped config's name (`geodesic-transfer configs`)"
+    )
     _common(experiment)
     _timing_option(experiment)
     experiment.set_defaults(func=_cmd_experiment)
     transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
-    transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
+    transfer.add_argument(
+        "motion", help="MMM XML motion file: a path, relative to --data-dir, or the shipped synthetic_reach.xml"
+    )
     _transfer_options_arguments(transfer)
     _common(transfer)
     _timing_option(transfer)
@@ -348,7 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.set_defaults(func=_cmd_batch)
     reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
-    reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
+    reproduce.add_argument(
+        "--only", help="comma-separated experiment names (shipped configs), e.g. table,arms_crossing"
+    )
     reproduce.add_argument(
         "--no-ablation",
         action="store_true",
@@ -381,10 +391,17 @@ def build_parser() -> argparse.ArgumentParser:
     certify.add_argument("trajectory", help="trajectory .npz or .csv (a time column, then one column per joint)")
     certify.add_argument("--robot", default="armar6", help="robot (default armar6)")
     certify.add_argument("--arm", default="right", help="arm of the trajectory (default right)")
-    certify.add_argument("--scene", help="experiment or scene YAML with obstacles / other_arm (default: none)")
+    certify.add_argument(
+        "--scene",
+        help="experiment or scene YAML with obstacles / other_arm, or a shipped config's name (default: none)",
+    )
     certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
     certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
     certify.set_defaults(func=_cmd_certify)
+    configs = sub.add_parser("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
+    configs.add_argument("--copy", metavar="DIR", help="copy every shipped config into DIR")
+    configs.add_argument("--overwrite", action="store_true", help="replace configs of the same name in DIR")
+    configs.set_defaults(func=_cmd_configs)
     replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")
     replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")

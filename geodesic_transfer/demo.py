@@ -2,7 +2,7 @@
 of a short MMM clip, written to ``OUT/`` with a ``report.md``.
 
 Without a motion file the clip is the project's own SYNTHETIC reach
-(``data/synthetic_reach.xml``, made by ``scripts/make_synthetic_motion.py``); given a KIT
+(``synthetic_reach.xml`` of the package's data, made by ``scripts/make_synthetic_motion.py``); given a KIT
 recording (e.g. ``kit/take_book_from_shelf_right_arm_01.xml`` in the data directory) the same
 command transfers that instead.
 """
@@ -11,13 +11,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.motion import load_motion
 from geodesic_transfer.pipeline.reproduce import run_many
-
-SYNTHETIC_CLIP = Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
+from geodesic_transfer.resources import SYNTHETIC_CLIP, TRANSFER_CONFIG, shipped_config
 
 
 def _transfer_name(motion: Path | None) -> str:
@@ -31,13 +30,13 @@ def demo_configs(motion: Path | None = None, arm: str = "right") -> dict:
     if not motion.is_file():
         raise ConfigFileError(f"motion file '{motion}' does not exist.")
     load_motion(motion)  # a file that is not an MMM motion is refused before the scenes run
-    transfer = load_yaml(CONFIG_DIR / "transfer.yaml")
+    transfer = load_yaml(shipped_config(TRANSFER_CONFIG))
     transfer["name"] = name
     transfer["robot"]["arm"] = arm
     transfer["scene"]["motion"].update(file=str(motion.resolve()), arm=arm)
     return {
-        "table": load_experiment(CONFIG_DIR / "table.yaml"),
-        "arms_crossing": load_experiment(CONFIG_DIR / "arms_crossing.yaml"),
+        "table": load_experiment(shipped_config("table")),
+        "arms_crossing": load_experiment(shipped_config("arms_crossing")),
         name: load_experiment(transfer),
     }
 
@@ -56,7 +55,7 @@ def run_demo(
     configs = demo_configs(motion, arm)
     transfer = _transfer_name(motion)
     if motion is None:
-        what = "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers"
+        what = "a transfer of the project's SYNTHETIC clip `synthetic_reach.xml`, which has no paper numbers"
     else:
         what = (
             f"a transfer of `{Path(motion).name}` with the transfer defaults; its cells show ours only "

@@ -4,7 +4,7 @@ Ray's overhead against transferring the same motions one after another in one pr
     python scripts/bench_batch.py --out docs/bench_batch.json [--variants kinetic,exp,inv]
 
 Every measurement is a fresh process (imports, Ray start and summaries included), timed by
-wall clock; the motions are the KIT recordings of ../shared/data/kit except the two long
+wall clock; the motions are the KIT recordings of $GEODESIC_TRANSFER_DATA/kit except the two long
 Trial_* ones. ``overhead_vs_one_process`` is wall / (one-process wall / workers) - 1: 0 would
 be a perfect split of the one-process work over the workers (the cores must be free for it).
 """
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-KIT = REPO_ROOT / ".." / "shared" / "data" / "kit"
+KIT = Path(os.environ.get("GEODESIC_TRANSFER_DATA", REPO_ROOT.parent / "shared" / "data")) / "kit"  # checkout default
 
 
 def motions() -> list[Path]:

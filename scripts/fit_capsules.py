@@ -1,5 +1,6 @@
 """Fit capsules/boxes to ARMAR-6's collision meshes, derive the self-collision pair sets and
-write ``data/armar6_collision.json`` (see geodesic_transfer.collision.fitting)."""
+write the package's ``armar6_collision.json`` (geodesic_transfer/resources/data/; see
+geodesic_transfer.collision.fitting)."""
 
 import argparse
 import sys
@@ -10,7 +11,7 @@ from geodesic_transfer.collision.robot_geometry import default_model_path, save_
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--robot", default="armar6")
-parser.add_argument("--out", default=None, help="output JSON (default: data/<robot>_collision.json)")
+parser.add_argument("--out", default=None, help="output JSON (default: the package's <robot>_collision.json)")
 parser.add_argument("--seed", type=int, default=0)
 parser.add_argument("--samples", type=int, default=20000)
 parser.add_argument("--margin", type=float, default=0.05, help="never-close margin, m")

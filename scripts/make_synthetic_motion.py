@@ -1,12 +1,14 @@
-"""Write the project's synthetic MMM clip (legacy layout) to data/synthetic_reach.xml."""
+"""Write the project's synthetic MMM clip (legacy layout) to the package data
+(geodesic_transfer/resources/data/synthetic_reach.xml)."""
 
 import sys
 from pathlib import Path
 
 from geodesic_transfer.motion.mmm_xml import write_motion_legacy
 from geodesic_transfer.motion.synthetic import synthetic_reach
+from geodesic_transfer.resources import SYNTHETIC_CLIP
 
-out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "data" / "synthetic_reach.xml"
+out = Path(sys.argv[1]) if len(sys.argv) > 1 else SYNTHETIC_CLIP
 path = write_motion_legacy(
     synthetic_reach(),
     out,

@@ -23,7 +23,7 @@ POSES = {
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--out", default="runs/capsules")
-parser.add_argument("--model", default=None, help="collision JSON (default: data/armar6_collision.json)")
+parser.add_argument("--model", default=None, help="collision JSON (default: the package's armar6_collision.json)")
 args = parser.parse_args()
 for path in render_poses(load_collision_model(args.model), POSES, args.out, obstacles=[table()]):
     print(path)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from geodesic_transfer.collision.robot_geometry import default_model_path
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
@@ -47,7 +48,7 @@ common = dict(
 out = render_robot_png(args.out, meshes, configs, title="ARMAR-6, right arm", **common)
 print(f"wrote {out}")
 if args.capsules:
-    data = json.loads(Path("data/armar6_collision.json").read_text())
+    data = json.loads(default_model_path().read_text())
     capsules = {}
     for link, body in data["bodies"].items():
         parts = body.get("parts", [body])

@@ -1,6 +1,6 @@
 """Compare the scaled MMM arm with the C3D markers of the KIT recordings; print JSON, save PNGs.
 
-    python scripts/validate_markers.py [--data ../shared/data] [--out runs/markers/] [--side right]
+    python scripts/validate_markers.py [--data $GEODESIC_TRANSFER_DATA] [--out runs/markers/] [--side right]
 
 For each recording (take_book_from_shelf_right_arm_01, hand_to_mouth_right_arm_01) it writes
 ``<out>/<recording>_<side>.png``: the error over time per marker and the model vs marker hand
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import matplotlib
@@ -67,7 +68,9 @@ def figure(report: dict, title: str, path: Path) -> None:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=REPO / ".." / "shared" / "data")
+    parser.add_argument(
+        "--data", type=Path, default=os.environ.get("GEODESIC_TRANSFER_DATA", REPO.parent / "shared" / "data")
+    )
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "markers")
     parser.add_argument("--side", choices=("right", "left"), default="right")
     args = parser.parse_args(argv)

@@ -1,8 +1,9 @@
 """Shared pytest fixtures.
 
-``shared_data``: the real-data directory (``../shared/data`` next to the repository root, or
-``$GEODESIC_TRANSFER_DATA``). Tests that use it are skipped when it is absent, except under
-``CI=true``, where a missing data directory is a failure.
+``shared_data``: the real-data directory, ``$GEODESIC_TRANSFER_DATA``; where that is not set,
+the tests set it to this checkout's development default, ``../shared/data`` next to the
+repository root (the installed package has no default). Tests that use it are skipped when it
+is absent, except under ``CI=true``, where a missing data directory is a failure.
 """
 
 from __future__ import annotations
@@ -12,12 +13,13 @@ from pathlib import Path
 
 import pytest
 
-from geodesic_transfer.config.experiment import DATA_ENV, default_data_dir
+from geodesic_transfer.config.data_dir import DATA_ENV, default_data_dir
 from geodesic_transfer.runtime import configure_threads
 
 configure_threads()  # one torch thread: see geodesic_transfer/runtime.py
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+os.environ.setdefault(DATA_ENV, str(REPO_ROOT.parent / "shared" / "data"))  # the checkout's, for development
 
 
 def _in_ci() -> bool:

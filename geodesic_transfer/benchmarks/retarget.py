@@ -17,7 +17,8 @@ import warnings
 from pathlib import Path
 
 from geodesic_transfer.benchmarks.timing import torch_threads
-from geodesic_transfer.config.experiment import default_data_dir
+from geodesic_transfer.config.data_dir import data_root, no_data_dir_message
+from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.motion import load_motion
 from geodesic_transfer.retarget import ReachabilityWarning, map_key_poses, solve_key_configurations
 from geodesic_transfer.robot import load_robot
@@ -58,7 +59,10 @@ def run(
     distance: str = "joint",
     robot_shoulder_link: str | None = None,
 ) -> dict:
-    path = Path(data_dir or default_data_dir()) / "kit" / MOTION
+    root = data_root(data_dir)
+    if root is None:
+        raise ConfigFileError(no_data_dir_message(f"the benchmark's motion 'kit/{MOTION}'"))
+    path = root / "kit" / MOTION
     arm = load_robot("armar6", "right")
     results = {}
     for n in threads:

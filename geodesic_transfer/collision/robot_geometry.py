@@ -1,6 +1,7 @@
 """The robot's collision model: one capsule or box per link, and the self-collision pair set.
 
-The model lives in a project-owned JSON file, ``data/armar6_collision.json``, written by
+The model lives in a project-owned JSON file, ``armar6_collision.json`` of the package data
+(``geodesic_transfer/resources/data``), written by
 ``scripts/fit_capsules.py`` (see :mod:`geodesic_transfer.collision.fitting` and
 :mod:`geodesic_transfer.collision.self_collision`). Format (lengths in metres, every shape
 in its link's frame)::
@@ -44,6 +45,7 @@ import torch
 
 from geodesic_transfer.collision.primitives import Box, Capsule
 from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.resources import data_file
 
 FORMAT = "geodesic_transfer.collision_model"
 VERSION = 1
@@ -52,8 +54,8 @@ EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close", "mesh_never_c
 
 
 def default_model_path(robot: str = "armar6") -> Path:
-    """``<repo>/data/<robot>_collision.json``."""
-    return Path(__file__).resolve().parents[2] / "data" / f"{robot}_collision.json"
+    """``<robot>_collision.json`` of the package's data (geodesic_transfer.resources)."""
+    return data_file(f"{robot}_collision.json")
 
 
 # --------------------------------------------------------------------------- shapes
@@ -410,7 +412,7 @@ def _robot_links(robot: str, where: str) -> list[str]:
 
 
 def load_collision_model(path: str | Path | None = None, *, links=None) -> CollisionModel:
-    """Load and validate a collision model (default: ``data/armar6_collision.json``).
+    """Load and validate a collision model (default: the shipped ``armar6_collision.json``).
 
     ``links``: the robot's link names used to check every link name (default: read from
     the robot's URDF).

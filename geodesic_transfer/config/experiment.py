@@ -4,7 +4,7 @@ A scene is either one geodesic between ``start`` and ``goal`` (each a joint vect
 position solved by IK) or a ``motion`` file transferred segment by segment. Obstacles are
 given in the robot's WORLD frame (URDF root link 'world'; ARMAR-6 faces +x).
 
-Example (``configs/table.yaml``, without its ``paper`` numbers)::
+Example (the shipped ``table`` config, without its ``paper`` numbers)::
 
     name: table
     robot: {name: armar6, arm: right}
@@ -27,26 +27,15 @@ pose (the goal from the start): ``goal: {hand: [0.62, -0.25, 1.02]}``.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
 
+from geodesic_transfer.config.data_dir import default_data_dir, no_data_dir_message
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.resources import shipped_config
 
-#: the environment variable naming the directory motion paths resolve against
-DATA_ENV = "GEODESIC_TRANSFER_DATA"
-_CHECKOUT_DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # a source checkout's
-
-
-def default_data_dir() -> Path:
-    """The data directory when neither ``--data-dir`` nor a config's ``data_dir`` gives one:
-    ``$GEODESIC_TRANSFER_DATA``, else the data folder of ``shared`` beside a source checkout."""
-    return Path(os.environ.get(DATA_ENV) or _CHECKOUT_DATA_DIR)
-
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"  # the shipped experiment configs
 COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle model (collision/)
 
 
@@ -459,7 +448,16 @@ class ExperimentConfig:
         return {v: c.initial_guess for v, c in self.variants.items() if c.initial_guess is not None}
 
     def resolve_data_dir(self, override: str | Path | None = None) -> Path:
-        return Path(override or self.data_dir or default_data_dir()).resolve()
+        """``--data-dir`` (``override``), else the config's ``data_dir``, else
+        :func:`default_data_dir`. With none of them set: the folder of an absolute motion file
+        (which needs no data directory); a relative one is refused, naming the three ways."""
+        given = override or self.data_dir or default_data_dir()
+        if given:
+            return Path(given).expanduser().resolve()
+        file = Path(self.scene.motion.file) if self.scene.motion is not None else None
+        if file is not None and file.is_absolute():
+            return file.parent
+        raise ConfigFileError(no_data_dir_message(f"scene.motion.file: '{file}'"))
 
     def motion_path(self, override_data_dir=None) -> Path:
         assert self.scene.motion is not None
@@ -511,9 +509,9 @@ def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
 
 
 def load_shipped_experiment(name: str, *, mesh_check: bool | None = None) -> ExperimentConfig:
-    """``configs/<name>.yaml``, with ``evaluation.mesh_check`` set when given (benchmarks
+    """The shipped config ``name``, with ``evaluation.mesh_check`` set when given (benchmarks
     leave the slow mesh check out)."""
-    data = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    data = load_yaml(shipped_config(name))
     if mesh_check is not None:
         data.setdefault("evaluation", {})["mesh_check"] = mesh_check
     return load_experiment(data)

@@ -186,9 +186,14 @@ def load_yaml(path: str | Path) -> Any:
     key is refused."""
     path = Path(path)
     if path.is_dir():
-        raise ConfigFileError(f"config '{path}' is a directory; give a YAML file (the shipped ones are in configs/).")
+        raise ConfigFileError(
+            f"config '{path}' is a directory; give a YAML file (`geodesic-transfer configs` lists the shipped ones)."
+        )
     if not path.is_file():
-        raise ConfigFileError(f"config file '{path}' does not exist (the shipped configs are in configs/).")
+        raise ConfigFileError(
+            f"config file '{path}' does not exist (`geodesic-transfer configs` lists the shipped ones, "
+            "which run by name)."
+        )
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as error:
@@ -202,7 +207,9 @@ def load_yaml(path: str | Path) -> Any:
             f"{path} is not valid YAML: {str(error).replace('<unicode string>', str(path))}"
         ) from None
     if data is None:
-        raise ConfigFileError(f"config file '{path}' is empty (no YAML content); see configs/ for examples.")
+        raise ConfigFileError(
+            f"config file '{path}' is empty (no YAML content); `geodesic-transfer configs --copy DIR` writes examples."
+        )
     return data
 
 

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import ray
 
-from geodesic_transfer.config.experiment import CONFIG_DIR
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_SOLVER_FAILURE, ConfigFileError
 from geodesic_transfer.files import write_atomic
@@ -36,6 +35,7 @@ from geodesic_transfer.pipeline.batch_worker import transfer_motion
 from geodesic_transfer.pipeline.outputs import STAGING_PREFIX, TWO_ARMS_REPORT, prepare_output_dir
 from geodesic_transfer.pipeline.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.progress import ProgressBar
+from geodesic_transfer.resources import TRANSFER_CONFIG, shipped_config
 
 EXIT_SOME_FAILED = 4
 MANIFEST = "manifest.jsonl"
@@ -78,7 +78,7 @@ def plan(items: list[BatchItem], options: BatchOptions) -> list[Job]:
     sha256 of the resolved configs of its runs, the arm, the recording flag and the file."""
     jobs = []
     for item in items:
-        where = item.config or options.config or CONFIG_DIR / "transfer.yaml"
+        where = item.config or options.config or shipped_config(TRANSFER_CONFIG)
         tolerance = item.tolerance if item.tolerance is not None else options.tolerance
         variants = list(item.variants) if item.variants is not None else options.variants
         arm = item.arm or options.arm

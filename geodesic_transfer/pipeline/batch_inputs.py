@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path, PurePosixPath
 
+from geodesic_transfer.config.data_dir import data_root
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.pipeline.transfer import ARMS
@@ -44,12 +45,11 @@ class BatchItem:
 
 def collect_items(inputs: list[str], data_dir: str | Path | None = None) -> list[BatchItem]:
     """Every motion of ``inputs``, in order; the same output twice is refused (bad input)."""
-    from geodesic_transfer.config.experiment import default_data_dir
-
-    root = Path(data_dir or default_data_dir()).resolve()
+    root = data_root(data_dir)
     items: list[BatchItem] = []
     for given in inputs:
-        items.extend(_expand(given, _resolve(given, [Path.cwd(), root], "input"), root))
+        bases = [Path.cwd()] if root is None else [Path.cwd(), root]
+        items.extend(_expand(given, _resolve(given, bases, "input"), root or Path.cwd()))
     if not items:
         raise ConfigFileError(
             f"batch: no MMM .xml motion found in {', '.join(inputs)}; give motion files, directories "

@@ -12,11 +12,12 @@ import sys
 import time
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
 from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
 from geodesic_transfer.pipeline.timing_report import timing_section
+from geodesic_transfer.resources import shipped_config
 
 EXPERIMENTS = (
     "reaching",
@@ -381,7 +382,7 @@ def reproduce(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
-    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml") for n in names}  # all checked first
+    configs = {n: load_experiment(shipped_config(n)) for n in names}  # all checked first
     return run_many(
         configs,
         out,

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER_FAILURE
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
+from geodesic_transfer.resources import CONFIG_DIR
 
 TABLE = CONFIG_DIR / "table.yaml"
 JOINTS = [f"arm_{j}_joint_r1" for j in ("t12", "t23", "t34", "t45", "t56", "t67", "t78", "t8")]

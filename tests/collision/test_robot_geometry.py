@@ -1,4 +1,4 @@
-"""The fitted ARMAR-6 collision model (data/armar6_collision.json) and its loader.
+"""The fitted ARMAR-6 collision model (the shipped armar6_collision.json) and its loader.
 
 The 20000-sample pair derivation runs in scripts/fit_capsules.py; these tests read the
 committed file and check it against the meshes and the kinematic tree.
@@ -28,6 +28,7 @@ from geodesic_transfer.collision.robot_geometry import (
 )
 from geodesic_transfer.collision.self_collision import are_adjacent, candidate_pairs
 from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.resources import DATA_DIR
 from geodesic_transfer.robot import load_robot
 
 TOL = 1e-6  # m
@@ -53,7 +54,7 @@ def raw():
 
 def test_default_path_is_the_repository_data_file():
     path = default_model_path()
-    assert path == Path(__file__).resolve().parents[2] / "data" / "armar6_collision.json"
+    assert path == DATA_DIR / "armar6_collision.json" and path.is_file()
     assert path.is_file()
 
 

@@ -18,6 +18,7 @@ import yaml
 from geodesic_transfer.cli import main
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK
 from geodesic_transfer.pipeline.batch import EXIT_SOME_FAILED, MANIFEST, read_manifest
+from geodesic_transfer.resources import SYNTHETIC_CLIP
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 MOTIONS = ("hand_to_mouth_right_arm_01", "take_book_from_shelf_right_arm_02")  # short KIT recordings
@@ -160,7 +161,7 @@ def test_an_interrupted_batch_keeps_finished_motions_and_resumes(shared_data, tm
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
 def test_a_yaml_manifest_sets_each_motions_arm_and_directory(tmp_path):
-    reach = REPO_ROOT / "data" / "synthetic_reach.xml"
+    reach = SYNTHETIC_CLIP
     manifest = tmp_path / "motions.yaml"
     manifest.write_text(f"- {{file: {reach}, arm: both, out: reach/both}}\n- {{file: {reach}, out: reach/right}}\n")
     out = tmp_path / "out"

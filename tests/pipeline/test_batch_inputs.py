@@ -10,8 +10,11 @@ import pytest
 from geodesic_transfer.errors import EXIT_BAD_INPUT, ConfigFileError
 from geodesic_transfer.pipeline.batch import BatchOptions, plan, read_manifest
 from geodesic_transfer.pipeline.batch_inputs import BatchItem, collect_items
+from geodesic_transfer.resources import SYNTHETIC_CLIP
 
-REACH = Path("data/synthetic_reach.xml").resolve()
+SYNTHETIC = str(SYNTHETIC_CLIP)
+
+REACH = Path(SYNTHETIC).resolve()
 
 
 @pytest.fixture
@@ -28,7 +31,9 @@ def test_a_directory_is_searched_recursively_and_named_relative_to_it(tree):
     items = collect_items([str(tree / "db")])
     db = tree / "db"
     assert [(i.out, i.motion) for i in items] == [("a", db / "a.xml"), ("sub/b", db / "sub" / "b.XML")]
-    assert collect_items(["synthetic_reach.xml"], data_dir="data") == [BatchItem(REACH, "synthetic_reach")]
+    assert collect_items(["synthetic_reach.xml"], data_dir=SYNTHETIC_CLIP.parent) == [
+        BatchItem(REACH, "synthetic_reach")
+    ]
 
 
 def test_a_plain_list_and_a_yaml_manifest_with_overrides(tree, monkeypatch):

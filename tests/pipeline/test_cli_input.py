@@ -9,7 +9,11 @@ import pytest
 
 from geodesic_transfer import cli
 from geodesic_transfer.cli import main
+from geodesic_transfer.config.data_dir import motion_file
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED
+from geodesic_transfer.resources import CONFIG_DIR, DATA_DIR, SYNTHETIC_CLIP
+
+SYNTHETIC = str(SYNTHETIC_CLIP)
 
 
 def _no_work(monkeypatch):
@@ -29,19 +33,21 @@ def test_a_motion_argument_resolves_against_the_data_directory(tmp_path, capsys,
     err = capsys.readouterr().err
     assert f"motion file 'kit/nope.xml' not found (searched kit/nope.xml and {tmp_path}/kit/nope.xml" in err
     assert f"data directory {tmp_path})" in err and "--data-dir" in err
-    assert cli.motion_file("synthetic_reach.xml", "data") == Path("data").resolve() / "synthetic_reach.xml"
-    assert cli.motion_file("data/synthetic_reach.xml", tmp_path) == Path("data/synthetic_reach.xml")  # as given first
+    assert motion_file("synthetic_reach.xml", DATA_DIR) == DATA_DIR / "synthetic_reach.xml"
+    assert motion_file(SYNTHETIC, tmp_path) == Path(SYNTHETIC)  # as given first
+    (tmp_path / "synthetic_reach.xml").write_text("")
+    assert motion_file("synthetic_reach.xml", tmp_path) == tmp_path / "synthetic_reach.xml"  # the data dir's first
     (tmp_path / "kit").mkdir()
     with pytest.raises(Exception, match="motion 'kit' is a directory; give an MMM .xml file"):
-        cli.motion_file("kit", tmp_path)
+        motion_file("kit", tmp_path)
 
 
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["transfer", "data/synthetic_reach.xml", "--variants", ""], "--variants: '' names no variant"),
-        (["transfer", "data/synthetic_reach.xml", "--variants", " , "], "--variants: ' , ' names no variant"),
-        (["transfer", "data/synthetic_reach.xml", "--tolerance", "-1"], "--tolerance: must be a finite number > 0"),
+        (["transfer", SYNTHETIC, "--variants", ""], "--variants: '' names no variant"),
+        (["transfer", SYNTHETIC, "--variants", " , "], "--variants: ' , ' names no variant"),
+        (["transfer", SYNTHETIC, "--tolerance", "-1"], "--tolerance: must be a finite number > 0"),
         (["reproduce", "--only", ""], "--only: '' names no experiment"),
     ],
 )
@@ -67,7 +73,7 @@ def test_benchmark_output_is_checked_before_the_suite_runs(tmp_path, capsys, mon
 def test_an_unwritable_output_directory_is_refused_before_solving(capsys, monkeypatch):
     """Permission bits say nothing for root or for /proc: the check tries to write."""
     _no_work(monkeypatch)
-    assert main(["--quiet", "experiment", "configs/table.yaml", "--out", "/proc/geodesic_transfer_out"]) == 2
+    assert main(["--quiet", "experiment", "table", "--out", "/proc/geodesic_transfer_out"]) == 2
     assert "cannot write into '/proc'" in capsys.readouterr().err
 
 
@@ -122,7 +128,7 @@ def test_switching_to_both_arms_keeps_the_earlier_run_until_both_are_written(tmp
         raise KeyboardInterrupt
 
     monkeypatch.setattr(outputs, "write_run", interrupted)
-    args = ["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--out", str(out), "--overwrite"]
+    args = ["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--out", str(out), "--overwrite"]
     assert main(args) == EXIT_INTERRUPTED
     assert {p.name: p.read_text() for p in out.iterdir()} == earlier
     outputs.remove_run_files(out)  # what follows the two arms: the run's files, not the user's
@@ -176,7 +182,7 @@ def test_assumed_limits_are_the_continuous_joints_not_configured():
 @pytest.mark.slow
 def test_a_directory_holds_one_run_after_switching_between_one_and_both_arms(tmp_path):
     out = tmp_path / "mix"
-    single = ["--quiet", "transfer", "data/synthetic_reach.xml", "--variants", "kinetic", "--no-record", "--out"]
+    single = ["--quiet", "transfer", SYNTHETIC, "--variants", "kinetic", "--no-record", "--out"]
     assert main([*single, str(out)]) == 0
     assert main([*single, str(out), "--arm", "both", "--overwrite"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["left", "right", "two_arms.json"]  # no single run's files
@@ -191,7 +197,7 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
     """``reproduce`` checks every experiment's motion file before solving any (it used to
     report a missing one only when its turn came); ``demo`` refuses a motion that is not MMM
     XML before its two scenes run."""
-    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+    from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     def solving(config, **kwargs):
@@ -214,7 +220,7 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
 
 
 def test_an_interrupted_reproduce_leaves_no_empty_directory(tmp_path, monkeypatch):
-    from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+    from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     def interrupted(config, **kwargs):

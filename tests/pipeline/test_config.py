@@ -7,7 +7,10 @@ import torch
 
 from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import ConfigFileError
-from geodesic_transfer.pipeline.reproduce import CONFIG_DIR, EXPERIMENTS
+from geodesic_transfer.pipeline.reproduce import EXPERIMENTS
+from geodesic_transfer.resources import CONFIG_DIR, SYNTHETIC_CLIP
+
+SYNTHETIC = str(SYNTHETIC_CLIP)
 
 
 def base():
@@ -431,7 +434,7 @@ def test_the_held_arm_and_the_motion_frames_are_checked_before_solving():
     raw["robot"] = {"other_arm": [0.0, 0.0]}
     with pytest.raises(ConfigFileError, match=r"robot.other_arm: 2 values given; the left arm has 8 joints"):
         run_experiment(load_experiment(raw), log=lambda m: None)
-    motion = {"file": "data/synthetic_reach.xml", "start_frame": 100000}
+    motion = {"file": SYNTHETIC, "start_frame": 100000}
     moving = {"name": "m", "scene": {"motion": motion}, "variants": {"k": {"metric": "kinetic"}}, "data_dir": "."}
     with pytest.raises(ConfigFileError, match=r"scene.motion.start_frame: 100000 is beyond the motion's \d+ frames"):
         run_experiment(load_experiment(moving), log=lambda m: None)
@@ -460,7 +463,7 @@ def test_an_arm_the_robot_lacks_is_named_where_the_config_sets_it():
     field, not robot.arm (which the config does not set)."""
     from geodesic_transfer.pipeline.experiment import build_arm
 
-    motion = {"file": "data/synthetic_reach.xml", "arm": "right"}
+    motion = {"file": SYNTHETIC, "arm": "right"}
     raw = {
         "name": "m",
         "robot": {"name": "panda"},
@@ -471,8 +474,11 @@ def test_an_arm_the_robot_lacks_is_named_where_the_config_sets_it():
         build_arm(load_experiment(raw))
 
 
-def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_path):
-    from geodesic_transfer.config.experiment import DATA_ENV, default_data_dir
+def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_path, capsys):
+    """--data-dir, else the config's data_dir, else $GEODESIC_TRANSFER_DATA; without any of
+    them a relative motion is refused naming the three (the package has no default)."""
+    from geodesic_transfer.cli import main
+    from geodesic_transfer.config.data_dir import DATA_ENV, default_data_dir
 
     monkeypatch.setenv(DATA_ENV, str(tmp_path))
     assert default_data_dir() == tmp_path
@@ -480,4 +486,22 @@ def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_
     assert config.resolve_data_dir() == tmp_path.resolve()
     assert config.resolve_data_dir("elsewhere") == Path("elsewhere").resolve()  # --data-dir wins
     monkeypatch.delenv(DATA_ENV)
-    assert default_data_dir().name == "data" and default_data_dir().parent.name == "shared"
+    assert default_data_dir() is None
+    three = (
+        "is relative to the data directory, and none is set: pass --data-dir DIR, set data_dir in the "
+        "config, or set the environment variable GEODESIC_TRANSFER_DATA=DIR (DIR: your KIT download, "
+        "holding kit/ and mmm/); or give the file's path."
+    )
+    with pytest.raises(ConfigFileError) as refused:
+        config.resolve_data_dir()
+    assert str(refused.value) == f"scene.motion.file: '{config.scene.motion.file}' " + three
+    assert main(["--quiet", "experiment", "reaching", "--out", str(tmp_path / "r")]) == 2
+    assert f"error: scene.motion.file: '{config.scene.motion.file}' {three}" in capsys.readouterr().err
+    assert main(["--quiet", "transfer", "kit/a.xml", "--out", str(tmp_path / "t")]) == 2
+    assert f"error: motion file 'kit/a.xml' not found in the current directory; it {three}" in capsys.readouterr().err
+    shipped = load_experiment(dict(raw_motion_config(), scene={"motion": {"file": SYNTHETIC}}))
+    assert shipped.resolve_data_dir() == SYNTHETIC_CLIP.parent  # an absolute file needs none
+
+
+def raw_motion_config() -> dict:
+    return {"name": "m", "variants": {"k": {"metric": "kinetic"}}}

@@ -10,13 +10,16 @@ import yaml
 
 from geodesic_transfer.cli import main
 from geodesic_transfer.evaluation.scores import COMPARISON_KEYS, SCORE_KEYS
+from geodesic_transfer.resources import SYNTHETIC_CLIP, shipped_config
 from geodesic_transfer.robot import load_robot
+
+SYNTHETIC = str(SYNTHETIC_CLIP)
 
 
 @pytest.fixture(scope="module")
 def table_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("table")
-    code = main(["--quiet", "experiment", "configs/table.yaml", "--out", str(out), "--overwrite"])
+    code = main(["--quiet", "experiment", "table", "--out", str(out), "--overwrite"])
     return code, out
 
 
@@ -69,7 +72,7 @@ def test_table_scene_scores_and_files(table_run):
         outside = ((q < trajectory["lower"]) | (q > trajectory["upper"])).any(-1).mean() * 100
         assert outside == pytest.approx(variant["joint_limit_violation_pct"], abs=0.01), name
     # CollisionIK starts where the robot is: at the scene's start configuration
-    start = yaml.safe_load(open("configs/table.yaml"))["scene"]["start"]["joints"]
+    start = yaml.safe_load(open(shipped_config("table")))["scene"]["start"]["joints"]
     assert np.load(out / "trajectory_collision_ik.npz")["q"][0] == pytest.approx(start, abs=1e-12)
     header = (out / "trajectory_inv.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,arm_t12_joint_r1")
@@ -78,7 +81,7 @@ def test_table_scene_scores_and_files(table_run):
 
 @pytest.mark.slow
 def test_arms_crossing_m_crosses_limits_and_collides(tmp_path):
-    code = main(["--quiet", "experiment", "configs/arms_crossing.yaml", "--out", str(tmp_path), "--no-record"])
+    code = main(["--quiet", "experiment", "arms_crossing", "--out", str(tmp_path), "--no-record"])
     assert code == 0
     scores = json.loads((tmp_path / "scores.json").read_text())["variants"]
     assert scores["kinetic"]["joint_limit_violation_pct"] > 0
@@ -96,7 +99,7 @@ def test_a_variant_continues_from_an_earlier_variants_geodesics():
     from geodesic_transfer.pipeline.experiment import prepare_scene, run_experiment
     from geodesic_transfer.pipeline.variants import build_metric
 
-    raw = yaml.safe_load(open("configs/arms_crossing.yaml"))
+    raw = yaml.safe_load(open(shipped_config("arms_crossing")))
     compact = {"metric": "barrier", "barrier": "compact", "sigma": 1.0, "d0": 0.2}
     raw["variants"] = {
         "inv": raw["variants"]["inv_paper"],  # the long-range inverse barrier, from the straight line
@@ -128,7 +131,7 @@ def test_several_starts_go_to_the_source_of_a_continuation():
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.pipeline.experiment import run_experiment
 
-    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw = yaml.safe_load(open(shipped_config("table")))
     raw["variants"] = {v: raw["variants"][v] for v in ("kinetic", "inv")}
     raw["solver"] = {"starts": 2, "max_iterations": 3, "refinements": 0}
     raw["evaluation"] = {"mesh_check": False}
@@ -139,7 +142,7 @@ def test_several_starts_go_to_the_source_of_a_continuation():
 
 def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
     (tmp_path / "keep.txt").write_text("x")
-    assert main(["experiment", "configs/table.yaml", "--out", str(tmp_path)]) == 2
+    assert main(["experiment", "table", "--out", str(tmp_path)]) == 2
     assert "exists and is not empty; pass --overwrite" in capsys.readouterr().err
     assert (tmp_path / "keep.txt").read_text() == "x"
     assert main(["experiment", "configs/nope.yaml", "--out", str(tmp_path / "new")]) == 2
@@ -159,7 +162,7 @@ def test_an_uncertified_strict_barrier_variant_is_a_solver_failure(tmp_path, cap
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
-    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw = yaml.safe_load(open(shipped_config("table")))
     raw["variants"] = {"inv": dict(raw["variants"]["inv"], initial_guess=None)}  # from the straight line
     raw["solver"] = {"max_iterations": 1, "refinements": 0}
     raw["evaluation"] = {"mesh_check": False}
@@ -217,7 +220,7 @@ def test_total_energy_counts_converged_geodesics_with_their_last_energy():
 @pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
 def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     out = tmp_path / "both"
-    code = main(["--quiet", "transfer", "data/synthetic_reach.xml", "--arm", "both", "--variants", "kinetic",
+    code = main(["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--variants", "kinetic",
                  "--out", str(out), "--no-record"])  # fmt: skip
     assert code == 0
     for side in ("right", "left"):
@@ -259,7 +262,7 @@ def test_render_run_draws_the_run_and_refuses_what_it_lacks(table_run, tmp_path)
 
 
 def _kinetic_table(tmp_path, variants=("kinetic",)) -> str:
-    raw = yaml.safe_load(open("configs/table.yaml"))
+    raw = yaml.safe_load(open(shipped_config("table")))
     raw["variants"] = {name: {"metric": "kinetic"} for name in variants}
     raw["evaluation"] = {"mesh_check": False}
     raw.pop("paper")
@@ -404,7 +407,7 @@ def test_transfer_offers_the_collision_ik_baseline_without_a_config(tmp_path, ca
     """``--variants`` takes collision_ik although configs/transfer.yaml does not define it; the
     written config.yaml records it, so the run reproduces."""
     out = tmp_path / "o"
-    args = ["--quiet", "transfer", "data/synthetic_reach.xml", "--variants", "collision_ik", "--no-record"]
+    args = ["--quiet", "transfer", SYNTHETIC, "--variants", "collision_ik", "--no-record"]
     assert main([*args, "--out", str(out)]) == 0
     scores = json.loads((out / "scores.json").read_text())["variants"]
     assert set(scores) == {"collision_ik"} and scores["collision_ik"]["geodesics"] == 0
@@ -415,7 +418,7 @@ def test_transfer_offers_the_collision_ik_baseline_without_a_config(tmp_path, ca
     # a continuation needs its source among the picked variants, which run in the config's order
     continued = {"inv": {"barrier": "inv"}, "c": {"barrier": "compact", "d0": 0.2, "initial_guess": "inv"}}
     (tmp_path / "c.yaml").write_text(yaml.safe_dump({"variants": continued}, sort_keys=False))
-    args = ["transfer", "data/synthetic_reach.xml", "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "c")]
+    args = ["transfer", SYNTHETIC, "--config", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "c")]
     assert main([*args, "--variants", "c"]) == 2
     assert "'c' continues from 'inv' (its initial_guess); add it: --variants inv,c." in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
@@ -557,7 +560,7 @@ def test_the_readme_demo_command_runs_and_reports(tmp_path):
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["arms_crossing", "table", "transfer_synthetic_reach"]
     report = (out / "report.md").read_text()
     assert "## Table I" in report and "## Table II" in report
-    assert "a transfer of the project's SYNTHETIC clip `data/synthetic_reach.xml`, which has no paper numbers" in report
+    assert "a transfer of the project's SYNTHETIC clip `synthetic_reach.xml`, which has no paper numbers" in report
     table = json.loads((out / "table" / "scores.json").read_text())["variants"]
     assert table["inv"]["certified"] and table["inv"]["obstacle_collision_pct"] == 0.0
     row = next(line for line in report.splitlines() if line.startswith("| table |") and "(64.00)" in line)

@@ -3,8 +3,10 @@
 import pytest
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import CONFIG_DIR
 from geodesic_transfer.errors import EXIT_BAD_INPUT
+from geodesic_transfer.resources import CONFIG_DIR, SYNTHETIC_CLIP
+
+SYNTHETIC = str(SYNTHETIC_CLIP)
 
 
 class Solved(Exception):
@@ -32,7 +34,7 @@ def test_timing_option_of_experiment(tmp_path, timing_seen, given, expected):
 
 def test_timing_option_of_transfer(tmp_path, timing_seen):
     with pytest.raises(Solved):
-        main(["--quiet", "transfer", "data/synthetic_reach.xml", "--out", str(tmp_path / "o"), "--timing", "human"])
+        main(["--quiet", "transfer", SYNTHETIC, "--out", str(tmp_path / "o"), "--timing", "human"])
     assert timing_seen == ["human"]
 
 

@@ -10,10 +10,11 @@ import pytest
 import yaml
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.pipeline.experiment import build_arm, run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
 from geodesic_transfer.pipeline.reproduce import EXPERIMENTS
+from geodesic_transfer.resources import CONFIG_DIR
 from tests.timing.oracle import recomputed_ratios
 
 # key poses moved out of self-collision miss their hand targets by a few mm (warned; not ours to test)

@@ -6,11 +6,12 @@ import pytest
 import torch
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import score_trajectory
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
+from geodesic_transfer.resources import CONFIG_DIR
 from geodesic_transfer.timing.files import retime_run
 from tests.timing.oracle import recomputed_ratios
 
