@@ -35,24 +35,9 @@ def _log(args):
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    import torch
+    from geodesic_transfer.robot.registry import robots_report
 
-    from geodesic_transfer.robot import available_robots, load_robot
-
-    report = {}
-    for name, arms in available_robots().items():
-        for arm_name in arms:
-            arm = load_robot(name, arm_name)
-            q = ((arm.lower + arm.upper) / 2)[None]
-            report[f"{name}/{arm_name}"] = {
-                "dof": arm.dof,
-                "joints": list(arm.joint_names),
-                "lower": [round(v, 4) for v in arm.lower.tolist()],
-                "upper": [round(v, 4) for v in arm.upper.tolist()],
-                "arm_length_m": round(arm.arm_length(), 4),
-                "mass_matrix_diag_at_mid_range": [round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()],
-            }
-    print(json.dumps(report, indent=2))
+    print(json.dumps(robots_report(), indent=2))
     return EXIT_OK
 
 

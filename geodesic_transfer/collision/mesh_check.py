@@ -59,7 +59,7 @@ def _coal():
     try:
         import coal
     except ImportError as error:  # pragma: no cover - coal comes with pin
-        raise CollisionModelError("the mesh check needs coal: pip install pin") from error
+        raise CollisionModelError("the mesh check needs coal: pip install coal") from error
     return coal
 
 

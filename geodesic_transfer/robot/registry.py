@@ -55,11 +55,16 @@ def _armar6_urdf() -> Path:
     return Path(armar.get_path_to_urdf_file("armar6"))
 
 
-def _package_file(distribution: str, suffix: str) -> Path:
+def _package_file(distribution: str, suffix: str, extra: str = "robots") -> Path:
+    """The installed file ``suffix`` of ``distribution``, which the optional extra ``extra`` of
+    geodesic-transfer brings (the robot data are large: not installed by default)."""
     try:
         files = importlib.metadata.distribution(distribution).files or []
     except importlib.metadata.PackageNotFoundError as error:
-        raise RobotModelError(f"this robot needs the package '{distribution}': pip install {distribution}") from error
+        raise RobotModelError(
+            f"this robot's URDF comes with the optional extra [{extra}] (the package '{distribution}'): "
+            f"pip install 'geodesic-transfer[{extra}]'"
+        ) from error
     for f in files:
         if str(f).endswith(suffix):
             return Path(importlib.metadata.distribution(distribution).locate_file(f))
@@ -88,7 +93,7 @@ ROBOTS: dict[str, RobotSpec] = {
     ),
     "panda": RobotSpec(
         "panda",
-        "Franka Emika Panda (package 'example-robot-data'), 7-DoF, fingers frozen",
+        "Franka Emika Panda (extra [robots]: package 'example-robot-data'), 7-DoF, fingers frozen",
         {"arm": ArmSpec("panda_link0", "panda_hand", "panda_link1")},
     ),
 }
@@ -97,6 +102,32 @@ ROBOTS: dict[str, RobotSpec] = {
 def available_robots() -> dict[str, tuple[str, ...]]:
     """Robot names and their arms."""
     return {name: tuple(spec.arms) for name, spec in ROBOTS.items()}
+
+
+def robots_report() -> dict[str, dict]:
+    """What ``geodesic-transfer robots`` prints: per ``robot/arm`` its joints, limits, arm
+    length and the diagonal of M(q) at mid-range; a robot whose data are not installed (an
+    optional extra) gets ``{"unavailable": how to install it}``."""
+    import torch
+
+    report: dict[str, dict] = {}
+    for name, arms in available_robots().items():
+        for arm_name in arms:
+            try:
+                arm = load_robot(name, arm_name)
+            except RobotModelError as error:
+                report[f"{name}/{arm_name}"] = {"unavailable": str(error)}
+                continue
+            q = ((arm.lower + arm.upper) / 2)[None]
+            report[f"{name}/{arm_name}"] = {
+                "dof": arm.dof,
+                "joints": list(arm.joint_names),
+                "lower": [round(v, 4) for v in arm.lower.tolist()],
+                "upper": [round(v, 4) for v in arm.upper.tolist()],
+                "arm_length_m": round(arm.arm_length(), 4),
+                "mass_matrix_diag_at_mid_range": [round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()],
+            }
+    return report
 
 
 def load_robot(
