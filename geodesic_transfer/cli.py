@@ -1,14 +1,17 @@
-"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only.
+"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: each command parses its
+options, calls one library function and prints its result (docs/cli.md lists them all).
 
 Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
 error, or a strict-barrier variant that is not certified), 130 interrupted (Ctrl-C), 1
 unexpected error; ``batch`` also 4: some motions failed (pipeline/batch.py).
+
+The modules that import torch are imported inside the commands (the one exception to
+importing at the top): parsing, ``--help``, ``--version`` and ``configs`` stay fast.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import warnings
@@ -67,12 +70,16 @@ def _write_run(result, out: Path, args) -> int:
     return report_uncertified({result.config.name: result.uncertified()})
 
 
-def _cmd_experiment(args: argparse.Namespace) -> int:
-    from geodesic_transfer.config.experiment import load_experiment
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The ``--set KEY=VALUE`` overrides, ``--timing`` as one of them."""
+    timing = [f"timing={args.timing}"] if getattr(args, "timing", None) is not None else []
+    return [*args.set, *timing]
 
-    config = load_experiment(config_file(args.config))
-    if args.timing is not None:
-        config = dataclasses.replace(config, timing=args.timing)
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from geodesic_transfer.config.experiment import load_experiment_file
+
+    config = load_experiment_file(args.config, _overrides(args))
     return _run_config(config, Path(args.out), args)
 
 
@@ -87,13 +94,12 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _cmd_transfer(args: argparse.Namespace) -> int:
-    from geodesic_transfer.pipeline.transfer import run_transfer, transfer_mapping
+    from geodesic_transfer.config.transfer import transfer_mapping
+    from geodesic_transfer.pipeline.transfer import run_transfer
 
     where = config_file(args.config) if args.config else shipped_config(TRANSFER_CONFIG)
     motion = motion_file(args.motion, args.data_dir)
-    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants)
-    if args.timing is not None:
-        base["timing"] = args.timing
+    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants, overrides=_overrides(args))
     return _report_transfer(run_transfer(base, args.arm, Path(args.out), _transfer_options(args)), args)
 
 
@@ -134,6 +140,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         config=config_file(args.config) if args.config else None,
         tolerance=args.tolerance,
         variants=args.variants,
+        overrides=tuple(args.set),
         data_dir=args.data_dir,
         record=not args.no_record,
         overwrite=args.overwrite,
@@ -158,6 +165,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         record=not args.no_record,
         progress=not args.quiet,
         ablation=not args.no_ablation,
+        overrides=args.set,
     )
 
 
@@ -215,7 +223,7 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from geodesic_transfer.visualization.replay import replay
 
-    return replay(Path(args.path), spawn_viewer=not args.summary)
+    return replay(Path(args.path), spawn_viewer=not args.summary, full=args.full)
 
 
 def _cmd_configs(args: argparse.Namespace) -> int:
@@ -227,8 +235,14 @@ def _cmd_configs(args: argparse.Namespace) -> int:
                 f"{Path(args.copy) / 'table.yaml'}"
             )
         return EXIT_OK
+    from geodesic_transfer.config.strict import load_yaml
+
     for name, path in shipped_configs().items():
-        print(f"{name:24s} {path}")
+        scene = load_yaml(path).get("scene") or {}
+        motion = scene.get("motion") or {}
+        kind = "transfer" if "motion" in scene and not motion.get("file") else "motion" if motion else "scene"
+        command = f"transfer MOTION --config {name}" if kind == "transfer" else f"experiment {name}"
+        print(f"{name:22s} {kind:9s} geodesic-transfer {command:34s} {path}")
     return EXIT_OK
 
 
@@ -244,6 +258,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         log=_log(args),
         record=not args.no_record,
         progress=not args.quiet,
+    )
+
+
+def _set_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config field by its YAML path, e.g. --set solver.starts=4 --set variants.inv.sigma=0.1 "
+        "(VALUE is YAML; repeatable; checked as the config file is)",
     )
 
 
@@ -291,11 +316,19 @@ def build_parser() -> argparse.ArgumentParser:
         description="Human motion to humanoid robot motion as collision-safe geodesics.",
     )
     parser.add_argument("--version", action="version", version=f"geodesic-transfer {__version__}")
-    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
-    sub = parser.add_subparsers(dest="command", required=True)
-    robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors (also after the command)")
+    # the global options again on every command (so `COMMAND ... -q` works); SUPPRESS keeps
+    # the value given before the command when the command's own is absent
+    shared = argparse.ArgumentParser(add_help=False)
+    shared.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="print only errors")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, **kwargs) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[shared], **kwargs)
+
+    robots = command("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
-    demo = sub.add_parser(
+    demo = command(
         "demo",
         help="the main job: table and arms-crossing scenes and a transfer "
         "(of MOTION, or of the project's synthetic clip)",
@@ -310,26 +343,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
-    experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
+    experiment = command("experiment", help="run a YAML-configured experiment")
     experiment.add_argument(
         "config", help="experiment config: a YAML file, or a shipped config's name (`geodesic-transfer configs`)"
     )
     _common(experiment)
     _timing_option(experiment)
+    _set_option(experiment)
     experiment.set_defaults(func=_cmd_experiment)
-    transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
+    transfer = command("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
     transfer.add_argument(
         "motion", help="MMM XML motion file: a path, relative to --data-dir, or the shipped synthetic_reach.xml"
     )
     _transfer_options_arguments(transfer)
     _common(transfer)
     _timing_option(transfer)
+    _set_option(transfer)
     transfer.set_defaults(func=_cmd_transfer)
-    retime = sub.add_parser("retime", help="retime an earlier run's geodesics within the robot's limits (no new solve)")
+    retime = command("retime", help="retime an earlier run's geodesics within the robot's limits (no new solve)")
     retime.add_argument("run", help="output directory of an earlier experiment or transfer")
     retime.add_argument("--variants", help="comma-separated variant names (default: all of the run)")
     retime.set_defaults(func=_cmd_retime)
-    batch = sub.add_parser(
+    batch = command(
         "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
     )
     batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
@@ -338,8 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
     batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")
     _common(batch)
+    _set_option(batch)
     batch.set_defaults(func=_cmd_batch)
-    reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
+    reproduce = command("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
     reproduce.add_argument(
         "--only", help="comma-separated experiment names (shipped configs), e.g. table,arms_crossing"
@@ -349,8 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="leave out the region-metric ablation on the motion experiments (about 14 variants per motion)",
     )
+    _set_option(reproduce)
     reproduce.set_defaults(func=_cmd_reproduce)
-    bench = sub.add_parser("benchmark", help="timing suite, JSON")
+    bench = command("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument(
@@ -370,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--seed", type=int, default=0, help="seed of the --fuzz problems (default 0)")
     bench.set_defaults(func=_cmd_benchmark)
-    certify = sub.add_parser(
+    certify = command(
         "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"
     )
     certify.add_argument("trajectory", help="trajectory .npz or .csv (a time column, then one column per joint)")
@@ -383,13 +420,16 @@ def build_parser() -> argparse.ArgumentParser:
     certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
     certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
     certify.set_defaults(func=_cmd_certify)
-    configs = sub.add_parser("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
+    configs = command("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
     configs.add_argument("--copy", metavar="DIR", help="copy every shipped config into DIR")
     configs.add_argument("--overwrite", action="store_true", help="replace configs of the same name in DIR")
     configs.set_defaults(func=_cmd_configs)
-    replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
+    replay = command("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")
     replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")
+    replay.add_argument(
+        "--full", action="store_true", help="the summary lists every entity (default: one line per group)"
+    )
     replay.set_defaults(func=_cmd_replay)
     return parser
 
@@ -397,9 +437,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from geodesic_transfer.runtime import configure_threads
+    if args.func is not _cmd_configs:  # the one command without torch
+        from geodesic_transfer.runtime import configure_threads
 
-    configure_threads()
+        configure_threads()
     try:
         with warnings.catch_warnings():  # restored on return: main() may be called from Python
             _configure_warnings(args.quiet)

@@ -515,3 +515,23 @@ def load_shipped_experiment(name: str, *, mesh_check: bool | None = None) -> Exp
     if mesh_check is not None:
         data.setdefault("evaluation", {})["mesh_check"] = mesh_check
     return load_experiment(data)
+
+
+def load_experiment_file(given: str | Path, overrides: list[str] | tuple[str, ...] | None = None) -> ExperimentConfig:
+    """The experiment of a config file (``given``: a path, or a shipped config's name) with
+    the ``--set KEY=VALUE`` ``overrides`` applied; a transfer config (its motion file left
+    for ``transfer`` to set) is refused with a pointer to that command."""
+    from geodesic_transfer.config.overrides import apply_overrides
+    from geodesic_transfer.resources import config_file
+
+    path = config_file(given)
+    data = load_yaml(path)
+    scene = data.get("scene") if isinstance(data, dict) else None
+    motion = scene.get("motion") if isinstance(scene, dict) else None
+    if isinstance(motion, dict) and not motion.get("file"):
+        raise ConfigFileError(
+            f"{given}: this is a transfer config (its scene.motion.file is empty: `transfer` sets it from "
+            f"its MOTION argument), not an experiment config; use `geodesic-transfer transfer MOTION.xml "
+            f"--config {given}`."
+        )
+    return load_experiment(apply_overrides(data, overrides))

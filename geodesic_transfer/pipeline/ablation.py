@@ -27,10 +27,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from geodesic_transfer.config.experiment import ExperimentConfig, load_experiment
-from geodesic_transfer.config.strict import load_yaml
+from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.experiment import run_experiment
-from geodesic_transfer.resources import shipped_config
 
 MOTIONS = ("reaching", "waving_short", "waving_long", "hand_to_mouth")
 EXP_GRID_MOTIONS = ("reaching", "hand_to_mouth")
@@ -91,8 +90,9 @@ KEPT = (
 
 
 def _with_variants(config: ExperimentConfig, variants: dict[str, dict]) -> ExperimentConfig:
-    """The experiment with M and the given variants only (no mesh check, no paper numbers)."""
-    raw = load_yaml(shipped_config(config.name))
+    """The experiment with M and the given variants only (no mesh check, no paper numbers);
+    the rest as ``config`` (its ``--set`` overrides included)."""
+    raw = to_plain(config)
     raw["variants"] = {"kinetic": {"metric": "kinetic"}, **variants}
     raw.pop("paper", None)
     raw["evaluation"] = {**(raw.get("evaluation") or {}), "mesh_check": False}

@@ -28,12 +28,12 @@ from pathlib import Path
 import ray
 
 from geodesic_transfer.config.strict import to_plain
+from geodesic_transfer.config.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_SOLVER_FAILURE, ConfigFileError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.batch_inputs import BatchItem
 from geodesic_transfer.pipeline.batch_worker import transfer_motion
 from geodesic_transfer.pipeline.outputs import STAGING_PREFIX, TWO_ARMS_REPORT, prepare_output_dir
-from geodesic_transfer.pipeline.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.progress import ProgressBar
 from geodesic_transfer.resources import TRANSFER_CONFIG, shipped_config
 
@@ -53,6 +53,7 @@ class BatchOptions:
     config: Path | None = None
     tolerance: float | None = None
     variants: str | None = None
+    overrides: tuple[str, ...] = ()  # --set KEY=VALUE of every motion's config
     data_dir: str | None = None
     record: bool = True
     overwrite: bool = False
@@ -83,7 +84,9 @@ def plan(items: list[BatchItem], options: BatchOptions) -> list[Job]:
         variants = list(item.variants) if item.variants is not None else options.variants
         arm = item.arm or options.arm
         try:
-            base = transfer_mapping(where, item.motion, tolerance=tolerance, variants=variants)
+            base = transfer_mapping(
+                where, item.motion, tolerance=tolerance, variants=variants, overrides=options.overrides
+            )
             configs = {k: to_plain(c) for k, c in arm_configs(base, arm).items()}
         except ConfigFileError as error:
             raise ConfigFileError(f"{item.motion} (DIR/{item.out}): {error}") from None

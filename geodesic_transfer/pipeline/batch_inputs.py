@@ -23,8 +23,8 @@ from pathlib import Path, PurePosixPath
 
 from geodesic_transfer.config.data_dir import data_root
 from geodesic_transfer.config.strict import load_yaml
+from geodesic_transfer.config.transfer import ARMS
 from geodesic_transfer.errors import ConfigFileError
-from geodesic_transfer.pipeline.transfer import ARMS
 
 MANIFEST_KEYS = ("file", "arm", "config", "tolerance", "variants", "out")
 YAML_SUFFIXES = (".yaml", ".yml")

@@ -274,7 +274,7 @@ def _check_end_points(arm, keys: KeyConfigurations, self_provider, obstacle_prov
         for i, field_name in enumerate(("scene.start", "scene.goal")):
             q = keys.q[i : i + 1]
             margin = torch.minimum(q - arm.lower, arm.upper - q)[0]
-            if bool((margin <= 0).any()):
+            if bool((margin < 0).any()):  # a limit itself is within (inclusive bounds)
                 j = int(torch.argmin(margin))
                 raise ConfigFileError(
                     f"{field_name}: joint '{arm.joint_names[j]}' = {float(q[0, j]):.4g} is outside "

@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.experiment import load_experiment_file
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
 from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
@@ -370,9 +370,11 @@ def reproduce(
     record: bool = True,
     progress: bool = False,
     ablation: bool = True,
+    overrides: list[str] | tuple[str, ...] | None = None,
 ) -> int:
     """Every experiment of :data:`EXPERIMENTS` (or ``only`` those) into ``out`` with the
-    report; ``ablation`` adds the region-metric ablation on the motion experiments run."""
+    report; ``ablation`` adds the region-metric ablation on the motion experiments run;
+    ``overrides`` (``--set KEY=VALUE``) apply to every experiment."""
     names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(EXPERIMENTS)
     if not names:
         raise GeodesicTransferError(
@@ -382,7 +384,7 @@ def reproduce(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
-    configs = {n: load_experiment(shipped_config(n)) for n in names}  # all checked first
+    configs = {n: load_experiment_file(shipped_config(n), overrides) for n in names}  # all checked first
     return run_many(
         configs,
         out,

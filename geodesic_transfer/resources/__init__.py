@@ -67,6 +67,13 @@ def config_file(given: str | Path) -> Path:
     return shipped if shipped.is_file() else path
 
 
+def config_name(path: str | Path) -> str:
+    """How to name the config file ``path`` on a command line: a shipped config by its bare
+    name, any other by its path."""
+    path = Path(path)
+    return path.stem if path.parent == CONFIG_DIR and path.suffix == CONFIG_SUFFIX else str(path)
+
+
 def copy_configs(destination: str | Path, *, overwrite: bool = False) -> list[Path]:
     """Copy every shipped config into ``destination`` (created) for editing; an existing file
     there is refused unless ``overwrite``. Returns the files written."""
@@ -92,6 +99,7 @@ __all__ = [
     "DATA_DIR",
     "SYNTHETIC_CLIP",
     "config_file",
+    "config_name",
     "copy_configs",
     "data_file",
     "shipped_config",

@@ -8,8 +8,9 @@ missing file, not a Rerun file, or written by an incompatible Rerun version (rea
 file header ``RRF2`` + version bytes major, minor, patch).
 
 With a display (``DISPLAY`` or ``WAYLAND_DISPLAY`` set) the ``rerun`` viewer binary of this
-environment is started on the file; without one a summary is printed: entities with their
-row/frame counts, timelines with their time ranges, and the variants (``robot/{variant}``).
+environment is started on the file; without one a summary is printed: timelines with their
+time ranges, the variants (``robot/{variant}``), one line per entity group (``full``: per
+entity, with row/frame counts) and how to view the file elsewhere.
 """
 
 from __future__ import annotations
@@ -273,8 +274,10 @@ def _fmt_time(value: float, kind: str) -> str:
     return f"{value:.3f} s" if kind == "duration" else (f"{int(value)}" if kind == "sequence" else f"{value:.3f}")
 
 
-def format_summary(summary: RecordingSummary) -> str:
-    """A plain-text summary: file, timelines with ranges, variants, entities with counts."""
+def format_summary(summary: RecordingSummary, *, full: bool = False) -> str:
+    """A plain-text summary: file, timelines with ranges, variants, then the entities: one
+    line per top-level group (count, variants beneath, frames, archetypes) or, ``full``,
+    one line per entity; last, how to view the file elsewhere."""
     lines = [
         f"Rerun recording {summary.path} ({summary.size_bytes / 1e6:.2f} MB, written by Rerun "
         f"{summary.writer_version}, installed {summary.installed_version}, application "
@@ -289,8 +292,24 @@ def format_summary(summary: RecordingSummary) -> str:
         )
     variants = summary.variants
     lines.append(f"variants ({len(variants)}): {', '.join(variants) if variants else '(none)'}")
+    lines += _entity_lines(summary) if full else _group_lines(summary)
+    lines += viewing_hint(summary.path, summary.installed_version)
+    return "\n".join(lines)
+
+
+def viewing_hint(path: Path, rerun_version: str) -> list[str]:
+    """How to open the recording where this machine shows no viewer."""
+    return [
+        "to view it:",
+        f"  rerun {path}    (the desktop viewer of pip install rerun-sdk=={rerun_version})",
+        f"  rerun --web-viewer {path}    (in a browser)",
+        "  or copy the .rrd file to a machine with a display and open it there",
+    ]
+
+
+def _entity_lines(summary: RecordingSummary) -> list[str]:
     width = max((len(p) for p in summary.entities), default=10) + 2
-    lines.append(f"entities ({len(summary.entities)}):")
+    lines = [f"entities ({len(summary.entities)}):"]
     for path, info in summary.entities.items():
         parts = []
         if info.static_rows:
@@ -302,7 +321,31 @@ def format_summary(summary: RecordingSummary) -> str:
             extra = f", {rows} rows" if rows != frames else ""
             parts.append(f"{tl}: {frames} frames{extra} [{_fmt_time(lo, kind)} .. {_fmt_time(hi, kind)}]")
         lines.append(f"  /{path:<{width}}{'; '.join(parts):<60}  {', '.join(info.archetypes)}")
-    return "\n".join(lines)
+    return lines
+
+
+def _group_lines(summary: RecordingSummary) -> list[str]:
+    """One line per top-level entity group (``/robot``, ``/metric``, ...)."""
+    groups: dict[str, list[EntityInfo]] = {}
+    for path, info in summary.entities.items():
+        groups.setdefault(path.split("/")[0], []).append(info)
+    variants = summary.variants
+    width = max((len(g) for g in groups), default=4) + 2
+    lines = [f"entities ({len(summary.entities)}, in {len(groups)} groups; --full lists each):"]
+    for group, infos in groups.items():
+        under = [v for v in variants if any(i.path.split("/")[1:2] == [v] for i in infos)]
+        frames = {}
+        for info in infos:
+            for tl, n in info.frames.items():
+                frames[tl] = max(frames.get(tl, 0), n)
+        parts = [f"{len(infos)} entit{'y' if len(infos) == 1 else 'ies'}"]
+        if under:
+            parts.append(f"per variant ({len(under)})")
+        parts += [f"{tl}: up to {n} frames" for tl, n in frames.items()]
+        archetypes = sorted({a for info in infos for a in info.archetypes})
+        shown = ", ".join(archetypes[:4]) + (f", +{len(archetypes) - 4}" if len(archetypes) > 4 else "")
+        lines.append(f"  /{group:<{width}}{'; '.join(parts):<58}  {shown}")
+    return lines
 
 
 def has_display() -> bool:
@@ -317,13 +360,14 @@ def viewer_binary() -> str | None:
     return shutil.which("rerun")
 
 
-def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = False) -> int:
+def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = False, full: bool = False) -> int:
     """Open a recording in the Rerun viewer (with a display) or print its summary.
 
     Args:
         path: a run directory (``DIR/recording.rrd``) or an ``.rrd`` file.
         spawn_viewer: start the viewer when a display is available; False: summary only.
         wait: block until the viewer is closed and return its exit code.
+        full: the summary lists every entity (else one line per entity group).
 
     Returns:
         0 on success, the viewer's exit code if it fails (or 1 if it cannot be found).
@@ -336,7 +380,7 @@ def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = F
         viewer = viewer_binary()
         if viewer is None:
             print("the Rerun viewer binary 'rerun' was not found (pip install rerun-sdk); summary instead:")
-            print(format_summary(summary))
+            print(format_summary(summary, full=full))
             return 1
         process = subprocess.Popen([viewer, str(summary.path)], start_new_session=not wait)
         try:
@@ -346,14 +390,14 @@ def replay(path: str | os.PathLike, *, spawn_viewer: bool = True, wait: bool = F
             return 0
         if code != 0:
             print(f"the Rerun viewer exited with code {code}; summary of the recording:")
-            print(format_summary(summary))
+            print(format_summary(summary, full=full))
         return code
     if spawn_viewer:
         print(
             "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): not starting the Rerun "
             "viewer; summary of the recording:"
         )
-    print(format_summary(summary))
+    print(format_summary(summary, full=full))
     return 0
 
 
@@ -363,10 +407,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Replay a geodesic-transfer Rerun recording.")
     parser.add_argument("path", help="run directory (holding recording.rrd) or .rrd file")
     parser.add_argument("--summary", action="store_true", help="print the summary, no viewer")
+    parser.add_argument("--full", action="store_true", help="the summary lists every entity")
     parser.add_argument("--wait", action="store_true", help="wait for the viewer to close")
     args = parser.parse_args(argv)
     try:
-        return replay(args.path, spawn_viewer=not args.summary, wait=args.wait)
+        return replay(args.path, spawn_viewer=not args.summary, wait=args.wait, full=args.full)
     except RecordingError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

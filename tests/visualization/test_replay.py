@@ -4,6 +4,7 @@ headless and starts the viewer when there is a display."""
 from __future__ import annotations
 
 import os
+import re
 import stat
 import sys
 from pathlib import Path
@@ -89,9 +90,40 @@ def test_headless_summary(run_dir, no_display, capsys):
     assert f"motion_time  duration  0.000 s .. {(T_STEPS - 1) * 0.1:.3f} s  ({T_STEPS} steps)" in out
     assert "iteration    sequence  0 .. 19  (20 steps)" in out
     assert "variants (2): baseline, ours" in out
+    assert "/robot/ours/links/forearm" not in out  # one line per group; --full lists each entity
+    assert re.search(r"\n  /robot +\d+ entities; per variant \(2\); motion_time: up to 50 frames", out)
+    assert re.search(r"\n  /solver +\d+ entities; per variant \(2\); iteration: up to 20 frames", out)
+    path = run_dir / "recording.rrd"
+    assert out.endswith(
+        "to view it:\n"
+        f"  rerun {path}    (the desktop viewer of pip install rerun-sdk=={rr.__version__})\n"
+        f"  rerun --web-viewer {path}    (in a browser)\n"
+        "  or copy the .rrd file to a machine with a display and open it there\n"
+    )
+    assert len(out.splitlines()) <= 30
+
+
+def test_full_summary_lists_every_entity(run_dir, no_display, capsys):
+    assert replay(run_dir, full=True) == 0
+    out = capsys.readouterr().out
     assert "/robot/ours/links/forearm" in out and "motion_time: 50 frames" in out
     assert "/solver/baseline/energy" in out and "iteration: 20 frames [0 .. 19]" in out
     assert "/human/skeleton" in out and "/scores" in out
+
+
+def test_the_cli_summary_of_a_real_run_is_short(tmp_path, capsys):
+    """A transfer's recording (over 200 entities) summarised in at most 30 lines."""
+    from geodesic_transfer.cli import main
+
+    args = ["-q", "transfer", "synthetic_reach.xml", "--variants", "kinetic,exp", "--out", str(tmp_path)]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(["replay", str(tmp_path), "--summary"]) == 0
+    short = capsys.readouterr().out
+    assert main(["replay", str(tmp_path), "--summary", "--full"]) == 0
+    full = capsys.readouterr().out
+    assert len(short.splitlines()) <= 30 < len(full.splitlines())
+    assert f"rerun --web-viewer {tmp_path / 'recording.rrd'}" in short
 
 
 def test_summary_only_accepts_the_file_itself(run_dir, capsys):
