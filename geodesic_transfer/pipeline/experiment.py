@@ -38,6 +38,7 @@ from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.timing import time_parameterize
 from geodesic_transfer.pipeline.executable import Timings, not_executable_message, time_variant
 from geodesic_transfer.pipeline.variants import build_metric
+from geodesic_transfer.progress import GeodesicProgress
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
 
@@ -328,7 +329,7 @@ def run_variant(
     obstacle_provider,
     mesh_checker,
     mesh_stride: int,
-    progress: bool = False,
+    progress: GeodesicProgress | None = None,
     initial_control_points: torch.Tensor | None = None,
     certifier=None,
 ) -> VariantResult:
@@ -352,12 +353,9 @@ def run_variant(
     else:
         metric = build_metric(arm, variant, self_provider, obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
-        from geodesic_transfer.progress import ProgressBar
-
         # solve_geodesic refuses end points inside a region (naming the problems); the variant
         # name is added here, where it is known
-        most = settings.max_iterations * (settings.refinements + 1)  # each refinement may run again
-        with ProgressBar(f"  {name}: {G} geodesic(s)", most, enabled=progress) as bar:
+        with (progress or GeodesicProgress(name, 0, enabled=False)).stage(name, G) as update:
             try:
                 solution = solve_geodesic(
                     metric,
@@ -365,7 +363,7 @@ def run_variant(
                     keys.q[1:],
                     settings if initial_control_points is None else replace(settings, starts=1),
                     initial_control_points=initial_control_points,
-                    callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
+                    callback=lambda it, energy: update(it + 1, f"energy {float(energy.nansum()):.4g}"),
                 )
             except SolverError as error:
                 raise SolverError(f"variant '{name}': {error}") from None
@@ -539,6 +537,9 @@ def run_experiment(
             settings.dense_factor * settings.num_samples + 1,
         )
     results = {}
+    solved = sum(v.metric != "collision_ik" for v in config.variants.values())  # variants of geodesics
+    tracker = GeodesicProgress(config.name, (len(keys.q) - 1) * solved, enabled=progress)
+    log = tracker.logging(log)
     for name, variant in config.variants.items():
         result = run_variant(
             name,
@@ -550,7 +551,7 @@ def run_experiment(
             obstacle_provider,
             scene.mesh_checker,
             config.evaluation.mesh_check_stride,
-            progress=progress,
+            progress=tracker,
             # a continuation: the geodesics of an earlier variant (the config checks the order)
             initial_control_points=None
             if variant.initial_guess is None
@@ -576,6 +577,7 @@ def run_experiment(
         if warning:
             log(warning)
         results[name] = result
+    tracker.close()
     if "kinetic" in results and config.variants["kinetic"].metric == "kinetic":
         results = _with_kinetic_comparison(results)
     from geodesic_transfer.collision.obstacles import base_from_world
