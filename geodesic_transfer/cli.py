@@ -277,7 +277,8 @@ def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
     p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty output directory")
     p.add_argument(
         "--data-dir",
-        help="directory the motion paths resolve against (default $GEODESIC_TRANSFER_DATA)",
+        help="directory the motion paths resolve against (default: the config's data_dir, else "
+        "$GEODESIC_TRANSFER_DATA)",
     )
     p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
