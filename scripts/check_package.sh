@@ -16,10 +16,16 @@ started=$(date +%s)
   exit 1
 }
 wheel=$(ls "$work"/dist/*.whl)
-ls "$work"/dist/*.tar.gz >/dev/null
+sdist=$(ls "$work"/dist/*.tar.gz)
+"$PYTHON" -m zipfile -l "$wheel" >"$work/wheel.txt"
+tar tzf "$sdist" >"$work/sdist.txt"
+grep -q "geodesic_transfer/resources/configs/table.yaml" "$work/sdist.txt" || {
+  echo "package: the sdist lacks the shipped configs" >&2
+  exit 1
+}
 for shipped in resources/configs/table.yaml resources/configs/transfer.yaml resources/data/synthetic_reach.xml \
   resources/data/armar6_collision.json py.typed; do
-  "$PYTHON" -m zipfile -l "$wheel" | grep -q "geodesic_transfer/$shipped" || {
+  grep -q "geodesic_transfer/$shipped" "$work/wheel.txt" || {
     echo "package: the wheel lacks geodesic_transfer/$shipped" >&2
     exit 1
   }

@@ -19,7 +19,8 @@ from geodesic_transfer.runtime import configure_threads
 configure_threads()  # one torch thread: see geodesic_transfer/runtime.py
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-os.environ.setdefault(DATA_ENV, str(REPO_ROOT.parent / "shared" / "data"))  # the checkout's, for development
+if not os.environ.get(DATA_ENV):  # the checkout's, for development (the package has no default)
+    os.environ[DATA_ENV] = str(REPO_ROOT.parent / "shared" / "data")
 
 
 def _in_ci() -> bool:
