@@ -37,7 +37,7 @@ def kinetic_length(arm, solution, samples: int = 2001) -> float:
 
 
 def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTURBATIONS) -> dict:
-    """Solve variant ``variant`` of the single-geodesic scene ``configs/<name>.yaml`` once per
+    """Solve variant ``variant`` of the shipped single-geodesic scene ``<name>`` once per
     initial perturbation; returns the runs and the min / median / max final energy."""
     from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
     from geodesic_transfer.errors import ConfigFileError

@@ -1,6 +1,6 @@
 """Run every paper experiment and write ``report.md`` with our tables beside the paper's.
 
-Experiments (``configs/``): reaching, waving short, waving long (Trial_75 stands in for
+Experiments (the shipped configs): reaching, waving short, waving long (Trial_75 stands in for
 waving_neutral04), hand to mouth (stands in for throwing and pointing), arms crossing,
 table, waving long with an obstacle. Each runs into ``OUT/<name>/`` like ``experiment``.
 """

@@ -404,7 +404,7 @@ def test_bad_output_paths_and_transfer_configs_are_refused_before_any_work(tmp_p
 
 
 def test_transfer_offers_the_collision_ik_baseline_without_a_config(tmp_path, capsys):
-    """``--variants`` takes collision_ik although configs/transfer.yaml does not define it; the
+    """``--variants`` takes collision_ik although the shipped transfer config does not define it; the
     written config.yaml records it, so the run reproduces."""
     out = tmp_path / "o"
     args = ["--quiet", "transfer", SYNTHETIC, "--variants", "collision_ik", "--no-record"]
