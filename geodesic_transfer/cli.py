@@ -1,20 +1,24 @@
-"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: parsing and printing only.
+"""Command-line interface: ``geodesic-transfer SUBCOMMAND``. Thin: each command parses its
+options, calls one library function and prints its result (docs/cli.md lists them all).
 
 Exit codes: 0 success, 2 bad input (config, file, arguments), 3 solver failure (a solver
 error, or a strict-barrier variant that is not certified), 130 interrupted (Ctrl-C), 1
 unexpected error; ``batch`` also 4: some motions failed (pipeline/batch.py).
+
+The modules that import torch are imported inside the commands (the one exception to
+importing at the top): parsing, ``--help``, ``--version`` and ``configs`` stay fast.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import warnings
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR
+from geodesic_transfer import __version__
+from geodesic_transfer.config.data_dir import motion_file
 from geodesic_transfer.errors import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -24,6 +28,7 @@ from geodesic_transfer.errors import (
     GeodesicTransferError,
     SolverError,
 )
+from geodesic_transfer.resources import TRANSFER_CONFIG, config_file, copy_configs, shipped_config, shipped_configs
 
 
 def _log(args):
@@ -33,24 +38,9 @@ def _log(args):
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    import torch
+    from geodesic_transfer.robot.registry import robots_report
 
-    from geodesic_transfer.robot import available_robots, load_robot
-
-    report = {}
-    for name, arms in available_robots().items():
-        for arm_name in arms:
-            arm = load_robot(name, arm_name)
-            q = ((arm.lower + arm.upper) / 2)[None]
-            report[f"{name}/{arm_name}"] = {
-                "dof": arm.dof,
-                "joints": list(arm.joint_names),
-                "lower": [round(v, 4) for v in arm.lower.tolist()],
-                "upper": [round(v, 4) for v in arm.upper.tolist()],
-                "arm_length_m": round(arm.arm_length(), 4),
-                "mass_matrix_diag_at_mid_range": [round(v, 5) for v in torch.diagonal(arm.mass_matrix(q)[0]).tolist()],
-            }
-    print(json.dumps(report, indent=2))
+    print(json.dumps(robots_report(), indent=2))
     return EXIT_OK
 
 
@@ -80,12 +70,16 @@ def _write_run(result, out: Path, args) -> int:
     return report_uncertified({result.config.name: result.uncertified()})
 
 
-def _cmd_experiment(args: argparse.Namespace) -> int:
-    from geodesic_transfer.config.experiment import load_experiment
+def _overrides(args: argparse.Namespace) -> list[str]:
+    """The ``--set KEY=VALUE`` overrides, ``--timing`` as one of them."""
+    timing = [f"timing={args.timing}"] if getattr(args, "timing", None) is not None else []
+    return [*args.set, *timing]
 
-    config = load_experiment(args.config, data_dir=args.data_dir)
-    if args.timing is not None:
-        config = dataclasses.replace(config, timing=args.timing)
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from geodesic_transfer.config.experiment import load_experiment_file
+
+    config = load_experiment_file(args.config, _overrides(args), data_dir=args.data_dir)
     return _run_config(config, Path(args.out), args)
 
 
@@ -100,13 +94,12 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _cmd_transfer(args: argparse.Namespace) -> int:
-    from geodesic_transfer.pipeline.transfer import run_transfer, transfer_mapping
+    from geodesic_transfer.config.transfer import transfer_mapping
+    from geodesic_transfer.pipeline.transfer import run_transfer
 
-    where = args.config or CONFIG_DIR / "transfer.yaml"
+    where = config_file(args.config) if args.config else shipped_config(TRANSFER_CONFIG)
     motion = motion_file(args.motion, args.data_dir)
-    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants)
-    if args.timing is not None:
-        base["timing"] = args.timing
+    base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants, overrides=_overrides(args))
     return _report_transfer(run_transfer(base, args.arm, Path(args.out), _transfer_options(args)), args)
 
 
@@ -135,25 +128,6 @@ def _report_transfer(outcome, args) -> int:
     return report_uncertified(outcome.uncertified)
 
 
-def motion_file(given: str, data_dir=None) -> Path:
-    """A motion argument as a file: the path as given (relative to the current directory),
-    else relative to the data directory (``--data-dir``, default :func:`default_data_dir`)."""
-    from geodesic_transfer.config.experiment import default_data_dir
-
-    path = Path(given)
-    root = Path(data_dir or default_data_dir()).resolve()
-    searched = [path] if path.is_absolute() else [path, root / path]
-    for candidate in searched:
-        if candidate.is_file():
-            return candidate
-    if any(candidate.is_dir() for candidate in searched):
-        raise ConfigFileError(f"motion '{given}' is a directory; give an MMM .xml file.")
-    raise ConfigFileError(
-        f"motion file '{given}' not found (searched {' and '.join(str(c) for c in searched)}; data "
-        f"directory {root}); pass --data-dir pointing at your KIT download, or a path to the file."
-    )
-
-
 def _cmd_batch(args: argparse.Namespace) -> int:
     from geodesic_transfer.pipeline.batch import BatchOptions, plan, run_batch
     from geodesic_transfer.pipeline.batch_inputs import collect_items
@@ -163,9 +137,10 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     options = BatchOptions(
         out=Path(args.out),
         arm=args.arm,
-        config=Path(args.config) if args.config else None,
+        config=config_file(args.config) if args.config else None,
         tolerance=args.tolerance,
         variants=args.variants,
+        overrides=tuple(args.set),
         data_dir=args.data_dir,
         record=not args.no_record,
         overwrite=args.overwrite,
@@ -190,6 +165,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         record=not args.no_record,
         progress=not args.quiet,
         ablation=not args.no_ablation,
+        overrides=args.set,
     )
 
 
@@ -233,7 +209,9 @@ def check_output_file(path: Path, overwrite: bool) -> None:
 def _cmd_certify(args: argparse.Namespace) -> int:
     from geodesic_transfer.certification.trajectory import certify_trajectory
 
-    certificate, arm = certify_trajectory(args.trajectory, args.robot, args.arm, args.scene, args.geometry)
+    certificate, arm = certify_trajectory(
+        args.trajectory, args.robot, args.arm, config_file(args.scene) if args.scene else None, args.geometry
+    )
     if args.json:
         print(json.dumps({"trajectory": str(args.trajectory), "robot": arm.name, **certificate.to_json()}, indent=2))
     elif not args.quiet or not certificate.proven:
@@ -245,7 +223,27 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from geodesic_transfer.visualization.replay import replay
 
-    return replay(Path(args.path), spawn_viewer=not args.summary)
+    return replay(Path(args.path), spawn_viewer=not args.summary, full=args.full)
+
+
+def _cmd_configs(args: argparse.Namespace) -> int:
+    if args.copy:
+        written = copy_configs(args.copy, overwrite=args.overwrite)
+        if not args.quiet:
+            print(
+                f"copied {len(written)} configs to {args.copy}; run one with: geodesic-transfer experiment "
+                f"{Path(args.copy) / 'table.yaml'}"
+            )
+        return EXIT_OK
+    from geodesic_transfer.config.strict import load_yaml
+
+    for name, path in shipped_configs().items():
+        scene = load_yaml(path).get("scene") or {}
+        motion = scene.get("motion") or {}
+        kind = "transfer" if "motion" in scene and not motion.get("file") else "motion" if motion else "scene"
+        command = f"transfer MOTION --config {name}" if kind == "transfer" else f"experiment {name}"
+        print(f"{name:22s} {kind:9s} geodesic-transfer {command:34s} {path}")
+    return EXIT_OK
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -263,12 +261,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     )
 
 
+def _set_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one config field by its YAML path, e.g. --set solver.starts=4 --set variants.inv.sigma=0.1 "
+        "(VALUE is YAML; repeatable; checked as the config file is)",
+    )
+
+
 def _common(p: argparse.ArgumentParser, out_default: str | None = None) -> None:
     p.add_argument("--out", default=out_default, required=out_default is None, help="output directory")
     p.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty output directory")
     p.add_argument(
         "--data-dir",
-        help="directory the motion paths resolve against (default $GEODESIC_TRANSFER_DATA)",
+        help="directory the motion paths resolve against (default: the config's data_dir, else "
+        "$GEODESIC_TRANSFER_DATA)",
     )
     p.add_argument("--no-record", action="store_true", help="do not write recording.rrd")
 
@@ -291,11 +301,13 @@ def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
         "--variants",
         help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
     )
-    p.add_argument("--config", help="YAML with robot/variants/solver overrides (default configs/transfer.yaml)")
+    p.add_argument(
+        "--config", help="transfer config: a YAML file, or a shipped config's name (default: the shipped 'transfer')"
+    )
     p.add_argument(
         "--tolerance",
         type=float,
-        help="segmentation tolerance (rad; default: the config's, 0.15 in configs/transfer.yaml)",
+        help="segmentation tolerance (rad; default: the config's, 0.15 in the shipped 'transfer')",
     )
 
 
@@ -304,39 +316,56 @@ def build_parser() -> argparse.ArgumentParser:
         prog="geodesic-transfer",
         description="Human motion to humanoid robot motion as collision-safe geodesics.",
     )
-    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors")
-    sub = parser.add_subparsers(dest="command", required=True)
-    robots = sub.add_parser("robots", help="list the built-in robot arms and their models")
+    parser.add_argument("--version", action="version", version=f"geodesic-transfer {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="print only errors (also after the command)")
+    # the global options again on every command (so `COMMAND ... -q` works); SUPPRESS keeps
+    # the value given before the command when the command's own is absent
+    shared = argparse.ArgumentParser(add_help=False)
+    shared.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="print only errors")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, **kwargs) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[shared], **kwargs)
+
+    robots = command("robots", help="list the built-in robot arms and their models")
     robots.set_defaults(func=_cmd_robots)
-    demo = sub.add_parser(
+    demo = command(
         "demo",
         help="the main job: table and arms-crossing scenes and a transfer "
         "(of MOTION, or of the project's synthetic clip)",
     )
     demo.add_argument(
-        "motion", nargs="?", help="MMM XML motion, a path or relative to --data-dir (default: data/synthetic_reach.xml)"
+        "motion",
+        nargs="?",
+        help="MMM XML motion, a path or relative to --data-dir (default: the shipped synthetic_reach.xml)",
     )
     demo.add_argument(
         "--arm", choices=("right", "left"), default="right", help="arm of the motion transfer (default right)"
     )
     _common(demo, "runs/demo")
     demo.set_defaults(func=_cmd_demo)
-    experiment = sub.add_parser("experiment", help="run a YAML-configured experiment")
-    experiment.add_argument("config", help="experiment YAML (see configs/)")
+    experiment = command("experiment", help="run a YAML-configured experiment")
+    experiment.add_argument(
+        "config", help="experiment config: a YAML file, or a shipped config's name (`geodesic-transfer configs`)"
+    )
     _common(experiment)
     _timing_option(experiment)
+    _set_option(experiment)
     experiment.set_defaults(func=_cmd_experiment)
-    transfer = sub.add_parser("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
-    transfer.add_argument("motion", help="MMM XML motion file (a path, or relative to --data-dir)")
+    transfer = command("transfer", help="transfer a KIT/MMM motion file to ARMAR-6")
+    transfer.add_argument(
+        "motion", help="MMM XML motion file: a path, relative to --data-dir, or the shipped synthetic_reach.xml"
+    )
     _transfer_options_arguments(transfer)
     _common(transfer)
     _timing_option(transfer)
+    _set_option(transfer)
     transfer.set_defaults(func=_cmd_transfer)
-    retime = sub.add_parser("retime", help="retime an earlier run's geodesics within the robot's limits (no new solve)")
+    retime = command("retime", help="retime an earlier run's geodesics within the robot's limits (no new solve)")
     retime.add_argument("run", help="output directory of an earlier experiment or transfer")
     retime.add_argument("--variants", help="comma-separated variant names (default: all of the run)")
     retime.set_defaults(func=_cmd_retime)
-    batch = sub.add_parser(
+    batch = command(
         "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
     )
     batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
@@ -345,17 +374,21 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
     batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")
     _common(batch)
+    _set_option(batch)
     batch.set_defaults(func=_cmd_batch)
-    reproduce = sub.add_parser("reproduce", help="run the paper's experiments and write report.md")
+    reproduce = command("reproduce", help="run the paper's experiments and write report.md")
     _common(reproduce)
-    reproduce.add_argument("--only", help="comma-separated experiment names (configs/*.yaml), e.g. table,arms_crossing")
+    reproduce.add_argument(
+        "--only", help="comma-separated experiment names (shipped configs), e.g. table,arms_crossing"
+    )
     reproduce.add_argument(
         "--no-ablation",
         action="store_true",
         help="leave out the region-metric ablation on the motion experiments (about 14 variants per motion)",
     )
+    _set_option(reproduce)
     reproduce.set_defaults(func=_cmd_reproduce)
-    bench = sub.add_parser("benchmark", help="timing suite, JSON")
+    bench = command("benchmark", help="timing suite, JSON")
     bench.add_argument("--out", help="JSON file to write")
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument(
@@ -375,19 +408,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument("--seed", type=int, default=0, help="seed of the --fuzz problems (default 0)")
     bench.set_defaults(func=_cmd_benchmark)
-    certify = sub.add_parser(
+    certify = command(
         "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"
     )
     certify.add_argument("trajectory", help="trajectory .npz or .csv (a time column, then one column per joint)")
     certify.add_argument("--robot", default="armar6", help="robot (default armar6)")
     certify.add_argument("--arm", default="right", help="arm of the trajectory (default right)")
-    certify.add_argument("--scene", help="experiment or scene YAML with obstacles / other_arm (default: none)")
+    certify.add_argument(
+        "--scene",
+        help="experiment or scene YAML with obstacles / other_arm, or a shipped config's name (default: none)",
+    )
     certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
     certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
     certify.set_defaults(func=_cmd_certify)
-    replay = sub.add_parser("replay", help="open a run's recording.rrd in the Rerun viewer")
+    configs = command("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
+    configs.add_argument("--copy", metavar="DIR", help="copy every shipped config into DIR")
+    configs.add_argument("--overwrite", action="store_true", help="replace configs of the same name in DIR")
+    configs.set_defaults(func=_cmd_configs)
+    replay = command("replay", help="open a run's recording.rrd in the Rerun viewer")
     replay.add_argument("path", help="run directory or .rrd file")
     replay.add_argument("--summary", action="store_true", help="print the summary, do not open a viewer")
+    replay.add_argument(
+        "--full", action="store_true", help="the summary lists every entity (default: one line per group)"
+    )
     replay.set_defaults(func=_cmd_replay)
     return parser
 
@@ -395,9 +438,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from geodesic_transfer.runtime import configure_threads
+    if args.func is not _cmd_configs:  # the one command without torch
+        from geodesic_transfer.runtime import configure_threads
 
-    configure_threads()
+        configure_threads()
     try:
         with warnings.catch_warnings():  # restored on return: main() may be called from Python
             _configure_warnings(args.quiet)

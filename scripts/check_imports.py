@@ -30,8 +30,9 @@ PACKAGE = "geodesic_transfer"
 #: one layer are allowed while they make no cycle. ``geodesic_transfer`` is the package's own
 #: ``__init__`` (the public API), which gathers from the layers below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    # Ground: error types, file helpers, rotation maths, process settings, progress lines.
-    ("errors", "files", "rotations", "runtime", "progress"),
+    # Ground: error types, file helpers, rotation maths, process settings, progress lines, the
+    # package's shipped configs and data files.
+    ("errors", "files", "rotations", "runtime", "progress", "resources"),
     # Robot models and kinematics; human motion recordings.
     ("robot", "motion"),
     # The human arm model; Riemannian metrics on the robot's joint space.

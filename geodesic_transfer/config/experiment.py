@@ -4,7 +4,7 @@ A scene is either one geodesic between ``start`` and ``goal`` (each a joint vect
 position solved by IK) or a ``motion`` file transferred segment by segment. Obstacles are
 given in the robot's WORLD frame (URDF root link 'world'; ARMAR-6 faces +x).
 
-Example (``configs/table.yaml``, without its ``paper`` numbers)::
+Example (the shipped ``table`` config, without its ``paper`` numbers)::
 
     name: table
     robot: {name: armar6, arm: right}
@@ -27,26 +27,20 @@ pose (the goal from the start): ``goal: {hand: [0.62, -0.25, 1.02]}``.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
 
+from geodesic_transfer.collision.obstacles import obstacle_from_config
+from geodesic_transfer.config.data_dir import default_data_dir, no_data_dir_message
+from geodesic_transfer.config.overrides import apply_overrides
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
-from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.errors import CollisionModelError, ConfigFileError, MetricError
+from geodesic_transfer.evaluation.scores import SCORE_KEYS
+from geodesic_transfer.metrics.barriers import BARRIER_KINDS, make_barrier
+from geodesic_transfer.resources import config_file, shipped_config
+from geodesic_transfer.robot.registry import ROBOTS
 
-#: the environment variable naming the directory motion paths resolve against
-DATA_ENV = "GEODESIC_TRANSFER_DATA"
-_CHECKOUT_DATA_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data"  # a source checkout's
-
-
-def default_data_dir() -> Path:
-    """The data directory when neither ``--data-dir`` nor a config's ``data_dir`` gives one:
-    ``$GEODESIC_TRANSFER_DATA``, else the data folder of ``shared`` beside a source checkout."""
-    return Path(os.environ.get(DATA_ENV) or _CHECKOUT_DATA_DIR)
-
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"  # the shipped experiment configs
 COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle model (collision/)
 
 
@@ -132,8 +126,6 @@ class ObstacleConfig:
 
     def validate(self, path: str) -> None:
         """The obstacle parser's own checks (fields per type, positive sizes, rotations)."""
-        from geodesic_transfer.collision.obstacles import obstacle_from_config
-        from geodesic_transfer.errors import CollisionModelError
 
         try:
             obstacle_from_config(self.to_mapping(), path)
@@ -204,7 +196,6 @@ class TermConfig:
 
 def _barrier_params() -> dict[str, tuple[str, ...]]:
     """The config parameters of each barrier kind: its fields, less the solver's floor."""
-    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
 
     return {k: tuple(f.name for f in fields(cls) if f.name != "floor") for k, cls in BARRIER_KINDS.items()}
 
@@ -284,8 +275,6 @@ class VariantConfig:
             path,
             "a barrier variant with every term disabled has no barrier; enable a term or use metric: kinetic.",
         )
-        from geodesic_transfer.errors import MetricError
-        from geodesic_transfer.metrics.barriers import make_barrier
 
         for term in _TERMS:  # as build_metric makes them
             override = getattr(self, term)
@@ -424,7 +413,6 @@ class ExperimentConfig:
                 where,
                 f"'{source}' is CollisionIK, which solves no geodesics; name a geodesic variant.",
             )
-        from geodesic_transfer.robot.registry import ROBOTS
 
         name = self.robot.name
         _require(
@@ -446,7 +434,6 @@ class ExperimentConfig:
             f"{', '.join(COLLISION_MODELS)}), so obstacles would be neither avoided nor scored; "
             "remove them or use such a robot.",
         )
-        from geodesic_transfer.evaluation.scores import SCORE_KEYS
 
         # (the variant names under a score are not checked: a config trimmed to fewer variants,
         # e.g. by `transfer --variants`, keeps the paper's numbers of the others)
@@ -460,13 +447,21 @@ class ExperimentConfig:
 
     def with_data_dir(self, data_dir: str | Path | None = None) -> ExperimentConfig:
         """This config with the data directory its motion resolves against made absolute:
-        ``data_dir`` (``--data-dir``) wins over the config's own, else :func:`default_data_dir`.
-        The one place a motion path is resolved (:func:`load_experiment` calls it); the config
-        records the directory, so a run's config.yaml reproduces it. A scene without a motion
-        is returned as it is."""
+        ``data_dir`` (``--data-dir``), else the config's own ``data_dir``, else
+        :func:`default_data_dir` (``$GEODESIC_TRANSFER_DATA``); with none of them, the folder of
+        an absolute motion file, and a relative one is refused, naming the three ways. The one
+        place a motion path is resolved (:func:`load_experiment` calls it); the config records
+        the directory, so a run's config.yaml reproduces it. A scene without a motion is
+        returned as it is."""
         if self.scene.motion is None:
             return self
-        return replace(self, data_dir=str(Path(data_dir or self.data_dir or default_data_dir()).resolve()))
+        given = data_dir or self.data_dir or default_data_dir()
+        if given:
+            return replace(self, data_dir=str(Path(given).expanduser().resolve()))
+        file = Path(self.scene.motion.file)
+        if file.is_absolute():
+            return replace(self, data_dir=str(file.parent))
+        raise ConfigFileError(no_data_dir_message(f"scene.motion.file: '{file}'"))
 
     @property
     def motion_path(self) -> Path | None:
@@ -520,7 +515,6 @@ def load_experiment(source: str | Path | dict, *, data_dir: str | Path | None = 
 
 
 def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
-    from geodesic_transfer.metrics.barriers import BARRIER_KINDS
 
     if variant.metric != "barrier":
         return variant
@@ -533,9 +527,30 @@ def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
 
 
 def load_shipped_experiment(name: str, *, mesh_check: bool | None = None, data_dir=None) -> ExperimentConfig:
-    """``configs/<name>.yaml``, with ``evaluation.mesh_check`` set when given (benchmarks
+    """The shipped config ``name``, with ``evaluation.mesh_check`` set when given (benchmarks
     leave the slow mesh check out), its motion resolved against ``data_dir`` when given."""
-    data = load_yaml(CONFIG_DIR / f"{name}.yaml")
+    data = load_yaml(shipped_config(name))
     if mesh_check is not None:
         data.setdefault("evaluation", {})["mesh_check"] = mesh_check
     return load_experiment(data, data_dir=data_dir)
+
+
+def load_experiment_file(
+    given: str | Path, overrides: list[str] | tuple[str, ...] | None = None, *, data_dir=None
+) -> ExperimentConfig:
+    """The experiment of a config file (``given``: a path, or a shipped config's name) with
+    the ``--set KEY=VALUE`` ``overrides`` applied and its motion resolved against ``data_dir``
+    (``--data-dir``) when given; a transfer config (its motion file left
+    for ``transfer`` to set) is refused with a pointer to that command."""
+
+    path = config_file(given)
+    data = load_yaml(path)
+    scene = data.get("scene") if isinstance(data, dict) else None
+    motion = scene.get("motion") if isinstance(scene, dict) else None
+    if isinstance(motion, dict) and not motion.get("file"):
+        raise ConfigFileError(
+            f"{given}: this is a transfer config (its scene.motion.file is empty: `transfer` sets it from "
+            f"its MOTION argument), not an experiment config; use `geodesic-transfer transfer MOTION.xml "
+            f"--config {given}`."
+        )
+    return load_experiment(apply_overrides(data, overrides), data_dir=data_dir)

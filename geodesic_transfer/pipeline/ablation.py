@@ -25,8 +25,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR, ExperimentConfig, load_experiment
-from geodesic_transfer.config.strict import load_yaml
+from geodesic_transfer.config.experiment import ExperimentConfig, load_experiment
+from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.experiment import run_experiment
 
@@ -89,8 +89,9 @@ KEPT = (
 
 
 def _with_variants(config: ExperimentConfig, variants: dict[str, dict]) -> ExperimentConfig:
-    """The experiment with M and the given variants only (no mesh check, no paper numbers)."""
-    raw = load_yaml(CONFIG_DIR / f"{config.name}.yaml")
+    """The experiment with M and the given variants only (no mesh check, no paper numbers);
+    the rest as ``config`` (its ``--set`` overrides included)."""
+    raw = to_plain(config)
     raw["variants"] = {"kinetic": {"metric": "kinetic"}, **variants}
     raw.pop("paper", None)
     raw["evaluation"] = {**(raw.get("evaluation") or {}), "mesh_check": False}

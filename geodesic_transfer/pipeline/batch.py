@@ -27,16 +27,16 @@ from pathlib import Path
 
 import ray
 
-from geodesic_transfer.config.experiment import CONFIG_DIR
 from geodesic_transfer.config.strict import to_plain
+from geodesic_transfer.config.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_SOLVER_FAILURE, ConfigFileError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.batch_inputs import BatchItem
 from geodesic_transfer.pipeline.batch_summary import write_summaries
 from geodesic_transfer.pipeline.batch_worker import transfer_motion
 from geodesic_transfer.pipeline.outputs import STAGING_PREFIX, TWO_ARMS_REPORT, prepare_output_dir
-from geodesic_transfer.pipeline.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.progress import ProgressBar
+from geodesic_transfer.resources import TRANSFER_CONFIG, shipped_config
 
 EXIT_SOME_FAILED = 4
 MANIFEST = "manifest.jsonl"
@@ -54,6 +54,7 @@ class BatchOptions:
     config: Path | None = None
     tolerance: float | None = None
     variants: str | None = None
+    overrides: tuple[str, ...] = ()  # --set KEY=VALUE of every motion's config
     data_dir: str | None = None
     record: bool = True
     overwrite: bool = False
@@ -79,13 +80,15 @@ def plan(items: list[BatchItem], options: BatchOptions) -> list[Job]:
     sha256 of the resolved configs of its runs, the arm, the recording flag and the file."""
     jobs = []
     for item in items:
-        where = item.config or options.config or CONFIG_DIR / "transfer.yaml"
+        where = item.config or options.config or shipped_config(TRANSFER_CONFIG)
         tolerance = item.tolerance if item.tolerance is not None else options.tolerance
         variants = list(item.variants) if item.variants is not None else options.variants
         arm = item.arm or options.arm
         try:
-            base = transfer_mapping(where, item.motion, tolerance=tolerance, variants=variants)
-            configs = {k: to_plain(c) for k, c in arm_configs(base, arm).items()}
+            base = transfer_mapping(
+                where, item.motion, tolerance=tolerance, variants=variants, overrides=options.overrides
+            )
+            configs = {k: to_plain(c) for k, c in arm_configs(base, arm, options.data_dir).items()}
         except ConfigFileError as error:
             raise ConfigFileError(f"{item.motion} (DIR/{item.out}): {error}") from None
         digest = hashlib.sha256(item.motion.read_bytes()).hexdigest()

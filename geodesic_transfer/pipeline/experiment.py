@@ -54,7 +54,7 @@ from geodesic_transfer.metrics.regions import RegionAvoidingMetric
 from geodesic_transfer.pipeline.executable import Timings, not_executable_message, time_variant
 from geodesic_transfer.pipeline.keys import check_end_points, motion_keys, single_scene_keys
 from geodesic_transfer.pipeline.variants import build_metric
-from geodesic_transfer.progress import ProgressBar
+from geodesic_transfer.progress import GeodesicProgress
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.chain import transform_points
 from geodesic_transfer.scene import KeyConfigurations, Scene
@@ -231,11 +231,12 @@ def _concatenate(timed_segments, offsets):
 @dataclass(frozen=True)
 class RunSettings:
     """How the variants of a run are solved: the geodesic solver's settings, the continuous
-    certifier (config ``certify``; None: the sample check only) and progress bars."""
+    certifier (config ``certify``; None: the sample check only) and the run's progress
+    display (None: none)."""
 
     solver: SolverSettings
     certifier: object = None
-    progress: bool = False
+    progress: GeodesicProgress | None = None
 
 
 def run_variant(
@@ -265,11 +266,9 @@ def run_variant(
     else:
         metric = build_metric(arm, variant, scene.self_provider, scene.obstacle_provider)
         strict = constraints_from_metric(metric, strict_only=True)
-
         # solve_geodesic refuses end points inside a region (naming the problems); the variant
         # name is added here, where it is known
-        most = solver.max_iterations * (solver.refinements + 1)  # each refinement may run again
-        with ProgressBar(f"  {name}: {G} geodesic(s)", most, enabled=settings.progress) as bar:
+        with (settings.progress or GeodesicProgress(name, 0, enabled=False)).stage(name, G) as update:
             try:
                 solution = solve_geodesic(
                     metric,
@@ -277,7 +276,7 @@ def run_variant(
                     keys.q[1:],
                     solver if initial_control_points is None else replace(solver, starts=1),
                     initial_control_points=initial_control_points,
-                    callback=lambda it, energy: bar.update(it + 1, f"energy {float(energy.nansum()):.4g}"),
+                    callback=lambda it, energy: update(it + 1, f"energy {float(energy.nansum()):.4g}"),
                 )
             except SolverError as error:
                 raise SolverError(f"variant '{name}': {error}") from None
@@ -409,7 +408,10 @@ def run_experiment(
             config.certify.geometry,
             solver.dense_factor * solver.num_samples + 1,
         )
-    settings = RunSettings(solver, certifier, progress)
+    solved = sum(v.metric != "collision_ik" for v in config.variants.values())  # variants of geodesics
+    tracker = GeodesicProgress(config.name, (len(keys.q) - 1) * solved, enabled=progress)
+    log = tracker.logging(log)
+    settings = RunSettings(solver, certifier, tracker)
     results = {}
     for name, variant in config.variants.items():
         result = run_variant(
@@ -441,6 +443,7 @@ def run_experiment(
         if warning:
             log(warning)
         results[name] = result
+    tracker.close()
     if "kinetic" in results and config.variants["kinetic"].metric == "kinetic":
         results = _with_kinetic_comparison(results)
 

@@ -1,6 +1,6 @@
 """Run every paper experiment and write ``report.md`` with our tables beside the paper's.
 
-Experiments (``configs/``): reaching, waving short, waving long (Trial_75 stands in for
+Experiments (the shipped configs): reaching, waving short, waving long (Trial_75 stands in for
 waving_neutral04), hand to mouth (stands in for throwing and pointing), arms crossing,
 table, waving long with an obstacle. Each runs into ``OUT/<name>/`` like ``experiment``.
 """
@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import CONFIG_DIR, load_experiment
+from geodesic_transfer.config.experiment import load_experiment_file
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
 from geodesic_transfer.files import write_atomic
@@ -21,6 +21,7 @@ from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
 from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
 from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created, write_run
 from geodesic_transfer.pipeline.timing_report import timing_section
+from geodesic_transfer.resources import shipped_config
 
 EXPERIMENTS = (
     "reaching",
@@ -363,9 +364,11 @@ def reproduce(
     record: bool = True,
     progress: bool = False,
     ablation: bool = True,
+    overrides: list[str] | tuple[str, ...] | None = None,
 ) -> int:
     """Every experiment of :data:`EXPERIMENTS` (or ``only`` those) into ``out`` with the
-    report; ``ablation`` adds the region-metric ablation on the motion experiments run."""
+    report; ``ablation`` adds the region-metric ablation on the motion experiments run;
+    ``overrides`` (``--set KEY=VALUE``) apply to every experiment."""
     names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(EXPERIMENTS)
     if not names:
         raise GeodesicTransferError(
@@ -375,7 +378,9 @@ def reproduce(
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
         raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
-    configs = {n: load_experiment(CONFIG_DIR / f"{n}.yaml", data_dir=data_dir) for n in names}  # all checked first
+    configs = {
+        n: load_experiment_file(shipped_config(n), overrides, data_dir=data_dir) for n in names
+    }  # all checked first
     return run_many(
         configs,
         out,
