@@ -75,7 +75,7 @@ def test_importing_the_package_is_light():
 def test_transfer_motion_is_the_transfer_command_as_a_function(tmp_path):
     """The synthetic reach motion (shipped in data/), its M variant only: one run directory
     with the scores it returns."""
-    outcome = geodesic_transfer.transfer_motion(ROOT / "data" / "synthetic_reach.xml", tmp_path, variants="kinetic")
+    outcome = geodesic_transfer.transfer_motion("synthetic_reach.xml", tmp_path, variants="kinetic")
     assert outcome.code == 0 and list(outcome.scores) == [""]
     assert list(outcome.scores[""]["variants"]) == ["kinetic"]
     assert (tmp_path / "scores.json").is_file() and not (tmp_path / "recording.rrd").exists()

@@ -1,7 +1,7 @@
 """Every shipped experiment's scores against stored values (``stored_scores/<name>.json``).
 
-Each experiment runs as ``geodesic-transfer -q experiment configs/<name>.yaml --no-record``
-(the synthetic one as ``transfer data/synthetic_reach.xml``), and its ``scores.json`` is
+Each experiment runs as ``geodesic-transfer -q experiment <name> --no-record``
+(the synthetic one as ``transfer synthetic_reach.xml``), and its ``scores.json`` is
 compared with the stored one: the same keys, every number equal to 1e-9 (relative and
 absolute), every other value (names, flags, null) equal. The timing fields, which vary from
 run to run, are left out by name: :data:`TIMING_FIELDS`.
@@ -19,10 +19,8 @@ from pathlib import Path
 import pytest
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import CONFIG_DIR
 
 STORED = Path(__file__).resolve().parent / "stored_scores"
-REPO_ROOT = Path(__file__).resolve().parents[2]
 TIMING_FIELDS = frozenset({"solve_seconds", "retime_seconds"})  # wall-clock seconds of the solve and the retiming
 TOLERANCE = 1e-9
 
@@ -68,7 +66,7 @@ def _check(out: Path, name: str) -> None:
 
 
 def _run_experiment(name: str, out: Path, *extra: str) -> None:
-    code = main(["-q", "experiment", str(CONFIG_DIR / f"{name}.yaml"), "--out", str(out), "--no-record", *extra])
+    code = main(["-q", "experiment", name, "--out", str(out), "--no-record", *extra])
     assert code == 0, f"{name}: exit code {code}"
     _check(out, name)
 
@@ -88,7 +86,7 @@ def test_motion_scores_unchanged(name, tmp_path, shared_data):
 @pytest.mark.slow
 def test_synthetic_transfer_scores_unchanged(tmp_path):
     out = tmp_path / "synthetic"
-    code = main(["-q", "transfer", str(REPO_ROOT / "data" / "synthetic_reach.xml"), "--out", str(out), "--no-record"])
+    code = main(["-q", "transfer", "synthetic_reach.xml", "--out", str(out), "--no-record"])
     assert code == 0, f"synthetic transfer: exit code {code}"
     _check(out, "synthetic")
 

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import torch
 
 from geodesic_transfer.collision.providers import SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.motion import load_motion
+from geodesic_transfer.resources import SYNTHETIC_CLIP
 from geodesic_transfer.retarget import map_key_poses, retarget_key_poses, solve_key_configurations
 from geodesic_transfer.robot import load_robot
 
-SYNTHETIC = Path(__file__).resolve().parents[2] / "data" / "synthetic_reach.xml"
+SYNTHETIC = SYNTHETIC_CLIP
 
 
 def test_the_stage_is_ik_then_clearance():
