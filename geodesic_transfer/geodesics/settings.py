@@ -26,17 +26,12 @@ class SolverSettings:
     # or when two steps in a row needed 6 or more halvings and each gained less than
     # stall_tolerance x E: the energy is not smooth there (a crease where the closest features
     # of two bodies switch) and further progress costs many evaluations for little; the
-    # energy can end up to ~10 x stall_tolerance higher (measured: 3.5e-4 on a creased
-    # quadratic, 2.1e-6 on the table scene's exponential-barrier path, 28 instead of 30
-    # iterations); 0 disables the rule
+    # energy can end up to ~10 x stall_tolerance (relative) higher; 0 disables the rule
     stall_tolerance: float = 1e-4
     history: int = 8  # L-BFGS memory
     # times a problem whose line search failed or stalled starts again from an empty memory
     # (the preconditioned gradient) before it counts as converged: curvature pairs gathered
-    # across a crease can point the quasi-Newton step into a dead end (measured on the table
-    # scene with damping 3e-2: "no further descent step" at E = 535 where a fresh step gains
-    # 103; with the default damping, ten initial guesses ended at median energy 208 instead
-    # of 224 and never higher than without restarts)
+    # across a crease can point the quasi-Newton step into a dead end
     restarts: int = 2
     max_line_search: int = 25
     dense_factor: int = 10  # certification samples = dense_factor * num_samples

@@ -20,7 +20,7 @@ class                    b(d), d > 0                         notes
 =======================  ==================================  ==================================
 
 *Strict* barriers tend to +infinity as d -> 0+; only they can give strict region avoidance (paper,
-Section IV-A). Strictness comes in two strengths (see ``method.md`` 2.3): the metric length of a
+Section IV-A). Strictness comes in two strengths (see ``docs/method.md``, 2.1): the metric length of a
 path running into the region, the integral of sqrt(b(d)) dd from 0, is FINITE for the logarithmic
 barrier and for 1/d (a geodesic can touch the boundary, then has to turn back) and INFINITE for
 1/d^n with n >= 2 (the boundary is infinitely far away). ``length_diverges_at_boundary`` says which.
@@ -40,10 +40,7 @@ behaves like sigma / d^n as d -> 0+ (the (1 - d/d0)^3 factor tends to 1), so it 
 strictness of the inverse power barrier with the same sigma and n while having no influence at all
 beyond the influence distance d0. The default n = 1 gives it the inverse barrier's behaviour near a
 region (finite boundary length); n = 2 makes the boundary infinitely far but the energy far stiffer,
-and the solver then ends in much worse minima (measured, d0 = 0.2, energy from the straight line
-against the energy from the inverse barrier's path as initial guess: table 117 vs 35, arms
-crossing 17.5 vs 11.2, a post on the straight line 619 vs 4.4 (not converged); with n = 1: 8.91 vs
-8.93, 3.28 vs 2.91, 36.5 vs 1.36, all converged). Closed forms, with u = 1 - d/d0:
+and the solver then ends in much worse minima (docs/decisions.md). Closed forms, with u = 1 - d/d0:
 
     b'(d)  = -sigma * u^2 * (3 d / d0 + n u) / d^(n+1)
     b''(d) =  sigma * (6 u / (d0^2 d^n) + 6 n u^2 / (d0 d^(n+1)) + n (n+1) u^3 / d^(n+2))
@@ -199,7 +196,7 @@ class Barrier:
 
     @property
     def length_diverges_at_boundary(self) -> bool:
-        """Whether the metric length integral of sqrt(b) from d = 0 diverges (method.md 2.3)."""
+        """Whether the metric length integral of sqrt(b) from d = 0 diverges (docs/method.md, 2.1)."""
         return False
 
     @property

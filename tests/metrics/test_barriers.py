@@ -1,5 +1,5 @@
 """Barrier functions: closed forms vs autograd, the paper's 1-D accelerations, the compact barrier,
-the floor extension and the strictness facts of method.md 2.3."""
+the floor extension and the strictness facts of docs/method.md, 2.1."""
 
 from __future__ import annotations
 
@@ -343,7 +343,7 @@ def test_log_barrier_negative_beyond_one():
 
 
 # --------------------------------------------------------------------------------------------
-# strictness (method.md 2.3): metric length of a path running into the region
+# strictness (docs/method.md, 2.1): metric length of a path running into the region
 # --------------------------------------------------------------------------------------------
 
 
