@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The package as a user gets it: build the wheel and the sdist, install the wheel (no extras)
 # into a fresh venv outside the repository, and from an empty working directory run `demo`
-# and one `transfer` of the shipped synthetic clip, with no data directory set.
+# and one `transfer` of the shipped synthetic clip, with no data directory set; then, when the
+# KIT recordings are at $GEODESIC_TRANSFER_DATA (or beside the checkout, ../shared/data), every
+# shipped experiment (`reproduce` without the ablation, and `post`) from the installed wheel.
 # Usage: scripts/check_package.sh [PYTHON]   (PYTHON builds; default .venv/bin/python)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,6 +35,7 @@ done
 "$BASE_PYTHON" -m venv "$work/venv"
 "$work/venv/bin/python" -m pip install --quiet "torch==2.13.0"
 "$work/venv/bin/python" -m pip install --quiet "$wheel"
+recordings=${GEODESIC_TRANSFER_DATA:-$(pwd)/../shared/data}
 mkdir "$work/run"
 cd "$work/run"
 unset GEODESIC_TRANSFER_DATA PYTHONPATH
@@ -40,4 +43,12 @@ unset GEODESIC_TRANSFER_DATA PYTHONPATH
 "$work/venv/bin/geodesic-transfer" -q demo --out demo
 "$work/venv/bin/geodesic-transfer" -q transfer synthetic_reach.xml --out transfer --no-record
 test -f demo/report.md && test -f transfer/scores.json
+if [ -d "$recordings/kit" ]; then
+  "$work/venv/bin/geodesic-transfer" -q reproduce --no-ablation --no-record --data-dir "$recordings" --out reproduce
+  "$work/venv/bin/geodesic-transfer" -q experiment post --no-record --out post
+  test -f reproduce/report.md && test -f post/scores.json
+  echo "package: the installed wheel ran every shipped experiment"
+else
+  echo "package: no KIT recordings at $recordings; the motion experiments were not run from the wheel"
+fi
 echo "package: wheel and sdist built, the installed wheel ran demo and transfer in $(($(date +%s) - started)) s"

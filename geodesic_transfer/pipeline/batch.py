@@ -178,6 +178,18 @@ def _start_ray(options: BatchOptions) -> int:
     return options.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
+def expected_work(job: Job) -> float:
+    """A motion's expected solve work, to run the longest first (so that no long motion is
+    left alone at the end): its file size (proportional to its frames) times its runs (arms)
+    and variants. A file that cannot be read counts as no work (it fails at once)."""
+    try:
+        size = job.item.motion.stat().st_size
+    except OSError:
+        return 0.0
+    runs = 2 if job.arm == "both" else 1
+    return float(size * runs * max(1, len(job.base.get("variants") or {})))
+
+
 def _eta(seconds: float) -> str:
     minutes, s = divmod(int(round(seconds)), 60)
     return f"{minutes // 60}h{minutes % 60:02d}m" if minutes >= 60 else f"{minutes}m{s:02d}s"
@@ -233,7 +245,7 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
     nodes = _node_names()
     pending: dict = {}
     submitted: dict = {}
-    queue = deque(todo)
+    queue = deque(sorted(todo, key=expected_work, reverse=True))  # longest first
     done = failed = 0
     began = time.perf_counter()
     bar = ProgressBar("batch", total=len(todo), enabled=options.progress)

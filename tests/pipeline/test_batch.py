@@ -17,7 +17,8 @@ import yaml
 
 from geodesic_transfer.cli import main
 from geodesic_transfer.errors import EXIT_INTERRUPTED, EXIT_OK
-from geodesic_transfer.pipeline.batch import EXIT_SOME_FAILED, MANIFEST, read_manifest
+from geodesic_transfer.pipeline.batch import EXIT_SOME_FAILED, MANIFEST, Job, expected_work, read_manifest
+from geodesic_transfer.pipeline.batch_inputs import BatchItem
 from geodesic_transfer.resources import SYNTHETIC_CLIP
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -218,3 +219,25 @@ def test_a_killed_worker_fails_its_motion_only(shared_data, tmp_path):
     assert len(crashed) == 1 and crashed[0]["error"].startswith("worker crashed: ")
     assert not (out / crashed[0]["motion"]).exists()  # nothing half-written is left
     assert sum(r["status"] == "done" for r in records.values()) == 1  # the batch went on
+
+
+def test_the_longest_motions_run_first(tmp_path):
+    """Longest first: file size x runs x variants; an unreadable file counts as no work."""
+    short, long = tmp_path / "short.xml", tmp_path / "long.xml"
+    short.write_bytes(b"x" * 100)
+    long.write_bytes(b"x" * 300)
+    two = {"variants": {"kinetic": {}, "inv": {}}}
+
+    def job(path, arm="right", base=two):
+        return Job(BatchItem(path, path.stem), arm, base, "hash")
+
+    assert expected_work(job(long)) == 600.0
+    assert expected_work(job(short, arm="both")) == 400.0
+    assert expected_work(job(short, base={"variants": {"kinetic": {}}})) == 100.0
+    assert expected_work(job(tmp_path / "missing.xml")) == 0.0
+    jobs = [job(short), job(long), job(short, arm="both")]
+    assert [(j.item.out, j.arm) for j in sorted(jobs, key=expected_work, reverse=True)] == [
+        ("long", "right"),
+        ("short", "both"),
+        ("short", "right"),
+    ]
