@@ -60,7 +60,7 @@ _LAZY = {
     "RegionAvoidingMetric": "geodesic_transfer.metrics.regions",
     "ConfigurationSpaceBall": "geodesic_transfer.metrics.regions",
     "ConfigurationSpaceHalfSpace": "geodesic_transfer.metrics.regions",
-    "Barrier": "geodesic_transfer.metrics.barriers",
+    "Barrier": "geodesic_transfer.metrics.barrier_base",
     "CompactBarrier": "geodesic_transfer.metrics.barriers",
     "ExponentialBarrier": "geodesic_transfer.metrics.barriers",
     "InverseBarrier": "geodesic_transfer.metrics.barriers",
@@ -150,8 +150,8 @@ if TYPE_CHECKING:  # the names as type checkers and IDEs see them
     )
     from geodesic_transfer.config.experiment import load_experiment
     from geodesic_transfer.geodesics.bvp import GeodesicSolution, SolverSettings, solve_geodesic
+    from geodesic_transfer.metrics.barrier_base import Barrier
     from geodesic_transfer.metrics.barriers import (
-        Barrier,
         CompactBarrier,
         ExponentialBarrier,
         InverseBarrier,

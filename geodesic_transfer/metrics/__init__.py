@@ -1,8 +1,8 @@
 """Riemannian metrics on joint space: kinetic energy M(q) and region-avoiding barrier terms."""
 
+from geodesic_transfer.metrics.barrier_base import Barrier
 from geodesic_transfer.metrics.barriers import (
     BARRIER_KINDS,
-    Barrier,
     CompactBarrier,
     ExponentialBarrier,
     InverseBarrier,

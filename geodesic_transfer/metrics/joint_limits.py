@@ -17,7 +17,7 @@ from __future__ import annotations
 import torch
 
 from geodesic_transfer.errors import MetricError
-from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.barrier_base import Barrier
 from geodesic_transfer.metrics.base import Metric, RegionCheck, floating_point
 from geodesic_transfer.metrics.regions import check_relative_to
 
@@ -30,7 +30,7 @@ class JointLimitMetric(Metric):
     (each entry divided by (M^-1)_jj with ``relative_to`` = M, a dimensionless barrier).
 
     ``floor``: distance below which strict barriers use their finite Taylor extension
-    (see :mod:`geodesic_transfer.metrics.barriers`), so solvers can start beyond a limit.
+    (see :mod:`geodesic_transfer.metrics.barrier_base`), so solvers can start beyond a limit.
     It takes precedence over the barrier's own ``floor`` field; None uses the barrier's
     (its ``d_floor``: that field, else 1e-6 x its length scale).
     """

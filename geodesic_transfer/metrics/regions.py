@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import torch
 
 from geodesic_transfer.errors import MetricError
-from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.barrier_base import Barrier
 from geodesic_transfer.metrics.base import Metric, RegionCheck, floating_point
 
 FORMS = ("rank_one", "isotropic", "pullback")

@@ -26,7 +26,7 @@ from typing import Protocol
 import torch
 
 from geodesic_transfer.errors import MetricError
-from geodesic_transfer.metrics.barriers import Barrier
+from geodesic_transfer.metrics.barrier_base import Barrier
 from geodesic_transfer.metrics.regions import AGGREGATIONS, RegionAvoidingMetric, RegionGeometry, aggregate_softmin
 from geodesic_transfer.robot.kinematics_cache import shared_kinematics
 

@@ -9,18 +9,17 @@ import pytest
 import torch
 
 from geodesic_transfer.errors import MetricError
+from geodesic_transfer.metrics.barrier_base import Barrier, StrictBarrier
 from geodesic_transfer.metrics.barriers import (
     BARRIER_KINDS,
-    Barrier,
     CompactBarrier,
     ExponentialBarrier,
     InverseBarrier,
     InversePowerBarrier,
     LogarithmicBarrier,
-    StrictBarrier,
-    geodesic_acceleration_1d,
     make_barrier,
 )
+from geodesic_transfer.metrics.geodesic_1d import geodesic_acceleration_1d
 
 F64 = torch.float64
 

@@ -14,7 +14,7 @@ from geodesic_transfer.metrics import (
     TaskSpaceRegionMetric,
     make_barrier,
 )
-from geodesic_transfer.metrics.barriers import geodesic_acceleration_1d
+from geodesic_transfer.metrics.geodesic_1d import geodesic_acceleration_1d
 from geodesic_transfer.metrics.regions import ConfigurationSpaceBall, ConfigurationSpaceHalfSpace
 from geodesic_transfer.metrics.task_space import PointHalfSpaceProvider, PointSphereProvider
 from geodesic_transfer.robot import load_robot
