@@ -77,7 +77,7 @@ _LAZY = {
     "GeodesicSolution": "geodesic_transfer.geodesics.bvp",
     "load_motion": "geodesic_transfer.motion",
     "transfer_motion": "geodesic_transfer.api",
-    "load_experiment": "geodesic_transfer.config.experiment",
+    "load_experiment": "geodesic_transfer.config.loading",
     "run_experiment": "geodesic_transfer.pipeline.experiment",
 }
 
@@ -148,7 +148,7 @@ if TYPE_CHECKING:  # the names as type checkers and IDEs see them
         SelfCollisionProvider,
         SphereObstacle,
     )
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.geodesics.bvp import GeodesicSolution, SolverSettings, solve_geodesic
     from geodesic_transfer.metrics.barrier_base import Barrier
     from geodesic_transfer.metrics.barriers import (

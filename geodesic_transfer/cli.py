@@ -77,7 +77,7 @@ def _overrides(args: argparse.Namespace) -> list[str]:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
-    from geodesic_transfer.config.experiment import load_experiment_file
+    from geodesic_transfer.config.loading import load_experiment_file
 
     config = load_experiment_file(args.config, _overrides(args), data_dir=args.data_dir)
     return _run_config(config, Path(args.out), args)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.motion import load_motion

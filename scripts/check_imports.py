@@ -44,7 +44,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # Key poses and IK; scores, plots and their styles; the baselines compared against; the
     # offline builder of the collision model (see OFFLINE).
     ("retarget", "evaluation", "baselines", "collision_fitting"),
-    # The experiment-config schema: ``config.experiment`` validates names against the
+    # The experiment-config schema: its sections validate names against the
     # obstacles, barriers, robots and scores below it; ``config.strict`` is its YAML reader.
     ("config",),
     # Certification of trajectories against the collision geometry (a trajectory file is

@@ -34,7 +34,7 @@ from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import GeodesicTransferError, SolverError
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.robot.registry import load_robot

@@ -8,7 +8,7 @@ import statistics
 import time
 from dataclasses import replace
 
-from geodesic_transfer.config.experiment import load_shipped_experiment
+from geodesic_transfer.config.loading import load_shipped_experiment
 from geodesic_transfer.pipeline.executable import geodesic_knots, limits_from_config
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.robot.inverse_dynamics import InverseDynamics

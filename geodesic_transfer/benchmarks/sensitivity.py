@@ -21,7 +21,8 @@ from dataclasses import replace
 
 import torch
 
-from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
+from geodesic_transfer.config.experiment import continuation_sources
+from geodesic_transfer.config.loading import load_shipped_experiment
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.geodesics.bvp import solve_geodesic
 from geodesic_transfer.metrics import KineticEnergyMetric

@@ -24,7 +24,7 @@ import torch
 
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks.reference import ReferenceArm, bspline_basis, solve_reference
-from geodesic_transfer.config.experiment import load_shipped_experiment
+from geodesic_transfer.config.loading import load_shipped_experiment
 from geodesic_transfer.geodesics.bvp import SolverSettings, solve_geodesic
 from geodesic_transfer.geodesics.constraints import constraints_from_metric
 from geodesic_transfer.geodesics.spline import spline_basis

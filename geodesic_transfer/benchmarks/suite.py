@@ -14,7 +14,8 @@ from pathlib import Path
 from geodesic_transfer.benchmarks import geodesic as geodesic_bench
 from geodesic_transfer.benchmarks import retiming, sensitivity, speed
 from geodesic_transfer.benchmarks import robot as robot_bench
-from geodesic_transfer.config.experiment import continuation_sources, load_shipped_experiment
+from geodesic_transfer.config.experiment import continuation_sources
+from geodesic_transfer.config.loading import load_shipped_experiment
 from geodesic_transfer.pipeline.experiment import run_experiment
 
 _STATUS, _CLEAR_REFS = Path("/proc/self/status"), Path("/proc/self/clear_refs")

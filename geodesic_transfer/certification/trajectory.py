@@ -27,7 +27,8 @@ from geodesic_transfer.certification.curves import PiecewiseCubic
 from geodesic_transfer.certification.regions import build_regions
 from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.robot_geometry import load_collision_model
-from geodesic_transfer.config.experiment import ObstacleConfig, load_experiment
+from geodesic_transfer.config.loading import load_experiment
+from geodesic_transfer.config.scene import ObstacleConfig
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError, ConfigurationError, GeodesicTransferError
 from geodesic_transfer.robot.registry import load_robot

@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.config.overrides import apply_overrides
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import ConfigFileError

@@ -25,7 +25,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import ExperimentConfig, load_experiment
+from geodesic_transfer.config.experiment import ExperimentConfig
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.config.strict import to_plain
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.experiment import run_experiment

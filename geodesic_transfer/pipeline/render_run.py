@@ -12,7 +12,7 @@ import yaml
 
 from geodesic_transfer.collision.obstacles import base_from_world, drawing_shapes
 from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.evaluation.style import variant_style
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX

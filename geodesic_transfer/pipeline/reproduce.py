@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from geodesic_transfer.config.experiment import load_experiment_file
+from geodesic_transfer.config.loading import load_experiment_file
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_SOLVER_FAILURE, GeodesicTransferError, SolverError
 from geodesic_transfer.evaluation.comparison_plots import plot_exp_grid, plot_paths_against_kinetic
 from geodesic_transfer.files import write_atomic

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX, limits_from_config
 from geodesic_transfer.pipeline.experiment import build_arm

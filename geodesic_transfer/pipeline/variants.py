@@ -3,7 +3,7 @@ self-collision and obstacles (paper Eq. 13), each term's barrier from the config
 
 from __future__ import annotations
 
-from geodesic_transfer.config.experiment import VariantConfig
+from geodesic_transfer.config.variants import VariantConfig
 from geodesic_transfer.metrics import (
     JointLimitMetric,
     KineticEnergyMetric,

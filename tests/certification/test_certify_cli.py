@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVER_FAILURE
 from geodesic_transfer.pipeline.experiment import run_experiment

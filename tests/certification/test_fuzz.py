@@ -10,7 +10,7 @@ from geodesic_transfer.benchmarks.fuzz import CLEAR, fuzz_problem, run_fuzz
 from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.robot.registry import load_robot
 
 

@@ -198,7 +198,7 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
     """``reproduce`` checks every experiment's motion file before solving any (it used to
     report a missing one only when its turn came); ``demo`` refuses a motion that is not MMM
     XML before its two scenes run."""
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     def solving(config, **kwargs):
@@ -222,7 +222,7 @@ def test_bad_motions_are_reported_before_the_first_solve(tmp_path, capsys, monke
 
 
 def test_an_interrupted_reproduce_leaves_no_empty_directory(tmp_path, monkeypatch):
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     def interrupted(config, **kwargs):

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.pipeline.reproduce import EXPERIMENTS
 from geodesic_transfer.resources import CONFIG_DIR, SYNTHETIC_CLIP

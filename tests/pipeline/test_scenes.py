@@ -94,7 +94,7 @@ def test_a_variant_continues_from_an_earlier_variants_geodesics():
     """``initial_guess: inv``: the compact-support barrier starts from the inverse barrier's
     certified paths (its first energy is its metric's energy of those paths) instead of the
     straight line, and ends lower (arms crossing: 2.91 against 3.28, l_M 1.88 against 1.91)."""
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.geodesics.spline import spline_basis
     from geodesic_transfer.pipeline.experiment import prepare_scene, run_experiment
     from geodesic_transfer.pipeline.variants import build_metric
@@ -128,7 +128,7 @@ def test_a_variant_continues_from_an_earlier_variants_geodesics():
 def test_several_starts_go_to_the_source_of_a_continuation():
     """With solver.starts = 2 the table's M geodesic is solved from two bent lines (the better
     kept) and the inverse barrier, which continues from it, from that one path."""
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.pipeline.experiment import run_experiment
 
     raw = yaml.safe_load(open(shipped_config("table")))
@@ -159,7 +159,7 @@ def test_cli_refuses_existing_output_and_missing_files(tmp_path, capsys):
 def test_an_uncertified_strict_barrier_variant_is_a_solver_failure(tmp_path, capsys):
     """Exit code 3 from ``experiment`` and from ``reproduce``'s runner: one iteration cannot
     certify the inverse-barrier table path; the reasons are printed and written."""
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     raw = yaml.safe_load(open(shipped_config("table")))
@@ -477,7 +477,7 @@ def test_written_config_records_the_data_directory(tmp_path, shared_data):
 
 def test_reproduce_prints_skipped_experiments_even_when_quiet(tmp_path, capsys):
     """--quiet means "print only errors": an experiment skipped for bad input is one."""
-    from geodesic_transfer.config.experiment import load_experiment
+    from geodesic_transfer.config.loading import load_experiment
     from geodesic_transfer.pipeline.reproduce import run_many
 
     config = load_experiment(
@@ -515,7 +515,7 @@ def test_the_velocity_ratio_counts_each_geodesics_start_velocity(shared_data, tm
 def test_key_poses_moved_out_of_collision_warn_about_their_hand_error(shared_data):
     """wave_left01's key poses near the torso are moved out of self-collision at a hand cost
     of up to 46 mm; each such key is named with its error (it used to be silent)."""
-    from geodesic_transfer.config.experiment import load_shipped_experiment
+    from geodesic_transfer.config.loading import load_shipped_experiment
     from geodesic_transfer.pipeline.experiment import prepare_scene
     from geodesic_transfer.retarget.ik import ReachabilityWarning
 
@@ -534,7 +534,7 @@ def test_the_held_other_arm_is_drawn_where_the_collision_model_puts_it():
     recording's and render_run's link poses place it there (they used the frozen rest pose)."""
     from geodesic_transfer.collision.obstacles import base_from_world
     from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm, other_arm
-    from geodesic_transfer.config.experiment import load_shipped_experiment
+    from geodesic_transfer.config.loading import load_shipped_experiment
     from geodesic_transfer.pipeline.experiment import build_arm
 
     config = load_shipped_experiment("arms_crossing", mesh_check=False)

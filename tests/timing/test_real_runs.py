@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.pipeline.experiment import build_arm, run_experiment
 from geodesic_transfer.pipeline.outputs import write_outputs
 from geodesic_transfer.pipeline.reproduce import EXPERIMENTS

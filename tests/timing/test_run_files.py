@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import Trajectory, score_trajectory
 from geodesic_transfer.pipeline.experiment import run_experiment
