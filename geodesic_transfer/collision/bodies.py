@@ -8,7 +8,7 @@ import torch
 
 from geodesic_transfer.collision.robot_geometry import CapsuleShape
 from geodesic_transfer.errors import CollisionModelError
-from geodesic_transfer.robot.chain import homogeneous
+from geodesic_transfer.robot.frames import homogeneous
 
 F64 = torch.float64
 

@@ -56,7 +56,7 @@ from geodesic_transfer.pipeline.keys import check_end_points, motion_keys, singl
 from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.progress import GeodesicProgress
 from geodesic_transfer.robot import load_robot
-from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.robot.frames import transform_points
 from geodesic_transfer.scene import KeyConfigurations, Scene
 
 

@@ -22,7 +22,7 @@ from geodesic_transfer.motion import Motion, load_motion
 from geodesic_transfer.retarget import IKSettings, KeyPoses, RetargetedKeys, retarget_key_poses
 from geodesic_transfer.retarget.ik import neutral_configuration, solve_ik
 from geodesic_transfer.retarget.keyposes import check_robot_side, check_side, map_key_poses
-from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.robot.frames import transform_points
 from geodesic_transfer.scene import KeyConfigurations
 from geodesic_transfer.segmentation import Segmentation, segment_motion
 

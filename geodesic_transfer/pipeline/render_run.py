@@ -18,7 +18,7 @@ from geodesic_transfer.evaluation.style import variant_style
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
-from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.robot.frames import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
 

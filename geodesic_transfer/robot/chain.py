@@ -3,7 +3,8 @@
 The chain runs from a base link to an end link of a URDF tree. Movable joints on that path
 are the arm's degrees of freedom ``q`` (B, d); every other movable joint of the file is
 frozen at a configured value. Each link of the tree is attached to an *anchor*: the last
-arm joint on its path from the root (or the base, anchor -1), with a constant transform.
+arm joint on its path from the root (or the base, anchor -1), with a constant transform (the
+constants are read from the URDF once, :mod:`geodesic_transfer.robot.chain_structure`).
 
 Joint frame j after motion:  T_base_j(q) = T_base_{j-1}(q) T_fix_j Motion_j(q_j),
 revolute Motion = Rot(axis, q) = I + sin(q) K + (1 - cos(q)) K^2 (Rodrigues, exact),
@@ -15,77 +16,14 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Mapping
-from dataclasses import dataclass
 
-import numpy as np
 import torch
 
 from geodesic_transfer.errors import ConfigurationError, RobotModelError
+from geodesic_transfer.robot.chain_structure import chain_structure
+from geodesic_transfer.robot.frames import JointFrames, LinkPoses, homogeneous
 from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit, in_shared_kinematics
-from geodesic_transfer.robot.urdf import MOVABLE_TYPES, UrdfJoint, UrdfModel
-
-
-@dataclass(frozen=True)
-class JointFrames:
-    """Arm joint frames in the base frame: rotations (B, d, 3, 3), origins (B, d, 3), axes (B, d, 3)."""
-
-    rotation: torch.Tensor
-    origin: torch.Tensor
-    axis: torch.Tensor
-
-
-class LinkPoses(Mapping):
-    """Poses ``T_base_link`` of all links, (B, 4, 4) each; ``stacked`` is (B, L, 4, 4)."""
-
-    def __init__(self, names: tuple[str, ...], stacked: torch.Tensor):
-        self.names = names
-        self.stacked = stacked
-        self._index = {n: i for i, n in enumerate(names)}
-
-    def __getitem__(self, name: str) -> torch.Tensor:
-        if name not in self._index:
-            raise RobotModelError(f"unknown link '{name}'; links are: {', '.join(self.names)}")
-        return self.stacked[..., self._index[name], :, :]
-
-    def __iter__(self):
-        return iter(self.names)
-
-    def __len__(self) -> int:
-        return len(self.names)
-
-
-def transform_points(T: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-    """Points x (..., 3) mapped by the homogeneous transform T (4, 4): R x + p."""
-    return x @ T[:3, :3].T + T[:3, 3]
-
-
-def homogeneous(R: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
-    """Stack rotation (..., 3, 3) and translation (..., 3) into (..., 4, 4), autograd-safe."""
-    top = torch.cat([R, p[..., None]], dim=-1)
-    bottom = torch.zeros_like(top[..., :1, :])
-    bottom[..., 0, 3] = 1.0
-    return torch.cat([top, bottom], dim=-2)
-
-
-def _T_inverse(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _joint_motion(joint: UrdfJoint, value: float) -> np.ndarray:
-    T = np.eye(4)
-    if joint.type in ("revolute", "continuous"):
-        K = _skew(joint.axis)
-        T[:3, :3] = np.eye(3) + np.sin(value) * K + (1 - np.cos(value)) * K @ K
-    elif joint.type == "prismatic":
-        T[:3, 3] = joint.axis * value
-    return T
+from geodesic_transfer.robot.urdf import UrdfJoint, UrdfModel
 
 
 class KinematicChain:
@@ -106,161 +44,26 @@ class KinematicChain:
         limits: Mapping[str, tuple[float, float]] | None = None,
         name: str | None = None,
     ):
-        for role, link in (("base_link", base_link), ("end_link", end_link)):
-            if link not in urdf.links:
-                raise RobotModelError(
-                    f"{role} '{link}' is not a link of {urdf.source}; links are: {', '.join(urdf.links)}"
-                )
+        s = chain_structure(urdf, base_link, end_link, frozen_joints=frozen_joints, limits=limits)
         self.urdf = urdf
         self.name = name or urdf.name
         self.base_link = base_link
         self.end_link = end_link
-        frozen_joints = dict(frozen_joints or {})
-        limits = dict(limits or {})
-
-        chain_path = urdf.path_between(base_link, end_link)
-        if chain_path is None:
-            raise RobotModelError(
-                f"end_link '{end_link}' is not a descendant of base_link '{base_link}' in "
-                f"{urdf.source}; choose an end link below the base."
-            )
-        self.joints: tuple[UrdfJoint, ...] = tuple(j for j in chain_path if j.type in MOVABLE_TYPES)
-        if not self.joints:
-            raise RobotModelError(f"no movable joint between '{base_link}' and '{end_link}'.")
-        arm_names = {j.name for j in self.joints}
-        for joint_name in frozen_joints:
-            if joint_name not in urdf.joints:
-                raise RobotModelError(
-                    f"frozen joint '{joint_name}' is not a joint of {urdf.source}; joints are: {', '.join(urdf.joints)}"
-                )
-            if joint_name in arm_names:
-                raise RobotModelError(f"joint '{joint_name}' is an arm joint; it cannot be frozen.")
-            if urdf.joints[joint_name].type not in MOVABLE_TYPES:
-                raise RobotModelError(
-                    f"frozen joint '{joint_name}' is a {urdf.joints[joint_name].type} joint; only movable "
-                    "joints take a value."
-                )
-        for joint_name in limits:
-            if joint_name not in arm_names:
-                raise RobotModelError(
-                    f"limits given for '{joint_name}', which is not an arm joint; arm joints "
-                    f"are: {', '.join(j.name for j in self.joints)}",
-                    argument="limits",
-                )
-        self.frozen_values = {
-            j.name: self._frozen_value(j, frozen_joints.get(j.name))
-            for j in urdf.joints.values()
-            if j.type in MOVABLE_TYPES and j.name not in arm_names
-        }
-        lower, upper = [], []
-        for joint in self.joints:
-            given = limits.get(joint.name, (joint.lower, joint.upper))
-            try:
-                lo, hi = (None if v is None else float(v) for v in given)
-            except (TypeError, ValueError):
-                raise RobotModelError(
-                    f"limits['{joint.name}'] = {given!r}: give two numbers (lower, upper), e.g. "
-                    f"limits={{'{joint.name}': (-1.0, 1.0)}}.",
-                    argument="limits",
-                ) from None
-            if lo is None or hi is None:
-                raise RobotModelError(
-                    f"joint '{joint.name}' is '{joint.type}' and has no limits in the file; "
-                    f"give them with limits={{'{joint.name}': (lower, upper)}}.",
-                    argument="limits",
-                )
-            if not lo < hi:
-                raise RobotModelError(
-                    f"joint '{joint.name}': lower limit {lo} >= upper {hi}.",
-                    argument="limits" if joint.name in limits else None,
-                )
-            lower.append(lo)
-            upper.append(hi)
-        self._lower = torch.tensor(lower, dtype=torch.float64)
-        self._upper = torch.tensor(upper, dtype=torch.float64)
-        self._velocity = torch.tensor(
-            [j.velocity if j.velocity else float("inf") for j in self.joints], dtype=torch.float64
-        )
-        self._build_tables()
-
-    # --- construction -------------------------------------------------------------------
-    @staticmethod
-    def _frozen_value(joint: UrdfJoint, value: float | None) -> float:
-        lo = joint.lower if joint.lower is not None else -np.inf
-        hi = joint.upper if joint.upper is not None else np.inf
-        if value is None:
-            return float(np.clip(0.0, lo, hi))
-        if not lo - 1e-12 <= value <= hi + 1e-12:
-            raise RobotModelError(f"frozen joint '{joint.name}' = {value} is outside its limits [{lo}, {hi}].")
-        return float(value)
-
-    def _build_tables(self) -> None:
-        urdf = self.urdf
-        arm_index = {j.name: i for i, j in enumerate(self.joints)}
-        # Static pose of every link in the root frame at q = 0 of the arm joints.
-        T_root: dict[str, np.ndarray] = {urdf.root_link: np.eye(4)}
-        anchor: dict[str, int] = {urdf.root_link: -1}
-        T_anchor: dict[str, np.ndarray] = {}  # link pose in its anchor joint frame
-        order = self._topological_joints()
-        for joint in order:
-            value = self.frozen_values.get(joint.name, 0.0)
-            T_root[joint.child] = T_root[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
-            if joint.name in arm_index:
-                anchor[joint.child] = arm_index[joint.name]
-                T_anchor[joint.child] = np.eye(4)
-            else:
-                anchor[joint.child] = anchor[joint.parent]
-                if anchor[joint.parent] >= 0:
-                    T_anchor[joint.child] = T_anchor[joint.parent] @ joint.T_parent_joint @ _joint_motion(joint, value)
-        T_base_root = _T_inverse(T_root[self.base_link])
-        # Fixed transform into each arm joint frame from the previous arm joint's frame.
-        fix_list = []
-        prev_T = T_root[self.base_link]
-        for joint in self.joints:
-            T_joint_origin = T_root[joint.parent] @ joint.T_parent_joint
-            fix_list.append(_T_inverse(prev_T) @ T_joint_origin)
-            prev_T = T_joint_origin  # the joint frame at q_j = 0
-        self.link_names = tuple(n for n in urdf.links)
-        self.link_anchor = tuple(anchor[n] for n in self.link_names)
-        static = []
-        for n in self.link_names:
-            static.append(T_anchor[n] if anchor[n] >= 0 else T_base_root @ T_root[n])
-        dt = torch.float64
-        self._T_link = torch.tensor(np.stack(static), dtype=dt)  # (L, 4, 4)
-        self._anchor = torch.tensor(self.link_anchor, dtype=torch.long)
-        fix = np.stack(fix_list)
-        axes = np.stack([j.axis for j in self.joints])
-        K = np.stack([_skew(a) for a in axes])
-        R_fix = fix[:, :3, :3]
-        self._R_fix = torch.tensor(R_fix, dtype=dt)
-        self._RK = torch.tensor(R_fix @ K, dtype=dt)
-        self._RKK = torch.tensor(R_fix @ K @ K, dtype=dt)
-        self._p_fix = torch.tensor(fix[:, :3, 3], dtype=dt)
-        self._axis = torch.tensor(axes, dtype=dt)
-        self._R_fix_axis = torch.tensor(np.einsum("jab,jb->ja", R_fix, axes), dtype=dt)
-        self._revolute = tuple(j.type in ("revolute", "continuous") for j in self.joints)
-        self._prismatic = torch.tensor([[0.0 if r else 1.0] for r in self._revolute], dtype=dt)
-        revolute_mask = torch.tensor(self._revolute, dtype=dt)[:, None, None]
-        self._RK = self._RK * revolute_mask
-        self._RKK = self._RKK * revolute_mask
+        self.joints: tuple[UrdfJoint, ...] = s.joints
+        self.frozen_values = s.frozen_values
+        self._lower, self._upper, self._velocity = s.lower, s.upper, s.velocity
+        self.link_names, self.link_anchor = s.link_names, s.link_anchor
+        self._T_link, self._anchor = s.T_link, s.anchor
+        self._R_fix, self._RK, self._RKK, self._p_fix = s.R_fix, s.RK, s.RKK, s.p_fix
+        self._axis, self._R_fix_axis, self._prismatic = s.axis, s.R_fix_axis, s.prismatic
+        self._revolute = s.revolute
         self._frames_cache: tuple[torch.Tensor, int, JointFrames] | None = None
         # (weakref to the last tensor found finite, its version)
         self._finite_last: tuple[weakref.ref[torch.Tensor], int] | None = None
         self._link_index = {n: i for i, n in enumerate(self.link_names)}
         self._cache: dict[tuple, dict[str, torch.Tensor]] = {}
 
-    def _topological_joints(self) -> list[UrdfJoint]:
-        by_parent: dict[str, list[UrdfJoint]] = {}
-        for joint in self.urdf.joints.values():
-            by_parent.setdefault(joint.parent, []).append(joint)
-        order, stack = [], [self.urdf.root_link]
-        while stack:
-            link = stack.pop()
-            for joint in by_parent.get(link, []):
-                order.append(joint)
-                stack.append(joint.child)
-        return order
-
+    # --- constants ------------------------------------------------------------------------
     def _constants(self, dtype: torch.dtype, device: torch.device) -> dict[str, torch.Tensor]:
         key = (dtype, device)
         if key not in self._cache:

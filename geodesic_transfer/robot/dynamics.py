@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from geodesic_transfer.robot.chain import JointFrames, KinematicChain
+from geodesic_transfer.robot.chain import KinematicChain
+from geodesic_transfer.robot.frames import JointFrames
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,9 @@ from collections.abc import Mapping
 import torch
 
 from geodesic_transfer.errors import ConfigurationError
-from geodesic_transfer.robot.chain import JointFrames, KinematicChain
+from geodesic_transfer.robot.chain import KinematicChain
 from geodesic_transfer.robot.dynamics import MassMatrix
+from geodesic_transfer.robot.frames import JointFrames
 from geodesic_transfer.robot.urdf import UrdfModel
 
 

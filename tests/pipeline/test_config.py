@@ -300,7 +300,7 @@ def test_hand_targets_are_solved_by_ik_and_unreachable_ones_refused():
     from geodesic_transfer.collision.obstacles import base_from_world
     from geodesic_transfer.pipeline.experiment import build_arm
     from geodesic_transfer.pipeline.keys import single_scene_keys
-    from geodesic_transfer.robot.chain import transform_points
+    from geodesic_transfer.robot.frames import transform_points
 
     raw = base()
     hands = {"start": [0.65, -0.30, 0.62], "goal": [0.62, -0.25, 1.02]}  # the table scene's
