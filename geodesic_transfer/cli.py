@@ -28,7 +28,7 @@ from geodesic_transfer.errors import (
     GeodesicTransferError,
     SolverError,
 )
-from geodesic_transfer.resources import TRANSFER_CONFIG, config_file, copy_configs, shipped_config, shipped_configs
+from geodesic_transfer.resources import TRANSFER_CONFIG, config_file, copy_configs, shipped_config
 
 
 def _log(args):
@@ -45,29 +45,10 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _run_config(config, out: Path, args) -> int:
-    """Run one experiment into ``out``."""
-    from geodesic_transfer.pipeline.outputs import prepare_output_dir
+    """Run one experiment into ``out`` and report it."""
+    from geodesic_transfer.pipeline.experiment_run import run_experiment_into
 
-    prepare_output_dir(out, args.overwrite, create=False)  # refused before any work
-    return _write_run(_solve(config, args), out, args)
-
-
-def _solve(config, args):
-    from geodesic_transfer.pipeline.experiment import run_experiment
-
-    return run_experiment(config, log=_log(args), progress=not args.quiet)
-
-
-def _write_run(result, out: Path, args) -> int:
-    """Write a finished run into ``out`` (created only now that there is something to write)."""
-    from geodesic_transfer.pipeline.outputs import write_run
-
-    scores = write_run(result, out, overwrite=args.overwrite, record=not args.no_record)
-    if not args.quiet:
-        print(json.dumps(scores["variants"], indent=2))
-    from geodesic_transfer.pipeline.experiment import report_uncertified
-
-    return report_uncertified({result.config.name: result.uncertified()})
+    return _report_runs(run_experiment_into(config, out, _run_options(args)), args)
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
@@ -100,10 +81,10 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     where = config_file(args.config) if args.config else shipped_config(TRANSFER_CONFIG)
     motion = motion_file(args.motion, args.data_dir)
     base = transfer_mapping(where, motion, tolerance=args.tolerance, variants=args.variants, overrides=_overrides(args))
-    return _report_transfer(run_transfer(base, args.arm, Path(args.out), _transfer_options(args)), args)
+    return _report_runs(run_transfer(base, args.arm, Path(args.out), _run_options(args)), args)
 
 
-def _transfer_options(args):
+def _run_options(args):
     from geodesic_transfer.pipeline.transfer import TransferOptions
 
     return TransferOptions(
@@ -115,9 +96,9 @@ def _transfer_options(args):
     )
 
 
-def _report_transfer(outcome, args) -> int:
-    """Print a transfer's scores (each arm's, then the two-arm check) and its uncertified
-    variants; returns its exit code."""
+def _report_runs(outcome, args) -> int:
+    """Print the scores of an experiment or a transfer (each arm's, then the two-arm check)
+    and its uncertified variants; returns its exit code."""
     from geodesic_transfer.pipeline.experiment import report_uncertified
 
     if not args.quiet:
@@ -171,6 +152,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from geodesic_transfer.benchmarks.suite import run_suite
+    from geodesic_transfer.pipeline.output_file import check_output_file
 
     if args.out:
         check_output_file(Path(args.out), args.overwrite)  # before minutes of timing
@@ -193,17 +175,6 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         write_atomic(args.out, text)
     print(text)
     return EXIT_OK
-
-
-def check_output_file(path: Path, overwrite: bool) -> None:
-    """Refuse an output file that could not be written, or would silently replace one."""
-    from geodesic_transfer.pipeline.outputs import check_writable
-
-    if path.is_dir():
-        raise ConfigFileError(f"--out '{path}' is a directory; give a file name such as {path / 'benchmark.json'}.")
-    if path.exists() and not overwrite:
-        raise ConfigFileError(f"--out '{path}' exists; pass --overwrite to replace it or choose another file.")
-    check_writable(path.parent, "--out")
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:
@@ -235,14 +206,10 @@ def _cmd_configs(args: argparse.Namespace) -> int:
                 f"{Path(args.copy) / 'table.yaml'}"
             )
         return EXIT_OK
-    from geodesic_transfer.config.strict import load_yaml
+    from geodesic_transfer.config.catalog import shipped_catalog
 
-    for name, path in shipped_configs().items():
-        scene = load_yaml(path).get("scene") or {}
-        motion = scene.get("motion") or {}
-        kind = "transfer" if "motion" in scene and not motion.get("file") else "motion" if motion else "scene"
-        command = f"transfer MOTION --config {name}" if kind == "transfer" else f"experiment {name}"
-        print(f"{name:22s} {kind:9s} geodesic-transfer {command:34s} {path}")
+    for c in shipped_catalog():
+        print(f"{c.name:22s} {c.kind:9s} geodesic-transfer {c.command:34s} {c.path}")
     return EXIT_OK
 
 

@@ -112,7 +112,7 @@ def test_set_reaches_transfer_batch_and_reproduce(tmp_path, monkeypatch):
     monkeypatch.setattr(
         "geodesic_transfer.pipeline.transfer.run_transfer", lambda base, arm, out, options: seen.update(base=base)
     )
-    monkeypatch.setattr("geodesic_transfer.cli._report_transfer", lambda outcome, args: EXIT_OK)
+    monkeypatch.setattr("geodesic_transfer.cli._report_runs", lambda outcome, args: EXIT_OK)
     argv = ["transfer", SYNTHETIC, "--out", str(tmp_path / "t"), "--set", "solver.starts=3"]
     assert main([*argv, "--set", "variants.inv.d0=0.3"]) == EXIT_OK
     config = arm_configs(seen["base"], "right")[""]
