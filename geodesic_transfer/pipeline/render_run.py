@@ -12,13 +12,13 @@ import yaml
 
 from geodesic_transfer.collision.obstacles import base_from_world, drawing_shapes
 from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
-from geodesic_transfer.config.experiment import load_experiment
+from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import RunDirectoryError
 from geodesic_transfer.evaluation.style import variant_style
 from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
-from geodesic_transfer.robot.chain import transform_points
+from geodesic_transfer.robot.frames import transform_points
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
 
