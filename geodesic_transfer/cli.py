@@ -152,7 +152,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
     from geodesic_transfer.benchmarks.suite import run_suite
-    from geodesic_transfer.pipeline.output_file import check_output_file
+    from geodesic_transfer.pipeline.outputs import check_output_file
 
     if args.out:
         check_output_file(Path(args.out), args.overwrite)  # before minutes of timing

@@ -316,3 +316,14 @@ def _held_arm(result):
     poses = other_arm_link_poses(result.arm, q)  # its moving links, shoulder to hand
     origins = torch.stack([T[:3, 3] for T in poses.values()])
     return f"{other_arm(result.arm).arm} arm (held)", result.in_world(origins)
+
+
+def check_output_file(path: Path, overwrite: bool) -> None:
+    """Refuse a single output file (``benchmark --out FILE``) that could not be written, or
+    would silently replace one: a directory, an existing file unless ``overwrite``, a directory
+    that cannot be written (a run directory is checked by :func:`prepare_output_dir`)."""
+    if path.is_dir():
+        raise ConfigFileError(f"--out '{path}' is a directory; give a file name such as {path / 'benchmark.json'}.")
+    if path.exists() and not overwrite:
+        raise ConfigFileError(f"--out '{path}' exists; pass --overwrite to replace it or choose another file.")
+    check_writable(path.parent, "--out")
