@@ -105,9 +105,11 @@ class GeodesicProgress:
     def stage(self, name: str, geodesics: int) -> Iterator[Callable[[int, str], None]]:
         """Solving ``geodesics`` of variant ``name``: yields ``update(iteration, note)``."""
         self.bar.update(self.done, f"{name}: solving {geodesics}")
-        yield lambda iteration, note="": self.bar.update(
-            self.done, f"{name}: iteration {iteration}" + (f", {note}" if note else "")
-        )
+
+        def update(iteration: int, note: str = "") -> None:
+            self.bar.update(self.done, f"{name}: iteration {iteration}" + (f", {note}" if note else ""))
+
+        yield update
         self.done += geodesics
         self.bar.update(self.done, f"{name}: solved, scoring")
 

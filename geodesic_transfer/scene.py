@@ -7,16 +7,22 @@ of the regions, the mesh checker and the motion file it came from. The pipeline 
 once per run (``pipeline/experiment.py``); the variants (``run_variant``) and the scores
 (``evaluation/scores.py``) only read it.
 
-It imports nothing of the package: the arm and the providers are whatever object the
-robot and collision packages build (duck-typed), so every stage may take a Scene.
+At run time it imports nothing of the package, so every stage may take a Scene: the types of
+the arm, the providers and the mesh checker are named for type checkers only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
+
+if TYPE_CHECKING:
+    from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
+    from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
+    from geodesic_transfer.robot.model import RobotArm
 
 
 @dataclass(frozen=True)
@@ -49,34 +55,41 @@ class Scene:
     ``motion_path``: the motion file the keys were retargeted from (None for a start and goal).
     """
 
-    arm: object
+    arm: RobotArm
     keys: KeyConfigurations | None = None
     obstacles: list[dict] = field(default_factory=list)
-    self_provider: object = None
-    obstacle_provider: object = None
-    mesh_checker: object = None
+    self_provider: SelfCollisionProvider | None = None
+    obstacle_provider: ObstacleProvider | None = None
+    mesh_checker: MeshCollisionChecker | None = None
     mesh_stride: int = 5
     motion_path: Path | None = None
 
     @property
-    def providers(self) -> tuple:
+    def providers(self) -> tuple[SelfCollisionProvider | None, ObstacleProvider | None]:
         """The distance providers (self, obstacles); either may be None."""
         return self.self_provider, self.obstacle_provider
 
     @property
+    def key_configurations(self) -> KeyConfigurations:
+        """``keys``, for the stages that need key poses (a scene of a path alone has none)."""
+        if self.keys is None:
+            raise AttributeError("this scene has no key configurations (a trajectory scored on its path alone)")
+        return self.keys
+
+    @property
     def num_geodesics(self) -> int:
         """G: one geodesic between each pair of consecutive key configurations."""
-        return len(self.keys.q) - 1
+        return len(self.key_configurations.q) - 1
 
     @property
     def duration(self) -> float:
         """The human timing's duration in s (the last key time)."""
-        return float(self.keys.times[-1])
+        return float(self.key_configurations.times[-1])
 
     @property
     def rate(self) -> float:
         """The sampling rate (Hz) of the executed trajectory."""
-        return self.keys.rate
+        return self.key_configurations.rate
 
 
 __all__ = ["KeyConfigurations", "Scene"]

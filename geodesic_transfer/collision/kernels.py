@@ -154,7 +154,9 @@ def segment_box_penetration_rows(a: torch.Tensor, b: torch.Tensor, h: torch.Tens
     return depth, u.T
 
 
-def capsule_capsule_rows(a1, b1, r1, a2, b2, r2):
+def capsule_capsule_rows(
+    a1: torch.Tensor, b1: torch.Tensor, r1: torch.Tensor, a2: torch.Tensor, b2: torch.Tensor, r2: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Signed distance of capsules given as rows (..., 3) / (...) of one dtype and shape:
     ``(distance, point_a, point_b, normal)`` (see ``primitives.capsule_capsule``)."""
     d1, d2 = b1 - a1, b2 - a2
@@ -170,7 +172,9 @@ def capsule_capsule_rows(a1, b1, r1, a2, b2, r2):
     return gap - r1 - r2, p + r1.unsqueeze(-1) * n, q - r2.unsqueeze(-1) * n, n
 
 
-def capsule_sphere_rows(a, b, rc, m, rs):
+def capsule_sphere_rows(
+    a: torch.Tensor, b: torch.Tensor, rc: torch.Tensor, m: torch.Tensor, rs: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Signed distance of a capsule and a sphere given as rows (..., 3) / (...):
     ``(distance, point_a, point_b, normal)`` (see ``primitives.capsule_sphere``)."""
     d = b - a
@@ -201,7 +205,16 @@ def patch(base: torch.Tensor, mask: torch.Tensor, values: torch.Tensor) -> torch
     return rows(base).index_put(idx, values).permute(2, 0, 1)
 
 
-def capsule_capsule_regions(a1, d1, r1, aa, a2, d2, r2, ee):
+def capsule_capsule_regions(
+    a1: torch.Tensor,
+    d1: torch.Tensor,
+    r1: torch.Tensor,
+    aa: torch.Tensor,
+    a2: torch.Tensor,
+    d2: torch.Tensor,
+    r2: torch.Tensor,
+    ee: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Capsules (a1, d1 = b1 - a1, r1) vs (a2, d2, r2), with aa = |d1|^2 > 0 and
     ee = |d2|^2 > 0 given (rigid segments have constant lengths)."""
     r = a1 - a2
@@ -229,7 +242,9 @@ def capsule_capsule_regions(a1, d1, r1, aa, a2, d2, r2, ee):
     return gap - r1 - r2, torch.addcmul(p, r1, n), torch.addcmul(q, -r2, n), n
 
 
-def capsule_sphere_regions(a, d, r, aa, m, rs):
+def capsule_sphere_regions(
+    a: torch.Tensor, d: torch.Tensor, r: torch.Tensor, aa: torch.Tensor, m: torch.Tensor, rs: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     t = (dot0(m - a, d) / aa).clamp(0, 1)
     p = torch.addcmul(a, t, d)
     v = m - p
@@ -326,7 +341,15 @@ def signed_permutation(rot: torch.Tensor):
     return perm.T[..., None], sign.T[..., None], inv.T[..., None], sign.gather(1, inv).T[..., None]
 
 
-def capsule_box_regions(a, d, r, center, rot, half, signed=None):
+def capsule_box_regions(
+    a: torch.Tensor,
+    d: torch.Tensor,
+    r: torch.Tensor,
+    center: torch.Tensor,
+    rot: torch.Tensor,
+    half: torch.Tensor,
+    signed: tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor] | None = None,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Capsule (a, d = b - a, r) vs static boxes: center (3, R, 1), rot (R, 3, 3) (box ->
     base), half (3, R, 1); ``signed`` from :func:`signed_permutation` for axis-aligned
     boxes. Segment outside the box: the exact closest points

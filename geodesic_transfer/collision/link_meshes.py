@@ -6,6 +6,8 @@ trimesh is imported when a mesh is read: it is only needed where meshes are chec
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 
@@ -17,7 +19,7 @@ def link_mesh_triangles(urdf, link: str) -> list[tuple[np.ndarray, np.ndarray]]:
     for geom in urdf.links[link].collisions:
         if geom.kind != "mesh":
             continue
-        mesh = trimesh.load(str(geom.filename), force="mesh", process=False)
+        mesh = cast("trimesh.Trimesh", trimesh.load(str(geom.filename), force="mesh", process=False))  # force="mesh"
         v = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(geom.scale, dtype=np.float64)
         T = np.asarray(geom.T_link_geom, dtype=np.float64)
         out.append((v @ T[:3, :3].T + T[:3, 3], np.asarray(mesh.faces, dtype=np.int64)))

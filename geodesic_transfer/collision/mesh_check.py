@@ -211,7 +211,7 @@ class MeshCollisionChecker:
         creq = coal.CollisionRequest()
         dreq = coal.DistanceRequest()
         for t in range(len(q)):
-            tfs = {}
+            tfs: dict[str, object] = {}
 
             def pose(name, t=t, tfs=tfs):
                 if name not in tfs:
@@ -240,8 +240,8 @@ class MeshCollisionChecker:
 
         self_min = masked_min(dist[:, :n_self])
         obst_min = masked_min(dist[:, n_self:])
-        self_coll = coll[:, :n_self].any(1)
-        obst_coll = coll[:, n_self:].any(1)
+        self_coll = np.any(coll[:, :n_self], axis=1)
+        obst_coll = np.any(coll[:, n_self:], axis=1)
         return MeshCheckResult(
             self_coll | obst_coll,
             self_coll,

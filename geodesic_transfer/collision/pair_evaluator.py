@@ -37,7 +37,7 @@ class PairEvaluator:
 
     def __init__(self, capsules: ArmCapsules, regions):
         self.capsules = capsules
-        groups = {g: [] for g in self.GROUPS}
+        groups: dict[str, list] = {g: [] for g in self.GROUPS}
         for r, (ka, (kind, other)) in enumerate(regions):
             if kind not in self.KINDS:  # pragma: no cover - internal
                 raise CollisionModelError(f"unknown body kind {kind}")
@@ -95,7 +95,9 @@ class PairEvaluator:
         A, D = pose["A"], pose["D"]
         dev = A.device
 
-        def robot(group: str):  # the robot capsules of a region group: end, axis, radius
+        def robot(
+            group: str,
+        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:  # the robot capsules of a region group: end, axis, radius
             ia = self.idx[group].to(dev)
             return A.index_select(1, ia), D.index_select(1, ia), self.r_a[group].to(A)
 

@@ -46,6 +46,7 @@ from geodesic_transfer.collision.robot_geometry import body_parts, load_collisio
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.metrics.task_space import RegionDistances
 from geodesic_transfer.robot.kinematics_cache import forget_at_block_exit, in_shared_kinematics
+from geodesic_transfer.robot.model import RobotArm
 
 F64 = torch.float64
 
@@ -60,8 +61,9 @@ class _PairProvider:
     None without regions) of regions ``_regions`` on ``capsules``, optionally through a
     :class:`SharedEvaluation` with other providers of the same arm."""
 
-    arm: object
+    arm: RobotArm
     capsules: ArmCapsules
+    num_regions: int
     link_a: torch.Tensor
     link_b: torch.Tensor
     _regions: list

@@ -168,7 +168,7 @@ class CompoundShape:
         return np.min(np.stack([p.outside_distance(points) for p in self.parts]), axis=0)
 
     def to_json(self) -> dict:
-        out = {"type": "compound", "parts": [p.to_json() for p in self.parts]}
+        out: dict[str, Any] = {"type": "compound", "parts": [p.to_json() for p in self.parts]}
         if self.fit:
             out["fit"] = self.fit
         return out
@@ -318,17 +318,24 @@ def _body(where: str, link: str, spec: Any, key: str | None = None, allow_compou
             raise _fail(where, f"{key}.parts", "must be a non-empty list of capsules/boxes")
         return CompoundShape(
             link,
-            tuple(_body(where, link, part, f"{key}.parts[{i}]", allow_compound=False) for i, part in enumerate(parts)),
+            tuple(_part(where, link, part, f"{key}.parts[{i}]") for i, part in enumerate(parts)),
             fit,
         )
     allowed = "'capsule', 'box' or 'compound'" if allow_compound else "'capsule' or 'box'"
     raise _fail(where, f"{key}.type", f"must be {allowed}, got {kind!r}")
 
 
+def _part(where, link, spec, key) -> CapsuleShape | BoxShape:
+    """One part of a compound body: a capsule or a box."""
+    shape = _body(where, link, spec, key, allow_compound=False)
+    assert not isinstance(shape, CompoundShape)  # allow_compound=False never builds one
+    return shape
+
+
 def _pair_list(where, key, items, bodies, excluded: bool):
     if not isinstance(items, list):
         raise _fail(where, key, "must be a list of pairs")
-    out = []
+    out: list[CollisionPair | ExcludedPair] = []
     for i, item in enumerate(items):
         k = f"{key}[{i}]"
         if not isinstance(item, dict):

@@ -29,7 +29,7 @@ def _type_name(tp) -> str:
         return f"a list of {_type_name(get_args(tp)[0])}"
     if origin is dict:
         return f"a mapping of {_type_name(get_args(tp)[1])}"
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return f"a mapping ({tp.__name__})"
     return getattr(tp, "__name__", str(tp))
 

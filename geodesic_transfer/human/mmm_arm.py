@@ -155,11 +155,13 @@ def mmm_upper_body_urdf(side: str, height: float, mass: float, *, include_clavic
         )
 
     for spec in tables.TORSO_NODES + tables.RIGHT_ARM_NODES:
+        assert spec.parent is not None, f"{spec.name}: the tables' nodes below the root name their parent"
         node, parent = _side_name(spec.name, side), _side_name(spec.parent, side)
         T = _T(np.asarray(spec.offset) * mirror * L)
         if spec.axis is None:
             add(node, parent, T, "fixed")
             continue
+        assert spec.limits is not None, f"{spec.name}: the tables' joints have limits"
         lo, hi = spec.limits
         if side == "left" and spec.axis in ("y", "z"):
             lo, hi = -hi, -lo  # reflection x -> -x flips rotations about y and z

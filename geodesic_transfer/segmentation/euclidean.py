@@ -37,7 +37,10 @@ class LineEvaluator:
         sf = segment_frames(a, ends, self.cum, self.search.parameter)
         q_a, q_b = self.q[a], self.q[torch.as_tensor(ends)]
         c = q_a + sf.s[..., None] * (q_b - q_a)[:, None, :]
-        G_rec = self.G[sf.frames] if self.search.distance == "riemannian" else None
+        G_rec = None
+        if self.search.distance == "riemannian":
+            assert self.G is not None, "distance='riemannian' needs the metric G along the recording"
+            G_rec = self.G[sf.frames]
         dev = max_deviation(frame_deviations(self.q[sf.frames], c, G_rec), sf.valid)
         return dev, torch.ones_like(dev, dtype=torch.bool)
 

@@ -364,7 +364,7 @@ def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSear
         good, bad = None, None
         length, exhausted = search.min_frames, False
         while bad is None and not exhausted:
-            batch = []
+            batch: list[int] = []
             while len(batch) < search.initial_candidates and a + length <= upper:
                 batch.append(a + length)
                 length *= 2
@@ -397,6 +397,7 @@ def grow_segments(num_frames: int, evaluate: Evaluator, search: SegmentationSear
                     good = max([good] + [b for b in ends if b < bad])
                 else:
                     good = ends[-1]
+        assert good is not None  # every batch holds an end: `last` when the rest is short, else `upper`
         boundaries.append(good)
         deviations.append(cache[good][0])
         a = good
@@ -440,7 +441,7 @@ def _resplit_tail(start: int, last: int, evaluate: Evaluator, search: Segmentati
     # fewest segments from each frame to `last` (backwards), preferring long first segments
     best: dict[int, tuple[int, ...] | None] = {last: ()}
     for a in range(last - 1, start - 1, -1):
-        options = [(b,) + best[b] for b in ok.get(a, {}) if best.get(b) is not None]
+        options = [(b,) + rest for b in ok.get(a, {}) if (rest := best.get(b)) is not None]
         best[a] = min(options, key=lambda cut: (len(cut), [-x for x in cut])) if options else None
     cut = best.get(start)
     if cut is None:
