@@ -167,6 +167,7 @@ def certify_curve(
         keys = list(zip(t.tolist(), r.tolist(), strict=True))
         todo = [k for k in dict.fromkeys(keys) if k not in cache]
         if todo:
+            assert regions.exact is not None  # called in the mesh geometry only
             tt, rr = np.array([k[0] for k in todo]), np.array([k[1] for k in todo])
             values = regions.exact(torch.from_numpy(curve.positions(tt)), torch.from_numpy(rr))
             mesh_calls[0] += len(todo)
@@ -174,6 +175,7 @@ def certify_curve(
         return np.array([cache[k] for k in keys])
 
     checked = regions.checked
+    r: np.ndarray  # region indices: of the mesh samples, then of the work list
     if mesh:  # the mesh distance at every sample of a region the model cannot vouch for
         i, r = np.nonzero(np.broadcast_to(~regions.lower_bound[None, :], V.shape))
         if len(i):
@@ -229,7 +231,7 @@ def certify_curve(
         e0 = np.concatenate([e0[lone], exact[jr[starts], rr[starts]]])
         e1 = np.concatenate([e1[lone], exact[jr[ends] + 1, rr[starts]]])
         r = np.concatenate([r[lone], rr[starts]])
-    depth = np.zeros(len(r), dtype=np.int64)
+    depth: np.ndarray = np.zeros(len(r), dtype=np.int64)
     midpoints = 0
     while len(r):
         keep = ~violated[r]
@@ -250,11 +252,11 @@ def certify_curve(
             up = ~(e0 & e1)
             if up.any():
                 for v, e, t in ((v0, e0, t0), (v1, e1, t1)):
-                    k = np.nonzero(up & ~e)[0]
-                    if len(k):
-                        v[k] = exact_at(t[k], r[k])
-                        e[k] = True
-                        for kk in k[v[k] <= 0].tolist():
+                    need = np.nonzero(up & ~e)[0]
+                    if len(need):
+                        v[need] = exact_at(t[need], r[need])
+                        e[need] = True
+                        for kk in need[v[need] <= 0].tolist():
                             fail("violation", int(r[kk]), t[kk], v[kk])
                 continue  # the same intervals once more, now on the meshes
         deep = (depth >= max_depth) | (midpoints >= max_evaluations)
@@ -309,7 +311,7 @@ def certify_curve(
                     "margin_m": margin,
                 }
             )
-    notes = ()
+    notes: tuple[str, ...] = ()
     touching = sum(role == "always_touching" and not c for role, c in zip(regions.roles, checked, strict=True))
     if touching:
         notes += (f"{touching} always_touching pairs are in contact in this geometry by construction: not checked",)

@@ -187,11 +187,11 @@ class MeshDistances:
         """The mesh distance (m,) of region ``regions[i]`` at configuration ``q[i]`` (m)."""
         coal = self.coal
         q = torch.as_tensor(q, dtype=torch.float64).reshape(-1, self.arm.dof)
-        regions = np.asarray(regions).reshape(-1)
+        which = np.asarray(regions).reshape(-1)
         T = link_transforms_with_other_arm(self.arm, q, self.other_arm_q).numpy()
         out = np.empty(len(q))
         creq, dreq = coal.CollisionRequest(), coal.DistanceRequest()
-        for i, r in enumerate(regions.tolist()):
+        for i, r in enumerate(which.tolist()):
             a, b, info = self.pairs[r]
             tf_a = coal_transform(coal, T[i, self.arm.link_index(a)])
             if b is None:
@@ -200,5 +200,5 @@ class MeshDistances:
             else:
                 g2, tf2 = self.mesh[b], coal_transform(coal, T[i, self.arm.link_index(b)])
             out[i] = check_pair(coal, self.mesh[a], tf_a, g2, tf2, creq, dreq, True)[1]
-        self.evaluations += len(regions)
+        self.evaluations += len(which)
         return out

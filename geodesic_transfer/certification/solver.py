@@ -15,15 +15,16 @@ import numpy as np
 
 from geodesic_transfer.certification.continuous import Certificate, certify_curve
 from geodesic_transfer.certification.curves import PiecewiseCubic
-from geodesic_transfer.certification.regions import build_regions
+from geodesic_transfer.certification.regions import Regions, build_regions
+from geodesic_transfer.robot.model import RobotArm
 
 
 @dataclass(frozen=True)
 class SplineCertifier:
     """Certify every problem of a CubicSpline against ``regions`` and the arm's limits."""
 
-    arm: object
-    regions: object
+    arm: RobotArm
+    regions: Regions
     samples: int
     margin: float = 0.05
 

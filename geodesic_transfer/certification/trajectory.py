@@ -30,6 +30,7 @@ from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.experiment import ObstacleConfig, load_experiment
 from geodesic_transfer.config.strict import load_yaml, parse_dataclass
 from geodesic_transfer.errors import ConfigFileError, ConfigurationError, GeodesicTransferError
+from geodesic_transfer.robot.model import RobotArm
 from geodesic_transfer.robot.registry import load_robot
 
 
@@ -135,16 +136,16 @@ def read_trajectory(
         raise ConfigFileError(f"{path}: expected times (M,) and q (M, {d}); got {times.shape} and {q.shape}.")
     bad = np.argwhere(~np.isfinite(np.column_stack([times, q])))
     if len(bad):
-        row, col = (int(x) for x in bad[0])
+        point, col = (int(x) for x in bad[0])
         what = "time" if col == 0 else names[col - 1]
-        raise ConfigFileError(f"{path}: way point {row} has a non-finite {what} (NaN or inf); give finite values.")
+        raise ConfigFileError(f"{path}: way point {point} has a non-finite {what} (NaN or inf); give finite values.")
     order = [names.index(n) for n in joint_names]
     return times, q[:, order]
 
 
 def certify_trajectory(
     path, robot: str = "armar6", arm_side: str = "right", scene=None, geometry: str = "capsule"
-) -> tuple[Certificate, object]:
+) -> tuple[Certificate, RobotArm]:
     """Read, then certify a trajectory file (:func:`certify_curve`); returns (certificate, arm)."""
     scene = load_scene(scene)
     limits = {k: (v[0], v[1]) for k, v in scene.limits.items()}

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from geodesic_transfer.collision.obstacles import obstacle_from_config  # noqa: E402
+from geodesic_transfer.collision.obstacles import BoxObstacle, obstacle_from_config  # noqa: E402
 from geodesic_transfer.evaluation.style import variant_style  # noqa: E402
 from geodesic_transfer.files import write_atomic  # noqa: E402
 
@@ -54,7 +54,7 @@ def plot_joint_trajectories(
     axes = np.atleast_1d(axes).ravel()
     position_axes = axes if velocities is None else axes[0::2]
     styles = {name: variant_style(name, list(trajectories)) for name in trajectories}
-    limit_handles = {}
+    limit_handles: dict[str, object] = {}
     for j in range(d):
         ax = position_axes[j]
         for name, (t, q) in trajectories.items():
@@ -187,6 +187,7 @@ def plot_hand_paths(
     for ob in obstacles:
         if ob["type"] == "box":
             box = obstacle_from_config(ob)  # its rotation from rpy or rotation
+            assert isinstance(box, BoxObstacle)
             for a, b in box_edges(box.center, box.size, box.rotation):
                 ax3.plot(*np.stack([a, b]).T, color="black", linewidth=0.8)
             corners = box_corners(box.center, box.size, box.rotation)
