@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 
-def write_atomic(path: Path | str, data: bytes | str) -> Path:
+def write_atomic(path: str | os.PathLike, data: bytes | str) -> Path:
     """Write ``data`` (str: UTF-8) to ``path`` atomically; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

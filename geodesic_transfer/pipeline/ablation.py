@@ -214,11 +214,11 @@ def ablation_markdown(content: dict) -> list[str]:
                 "|---|" + "---|" * len(lams),
             ]
             for sigma in sorted({c["sigma"] for c in data["cells"]}):
-                cells = {c["lam"]: c for c in data["cells"] if c["sigma"] == sigma}
+                by_lam = {c["lam"]: c for c in data["cells"] if c["sigma"] == sigma}
                 lines.append(
                     f"| {sigma:g} | "
                     + " | ".join(
-                        f"{_f(cells[lam]['joint_limit_violation_pct'])} / {_f(cells[lam]['self_collision_pct'])}"
+                        f"{_f(by_lam[lam]['joint_limit_violation_pct'])} / {_f(by_lam[lam]['self_collision_pct'])}"
                         for lam in lams
                     )
                     + " |"

@@ -24,6 +24,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import ray
 
@@ -161,7 +162,7 @@ def _node_names() -> dict[str, str]:
 
 def _start_ray(options: BatchOptions) -> int:
     """Connect to ``options.address`` or start a local Ray; returns the tasks to keep running."""
-    quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
+    quiet: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
     if options.address:
         ray.init(address=options.address, **quiet)
     else:
@@ -193,9 +194,9 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
     for job in jobs:
         record = earlier.get(job.item.out)
         same = record is not None and record.get("config_hash") == job.config_hash
-        if same and record["status"] == "done" and is_complete(out, record):
+        if same and record is not None and record["status"] == "done" and is_complete(out, record):
             skipped += 1
-        elif same and record["status"] == "failed" and not options.retry_failed:
+        elif same and record is not None and record["status"] == "failed" and not options.retry_failed:
             skipped += 1
         else:
             todo.append(job)
@@ -221,7 +222,7 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
             print(f"failed: {r['motion']}: {r['error']}", file=sys.stderr)
     if failed:
         return EXIT_SOME_FAILED
-    return EXIT_SOLVER_FAILURE if any(r.get("uncertified") for r in mine) else EXIT_OK
+    return EXIT_SOLVER_FAILURE if any(r is not None and r.get("uncertified") for r in mine) else EXIT_OK
 
 
 def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
@@ -255,7 +256,8 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
             record = _result(ready[0], job, time.perf_counter() - submitted.pop(ready[0]))
             if record.get("node_id") not in nodes:
                 nodes = _node_names()
-            record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
+            node_id = record.get("node_id")
+            record["node"] = None if node_id is None else nodes.get(node_id, node_id)
             if record["status"] != "done":
                 _discard_partial(out / job.item.out, out)
             _append(out / MANIFEST, record)
@@ -294,7 +296,8 @@ def _cancel(pending: dict, out: Path, nodes: dict) -> None:
     for ref in ready:
         record = _result(ref, pending[ref], 0.0)
         if record["status"] == "done":
-            record["node"] = nodes.get(record.get("node_id"), record.get("node_id"))
+            node_id = record.get("node_id")
+            record["node"] = None if node_id is None else nodes.get(node_id, node_id)
             _append(out / MANIFEST, record)
 
 

@@ -124,7 +124,7 @@ def _yaml_manifest(path: Path, root: Path) -> list[BatchItem]:
         data = data["motions"]
     if not isinstance(data, list):
         raise ConfigFileError(f"{path}: a manifest is a list of motions (paths or mappings with 'file').")
-    items = []
+    items: list[BatchItem] = []
     for i, entry in enumerate(data):
         where = f"{path}: motions[{i}]"
         spec = {"file": entry} if isinstance(entry, str) else entry

@@ -89,7 +89,7 @@ class ExperimentResult:
 
     @property
     def keys(self) -> KeyConfigurations:
-        return self.scene.keys
+        return self.scene.key_configurations
 
     @property
     def obstacles(self) -> list[dict]:
@@ -235,7 +235,7 @@ class RunSettings:
     display (None: none)."""
 
     solver: SolverSettings
-    certifier: object = None
+    certifier: SplineCertifier | None = None
     progress: GeodesicProgress | None = None
 
 
@@ -251,7 +251,7 @@ def run_variant(
     trajectory; ``initial_control_points`` (G, K, d) start the geodesic solve instead of the
     straight line (as its one start: ``settings.solver.starts`` bends straight lines)."""
     started = time.perf_counter()
-    arm, keys, solver, certifier = scene.arm, scene.keys, settings.solver, settings.certifier
+    arm, keys, solver, certifier = scene.arm, scene.key_configurations, settings.solver, settings.certifier
     G = scene.num_geodesics
     energy_history = None
     control_points = None
@@ -296,7 +296,7 @@ def run_variant(
         Trajectory(times, q, qd, segment_starts), scene, SolveInfo(geodesics, certified, seconds)
     )
     if continuous is not None:
-        scores.update(certifier.scores(continuous))
+        scores.update(SplineCertifier.scores(continuous))
         reasons = reasons + tuple(continuous["findings"][:3])
     if variant.metric != "collision_ik":
         barriers = _barrier_series(metric, q)
@@ -349,12 +349,13 @@ def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = prin
     """The :class:`~geodesic_transfer.scene.Scene` of ``config``: a motion is retargeted (its
     path resolved when the config loaded), a start and goal are checked against the joint
     limits and the collision model (bad input, before any solve)."""
-    motion_path = config.existing_motion_path() if config.scene.motion is not None else None  # before any work
+    motion = config.scene.motion
+    motion_path = config.existing_motion_path() if motion is not None else None  # before any work
     arm = build_arm(config)
     obstacles = [o.to_mapping() for o in config.scene.obstacles]
     self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
-    if motion_path is not None:
-        log(f"[{config.name}] retargeting {config.scene.motion.file} ({config.scene.motion.arm} arm)")
+    if motion is not None and motion_path is not None:
+        log(f"[{config.name}] retargeting {motion.file} ({motion.arm} arm)")
         keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider))
     else:
         keys = single_scene_keys(arm, config)
@@ -395,7 +396,7 @@ def run_experiment(
     run); returns trajectories and scores (writes nothing)."""
     started = time.perf_counter()
     scene = prepare_scene(config, log=log)
-    arm, keys = scene.arm, scene.keys
+    arm, keys = scene.arm, scene.key_configurations
     log(f"[{config.name}] {scene.num_geodesics} geodesic(s), {len(config.variants)} variant(s)")
     solver = solver_settings(config)
     certifier = None
@@ -412,7 +413,7 @@ def run_experiment(
     tracker = GeodesicProgress(config.name, (len(keys.q) - 1) * solved, enabled=progress)
     log = tracker.logging(log)
     settings = RunSettings(solver, certifier, tracker)
-    results = {}
+    results: dict[str, VariantResult] = {}
     for name, variant in config.variants.items():
         result = run_variant(
             name,

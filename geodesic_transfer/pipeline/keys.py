@@ -153,6 +153,7 @@ def scene_motion(config: ExperimentConfig, motion_path: Path) -> Motion:
     """The motion of ``config.scene.motion`` read from ``motion_path``, cut to its frames
     [start_frame, end_frame); frames beyond the recording are bad input."""
     mc = config.scene.motion
+    assert mc is not None, "a scene without a motion has no motion frames"
     motion = load_motion(motion_path, repair_nan=mc.repair_nan)
     end = mc.end_frame if mc.end_frame is not None else motion.num_frames
     if mc.start_frame >= motion.num_frames:
@@ -172,6 +173,7 @@ def motion_keys(arm, config: ExperimentConfig, motion_path: Path, providers=()) 
     """The key configurations of ``config``'s motion (read from ``motion_path``) on ``arm``,
     moved out of the regions of ``providers``, with the scaled human hand path at every frame."""
     mc = config.scene.motion
+    assert mc is not None, "a scene without a motion has no motion keys"
     motion = scene_motion(config, motion_path)
     result = retarget_motion(
         motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method, providers=providers

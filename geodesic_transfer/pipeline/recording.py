@@ -15,7 +15,7 @@ import torch
 
 from geodesic_transfer.collision.obstacles import drawing_shapes
 from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
-from geodesic_transfer.collision.robot_geometry import body_parts
+from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, body_parts
 from geodesic_transfer.human import world_arm_points
 from geodesic_transfer.visualization.entities import EXECUTABLE_TIME
 from geodesic_transfer.visualization.meshes import robot_link_meshes
@@ -110,8 +110,8 @@ def _collision_bodies(arm, model) -> tuple[dict, dict]:
         if link not in arm.link_names:
             continue
         parts = body_parts(body)
-        caps = [(p.a, p.b, p.radius) for p in parts if p.kind == "capsule"]
-        cubes = [(p.center, p.half_size, p.rotation) for p in parts if p.kind == "box"]
+        caps = [(p.a, p.b, p.radius) for p in parts if isinstance(p, CapsuleShape)]
+        cubes = [(p.center, p.half_size, p.rotation) for p in parts if isinstance(p, BoxShape)]
         if caps:
             capsules[link] = caps
         if cubes:

@@ -21,6 +21,7 @@ def build_metric(arm, variant: VariantConfig, self_provider=None, obstacle_provi
     metric: Metric = kinetic
     if variant.metric == "kinetic":
         return metric
+    assert variant.barrier is not None, "a barrier variant names its barrier (checked when the config loads)"
     relative_to = kinetic if variant.scale == "kinetic" else None
     if variant.joint_limits.enabled:
         barrier = make_barrier(variant.barrier, **variant.barrier_params("joint_limits"))

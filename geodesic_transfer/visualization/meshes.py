@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def _decimated_mesh_file(filename: str, max_faces: int) -> tuple[np.ndarray, np.
     import trimesh
 
     try:
-        mesh = trimesh.load(filename, force="mesh", process=False)
+        mesh = cast("trimesh.Trimesh", trimesh.load(filename, force="mesh", process=False))  # force="mesh"
     except Exception as error:  # trimesh raises many kinds
         raise RecordingError(f"could not load the mesh file '{filename}': {error}") from error
     mesh.merge_vertices(merge_tex=True, merge_norm=True)

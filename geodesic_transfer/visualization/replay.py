@@ -209,7 +209,7 @@ def read_recording(path: str | os.PathLike) -> RecordingSummary:
                 if chunk.is_static or not tl_names:
                     info.static_rows += n
                     for c in comps:
-                        key = (c, None)
+                        key: tuple[str, str | None] = (c, None)
                         info._component_rows[key] = info._component_rows.get(key, 0) + n
                     continue
                 for tl in tl_names:
@@ -335,7 +335,7 @@ def _group_lines(summary: RecordingSummary) -> list[str]:
     lines = [f"entities ({len(summary.entities)}, in {len(groups)} groups; --full lists each):"]
     for group, infos in groups.items():
         under = [v for v in variants if any(i.path.split("/")[1:2] == [v] for i in infos)]
-        frames = {}
+        frames: dict[str, int] = {}
         for info in infos:
             for tl, n in info.frames.items():
                 frames[tl] = max(frames.get(tl, 0), n)

@@ -115,14 +115,15 @@ class RunRecorder:
         enabled: bool = True,
     ):
         self.enabled = bool(enabled and out_dir is not None)
-        self.path = None if out_dir is None else Path(out_dir) / filename
+        path = None if out_dir is None else Path(out_dir) / filename
+        self.path = path
         self.variants: list[str] = []
         self._closed = False
         self.rec: rr.RecordingStream | None = None
-        if not self.enabled:
+        if not self.enabled or path is None:
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
         self.rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
         self.rec.save(self._tmp)
         self._blueprint = blueprint  # sent on close, when the variants are known
@@ -143,16 +144,17 @@ class RunRecorder:
         if not self.enabled or self._closed:
             return self.path if self.enabled else None
         self._closed = True
+        assert self.path is not None  # enabled: out_dir was given
         try:
-            self.rec.log(
+            self._stream.log(
                 ENTITY_PATHS["status"],
                 rr.TextDocument(f"**run status:** {status}", media_type=rr.MediaType.MARKDOWN),
                 static=True,
             )
             if self._blueprint:
-                self.rec.send_blueprint(_default_blueprint(self.variants), make_active=True, make_default=True)
-            self.rec.flush()
-            self.rec.disconnect()  # finalizes the file sink (writes the footer)
+                self._stream.send_blueprint(_default_blueprint(self.variants), make_active=True, make_default=True)
+            self._stream.flush()
+            self._stream.disconnect()  # finalizes the file sink (writes the footer)
             os.replace(self._tmp, self.path)
         except BaseException:
             self._tmp.unlink(missing_ok=True)
@@ -167,6 +169,12 @@ class RunRecorder:
                 tmp = getattr(self, "_tmp", None)
                 if tmp is not None:
                     tmp.unlink(missing_ok=True)
+
+    @property
+    def _stream(self) -> rr.RecordingStream:
+        """The open recording stream (only called while enabled)."""
+        assert self.rec is not None, "the recorder is disabled"
+        return self.rec
 
     def _active(self) -> bool:
         if self._closed:
@@ -186,7 +194,7 @@ class RunRecorder:
         return style_rgba(self._variant(variant), self.variants)
 
     def _send(self, path: str, index: rr.TimeColumn, columns) -> None:
-        self.rec.send_columns(path, indexes=[index], columns=columns)
+        self._stream.send_columns(path, indexes=[index], columns=columns)
 
     @staticmethod
     def _motion_index(times: np.ndarray, timeline: str = MOTION_TIME) -> rr.TimeColumn:
@@ -222,7 +230,7 @@ class RunRecorder:
         else:
             index = self._iteration_index(as_times(iterations, len(v), "iterations"))
         if name is not None or color is not None:
-            self.rec.log(
+            self._stream.log(
                 path,
                 rr.SeriesLines(names=name, colors=None if color is None else as_color(color)),
                 static=True,
@@ -231,7 +239,7 @@ class RunRecorder:
 
     def log_text(self, path: str, markdown: str) -> None:
         if self._active():
-            self.rec.log(path, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
+            self._stream.log(path, rr.TextDocument(markdown, media_type=rr.MediaType.MARKDOWN), static=True)
 
     # -- human -----------------------------------------------------------------------
     def log_human_skeleton(
@@ -266,14 +274,14 @@ class RunRecorder:
         c = as_color(color)
         all_strips = [p[:, s].astype(np.float32) for s in strips]  # each (T, len(s), 3)
         per_frame = [a[i] for i in range(T) for a in all_strips]
-        self.rec.log(path, rr.LineStrips3D.from_fields(colors=c, radii=radius * 0.6), static=True)
+        self._stream.log(path, rr.LineStrips3D.from_fields(colors=c, radii=radius * 0.6), static=True)
         static_points: dict[str, Any] = {"colors": c, "radii": radius}
         if labels is not None:
             if len(labels) != J:
                 raise RecordingError(f"skeleton labels has {len(labels)} names for {J} points.")
             static_points["labels"] = list(labels)
             static_points["show_labels"] = False
-        self.rec.log(path, rr.Points3D.from_fields(**static_points), static=True)
+        self._stream.log(path, rr.Points3D.from_fields(**static_points), static=True)
         index = self._motion_index(t)
         self._send(
             path,
@@ -340,7 +348,7 @@ class RunRecorder:
         path = entity_path("mapping_ik", i=int(i))
         err = float(np.linalg.norm(b - a))
         name = label or f"key pose {i}"
-        self.rec.log(
+        self._stream.log(
             path,
             rr.Points3D(
                 [a, b],
@@ -382,7 +390,7 @@ class RunRecorder:
                     alpha = own[3] if len(own) > 3 else 255
                     color = np.array([*np.round(mix), alpha]).astype(np.uint8)
                 kwargs["albedo_factor"] = color
-            self.rec.log(
+            self._stream.log(
                 entity_path("robot_link", variant=variant, link=link),
                 rr.Mesh3D(
                     vertex_positions=mesh.vertices.astype(np.float32),
@@ -411,11 +419,11 @@ class RunRecorder:
             elif len(T) != len(t):
                 raise RecordingError(f"link '{link}' has {len(T)} transforms but times has {len(t)} entries.")
             if len(T) and bool((T == T[:1]).all()):  # a link that does not move: one static pose
-                self.rec.log(
+                self._stream.log(
                     entity_path("robot_link", variant=variant, link=link),
                     rr.Transform3D(
                         translation=T[0, :3, 3].astype(np.float32),
-                        quaternion=rotation_to_quaternion(T[0, :3, :3]).astype(np.float32),
+                        quaternion=rr.Quaternion(xyzw=rotation_to_quaternion(T[0, :3, :3]).astype(np.float32)),
                     ),
                     static=True,
                 )
@@ -450,7 +458,7 @@ class RunRecorder:
             p1 = as_array([c[1] for c in items], f"capsule p1 of '{link}'", (3,), ndim=2)
             r = as_array([c[2] for c in items], f"capsule radius of '{link}'", (), ndim=1)
             lengths, trans, quats = capsules_from_segments(p0, p1)
-            self.rec.log(
+            self._stream.log(
                 entity_path("robot_link_capsules", variant=variant, link=link),
                 rr.Capsules3D(
                     lengths=lengths,
@@ -475,7 +483,7 @@ class RunRecorder:
             centers = as_array([b[0] for b in items], f"box centers of '{link}'", (3,), ndim=2)
             halves = as_array([b[1] for b in items], f"box half sizes of '{link}'", (3,), ndim=2)
             rotations = np.stack([np.asarray(b[2], dtype=np.float64) for b in items])
-            self.rec.log(
+            self._stream.log(
                 entity_path("robot_link_boxes", variant=variant, link=link),
                 rr.Boxes3D(
                     centers=centers,
@@ -517,7 +525,7 @@ class RunRecorder:
         if labels is not None:
             static["labels"] = list(labels)
             static["show_labels"] = False
-        self.rec.log(path, rr.Capsules3D.from_fields(**static), static=True)
+        self._stream.log(path, rr.Capsules3D.from_fields(**static), static=True)
         lengths, trans, quats = capsules_from_segments(a.reshape(-1, 3), b.reshape(-1, 3))
         self._send(
             path,
@@ -567,7 +575,7 @@ class RunRecorder:
             centers = as_array([b[0] for b in boxes], "box centers", (3,), ndim=2)
             half = as_array([b[1] for b in boxes], "box half sizes", (3,), ndim=2)
             R = np.stack([np.eye(3) if len(b) < 3 or b[2] is None else np.asarray(b[2], float) for b in boxes])
-            self.rec.log(
+            self._stream.log(
                 ENTITY_PATHS["obstacle_boxes"],
                 rr.Boxes3D(
                     centers=centers,
@@ -582,7 +590,7 @@ class RunRecorder:
         if spheres:
             centers = as_array([s[0] for s in spheres], "sphere centers", (3,), ndim=2)
             radii = as_array([s[1] for s in spheres], "sphere radii", (), ndim=1)
-            self.rec.log(
+            self._stream.log(
                 ENTITY_PATHS["obstacle_spheres"],
                 rr.Points3D(centers, radii=radii, colors=c, labels=labels.get("spheres")),
                 static=True,
@@ -592,7 +600,7 @@ class RunRecorder:
             p1 = as_array([s[1] for s in capsules], "capsule p1", (3,), ndim=2)
             radii = as_array([s[2] for s in capsules], "capsule radii", (), ndim=1)
             lengths, trans, quats = capsules_from_segments(p0, p1)
-            self.rec.log(
+            self._stream.log(
                 ENTITY_PATHS["obstacle_capsules"],
                 rr.Capsules3D(
                     lengths=lengths,
@@ -700,7 +708,7 @@ class RunRecorder:
         p = as_array(points, f"points of '{path}'", (3,), ndim=2)
         if labels is not None and len(labels) != len(p):
             raise RecordingError(f"'{path}' has {len(labels)} labels for {len(p)} points.")
-        self.rec.log(
+        self._stream.log(
             path,
             rr.Points3D(
                 p,
@@ -715,7 +723,7 @@ class RunRecorder:
         if not self._active():
             return
         p = as_array(points, what, (3,), ndim=2)
-        self.rec.log(path, rr.LineStrips3D([p], colors=as_color(color), radii=radius), static=True)
+        self._stream.log(path, rr.LineStrips3D([p], colors=as_color(color), radii=radius), static=True)
 
 
 def _fmt(value: Any) -> str:
