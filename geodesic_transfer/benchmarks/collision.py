@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+from typing import Any
 
 import torch
 
@@ -51,7 +52,7 @@ def run(
                     return (self_provider.signed_distances(q, frames), obstacle_provider.signed_distances(q, frames))
 
                 with torch.no_grad():
-                    timing = time_call(distances_only, repeats=repeats)
+                    timing: dict[str, Any] = time_call(distances_only, repeats=repeats)
                     timing["with_closest_points"] = time_call(with_points, repeats=repeats)
                 timing["target_ms"] = TARGETS_MS.get(f"batch_{B}")
                 per_batch[f"batch_{B}"] = timing

@@ -85,7 +85,7 @@ def fuzz_problem(index: int, seed: int = 0, arm=None, model=None) -> dict:
     for _ in range(100):
         held = left.lower.numpy() + (left.upper.numpy() - left.lower.numpy()) * rng.uniform(size=left.dof)
         provider = SelfCollisionProvider(arm, model, other_arm_q=held.tolist())
-        ends = []
+        ends: list[np.ndarray] = []
         for _ in range(200):
             q = (
                 rng.uniform(inner_lo, inner_hi)
@@ -101,7 +101,7 @@ def fuzz_problem(index: int, seed: int = 0, arm=None, model=None) -> dict:
     else:  # pragma: no cover - the draw succeeds within a few tries
         raise GeodesicTransferError(f"fuzz problem {index}: no collision-free start and goal found")
     start, goal = ends
-    obstacles = []
+    obstacles: list[dict] = []
     both = torch.tensor(np.stack([start, goal]))
     wanted = int(rng.integers(1, 5))
     for k in range(10 * wanted):  # draws until `wanted` obstacles are placed (a few may be dropped)
@@ -138,7 +138,7 @@ def fuzz_problem(index: int, seed: int = 0, arm=None, model=None) -> dict:
     }
 
 
-def _reason(text: str) -> str:
+def _reason(text: object) -> str:
     """A reason with its numbers masked, so that like failures group together."""
     return re.sub(r"\d+(\.\d+)?(e[-+]?\d+)?", "#", str(text))[:160]
 
@@ -229,7 +229,7 @@ def _summary(
     problems, seed, variants, outcome, violations, reasons, clearance, jl_clearance, ratio, solve_s, cert_s, started
 ) -> dict:
     runs = problems * len(variants)
-    total = Counter()
+    total: Counter[str] = Counter()
     for c in outcome.values():
         total.update(c)
     return {

@@ -7,8 +7,10 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import replace
+from typing import Any
 
 from geodesic_transfer.config.experiment import load_shipped_experiment
+from geodesic_transfer.errors import ConfigurationError
 from geodesic_transfer.pipeline.executable import geodesic_knots, limits_from_config
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.robot.inverse_dynamics import InverseDynamics
@@ -22,10 +24,18 @@ def run(scene: str = "waving_long", variant: str = "kinetic", *, data_dir=None) 
     config = replace(config, variants={variant: config.variants[variant]}, timing="human")
     result = run_experiment(config, log=lambda m: None)
     arm, keys = result.arm, result.keys
-    knots = geodesic_knots(keys.q, result.variants[variant].control_points)
+    control_points = result.variants[variant].control_points
+    if control_points is None:
+        raise ConfigurationError(f"variant '{variant}' solves no geodesics (collision_ik): retime a geodesic variant")
+    knots = geodesic_knots(keys.q, control_points)
     limits = limits_from_config(arm, config)
     dynamics = InverseDynamics(arm, limits.gravity)
-    report = {"scene": scene, "variant": variant, "geodesics": len(knots), "gridpoints": DEFAULT_GRIDPOINTS}
+    report: dict[str, Any] = {
+        "scene": scene,
+        "variant": variant,
+        "geodesics": len(knots),
+        "gridpoints": DEFAULT_GRIDPOINTS,
+    }
     for boundary in ("stop", "free"):
         seconds, duration = [], 0.0
         for g in range(len(knots)):

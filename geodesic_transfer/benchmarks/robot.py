@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import platform
+from functools import partial
 
 import torch
 
@@ -19,9 +20,9 @@ def run(batches=(1, 1000), robot: str = "armar6", arm: str = "right") -> dict:
     for B in batches:
         q = model.lower + (model.upper - model.lower) * torch.rand(B, model.dof, generator=g, dtype=torch.float64)
         results[f"batch_{B}"] = {
-            "fk_all_links": time_call(lambda q=q: model.link_transforms(q)),
-            "fk_and_hand_jacobian": time_call(lambda q=q: model.point_jacobians(q, [model.end_link], point)),
-            "mass_matrix": time_call(lambda q=q: model.mass_matrix(q)),
+            "fk_all_links": time_call(partial(model.link_transforms, q)),
+            "fk_and_hand_jacobian": time_call(partial(model.point_jacobians, q, [model.end_link], point)),
+            "mass_matrix": time_call(partial(model.mass_matrix, q)),
         }
     return {
         "benchmark": "robot_kinematics_dynamics",

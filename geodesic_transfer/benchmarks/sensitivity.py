@@ -50,7 +50,7 @@ def energy_spread(name: str = "table", variant: str = "inv", perturbations=PERTU
     if variant not in config.variants or config.variants[variant].metric == "collision_ik":
         raise ConfigFileError(f"'{name}' has no geodesic variant '{variant}' (it has {', '.join(config.variants)}).")
     scene = prepare_scene(config, log=lambda message: None)
-    arm, keys = scene.arm, scene.keys
+    arm, keys = scene.arm, scene.key_configurations
     sources = continuation_sources(config.initial_guesses, variant)  # nearest first
     metrics = {
         v: build_metric(arm, config.variants[v], scene.self_provider, scene.obstacle_provider)

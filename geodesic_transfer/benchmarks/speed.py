@@ -18,7 +18,9 @@ from __future__ import annotations
 import contextlib
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import replace
+from typing import TypeVar
 
 import torch
 
@@ -36,8 +38,11 @@ from geodesic_transfer.robot import load_robot
 SPHERE_RADIUS = 0.06 + 0.10  # hand sphere + obstacle sphere of geodesic_bench.metric_for
 
 
-def _median_time(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
+T = TypeVar("T")
+
+
+def _median_time(fn: Callable[[], T], repeats: int) -> tuple[float, T]:
+    times = []
     for _ in range(repeats):
         start = time.perf_counter()
         out = fn()
@@ -96,11 +101,11 @@ def every_region(enabled: bool = True):
     active set replaced, for a same-run comparison."""
     active = TaskSpaceRegionMetric.active_below
     if enabled:
-        TaskSpaceRegionMetric.active_below = property(lambda self: None)
+        setattr(TaskSpaceRegionMetric, "active_below", property(lambda self: None))  # noqa: B010
     try:
         yield
     finally:
-        TaskSpaceRegionMetric.active_below = active
+        setattr(TaskSpaceRegionMetric, "active_below", active)  # noqa: B010
 
 
 def transfer_seconds(name: str, variants=("kinetic", "exp", "inv"), repeats: int = 1, data_dir=None) -> dict:
@@ -167,7 +172,7 @@ def energy_gradient(repeats: int = 15) -> dict:
         energy = metrics["inv"].curve_energy(A0 @ knots, A1 @ knots, weights)
         return torch.autograd.grad(energy.sum(), x)[0]
 
-    times = {"active_set": [], "all_regions": []}
+    times: dict[str, list[float]] = {"active_set": [], "all_regions": []}
     for _ in range(repeats + 2):  # alternating, the first two of each dropped
         for mode in times:
             with every_region(mode == "all_regions"):

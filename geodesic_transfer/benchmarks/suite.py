@@ -44,7 +44,8 @@ def time_scene(name: str, *, data_dir=None, repeats: int = 1, mesh_check: bool =
     config = load_shipped_experiment(name, mesh_check=mesh_check, data_dir=data_dir)
     config = dataclasses.replace(config, timing="human")
     own_peak = _reset_peak()  # the peak of this scene's runs, not of the process so far
-    totals, per_variant = [], {}
+    totals: list[float] = []
+    per_variant: dict[str, list[float]] = {}
     geodesics = 0
     for _ in range(repeats):
         start = time.perf_counter()

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import importlib.metadata
 from pathlib import Path
+from typing import Any
 
-from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, CollisionModel, CompoundShape
+from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, CollisionModel, CompoundShape, Shape
 from geodesic_transfer.collision_fitting import pairs as sc
 from geodesic_transfer.collision_fitting.fitting import BOX_FACTOR, ENCLOSURE_PAD, fit_links, fit_record
 from geodesic_transfer.robot.registry import ROBOTS, load_robot
@@ -37,14 +38,16 @@ def build_collision_model(
     static = [n for n in links if n not in moving]
     say(f"fitting {len(links)} links ({len(static)} static: {', '.join(static)})")
     fits = fit_links(urdf, links, static, seed=seed, box_factor=box_factor)
-    bodies = {}
+    bodies: dict[str, Shape] = {}
     for name, fit in fits.items():
         record = fit_record(fit)
         if fit.shape == "capsule":
             bodies[name] = CapsuleShape(name, fit.capsule.a, fit.capsule.b, fit.capsule.radius, record)
         elif fit.shape == "box":
+            assert fit.box is not None  # a box is chosen only where one was fitted
             bodies[name] = BoxShape(name, fit.box.center, fit.box.rotation, fit.box.half_size, record)
         else:
+            assert fit.compound is not None  # a compound is chosen only where one was fitted
             bodies[name] = CompoundShape(
                 name, tuple(BoxShape(name, b.center, b.rotation, b.half_size) for b in fit.compound), record
             )
@@ -74,7 +77,7 @@ def build_collision_model(
         "links_without_collision_geometry": skipped,
     }
     model = CollisionModel(robot, bodies, {}, {}, provenance, {})
-    kw = {"mesh_margin": mesh_margin}
+    kw: dict[str, Any] = {"mesh_margin": mesh_margin}
     if samples is not None:
         kw["samples"] = samples
     if margin is not None:

@@ -51,6 +51,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -111,8 +112,12 @@ class LinkFit:
     @property
     def volume(self) -> float:
         if self.shape == "compound":
+            assert self.compound is not None  # a compound is chosen only where one was fitted
             return float(sum(b.volume for b in self.compound))
-        return self.capsule.volume if self.shape == "capsule" else self.box.volume
+        if self.shape == "capsule":
+            return self.capsule.volume
+        assert self.box is not None  # a box is chosen only where one was fitted
+        return self.box.volume
 
     @property
     def volume_ratio(self) -> float:
@@ -137,7 +142,7 @@ def load_link_mesh(urdf, link: str) -> LinkMesh:
         path = Path(geom.filename)
         if not path.is_file():
             raise CollisionModelError(f"link '{link}': collision mesh '{path}' does not exist.")
-        mesh = trimesh.load(str(path), force="mesh", process=False)
+        mesh = cast("trimesh.Trimesh", trimesh.load(str(path), force="mesh", process=False))  # force="mesh"
         v = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(geom.scale, dtype=np.float64)
         T = np.asarray(geom.T_link_geom, dtype=np.float64)
         v = v @ T[:3, :3].T + T[:3, 3]
@@ -235,6 +240,7 @@ def fit_capsule(points: np.ndarray, *, seed: int = 0, restarts: int = 6, polish:
         v = volume(x)
         if best is None or v < best[0]:
             best = (v, unpack(x))
+    assert best is not None  # starts holds at least the three principal axes
     _, (u, c, surplus) = best
     t_a, t_b, r = _capsule_on_line(points, u, c, surplus)
     a, b = c + t_a * u, c + t_b * u
@@ -348,7 +354,7 @@ def fit_link(
     capsule = fit_capsule(mesh.hull_vertices, seed=seed)
     box = fit_box(mesh.hull_vertices) if static else None
     compound = None
-    if static and max_boxes > 1 and len(mesh.edges):
+    if static and max_boxes > 1 and mesh.edges is not None and len(mesh.edges):
         compound = fit_split_boxes(mesh.edges, max_boxes=max_boxes)
     notes = []
     if not all(mesh.watertight):

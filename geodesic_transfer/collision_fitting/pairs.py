@@ -67,6 +67,7 @@ import torch
 from geodesic_transfer.collision.mesh_check import MeshPairChecker
 from geodesic_transfer.collision.primitives import Box, Capsule, capsule_box, capsule_capsule
 from geodesic_transfer.collision.robot_geometry import (
+    CapsuleShape,
     CollisionModel,
     CollisionPair,
     ExcludedPair,
@@ -186,7 +187,11 @@ def pair_distance_matrix(
     box = [c for c, (_, part) in enumerate(columns) if part.kind == "box"]
     owner = torch.tensor([k for k, _ in columns], dtype=torch.long)
     out = torch.full((len(samples), len(pairs)), torch.inf, dtype=torch.float64)
-    robot = {link: model.body(link) for link, _ in pairs}
+    robot: dict[str, CapsuleShape] = {}
+    for link, _ in pairs:
+        body = model.body(link)
+        assert isinstance(body, CapsuleShape)  # link_a moves with an arm: a capsule
+        robot[link] = body
     with torch.no_grad():
         for start in range(0, len(samples), chunk):
             index = slice(start, min(start + chunk, len(samples)))
@@ -203,21 +208,23 @@ def pair_distance_matrix(
                     torch.stack([c.radius for c in A], 1),
                 )
                 if group is cap:
+                    oc = [o for o in O if isinstance(o, Capsule)]  # all of them: the capsule parts
                     res = capsule_capsule(
                         ca,
                         Capsule(
-                            torch.stack([c.a for c in O], 1),
-                            torch.stack([c.b for c in O], 1),
-                            torch.stack([c.radius for c in O], 1),
+                            torch.stack([c.a for c in oc], 1),
+                            torch.stack([c.b for c in oc], 1),
+                            torch.stack([c.radius for c in oc], 1),
                         ),
                     )
                 else:
+                    ob = [o for o in O if isinstance(o, Box)]  # all of them: the box parts
                     res = capsule_box(
                         ca,
                         Box(
-                            torch.stack([c.center for c in O], 1),
-                            torch.stack([c.rotation for c in O], 1),
-                            torch.stack([c.half_size for c in O], 1),
+                            torch.stack([c.center for c in ob], 1),
+                            torch.stack([c.rotation for c in ob], 1),
+                            torch.stack([c.half_size for c in ob], 1),
                         ),
                     )
                 cols[:, group] = res.distance
@@ -325,7 +332,8 @@ def derive_pair_sets(
     say = progress or (lambda msg: None)
     bodies = list(model.bodies)
     per_side = {s: candidate_pairs(arms[s], bodies) for s in arms}
-    union, seen = [], {}
+    union: list[tuple[str, str]] = []
+    seen: dict[frozenset[str], int] = {}
     for s in arms:
         for p in per_side[s]:
             if frozenset(p) not in seen:

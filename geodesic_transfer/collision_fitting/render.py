@@ -10,7 +10,7 @@ import torch
 
 from geodesic_transfer.collision.link_meshes import link_mesh_triangles
 from geodesic_transfer.collision.obstacles import as_obstacles, base_from_world
-from geodesic_transfer.collision.robot_geometry import body_parts
+from geodesic_transfer.collision.robot_geometry import CapsuleShape, body_parts
 from geodesic_transfer.evaluation.plots import box_edges
 from geodesic_transfer.robot.registry import load_robot
 
@@ -88,7 +88,7 @@ def render_poses(
                 T = T_link[link]
                 color = plt.cm.tab10(k % 10)
                 for part in body_parts(body):
-                    if part.kind == "capsule":
+                    if isinstance(part, CapsuleShape):
                         a = T[:3, :3] @ part.a + T[:3, 3]
                         b = T[:3, :3] @ part.b + T[:3, 3]
                         S = _capsule_surface(a, b, part.radius)
