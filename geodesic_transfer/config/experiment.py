@@ -214,11 +214,11 @@ class ExperimentConfig:
 
     def existing_motion_path(self) -> Path:
         """:attr:`motion_path`, refused (bad input) when it is not a file."""
-        path = self.motion_path
-        assert path is not None, "a scene without a motion has no motion file"
+        path, motion = self.motion_path, self.scene.motion
+        assert path is not None and motion is not None, "a scene without a motion has no motion file"
         if not path.is_file():
             raise ConfigFileError(
-                f"scene.motion.file: '{self.scene.motion.file}' not found (searched {path}; data "
+                f"scene.motion.file: '{motion.file}' not found (searched {path}; data "
                 f"directory {self.data_dir}). Set data_dir in the config "
                 "or pass --data-dir pointing at your KIT download."
             )

@@ -54,12 +54,13 @@ def load_experiment(source: str | Path | dict, *, data_dir: str | Path | None = 
 
 def _with_barrier_defaults(variant: VariantConfig) -> VariantConfig:
 
-    if variant.metric != "barrier":
+    if variant.metric != "barrier" or variant.barrier is None:
         return variant
+    kind = variant.barrier
     defaults = {
         f.name: f.default
-        for f in fields(BARRIER_KINDS[variant.barrier])
-        if f.name in BARRIER_PARAMS[variant.barrier] and f.default is not MISSING and getattr(variant, f.name) is None
+        for f in fields(BARRIER_KINDS[kind])
+        if f.name in BARRIER_PARAMS[kind] and f.default is not MISSING and getattr(variant, f.name) is None
     }
     return replace(variant, **defaults) if defaults else variant
 

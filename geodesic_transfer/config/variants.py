@@ -110,6 +110,8 @@ class VariantConfig:
             "a barrier variant with every term disabled has no barrier; enable a term or use metric: kinetic.",
         )
 
+        kind = self.barrier
+        assert kind is not None  # a barrier variant names its barrier (checked above)
         for term in _TERMS:  # as build_metric makes them
             override = getattr(self, term)
             if not override.enabled:
@@ -122,9 +124,9 @@ class VariantConfig:
                     f"the {barrier} barrier needs {key} > 0 (here or in {path}.{term}.{key}).",
                 )
             try:
-                make_barrier(self.barrier, **params)
+                make_barrier(kind, **params)
             except MetricError as error:
-                own = any(getattr(override, k) is not None for k in BARRIER_PARAMS[self.barrier])
+                own = any(getattr(override, k) is not None for k in BARRIER_PARAMS[kind])
                 where = f"{path}.{term}" if own else path  # the term's override, or the variant's value
                 raise ConfigFileError(f"{where}: {error}") from None
 
@@ -159,7 +161,9 @@ class VariantConfig:
 
     def barrier_params(self, term: str) -> dict:
         override = getattr(self, term)
-        params = {}
+        params: dict = {}
+        if self.barrier is None:  # not a barrier variant: no parameters
+            return params
         for key in BARRIER_PARAMS[self.barrier]:
             value = getattr(override, key) if getattr(override, key) is not None else getattr(self, key)
             if value is not None:
