@@ -2,7 +2,7 @@
 
 A variant is the kinetic metric M alone, a barrier metric (M plus barrier terms for the joint
 limits, the self-collision and the obstacles, each term's parameters overridable), or the
-CollisionIK baseline. Validation refuses what a barrier would refuse, with the YAML path of
+CollisionIK baseline (its weights per scene in ``weights``). Validation refuses what a barrier would refuse, with the YAML path of
 the key, and settings that would have no effect.
 """
 
@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Literal
 
+from geodesic_transfer.baselines.collision_ik import CollisionIKWeights
 from geodesic_transfer.config.checks import require
 from geodesic_transfer.errors import ConfigFileError, MetricError
 from geodesic_transfer.metrics.barriers import BARRIER_KINDS, make_barrier
@@ -35,6 +36,17 @@ def _barrier_params() -> dict[str, tuple[str, ...]]:
 
 
 BARRIER_PARAMS = _barrier_params()
+
+
+@dataclass(frozen=True)
+class CollisionIKConfig(CollisionIKWeights):
+    """The weights and settings of a ``collision_ik`` variant
+    (:class:`~geodesic_transfer.baselines.collision_ik.CollisionIKWeights`, same fields and
+    defaults)."""
+
+    def validate(self, path: str) -> None:
+        for key, problem in self.validate_values():
+            raise ConfigFileError(f"{path}.{key}: {problem}")
 _TERMS = ("joint_limits", "self_collision", "obstacles")  # the region kinds of a barrier variant
 
 
@@ -62,6 +74,8 @@ class VariantConfig:
     # a compact-support barrier from the long-range inverse barrier's paths); solver.starts
     # then applies to the source, whose kept geodesics are this variant's one start
     initial_guess: str | None = None
+    # the CollisionIK weights of this scene (metric: collision_ik only; None: the defaults)
+    weights: CollisionIKConfig | None = None
 
     def validate(self, path: str) -> None:
         self._refuse_what_does_not_apply(path)
@@ -136,6 +150,11 @@ class VariantConfig:
         settings on an M or CollisionIK variant, and barrier parameters the chosen barrier
         does not take. Defaults pass, so a run's own config.yaml loads again."""
         defaults = VariantConfig()
+        require(
+            self.weights is None or self.metric == "collision_ik",
+            f"{path}.weights",
+            f"CollisionIK weights do not apply to metric: {self.metric}; remove them.",
+        )
         if self.metric != "barrier":
             for key in _BARRIER_SETTINGS:
                 require(
@@ -172,4 +191,4 @@ class VariantConfig:
 
 
 #: every field of a variant that only a barrier variant uses
-_BARRIER_SETTINGS = tuple(f.name for f in fields(VariantConfig) if f.name not in ("metric", "initial_guess"))
+_BARRIER_SETTINGS = tuple(f.name for f in fields(VariantConfig) if f.name not in ("metric", "initial_guess", "weights"))

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
-from geodesic_transfer.baselines.collision_ik import solve_collision_ik
+from geodesic_transfer.baselines.collision_ik import CollisionIKWeights, orientations_between, plan_collision_ik
 from geodesic_transfer.certification.solver import SplineCertifier
 from geodesic_transfer.collision.mesh_check import MeshCollisionChecker
 from geodesic_transfer.collision.obstacles import base_from_world
@@ -260,7 +260,18 @@ def run_variant(
     if variant.metric == "collision_ik":
         times = torch.arange(0.0, float(keys.times[-1]) + 0.5 / keys.rate, 1.0 / keys.rate, dtype=torch.float64)
         targets = _interpolate_hand(keys, times, arm)
-        q = solve_collision_ik(arm, keys.q[0], targets, providers=scene.providers)
+        # the hand orientation goal: the key configurations' hand orientations, slerped
+        orientations = orientations_between(arm.link_pose(keys.q)[:, :3, :3], keys.times, times)
+        q = plan_collision_ik(
+            arm,
+            keys.q[0],
+            targets,
+            providers=scene.providers,
+            weights=variant.weights or CollisionIKWeights(),
+            orientation_targets=orientations,
+            dt=1.0 / keys.rate,
+            detours=hand_reference_on(times, keys) is None,  # a human hand path is followed as it is
+        ).q
         qd = torch.gradient(q, spacing=(times,), dim=0)[0]
         certified, geodesics, segment_starts = False, 0, None
     else:

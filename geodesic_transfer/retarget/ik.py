@@ -160,7 +160,7 @@ def _box(arm, margin: float) -> tuple[torch.Tensor, torch.Tensor]:
     return lo, hi
 
 
-def _rotation_error(R_target: torch.Tensor, R: torch.Tensor) -> torch.Tensor:
+def rotation_error(R_target: torch.Tensor, R: torch.Tensor) -> torch.Tensor:
     """log(R* R^T) as an axis-angle vector (B, 3) in the base frame, angle in [0, pi].
 
     With E = R* R^T = cos(a) I + sin(a) [u]x + (1 - cos(a)) u u^T: away from a = pi the
@@ -201,7 +201,7 @@ class _Task:
         J = self.arm.jacobian(q)
         T = self.arm.link_pose(q)
         e = self.x_target - T[:, :3, 3]
-        w = _rotation_error(self.R_target, T[:, :3, :3])
+        w = rotation_error(self.R_target, T[:, :3, :3])
         r = torch.cat([e, self.weight * w], -1)
         A = torch.cat([J[:, :3], self.weight * J[:, 3:]], 1)
         return r, A, e, w

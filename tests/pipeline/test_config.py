@@ -66,6 +66,22 @@ def test_every_shipped_config_loads():
             lambda c: c["variants"].update(k={"metric": "collision_ik", "damping": -1.0}),
             r"variants.k.damping: does not apply to metric: collision_ik",
         ),
+        (
+            lambda c: c["variants"].update(k={"metric": "kinetic", "weights": {"position": 2.0}}),
+            r"variants.k.weights: CollisionIK weights do not apply to metric: kinetic",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "collision_ik", "weights": {"jerk": -0.1}}),
+            r"variants.k.weights.jerk: must be a finite weight >= 0",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "collision_ik", "weights": {"speed_limit": 0}}),
+            r"variants.k.weights.speed_limit: must be a finite number > 0",
+        ),
+        (
+            lambda c: c["variants"].update(k={"metric": "collision_ik", "weights": {"speed": 1.0}}),
+            r"variants.k.weights: unknown key\(s\) speed; allowed keys are: position, orientation",
+        ),
         # YAML 1.1 reads yes / no / on / off as booleans: not a variant name
         (
             lambda c: c["variants"].update({True: {"metric": "kinetic"}}),
@@ -509,3 +525,23 @@ def test_the_default_data_directory_comes_from_the_environment(monkeypatch, tmp_
 
 def raw_motion_config() -> dict:
     return {"name": "m", "variants": {"k": {"metric": "kinetic"}}}
+
+
+def test_collision_ik_weights_come_from_the_config():
+    """A collision_ik variant's weights are the baseline's own, defaults where not given."""
+    from geodesic_transfer.baselines.collision_ik import CollisionIKWeights
+
+    config = load_experiment(CONFIG_DIR / "table.yaml")
+    weights = config.variants["collision_ik"].weights
+    assert isinstance(weights, CollisionIKWeights)
+    data = {
+        "name": "w",
+        "robot": {"name": "armar6", "arm": "right"},
+        "scene": {
+            "start": {"joints": [0.6, 0.3, -0.1, 0.2, 0.1, -0.6, 0.5, -1.2]},
+            "goal": {"joints": [0.7, 0.3, -0.1, 0.2, 0.1, -0.6, 0.5, -1.2]},
+        },
+        "variants": {"c": {"metric": "collision_ik", "weights": {"orientation": 0.0, "speed_limit": 3.0}}},
+    }
+    got = load_experiment(data).variants["c"].weights
+    assert got.orientation == 0.0 and got.speed_limit == 3.0 and got.position == CollisionIKWeights().position

@@ -170,7 +170,7 @@ def test_rotation_error_is_the_rotation_vector_up_to_pi():
     and the plain formula gave 0 for exactly pi); checked against scipy's rotation vector."""
     from scipy.spatial.transform import Rotation
 
-    from geodesic_transfer.retarget.ik import _rotation_error
+    from geodesic_transfer.retarget.ik import rotation_error
 
     g = np.random.default_rng(0)
     axes = g.normal(size=(6, 3))
@@ -178,7 +178,7 @@ def test_rotation_error_is_the_rotation_vector_up_to_pi():
     for angle in (0.0, 1e-8, 0.3, 1.5707963, 3.0, np.pi - 1e-4, np.pi - 1e-7, np.pi):
         vectors = angle * axes
         E = torch.as_tensor(Rotation.from_rotvec(vectors).as_matrix())
-        got = _rotation_error(E, torch.eye(3, dtype=torch.float64).expand_as(E)).numpy()
+        got = rotation_error(E, torch.eye(3, dtype=torch.float64).expand_as(E)).numpy()
         assert np.allclose(np.linalg.norm(got, axis=1), angle, atol=1e-7), angle
         # the same rotation: the vector itself, or (at pi) its antipode
         same = np.allclose(got, vectors, atol=1e-6) or angle > np.pi - 1e-3

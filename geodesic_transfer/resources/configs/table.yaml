@@ -20,7 +20,11 @@ variants:
   # 0.2 rad from a joint limit, 0.05 m from a region), each term relative to M's effective
   # inertia along its direction (scale: kinetic, dimensionless sigma), continued from M's geodesics
   inv: {metric: barrier, barrier: compact, sigma: 0.1, d0: 0.2, scale: kinetic, self_collision: {d0: 0.05}, obstacles: {d0: 0.05}, initial_guess: kinetic}
-  collision_ik: {metric: collision_ik}
+  # CollisionIK (Rakita et al.): groove losses on the hand position and orientation, joint
+  # velocity, acceleration and jerk, hinge losses on the capsule distances; steps of at most
+  # twice the velocity limits; the straight hand line runs through the table, so detours around
+  # the table top (cleared by 0.15 m) are tried until one reaches the goal
+  collision_ik: {metric: collision_ik, weights: {position: 1.0, orientation: 0.05, collision: 5.0, speed_limit: 2.0, detour_clearance: 0.15}}
 paper:
   obstacle_collision_pct: {kinetic: 64, exp: 50, inv_paper: 0, collision_ik: 0}
   length_kinetic: {kinetic: 1.20, exp: 1.40, inv_paper: 3.01, collision_ik: 6.14}
