@@ -2,8 +2,8 @@
 
 A variant is the kinetic metric M alone, a barrier metric (M plus barrier terms for the joint
 limits, the self-collision and the obstacles, each term's parameters overridable), or the
-CollisionIK baseline (its weights per scene in ``weights``). Validation refuses what a barrier would refuse, with the YAML path of
-the key, and settings that would have no effect.
+CollisionIK baseline (its weights per scene in ``weights``). Validation refuses what a barrier
+would refuse, with the YAML path of the key, and settings that would have no effect.
 """
 
 from __future__ import annotations
@@ -47,6 +47,8 @@ class CollisionIKConfig(CollisionIKWeights):
     def validate(self, path: str) -> None:
         for key, problem in self.validate_values():
             raise ConfigFileError(f"{path}.{key}: {problem}")
+
+
 _TERMS = ("joint_limits", "self_collision", "obstacles")  # the region kinds of a barrier variant
 
 

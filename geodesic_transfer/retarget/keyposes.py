@@ -40,7 +40,11 @@ axis (RWx, [-0.52, 0.35]) TCP x; ARMAR-6's wider wrist joint t8 ([-1.52, 1.52]) 
 y and t78 ([-0.64, 0.64]) about hand x. The palm lies on the side the TCP is offset to: MMM right
 -x_tcp (x = -15 mm L), left +x_tcp; ARMAR-6 ``hand_fixed`` -x (x = -0.022 m from ``arm_t8``) on
 both arms (r0 is r1 rotated, not mirrored). So C = I for the right arm and Rz(pi) for the left
-(:func:`hand_alignment`). This palm correspondence is inferred from the kinematic files only.
+(:func:`hand_alignment`). The C3D hand markers confirm it on the human side: the normal of the
+plane of the wrist and hand markers (WTS, WPS, HTS, HPS; pointing to the palm) lies within 32 deg
+of the MMM TCP's -x on every frame of the shipped recordings with markers (median 22 to 23 deg,
+the markers' plane tilted about TCP y; every other TCP axis is at least 68 deg off), and the
+hand's distal direction (wrist markers to hand markers) within 30 deg (median 21 to 23) of TCP z.
 
 Left-arm motions go to the robot's left arm (``*_r0``), right-arm motions to ``*_r1``.
 """
@@ -59,6 +63,8 @@ from geodesic_transfer.human.mmm_arm import mmm_arm
 
 __all__ = [
     "ARM_SIDES",
+    "HUMAN_PALM_AXIS",
+    "ROBOT_PALM_AXIS",
     "KeyPoses",
     "hand_alignment",
     "human_hand_poses",
@@ -136,6 +142,12 @@ def robot_body_axes(robot_arm, forward_world=WORLD_FORWARD, up_world=WORLD_UP) -
     right = torch.linalg.cross(forward, up)
     R = torch.stack([right, forward, up], dim=1)
     return torch.where(R.abs() < 1e-12, torch.zeros_like(R), R)
+
+
+#: The palm normal (towards the palm) in the robot hand frame of ARMAR-6 (``hand_fixed`` -x,
+#: both arms) and in the MMM TCP frame (right -x, left +x): module docstring.
+ROBOT_PALM_AXIS = (-1.0, 0.0, 0.0)
+HUMAN_PALM_AXIS = {"right": (-1.0, 0.0, 0.0), "left": (1.0, 0.0, 0.0)}
 
 
 def hand_alignment(side: str, robot_arm) -> torch.Tensor:

@@ -94,3 +94,45 @@ def test_subject_prefixed_labels_give_the_same_report(recordings):
     plain, with_prefix = (validate_against_markers(motion, m, "right") for m in (markers, prefixed))
     assert with_prefix["markers"].keys() == plain["markers"].keys()
     assert with_prefix["hand_median_m"] == plain["hand_median_m"]
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _degrees(a, b):
+    return np.degrees(np.arccos(np.clip((a * b).sum(-1), -1.0, 1.0)))
+
+
+@pytest.mark.parametrize("stem", RECORDINGS)
+def test_palm_correspondence_agrees_with_the_hand_markers(recordings, stem):
+    """The robot palm normal, mapped into the human's world frame through the palm
+    correspondence (R_robot = R_base_mmm R_shoulder_tcp C), agrees with the palm plane of the
+    C3D wrist and hand markers: within 35 deg on every frame, 25 deg in the median (measured:
+    max 30 / 32, median 22 / 23 deg; the markers' plane is tilted about TCP y, the hand being
+    thicker at the wrist), where a palm turned by 90 deg about the hand's long axis would be 85
+    deg or more off in the median."""
+    import torch
+
+    from geodesic_transfer.retarget.keyposes import HUMAN_PALM_AXIS, ROBOT_PALM_AXIS, hand_alignment
+    from geodesic_transfer.robot.registry import load_robot
+
+    motion, markers = recordings[stem]
+    arm = mmm_arm("right", motion.subject_height, motion.subject_mass)
+    C = hand_alignment("right", load_robot("armar6", "right"))
+    robot_palm = C @ torch.tensor(ROBOT_PALM_AXIS, dtype=torch.float64)
+    assert torch.allclose(robot_palm, torch.tensor(HUMAN_PALM_AXIS["right"], dtype=torch.float64))
+    R_world_tcp = arm.world_link_poses(motion)[:, :3, :3].numpy()
+    mapped = R_world_tcp @ robot_palm.numpy()  # R_base_mmm cancels: back in the human's world frame
+    m = {n: markers.marker(n) for n in ("RHTS", "RHPS", "RWTS", "RWPS")}
+    distal = 0.5 * (m["RHTS"] + m["RHPS"]) - 0.5 * (m["RWTS"] + m["RWPS"])
+    thumbward = 0.5 * (m["RHTS"] + m["RWTS"]) - 0.5 * (m["RHPS"] + m["RWPS"])
+    palm = _unit(np.cross(thumbward, distal))  # right hand: towards the palm
+    angle = _degrees(mapped, palm)
+    valid = ~np.isnan(angle)
+    assert valid.sum() > 0.9 * len(angle)
+    assert float(np.median(angle[valid])) < 25.0 and float(angle[valid].max()) < 35.0
+    turned = _degrees(R_world_tcp @ np.array([0.0, 1.0, 0.0]), palm)
+    assert float(np.nanmedian(turned)) > 85.0
+    along = _degrees(R_world_tcp @ np.array([0.0, 0.0, 1.0]), _unit(distal))
+    assert float(np.nanmedian(along)) < 25.0  # TCP z: the hand's distal direction
