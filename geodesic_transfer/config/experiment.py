@@ -111,6 +111,30 @@ class EvaluationConfig:
 
 
 @dataclass(frozen=True)
+class RetargetConfig:
+    """How a motion's key poses become key configurations (the IK): ``orientation`` also
+    matches the human hand's orientation (through the palm correspondence of
+    :mod:`geodesic_transfer.retarget.keyposes`), weighted by ``orientation_weight`` (m per rad);
+    ``joint_margin`` (rad) keeps the keys inside the joint limits; ``nearness_regularization``
+    (kg m^2) pulls each key towards the previous one (:class:`~geodesic_transfer.retarget.ik.IKSettings`)."""
+
+    orientation: bool = False
+    orientation_weight: float = 0.1
+    joint_margin: float = 0.02
+    nearness_regularization: float = 0.0
+
+    def validate(self, path: str) -> None:
+        for key in ("orientation_weight", "joint_margin", "nearness_regularization"):
+            value = getattr(self, key)
+            require(math.isfinite(value) and value >= 0, f"{path}.{key}", f"must be a finite number >= 0, got {value}.")
+        require(
+            self.orientation or self.orientation_weight == RetargetConfig.orientation_weight,
+            f"{path}.orientation_weight",
+            "applies with orientation: true only; set it or remove orientation_weight.",
+        )
+
+
+@dataclass(frozen=True)
 class CertifyConfig:
     """Continuous certification of each strict variant's geodesics (geodesic_transfer.certification),
     in addition to the solver's sample check; ``geometry``: capsule (the model) or mesh (coal)."""
@@ -126,6 +150,7 @@ class ExperimentConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    retarget: RetargetConfig = field(default_factory=RetargetConfig)  # a motion's key poses -> IK
     certify: CertifyConfig | None = None  # continuous certification (None: the sample check only)
     data_dir: str | None = None
     timing: Literal["human", "limits", "both"] = "both"  # which timed trajectories to write (timing/)
@@ -141,6 +166,11 @@ class ExperimentConfig:
                 f"is '{self.robot.arm}' but scene.motion.arm is '{motion.arm}'; give both the same arm "
                 "(robot.arm defaults to 'right').",
             )
+        require(
+            motion is not None or self.retarget == RetargetConfig(),
+            "retarget",
+            "applies to a motion scene only (scene.motion); remove it for a start and goal.",
+        )
         for name in self.variants:
             require(
                 name.replace("_", "").isalnum(), f"variants.{name}", "variant names use letters, digits and '_' only."

@@ -175,8 +175,22 @@ def motion_keys(arm, config: ExperimentConfig, motion_path: Path, providers=()) 
     mc = config.scene.motion
     assert mc is not None, "a scene without a motion has no motion keys"
     motion = scene_motion(config, motion_path)
+    rc = config.retarget
+    settings = IKSettings(
+        orientation_weight=rc.orientation_weight,
+        joint_margin=rc.joint_margin,
+        nearness_regularization=rc.nearness_regularization,
+    )
     result = retarget_motion(
-        motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method, providers=providers
+        motion,
+        mc.arm,
+        arm,
+        tolerance=mc.tolerance,
+        distance=mc.distance,
+        method=mc.method,
+        providers=providers,
+        orientation=rc.orientation,
+        ik_settings=settings,
     )
     every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)), human_arm=result.human_arm)
     reference = torch.as_tensor(every_frame.positions_robot, dtype=torch.float64).clone()

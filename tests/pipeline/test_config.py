@@ -545,3 +545,30 @@ def test_collision_ik_weights_come_from_the_config():
     }
     got = load_experiment(data).variants["c"].weights
     assert got.orientation == 0.0 and got.speed_limit == 3.0 and got.position == CollisionIKWeights().position
+
+
+def test_retarget_section_is_validated():
+    data = {
+        "name": "r",
+        "robot": {"name": "armar6", "arm": "right"},
+        "scene": {"motion": {"file": "/nonexistent/m.xml"}},
+        "variants": {"k": {"metric": "kinetic"}},
+        "retarget": {"orientation": True, "orientation_weight": 0.05},
+    }
+    got = load_experiment(data).retarget
+    assert got.orientation and got.orientation_weight == 0.05
+    for bad, message in (
+        ({"orientation_weight": -1.0, "orientation": True}, r"retarget.orientation_weight: must be a finite number"),
+        ({"orientation_weight": 0.3}, r"retarget.orientation_weight: applies with orientation: true only"),
+        ({"joint_margin": float("nan")}, r"retarget.joint_margin: must be a finite number >= 0"),
+    ):
+        with pytest.raises(ConfigFileError, match=message):
+            load_experiment({**data, "retarget": bad})
+
+
+def test_retarget_applies_to_motion_scenes_only():
+    import yaml
+
+    data = yaml.safe_load((CONFIG_DIR / "table.yaml").read_text())
+    with pytest.raises(ConfigFileError, match=r"retarget: applies to a motion scene only"):
+        load_experiment({**data, "retarget": {"orientation": True}})
