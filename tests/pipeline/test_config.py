@@ -572,3 +572,22 @@ def test_retarget_applies_to_motion_scenes_only():
     data = yaml.safe_load((CONFIG_DIR / "table.yaml").read_text())
     with pytest.raises(ConfigFileError, match=r"retarget: applies to a motion scene only"):
         load_experiment({**data, "retarget": {"orientation": True}})
+
+
+def test_retarget_orientation_reaches_the_key_pose_ik():
+    """retarget.orientation: true makes the IK match the hand orientation (errors reported,
+    small), false leaves it free (no orientation errors)."""
+    import yaml
+
+    from geodesic_transfer.pipeline.experiment import prepare_scene
+
+    data = yaml.safe_load((CONFIG_DIR / "transfer.yaml").read_text())
+    data["scene"]["motion"]["file"] = str(SYNTHETIC_CLIP)
+    data["evaluation"] = {"mesh_check": False}
+    errors = {}
+    for on in (False, True):
+        config = load_experiment({**data, "retarget": {"orientation": on}})
+        keys = prepare_scene(config, log=lambda _: None).key_configurations
+        errors[on] = keys.info["robot_keys"].orientation_errors_rad
+    assert bool(torch.isnan(errors[False]).all())
+    assert float(errors[True].max()) < 0.1  # rad
