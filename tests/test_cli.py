@@ -147,7 +147,7 @@ def test_set_reaches_transfer_batch_and_reproduce(tmp_path, monkeypatch):
             "variants.inv.sigmaa=0.1",
             "variants.inv: unknown key(s) sigmaa; allowed keys are: metric, barrier, sigma, lam, n, d0, form, "
             "direction, damping, scale, aggregation, temperature, joint_limits, self_collision, obstacles, "
-            "initial_guess.",
+            "initial_guess, weights.",
         ),
         ("name.x=1", "--set name.x: name is 'table' in the config, not a mapping with fields."),
         (

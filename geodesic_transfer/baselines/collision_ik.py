@@ -62,7 +62,7 @@ class CollisionIKWeights:
     limit_margin: float = 0.05  # rad
     iterations: int = 8  # Levenberg-Marquardt steps per waypoint (at most)
     step_tolerance: float = 3e-4  # rad: stop when a step is smaller (0.3 mm at 1 m)
-    speed_limit: float = 2.0  # a waypoint moves each joint by at most this x its velocity limit x dt
+    speed_limit: float = 20.0  # a waypoint moves each joint by at most this x its velocity limit x dt
     goal_tolerance: float = 0.01  # m: a solve ending farther from the last target has not reached it
     detour_clearance: float = 0.15  # m: intermediate targets clear an obstacle's bounding box by this
 

@@ -260,8 +260,11 @@ def run_variant(
     if variant.metric == "collision_ik":
         times = torch.arange(0.0, float(keys.times[-1]) + 0.5 / keys.rate, 1.0 / keys.rate, dtype=torch.float64)
         targets = _interpolate_hand(keys, times, arm)
-        # the hand orientation goal: the key configurations' hand orientations, slerped
-        orientations = orientations_between(arm.link_pose(keys.q)[:, :3, :3], keys.times, times)
+        human = hand_reference_on(times, keys) is not None
+        # between a start and a goal, their hand orientations (slerped) are the orientation goal;
+        # a human hand path gives positions only (key orientations of position-only IK are no
+        # goal of the human's, and tracking them pulls the hand off the path)
+        orientations = None if human else orientations_between(arm.link_pose(keys.q)[:, :3, :3], keys.times, times)
         q = plan_collision_ik(
             arm,
             keys.q[0],
@@ -270,7 +273,7 @@ def run_variant(
             weights=variant.weights or CollisionIKWeights(),
             orientation_targets=orientations,
             dt=1.0 / keys.rate,
-            detours=hand_reference_on(times, keys) is None,  # a human hand path is followed as it is
+            detours=not human,  # a human hand path is followed as it is
         ).q
         qd = torch.gradient(q, spacing=(times,), dim=0)[0]
         certified, geodesics, segment_starts = False, 0, None

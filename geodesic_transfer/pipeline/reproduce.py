@@ -216,16 +216,16 @@ DIFFERENCES = """\
   tolerance, arm-length scaling); the number of geodesics differs from the paper's.
 - **Exponential barrier.** The paper tuned it per experiment; we use sigma = 1, lambda = 5 cm /
   5 cm-rad for every scene.
-- **CollisionIK** is our torch re-implementation of its weighted-sum structure (solved per
-  waypoint by Levenberg-Marquardt), not the original code (groove losses, a neural collision
-  estimate); it matches the hand position only and tracks the hand path interpolated between
-  the key poses (the scaled human path in the motion scenes). Greedy per waypoint, it gets
-  stuck under the table (see `keypose_error_m`): its 0 % collisions there come with a hand
-  that never reaches the goal, while the paper's reached it (l_M 6.14), so the table's
-  CollisionIK cells compare a run that stopped with one that arrived. The paper gave its
-  CollisionIK the final hand pose as the goal and adapted its weights to the scene; ours,
-  given the final hand position as a constant target instead, is stuck as well (0.37 m from
-  the goal, l_M 0.33).
+- **CollisionIK** is our torch re-implementation of Rakita et al.'s weighted sum, not the
+  original code: RelaxedIK's groove losses on the hand position and orientation (the key poses'
+  hand orientations, slerped) and on the joint velocity, acceleration and jerk, hinge losses on
+  our capsule distances instead of its neural collision estimate, solved per waypoint by
+  Levenberg-Marquardt with each step bounded by twice the velocity limits; weights per scene in
+  the config. It tracks the scaled human hand path in the motion scenes. On the table the
+  straight hand line runs through the table top and the greedy tracking stalls under it, so
+  detours of intermediate targets around the table top are tracked in turn until one reaches
+  the goal (within 1 cm, collision-free): its length and solve time are those of a planner
+  with restarts, beside the paper's single solve (l_M 6.14).
 - **Two inverse-barrier variants.** `inv_paper` is the paper's setting: b = 1/d for every
   joint limit and every one of about 130 capsule pairs, summed. Beside M's small wrist and
   forearm inertia, those terms dominate the metric far from any region, so its paths leave

@@ -212,7 +212,7 @@ def test_detour_reaches_a_goal_behind_a_wall(arm, q_home):
     wall = ObstacleProvider(arm, obstacles=[{"type": "box", "center": middle.tolist(), "size": size}])
     s = torch.linspace(0, 1, 151, dtype=torch.float64)[:, None]
     targets = (1 - s) * start + s * goal
-    w = CollisionIKWeights(detour_clearance=0.08)
+    w = CollisionIKWeights(detour_clearance=0.08, speed_limit=2.0)
     direct = plan_collision_ik(arm, q_home, targets, (wall,), w, dt=0.01, detours=False)
     assert direct.goal_error_m > 0.2 and direct.min_distance_m >= 0.0  # stalled in front of the wall
     planned = plan_collision_ik(arm, q_home, targets, (wall,), w, dt=0.01)

@@ -16,6 +16,8 @@ variants:
   # 0.2 rad from a joint limit, 0.05 m from a region), each term relative to M's effective
   # inertia along its direction (scale: kinetic, dimensionless sigma), continued from M's geodesics
   inv: {metric: barrier, barrier: compact, sigma: 0.1, d0: 0.2, scale: kinetic, self_collision: {d0: 0.05}, obstacles: {d0: 0.05}, initial_guess: kinetic}
+  # CollisionIK tracks the scaled human hand path (the waving asks for many times the velocity
+  # limits: its steps are bounded by the default speed_limit, 20 x them)
   collision_ik: {metric: collision_ik}
 paper:
   obstacle_collision_pct: {kinetic: 35.2, exp: 37.8, inv_paper: 0, collision_ik: 0}
