@@ -18,12 +18,15 @@ import hashlib
 import json
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import ray
@@ -237,10 +240,43 @@ def run_batch(jobs: list[Job], options: BatchOptions) -> int:
     return EXIT_SOLVER_FAILURE if any(r is not None and r.get("uncertified") for r in mine) else EXIT_OK
 
 
+class _CtrlC:
+    """A SIGINT handler that only records the request: the driver polls it between short
+    waits, so that a Ctrl-C cannot be lost inside Ray's own callbacks (a KeyboardInterrupt
+    raised there is swallowed), and restores the previous handler on exit."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._installed = False
+        self._previous: Callable[[int, FrameType | None], Any] | int | None = None
+
+    def __enter__(self) -> _CtrlC:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._record)
+            self._installed = True
+        return self
+
+    def _record(self, signum, frame) -> None:
+        self.requested = True
+
+    def check(self) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self._installed:  # the handler before (None: one not set from Python)
+            signal.signal(signal.SIGINT, signal.SIG_DFL if self._previous is None else self._previous)
+
+
 def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
     """Run ``todo`` as Ray tasks, at most ``workers`` at a time; returns whether Ctrl-C
     stopped it (the running tasks are cancelled and what they left is removed)."""
     workers = _start_ray(options)
+    with _CtrlC() as ctrl_c:  # installed after ray.init, which sets handlers of its own
+        return _run_tasks(todo, out, options, workers, ctrl_c)
+
+
+def _run_tasks(todo: list[Job], out: Path, options: BatchOptions, workers: int, ctrl_c: _CtrlC) -> bool:
     task = ray.remote(num_cpus=1, max_retries=0)(transfer_motion)
     settings = {"data_dir": options.data_dir, "record": options.record}
     nodes = _node_names()
@@ -263,7 +299,10 @@ def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
                 job_spec = {"motion": job.item.out, "arm": job.arm, "base": job.base, "hash": job.config_hash}
                 ref = task.remote(job_spec, str(out / job.item.out), settings)
                 pending[ref], submitted[ref] = job, time.perf_counter()
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.25)
+            ctrl_c.check()
+            if not ready:
+                continue
             job = pending.pop(ready[0])
             record = _result(ready[0], job, time.perf_counter() - submitted.pop(ready[0]))
             if record.get("node_id") not in nodes:
