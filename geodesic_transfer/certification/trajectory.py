@@ -161,7 +161,7 @@ def certify_trajectory(
         curve = PiecewiseCubic.from_samples(times, q)
     except ConfigurationError as error:
         raise ConfigFileError(f"{path}: {error}") from None
-    model = load_collision_model()
+    model = load_collision_model(robot=arm.robot)
     regions = build_regions(arm, model, [o.to_mapping() for o in scene.obstacles], scene.other_arm, geometry=geometry)
     margin = float(model.sampling.get("margin_m", 0.05))
     return certify_curve(

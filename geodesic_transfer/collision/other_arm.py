@@ -21,8 +21,9 @@ def other_arm(arm):
             f"{', '.join(spec.arms) if spec else 'unknown'})."
         )
     kwargs = {}
-    if "torso_joint" in arm.frozen_values:
-        kwargs["torso_height"] = arm.frozen_values["torso_joint"]
+    assert spec is not None  # len(sides) == 1
+    if spec.torso is not None and spec.torso.joint in arm.frozen_values:
+        kwargs["torso_height"] = arm.frozen_values[spec.torso.joint]
     return load_robot(arm.robot, sides[0], **kwargs)
 
 

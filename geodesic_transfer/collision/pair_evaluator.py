@@ -172,7 +172,7 @@ def two_arm_distances(arm_a, q_a: torch.Tensor, arm_b, q_b: torch.Tensor, model=
     other arm still; this checks two executed trajectories together. Returns the distances
     and the P pair names ``"link_a|link_b"`` (the pairs the model keeps, see
     :mod:`~geodesic_transfer.collision_fitting.pairs`)."""
-    model = model or load_collision_model()
+    model = model or load_collision_model(robot=arm_a.robot)
     if arm_a.base_link != arm_b.base_link:
         raise CollisionModelError(
             f"two_arm_distances: the arms have different base links ({arm_a.base_link}, {arm_b.base_link})."

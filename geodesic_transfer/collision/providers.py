@@ -239,7 +239,7 @@ class SelfCollisionProvider(_PairProvider):
     kind = "self"
 
     def __init__(self, arm, model=None, other_arm_q=None):
-        model = model or load_collision_model()
+        model = model or load_collision_model(robot=arm.robot)
         self.arm = arm
         self.model = model
         if model.robot != arm.robot:
@@ -307,7 +307,7 @@ class ObstacleProvider(_PairProvider):
     kind = "obstacle"
 
     def __init__(self, arm, model=None, obstacles=(), links=None):
-        model = model or load_collision_model()
+        model = model or load_collision_model(robot=arm.robot)
         if model.robot != arm.robot:
             raise CollisionModelError(f"collision model is for robot '{model.robot}', the arm is {arm.name}")
         self.arm = arm

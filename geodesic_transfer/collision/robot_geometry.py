@@ -56,8 +56,12 @@ EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close", "mesh_never_c
 
 
 def default_model_path(robot: str = "armar6") -> Path:
-    """``<robot>_collision.json`` of the package's data (geodesic_transfer.resources)."""
-    return data_file(f"{robot}_collision.json")
+    """The collision model file of ``robot``: the file its entry names
+    (:mod:`geodesic_transfer.robot.entry`), else ``<robot>_collision.json`` of the package's
+    data (geodesic_transfer.resources)."""
+    spec = ROBOTS.get(robot)
+    path = spec.collision_path() if spec is not None else None
+    return path if path is not None else data_file(f"{robot}_collision.json")
 
 
 # --------------------------------------------------------------------------- shapes
@@ -417,18 +421,19 @@ def _robot_links(robot: str, where: str) -> list[str]:
     return list(load_urdf(ROBOTS[robot].urdf_path()).links)
 
 
-def load_collision_model(path: str | Path | None = None, *, links=None) -> CollisionModel:
-    """Load and validate a collision model (default: the shipped ``armar6_collision.json``).
+def load_collision_model(path: str | Path | None = None, *, links=None, robot: str = "armar6") -> CollisionModel:
+    """Load and validate a collision model (default: the file of ``robot``'s entry, for
+    ARMAR-6 the shipped ``armar6_collision.json``).
 
     ``links``: the robot's link names used to check every link name (default: read from
     the robot's URDF).
     """
-    path = Path(path) if path is not None else default_model_path()
+    path = Path(path) if path is not None else default_model_path(robot)
     where = str(path)
     if not path.is_file():
         raise CollisionModelError(
             f"{where}: collision model file does not exist; generate it with "
-            "'python scripts/fit_capsules.py' or pass the path of an existing file."
+            "'geodesic-transfer fit-collision ROBOT --out FILE' or pass the path of an existing file."
         )
     try:
         data = json.loads(path.read_text())

@@ -74,7 +74,7 @@ from geodesic_transfer.collision.robot_geometry import (
     body_parts,
 )
 from geodesic_transfer.errors import CollisionModelError
-from geodesic_transfer.robot.registry import ARMAR6_TORSO_RANGE
+from geodesic_transfer.robot.entry import TorsoSpec
 
 DEFAULT_SAMPLES = 20000
 DEFAULT_SEED = 0
@@ -134,9 +134,10 @@ def sample_configurations(
     arms: dict,
     samples: int = DEFAULT_SAMPLES,
     seed: int = DEFAULT_SEED,
-    torso_range: tuple[float, float] = ARMAR6_TORSO_RANGE,
+    torso_range: tuple[float, float] = (0.0, 0.0),
 ) -> Samples:
-    """Both arms uniform within their limits, torso height uniform in ``torso_range``."""
+    """Both arms uniform within their limits, torso height uniform in ``torso_range`` (drawn
+    after the arms' joints whether or not the robot has a torso joint)."""
     g = torch.Generator().manual_seed(seed)
     qs = {}
     for side, arm in arms.items():
@@ -147,11 +148,23 @@ def sample_configurations(
     return Samples(qs, heights)
 
 
-def _platform_poses(arm, heights: torch.Tensor) -> torch.Tensor:
-    """T_torso_platform (N, 4, 4) for torso heights (N,) (prismatic torso joint)."""
-    joint = arm.urdf.parent_joint("torso")
-    if joint is None or joint.type != "prismatic" or joint.parent != "platform":
-        raise CollisionModelError("expected the prismatic joint platform -> torso.")
+def torso_parent(arm, torso: TorsoSpec | None) -> str | None:
+    """The link below the prismatic torso joint (ARMAR-6: the platform), whose pose in the
+    arms' base frame follows the sampled torso height; None without a torso joint."""
+    if torso is None:
+        return None
+    joint = arm.urdf.joints.get(torso.joint)
+    if joint is None or joint.type != "prismatic" or joint.child != arm.base_link:
+        raise CollisionModelError(
+            f"the torso joint '{torso.joint}' must be a prismatic joint whose child is the arms' base "
+            f"'{arm.base_link}'."
+        )
+    return joint.parent
+
+
+def _platform_poses(arm, heights: torch.Tensor, torso: TorsoSpec) -> torch.Tensor:
+    """T_base_parent (N, 4, 4) of the link below the torso joint for torso heights (N,)."""
+    joint = arm.urdf.joints[torso.joint]
     T0 = torch.as_tensor(joint.T_parent_joint, dtype=torch.float64)
     axis = torch.as_tensor(joint.axis, dtype=torch.float64)
     T = T0.expand(len(heights), 4, 4).clone()
@@ -159,16 +172,21 @@ def _platform_poses(arm, heights: torch.Tensor) -> torch.Tensor:
     return torch.linalg.inv(T)
 
 
-def link_poses(arms: dict, links, samples: Samples, index: slice | torch.Tensor) -> dict:
-    """T_torso_link (n, 4, 4) of ``links`` at the samples ``index``: each link from the arm
-    that moves it, static links from the first arm, the platform from the torso height."""
+def link_poses(
+    arms: dict, links, samples: Samples, index: slice | torch.Tensor, torso: TorsoSpec | None = None
+) -> dict:
+    """T_base_link (n, 4, 4) of ``links`` at the samples ``index``: each link from the arm
+    that moves it, static links from the first arm, the link below the torso joint (ARMAR-6's
+    platform) from the torso height."""
     sides = list(arms)
     owner = {n: s for s in sides for n in arms[s].moving_links()}
     T = {s: arms[s].link_transforms(samples.q[s][index]) for s in sides}
+    below = torso_parent(arms[sides[0]], torso)
     out = {}
     for link in links:
-        if link == "platform":
-            out[link] = _platform_poses(arms[sides[0]], samples.heights[index])
+        if link == below:
+            assert torso is not None  # below is None without a torso joint
+            out[link] = _platform_poses(arms[sides[0]], samples.heights[index], torso)
         else:
             s = owner.get(link, sides[0])
             out[link] = T[s][:, arms[s].link_index(link)]
@@ -176,7 +194,12 @@ def link_poses(arms: dict, links, samples: Samples, index: slice | torch.Tensor)
 
 
 def pair_distance_matrix(
-    arms: dict, model: CollisionModel, pairs: Sequence[tuple[str, str]], samples: Samples, chunk: int = 2000
+    arms: dict,
+    model: CollisionModel,
+    pairs: Sequence[tuple[str, str]],
+    samples: Samples,
+    chunk: int = 2000,
+    torso: TorsoSpec | None = None,
 ) -> torch.Tensor:
     """Model (capsule/box) distances (N, P) of ``pairs`` at every sample (compound bodies:
     the minimum over their parts)."""
@@ -195,7 +218,7 @@ def pair_distance_matrix(
     with torch.no_grad():
         for start in range(0, len(samples), chunk):
             index = slice(start, min(start + chunk, len(samples)))
-            poses = link_poses(arms, links, samples, index)
+            poses = link_poses(arms, links, samples, index, torso)
             cols = torch.empty(poses[links[0]].shape[0], len(columns), dtype=torch.float64)
             for group in (cap, box):
                 if not group:
@@ -233,13 +256,18 @@ def pair_distance_matrix(
 
 
 def mesh_pair_statistics(
-    arms: dict, pair: tuple[str, str], samples: Samples, index: torch.Tensor, checker=None
+    arms: dict,
+    pair: tuple[str, str],
+    samples: Samples,
+    index: torch.Tensor,
+    checker=None,
+    torso: TorsoSpec | None = None,
 ) -> dict:
     """Mesh contact fraction and min mesh distance of ``pair`` over the samples ``index``."""
     checker = checker or MeshPairChecker(next(iter(arms.values())).urdf)
     if len(index) == 0:
         return {"mesh_samples": 0}
-    poses = link_poses(arms, pair, samples, index)
+    poses = link_poses(arms, pair, samples, index, torso)
     coll, dist = checker.check(pair[0], pair[1], poses[pair[0]].numpy(), poses[pair[1]].numpy())
     return {
         "mesh_samples": int(len(index)),
@@ -254,7 +282,7 @@ def joints_between(urdf, link_a: str, link_b: str) -> int | None:
     return None if path is None else sum(j.type != "fixed" for j in path)
 
 
-def pair_dofs(arms: dict, side: str, link_a: str, link_b: str) -> int | None:
+def pair_dofs(arms: dict, side: str, link_a: str, link_b: str, torso: TorsoSpec | None = None) -> int | None:
     """Number of sampled coordinates the relative pose of (link_a of arm ``side``, link_b)
     depends on: joints between two links of that arm; joints from the base to link_a for a
     torso-fixed body (+1 for the platform, which moves with the torso height); None when
@@ -266,7 +294,7 @@ def pair_dofs(arms: dict, side: str, link_a: str, link_b: str) -> int | None:
     if any(link_b in other.moving_links() for s, other in arms.items() if s != side):
         return None
     n = arm.link_anchor[arm.link_index(link_a)] + 1
-    return n + (1 if link_b == "platform" else 0)
+    return n + (1 if link_b == torso_parent(arm, torso) else 0)
 
 
 def classify_pairs(
@@ -280,6 +308,7 @@ def classify_pairs(
     mesh_margin: float | None = 0.02,
     mesh_max_joints: int = 2,
     checker=None,
+    torso: TorsoSpec | None = None,
 ) -> tuple[list[CollisionPair], list[ExcludedPair]]:
     """Split ``pairs`` (columns of ``dist`` (N, P)) into kept and excluded pairs of arm
     ``side`` (reasons: adjacent, always_touching, never_close, mesh_never_close;
@@ -299,15 +328,15 @@ def classify_pairs(
             excluded.append(ExcludedPair(a, b, "adjacent", info))
         elif col.max() <= 0:
             if mesh_margin is not None:
-                info.update(mesh_pair_statistics(arms, (a, b), samples, torch.arange(len(col)), checker))
+                info.update(mesh_pair_statistics(arms, (a, b), samples, torch.arange(len(col)), checker, torso))
             excluded.append(ExcludedPair(a, b, "always_touching", info))
         elif col.min() > margin:
             excluded.append(ExcludedPair(a, b, "never_close", info))
         else:
-            n_dofs = pair_dofs(arms, side, a, b)
+            n_dofs = pair_dofs(arms, side, a, b, torso)
             if mesh_margin is not None and n_dofs is not None and n_dofs <= mesh_max_joints:
                 close = torch.nonzero(torch.as_tensor(col <= margin)).reshape(-1)
-                stats = mesh_pair_statistics(arms, (a, b), samples, close, checker)
+                stats = mesh_pair_statistics(arms, (a, b), samples, close, checker, torso)
                 info.update(stats)
                 if stats["mesh_min_distance_m"] > mesh_margin:
                     excluded.append(ExcludedPair(a, b, "mesh_never_close", info))
@@ -327,6 +356,7 @@ def derive_pair_sets(
     mesh_max_joints: int = 2,
     chunk: int = 2000,
     progress=None,
+    torso: TorsoSpec | None = None,
 ) -> tuple[dict, dict, dict]:
     """Kept and excluded pairs per arm side, and the sampling record for the JSON file."""
     say = progress or (lambda msg: None)
@@ -339,9 +369,9 @@ def derive_pair_sets(
             if frozenset(p) not in seen:
                 seen[frozenset(p)] = len(union)
                 union.append(p)
-    drawn = sample_configurations(arms, samples, seed)
+    drawn = sample_configurations(arms, samples, seed, torso.range if torso is not None else (0.0, 0.0))
     say(f"  {len(union)} distinct candidate pairs x {samples} samples (capsule model)")
-    dist = pair_distance_matrix(arms, model, union, drawn, chunk)
+    dist = pair_distance_matrix(arms, model, union, drawn, chunk, torso)
     checker = None
     if mesh_margin is not None:
         checker = MeshPairChecker(next(iter(arms.values())).urdf)
@@ -359,7 +389,13 @@ def derive_pair_sets(
             mesh_margin=mesh_margin,
             mesh_max_joints=mesh_max_joints,
             checker=checker,
+            torso=torso,
         )
+    sampled = "both arms uniform within joint limits (continuous joints [-pi, pi])"
+    if torso is not None:
+        sampled += f", torso height uniform in [{torso.range[0]}, {torso.range[1]:g}] m"
+    elif len(arms) == 1:
+        sampled = "the arm uniform within its joint limits"
     record = {
         "samples": samples,
         "seed": seed,
@@ -367,9 +403,7 @@ def derive_pair_sets(
         "mesh_margin_m": mesh_margin,
         "mesh_max_joints": mesh_max_joints,
         "mesh_rule": "mesh_never_close only for pairs depending on <= mesh_max_joints sampled coordinates (pair_dofs)",
-        "sampling": "both arms uniform within joint limits (continuous joints [-pi, pi]), "
-        f"torso height uniform in [{ARMAR6_TORSO_RANGE[0]}, {ARMAR6_TORSO_RANGE[1]:g}] m; "
-        "torch.Generator().manual_seed(seed)",
+        "sampling": f"{sampled}; torch.Generator().manual_seed(seed)",
         "distance_model": "fitted capsules/boxes (geodesic_transfer.collision.primitives)",
         "mesh_check": "coal BVHModelOBBRSS of the original collision meshes",
         "adjacency": "ancestor/descendant with at most one non-fixed joint between",

@@ -42,14 +42,15 @@ from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import SCORE_KEYS
 from geodesic_transfer.robot.registry import ROBOTS
 
-COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle model (collision/)
+#: robots with a self-collision and obstacle model (their entry names a collision file)
+COLLISION_MODELS = tuple(name for name, spec in ROBOTS.items() if spec.collision is not None)
 
 
 @dataclass(frozen=True)
 class RobotConfig:
     name: str = "armar6"
     arm: Literal["right", "left", "arm"] = "right"  # 'arm': a robot with a single arm
-    torso_height: float | None = None  # ARMAR-6's torso_joint (m); not given: 0
+    torso_height: float | None = None  # the entry's torso joint (ARMAR-6's torso_joint, m); not given: 0
     limits: dict[str, list[float]] = field(default_factory=dict)
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
     # limits of the executable trajectory (timing/limits.py gives the defaults and their source)
@@ -72,10 +73,11 @@ class RobotConfig:
         )
         if self.torso_height is not None:
             require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
+            spec = ROBOTS.get(self.name)
             require(
-                self.name == "armar6",
+                spec is None or spec.torso is not None,
                 f"{path}.torso_height",
-                f"applies to ARMAR-6 only (its prismatic torso joint); robot '{self.name}' has none, remove it.",
+                f"applies to robots with a torso joint (ARMAR-6); robot '{self.name}' has none, remove it.",
             )
         for i, value in enumerate(self.other_arm or []):
             require(math.isfinite(value), f"{path}.other_arm[{i}]", "must be finite.")

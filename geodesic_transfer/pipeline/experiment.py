@@ -167,7 +167,7 @@ def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     if arm.robot not in COLLISION_MODELS:  # the config refuses obstacles for such robots
         return None, None, None
 
-    model = load_collision_model()
+    model = load_collision_model(robot=arm.robot)
     other = config.robot.other_arm
     if other is not None:
         _check_other_arm(arm, other)

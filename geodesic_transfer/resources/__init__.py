@@ -5,7 +5,8 @@ installed wheel finds them as a source checkout does):
   defaults of ``geodesic-transfer transfer``); ``geodesic-transfer configs`` lists them and
   ``configs --copy DIR`` copies them for editing;
 - ``data/``: the synthetic MMM clip ``synthetic_reach.xml`` (``scripts/make_synthetic_motion.py``)
-  and the ARMAR-6 collision model ``armar6_collision.json`` (``scripts/fit_capsules.py``).
+  and the collision models ``<robot>_collision.json`` (``geodesic-transfer fit-collision``);
+- ``robots/``: the robot entries ``<robot>.yaml`` (:mod:`geodesic_transfer.robot.entry`).
 
 A config is named either by a path (a file) or by the bare name of a shipped one (``table``
 or ``table.yaml``): :func:`config_file`. The KIT recordings are not shipped; they are found in
@@ -31,12 +32,18 @@ def _folder(name: str) -> Path:
 
 CONFIG_DIR = _folder("configs")
 DATA_DIR = _folder("data")
+ROBOT_DIR = _folder("robots")
 SYNTHETIC_CLIP = DATA_DIR / "synthetic_reach.xml"
 
 
 def data_file(name: str) -> Path:
     """The shipped data file ``name`` (e.g. ``armar6_collision.json``)."""
     return DATA_DIR / name
+
+
+def shipped_robot_entries() -> dict[str, Path]:
+    """File stem -> file of every shipped robot entry, sorted by name."""
+    return {path.stem: path for path in sorted(ROBOT_DIR.glob(f"*{CONFIG_SUFFIX}"))}
 
 
 def shipped_configs() -> dict[str, Path]:
@@ -97,6 +104,7 @@ def copy_configs(destination: str | Path, *, overwrite: bool = False) -> list[Pa
 __all__ = [
     "CONFIG_DIR",
     "DATA_DIR",
+    "ROBOT_DIR",
     "SYNTHETIC_CLIP",
     "config_file",
     "config_name",
@@ -104,4 +112,5 @@ __all__ = [
     "data_file",
     "shipped_config",
     "shipped_configs",
+    "shipped_robot_entries",
 ]

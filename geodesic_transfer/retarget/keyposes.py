@@ -56,6 +56,7 @@ import torch
 from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.errors import RetargetingError
 from geodesic_transfer.human.mmm_arm import mmm_arm
+from geodesic_transfer.robot.registry import ROBOTS
 
 __all__ = [
     "ARM_SIDES",
@@ -139,11 +140,14 @@ def robot_body_axes(robot_arm, forward_world=WORLD_FORWARD, up_world=WORLD_UP) -
 
 
 def hand_alignment(side: str, robot_arm) -> torch.Tensor:
-    """C (3, 3) with R_robot_hand = R_base_mmm R_shoulder_tcp C (module docstring): identity
-    for the right arm, Rz(pi) for the left arm of ARMAR-6; identity for other robots."""
-    if getattr(robot_arm, "robot", None) == "armar6" and side == "left":
-        return torch.diag(torch.tensor([-1.0, -1.0, 1.0], dtype=torch.float64))
-    return torch.eye(3, dtype=torch.float64)
+    """C (3, 3) with R_robot_hand = R_base_mmm R_shoulder_tcp C (module docstring): the robot
+    entry's ``hand_alignment`` of that arm (ARMAR-6: identity for the right arm, Rz(pi) for the
+    left); identity where the entry gives none."""
+    spec = ROBOTS.get(getattr(robot_arm, "robot", ""))
+    arm = spec.arms.get(getattr(robot_arm, "arm", side)) if spec is not None else None
+    if arm is None or arm.hand_alignment is None:
+        return torch.eye(3, dtype=torch.float64)
+    return torch.tensor(arm.hand_alignment, dtype=torch.float64)
 
 
 def human_hand_poses(human_arm, motion, frames: Sequence[int] | None = None) -> torch.Tensor:

@@ -1,104 +1,85 @@
-"""Robots that ship with Python packages, and :func:`load_robot`.
+"""The robots the software knows, and :func:`load_robot`.
+
+Every robot is a data entry (:mod:`geodesic_transfer.robot.entry`): the shipped ones are the
+YAML files of ``geodesic_transfer/resources/robots/`` (``armar6``, ``panda``, ``g1``, ...), and
+any other entry loads by its path (``load_robot("my_robot.yaml", "right")``). An entry names
+the URDF, the arms (base and end links, the shoulder link of the retargeting, limits for
+continuous joints, the configuration an arm is held at while the other moves), the values of
+the joints outside the arms and the collision model file.
 
 ARMAR-6 comes from the PyPI package ``armar`` (CC BY-NC 4.0; never copied into this
-repository). Its file has a stray comma in the ``rpy`` of ``arm_t34_joint_r0/r1``, repaired
-by :func:`~geodesic_transfer.robot.urdf.sanitize_urdf_text`. ``*_r1`` is the RIGHT arm and
-``*_r0`` the LEFT (r1 is r0 rotated 180 deg about the torso z axis, not mirrored).
-
-Continuous joints t23, t45, t67 have no limits in the file. The real ARMAR-6 arm joints
-2, 4 and 6 rotate endlessly (Asfour et al., "ARMAR-6", IEEE RAM 2019), so any bound is a
-modelling choice. We give them one revolution, [-pi, pi]: the widest interval on which an
-angle is a single chart of the joint (beyond it two joint values mean the same pose, and
-the cables of the real robot would wind up). Override with ``limits=`` or, in experiment
-YAML, ``robot.limits``.
+repository); its file has a stray comma in the ``rpy`` of ``arm_t34_joint_r0/r1``, repaired
+by :func:`~geodesic_transfer.robot.urdf.sanitize_urdf_text`. Its continuous joints t23, t45,
+t67 get one revolution, [-pi, pi], in its entry: the widest interval on which an angle is a
+single chart of the joint. Override with ``limits=`` or, in experiment YAML, ``robot.limits``.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
 
 from geodesic_transfer.errors import RobotModelError
+from geodesic_transfer.resources import shipped_robot_entries
+from geodesic_transfer.robot.entry import ArmSpec, RobotSpec, TorsoSpec, load_robot_entry
 from geodesic_transfer.robot.model import RobotArm
-from geodesic_transfer.robot.urdf import load_urdf
+from geodesic_transfer.robot.urdf import UrdfModel, load_urdf
 
 CONTINUOUS_JOINT_LIMIT = math.pi
-ARMAR6_TORSO_RANGE = (-0.365, 0.0)
 
 
-@dataclass(frozen=True)
-class ArmSpec:
-    base_link: str
-    end_link: str
-    shoulder_link: str
-    default_limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+def _shipped() -> dict[str, RobotSpec]:
+    robots = {}
+    for stem, path in shipped_robot_entries().items():
+        spec = load_robot_entry(path)
+        if spec.name != stem:
+            raise RobotModelError(f"{path}: name: '{spec.name}' must equal the file name '{stem}'.")
+        robots[spec.name] = spec
+    return robots
 
 
-@dataclass(frozen=True)
-class RobotSpec:
-    name: str
-    description: str
-    arms: Mapping[str, ArmSpec]
-
-    def urdf_path(self) -> Path:
-        return _URDF_LOCATORS[self.name]()
+ROBOTS: dict[str, RobotSpec] = _shipped()
 
 
-def _armar6_urdf() -> Path:
-    try:
-        import armar
-    except ImportError as error:  # pragma: no cover - armar is a dependency
-        raise RobotModelError("ARMAR-6 needs the package 'armar': pip install armar==1.1.0") from error
-    return Path(armar.get_path_to_urdf_file("armar6"))
+def robot_spec(name: str | Path) -> RobotSpec:
+    """The entry of a shipped robot by name, or of the entry file ``name`` (``.yaml``)."""
+    if str(name) in ROBOTS:
+        return ROBOTS[str(name)]
+    path = Path(str(name))
+    if path.suffix.lower() in (".yaml", ".yml"):
+        return load_robot_entry(path)
+    raise RobotModelError(
+        f"unknown robot '{name}'; known robots are: "
+        + "; ".join(f"{n} (arms: {', '.join(s.arms)})" for n, s in ROBOTS.items())
+        + "; or give the path of a robot entry (.yaml) or of a .urdf file."
+    )
 
 
-def _package_file(distribution: str, suffix: str, extra: str = "robots") -> Path:
-    """The installed file ``suffix`` of ``distribution``, which the optional extra ``extra`` of
-    geodesic-transfer brings (the robot data are large: not installed by default)."""
-    try:
-        files = importlib.metadata.distribution(distribution).files or []
-    except importlib.metadata.PackageNotFoundError as error:
-        raise RobotModelError(
-            f"this robot's URDF comes with the optional extra [{extra}] (the package '{distribution}'): "
-            f"pip install 'geodesic-transfer[{extra}]'"
-        ) from error
-    for f in files:
-        if str(f).endswith(suffix):
-            return Path(str(importlib.metadata.distribution(distribution).locate_file(f)))
-    raise RobotModelError(f"'{suffix}' not found in the installed package '{distribution}'.")
+def arm_joint_names(urdf: UrdfModel, arm: ArmSpec) -> list[str]:
+    """The movable joints of an arm of an entry, base to end."""
+    path = urdf.path_between(arm.base_link, arm.end_link)
+    if path is None:
+        raise RobotModelError(f"no chain between '{arm.base_link}' and '{arm.end_link}' in {urdf.source}.")
+    return [j.name for j in path if j.type != "fixed"]
 
 
-def _armar6_arm(side: str) -> ArmSpec:
-    r = {"left": "r0", "right": "r1"}[side]
-    continuous = {
-        f"arm_{j}_joint_{r}": (-CONTINUOUS_JOINT_LIMIT, CONTINUOUS_JOINT_LIMIT) for j in ("t23", "t45", "t67")
-    }
-    # the shoulder is joint t23 (t12 is the clavicle-like joint the MMM arm has no counterpart of)
-    return ArmSpec("torso", f"hand_fixed_{r}", f"arm_t23_{r}", continuous)
-
-
-_URDF_LOCATORS = {
-    "armar6": _armar6_urdf,
-    "panda": lambda: _package_file("example-robot-data", "panda_description/urdf/panda.urdf"),
-}
-
-ROBOTS: dict[str, RobotSpec] = {
-    "armar6": RobotSpec(
-        "armar6",
-        "KIT ARMAR-6 humanoid (package 'armar'), 8-DoF arms, base 'torso'",
-        {"right": _armar6_arm("right"), "left": _armar6_arm("left")},
-    ),
-    "panda": RobotSpec(
-        "panda",
-        "Franka Emika Panda (extra [robots]: package 'example-robot-data'), 7-DoF, fingers frozen",
-        {"arm": ArmSpec("panda_link0", "panda_hand", "panda_link1")},
-    ),
-}
+def held_joints(spec: RobotSpec, urdf: UrdfModel, except_arm: str) -> dict[str, float]:
+    """Joint values of the arms other than ``except_arm`` that give a ``held`` configuration."""
+    out: dict[str, float] = {}
+    for side, arm in spec.arms.items():
+        if side == except_arm or arm.held is None:
+            continue
+        names = arm_joint_names(urdf, arm)
+        if len(names) != len(arm.held):
+            raise RobotModelError(
+                f"{spec.source or spec.name}: arms.{side}.held: {len(arm.held)} values given; the {side} arm has "
+                f"{len(names)} joints ({', '.join(names)})."
+            )
+        out.update(zip(names, arm.held, strict=True))
+    return out
 
 
 def available_robots() -> dict[str, tuple[str, ...]]:
@@ -141,79 +122,56 @@ def load_robot(
     frozen_joints: Mapping[str, float] | None = None,
     torso_height: float | None = None,
 ) -> RobotArm:
-    """Load one arm of a known robot, or of any URDF file.
+    """Load one arm of a known robot, of a robot entry file, or of any URDF file.
 
     Args:
-        name: "armar6", "panda", or a path to a ``.urdf`` file (then ``base_link`` and
-            ``end_link`` are required).
-        arm: "right" or "left" for ARMAR-6 (default "right"); "arm" for the Panda.
-        limits: joint limits overriding the file's (and the defaults for continuous joints).
-        frozen_joints: values of movable joints outside the arm (default 0, within limits).
-        torso_height: ARMAR-6 prismatic ``torso_joint`` value in [-0.365, 0] m (default:
-            ``frozen_joints['torso_joint']`` where given, else 0); ARMAR-6 only.
+        name: a shipped robot ("armar6", "panda", "g1", ...), the path of a robot entry
+            (``.yaml``, :mod:`~geodesic_transfer.robot.entry`) or of a ``.urdf`` file (then
+            ``base_link`` and ``end_link`` are required).
+        arm: "right" or "left" (default the entry's first arm); "arm" for the Panda.
+        limits: joint limits overriding the file's (and the entry's, for continuous joints).
+        frozen_joints: values of movable joints outside the arm (default: the entry's
+            ``frozen_joints``, the other arm's ``held`` configuration, else 0 within limits).
+        torso_height: the value of the entry's prismatic torso joint (ARMAR-6: ``torso_joint``
+            in [-0.365, 0] m; default ``frozen_joints[joint]`` where given, else 0).
     """
-    frozen = dict(frozen_joints or {})
     path = Path(str(name))
-    if torso_height is not None and str(name) != "armar6":
-        raise RobotModelError(
-            f"torso_height={torso_height} applies to ARMAR-6 only; for '{name}' freeze the joint "
-            "with frozen_joints={'joint_name': value}.",
-            argument="torso_height",
-        )
-    if str(name) not in ROBOTS:
+    if str(name) not in ROBOTS and path.suffix.lower() not in (".yaml", ".yml"):
+        if torso_height is not None:
+            raise RobotModelError(
+                f"torso_height={torso_height} applies to robots with a torso joint in their entry; for '{name}' "
+                "freeze the joint with frozen_joints={'joint_name': value}.",
+                argument="torso_height",
+            )
         if path.suffix.lower() == ".urdf" or path.exists():
             if not path.is_file():
                 raise RobotModelError(f"URDF file '{path}' does not exist.")
             if base_link is None or end_link is None:
                 raise RobotModelError(f"loading the URDF '{path}' needs base_link= and end_link= to pick the arm.")
-            urdf = load_urdf(path)
             return RobotArm(
-                urdf,
+                load_urdf(path),
                 base_link,
                 end_link,
                 robot=path.stem,
                 arm=arm or "arm",
-                frozen_joints=frozen,
+                frozen_joints=dict(frozen_joints or {}),
                 limits=limits,
             )
-        raise RobotModelError(
-            f"unknown robot '{name}'; known robots are: "
-            + "; ".join(f"{n} (arms: {', '.join(s.arms)})" for n, s in ROBOTS.items())
-            + "; or pass the path of a .urdf file."
-        )
-    spec = ROBOTS[str(name)]
+    spec = robot_spec(name)
     arm = arm or next(iter(spec.arms))
     if arm not in spec.arms:
         raise RobotModelError(
-            f"robot '{name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}", argument="arm"
+            f"robot '{spec.name}' has no arm '{arm}'; valid arms are: {', '.join(spec.arms)}", argument="arm"
         )
     arm_spec = spec.arms[arm]
     urdf = load_urdf(spec.urdf_path())
     base, end = base_link or arm_spec.base_link, end_link or arm_spec.end_link
     known = base in urdf.links and end in urdf.links  # else the arm's own checks say what is wrong
     on_chain = {j.name for j in urdf.path_between(base, end) or []} if known else set()
-    if spec.name == "armar6":
-        if torso_height is not None:
-            lo, hi = ARMAR6_TORSO_RANGE
-            if not lo <= torso_height <= hi:
-                raise RobotModelError(
-                    f"torso_height {torso_height} m is outside ARMAR-6's torso_joint range [{lo}, {hi}].",
-                    argument="torso_height",
-                )
-            if "torso_joint" in frozen and frozen["torso_joint"] != torso_height:
-                raise RobotModelError(
-                    f"torso_height={torso_height} and frozen_joints['torso_joint']={frozen['torso_joint']} "
-                    "disagree; give the torso height once.",
-                    argument="torso_height",
-                )
-            if "torso_joint" in on_chain:
-                raise RobotModelError(
-                    f"torso_height={torso_height}: the torso joint is a joint of the chain "
-                    f"{base} -> {end}, so it moves; drop torso_height.",
-                    argument="torso_height",
-                )
-        if "torso_joint" not in on_chain:
-            frozen.setdefault("torso_joint", 0.0 if torso_height is None else torso_height)
+    # the entry's frozen values and the other arms' held configurations, then the caller's
+    frozen = {j: v for j, v in {**spec.frozen_joints, **held_joints(spec, urdf, arm)}.items() if j not in on_chain}
+    frozen.update(frozen_joints or {})
+    _torso(spec.torso, spec.name, frozen, on_chain, torso_height, f"{base} -> {end}")
     # the robot's default limits (of its continuous joints) where the chosen chain has the joint
     merged_limits = {j: v for j, v in arm_spec.default_limits.items() if j in on_chain}
     merged_limits.update(limits or {})
@@ -227,3 +185,39 @@ def load_robot(
         frozen_joints=frozen,
         limits=merged_limits,
     )
+
+
+def _torso(
+    torso: TorsoSpec | None, robot: str, frozen: dict[str, float], on_chain: set[str], height: float | None, chain: str
+) -> None:
+    """Check ``torso_height`` against the entry's torso joint and freeze that joint there
+    (default 0) unless it is a joint of the chain."""
+    if torso is None:
+        if height is not None:
+            raise RobotModelError(
+                f"torso_height={height} applies to robots with a torso joint in their entry; robot '{robot}' has "
+                "none (freeze a joint with frozen_joints={'joint_name': value}).",
+                argument="torso_height",
+            )
+        return
+    if height is not None:
+        lo, hi = torso.range
+        if not lo <= height <= hi:
+            raise RobotModelError(
+                f"torso_height {height} m is outside {robot}'s {torso.joint} range [{lo}, {hi}].",
+                argument="torso_height",
+            )
+        if torso.joint in frozen and frozen[torso.joint] != height:
+            raise RobotModelError(
+                f"torso_height={height} and frozen_joints['{torso.joint}']={frozen[torso.joint]} "
+                "disagree; give the torso height once.",
+                argument="torso_height",
+            )
+        if torso.joint in on_chain:
+            raise RobotModelError(
+                f"torso_height={height}: the torso joint is a joint of the chain {chain}, so it moves; "
+                "drop torso_height.",
+                argument="torso_height",
+            )
+    if torso.joint not in on_chain:
+        frozen.setdefault(torso.joint, 0.0 if height is None else height)

@@ -208,7 +208,7 @@ def _write(tmp_path, data) -> Path:
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(CollisionModelError, match="does not exist.*fit_capsules"):
+    with pytest.raises(CollisionModelError, match="does not exist.*fit-collision"):
         load_collision_model(tmp_path / "nope.json")
 
 

@@ -148,7 +148,7 @@ def test_every_shipped_config_loads():
                 c.update(robot={"name": "panda", "arm": "arm", "torso_height": -0.2}),
                 c["scene"].pop("obstacles"),
             ),
-            r"robot.torso_height: applies to ARMAR-6 only",
+            r"robot.torso_height: applies to robots with a torso joint \(ARMAR-6\); robot 'panda' has none",
         ),
         (
             lambda c: c["variants"]["inv"].update(

@@ -126,7 +126,10 @@ def test_armar6_sub_chains_and_frozen_joint_conflicts():
         load_robot("armar6", "right", base_link="platform", torso_height=0.0)
     assert load_robot("armar6", "right", frozen_joints={"torso_joint": -0.1}).frozen_values["torso_joint"] == -0.1
     assert load_robot("armar6", "right").frozen_values["torso_joint"] == 0.0
-    with pytest.raises(RobotModelError, match="torso_height=-0.1 applies to ARMAR-6 only"):
+    with pytest.raises(
+        RobotModelError,
+        match="torso_height=-0.1 applies to robots with a torso joint in their entry; robot 'panda' has none",
+    ):
         load_robot("panda", torso_height=-0.1)
     fixed = next(j.name for j in short.urdf.joints.values() if j.type == "fixed")
     with pytest.raises(RobotModelError, match=f"frozen joint '{fixed}' is a fixed joint"):
