@@ -14,7 +14,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import warnings
+from collections import Counter
 from pathlib import Path
 
 from geodesic_transfer import __version__
@@ -147,6 +149,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         ablation=not args.no_ablation,
         overrides=args.set,
+        robot=args.robot,
     )
 
 
@@ -189,6 +192,40 @@ def _cmd_certify(args: argparse.Namespace) -> int:
         print(f"{args.trajectory} ({arm.name}):")
         print("\n".join(certificate.summary()))
     return EXIT_OK if certificate.proven else EXIT_SOLVER_FAILURE
+
+
+def _cmd_fit_collision(args: argparse.Namespace) -> int:
+    from geodesic_transfer.collision.robot_geometry import save_collision_model
+    from geodesic_transfer.collision_fitting.build import build_collision_model
+    from geodesic_transfer.pipeline.outputs import check_output_file
+
+    out = Path(args.out)
+    check_output_file(out, args.overwrite)  # before minutes of fitting
+    if args.samples < 1:
+        raise ConfigFileError(f"--samples {args.samples}: give the number of sampled configurations, >= 1.")
+    if args.margin <= 0:
+        raise ConfigFileError(f"--margin {args.margin}: give the never-close margin in m, > 0.")
+    start = time.perf_counter()
+    model = build_collision_model(
+        args.robot,
+        seed=args.seed,
+        samples=args.samples,
+        margin=args.margin,
+        mesh_margin=None if args.mesh_margin < 0 else args.mesh_margin,
+        box_factor=args.box_factor,
+        progress=_log(args),
+    )
+    model.provenance["fit_seconds"] = round(time.perf_counter() - start, 1)
+    path = save_collision_model(model, out)
+    if not args.quiet:
+        for side in model.pairs:
+            reasons = dict(Counter(p.reason for p in model.excluded[side]))
+            print(f"{side}: kept {len(model.pairs[side])} pairs, excluded {reasons}")
+            for p in model.excluded[side]:
+                if p.reason == "always_touching":
+                    print(f"  always touching: {p.link_a} - {p.link_b} (excluded: the model cannot separate them)")
+        print(f"wrote {path} ({model.provenance['fit_seconds']} s)")
+    return EXIT_OK
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -349,6 +386,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--only", help="comma-separated experiment names (shipped configs), e.g. table,arms_crossing"
     )
     reproduce.add_argument(
+        "--robot",
+        default="armar6",
+        help="robot whose shipped configs run (default armar6; g1: configs/g1/, written with the same report)",
+    )
+    reproduce.add_argument(
         "--no-ablation",
         action="store_true",
         help="leave out the region-metric ablation on the motion experiments (about 14 variants per motion)",
@@ -388,6 +430,24 @@ def build_parser() -> argparse.ArgumentParser:
     certify.add_argument("--geometry", choices=("capsule", "mesh"), default="capsule", help="distance model")
     certify.add_argument("--json", action="store_true", help="print the certificate as JSON")
     certify.set_defaults(func=_cmd_certify)
+    fit = command(
+        "fit-collision",
+        help="fit the collision model of a robot (capsules/boxes, self-collision pairs) from its URDF, JSON",
+    )
+    fit.add_argument("robot", help="robot name (`geodesic-transfer robots`) or the path of a robot entry (.yaml)")
+    fit.add_argument("--out", required=True, help="collision model JSON to write")
+    fit.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    fit.add_argument("--seed", type=int, default=0, help="seed of the fits and the sampling (default 0)")
+    fit.add_argument("--samples", type=int, default=20000, help="sampled configurations (default 20000)")
+    fit.add_argument("--margin", type=float, default=0.05, help="never-close margin, m (default 0.05)")
+    fit.add_argument(
+        "--mesh-margin",
+        type=float,
+        default=0.02,
+        help="mesh_never_close threshold, m (default 0.02; negative: skip the mesh stages)",
+    )
+    fit.add_argument("--box-factor", type=float, default=0.8, help="box if volume <= this x capsule (default 0.8)")
+    fit.set_defaults(func=_cmd_fit_collision)
     configs = command("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
     configs.add_argument("--copy", metavar="DIR", help="copy every shipped config into DIR")
     configs.add_argument("--overwrite", action="store_true", help="replace configs of the same name in DIR")

@@ -7,7 +7,7 @@ without importing anything) and fails on:
     e.g. ``errors``);
 (b) an import against :data:`LAYERS`: a unit may import units of lower layers, and units of
     its own layer only while that makes no cycle;
-(c) an import of an offline tool (:data:`OFFLINE`) from another unit;
+(c) an import of an offline tool (:data:`OFFLINE`) from another unit than the command line;
 (d) a function-local import (an import inside a ``def``), unless :data:`LAZY_ALLOWED` names
     it: lazy imports are kept for optional or heavy third-party dependencies only, and for
     ``cli`` so that ``--help`` answers without importing torch.
@@ -63,9 +63,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("cli",),
 )
 
-#: Offline tools inside the package: driven by scripts, imported by no other unit, so they stay
-#: outside the runtime import graph.
+#: Offline tools inside the package: driven by scripts and commands, imported by no other unit
+#: than the command line (:data:`OFFLINE_USERS`), so they stay outside the runtime import graph.
 OFFLINE: tuple[str, ...] = ("collision_fitting",)
+OFFLINE_USERS: tuple[str, ...] = ("cli",)
 
 #: Function-local imports that are allowed: ``(unit, imported top-level name) -> reason``.
 #: ``imported`` is the first component of the imported module (``rerun``, ``matplotlib``) or
@@ -253,7 +254,7 @@ def check(root: Path) -> list[str]:
         if target_unit not in layers:
             offences.append(f"{rel}:{imp.line}: imported unit {target_unit!r} is not placed in LAYERS")
             continue
-        if target_unit in OFFLINE:
+        if target_unit in OFFLINE and imp.source_unit not in OFFLINE_USERS:
             offences.append(f"{rel}:{imp.line}: {imp.source_unit} imports the offline tool {imp.target}")
         edges.setdefault(imp.source_unit, set()).add(target_unit)
         witnesses.setdefault((imp.source_unit, target_unit), imp)

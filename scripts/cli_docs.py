@@ -64,6 +64,10 @@ OUTPUTS = {
     ],
     "benchmark": ["stdout: JSON timings; `--out FILE`: the same JSON into FILE"],
     "certify": ["stdout: the certificate (text, or JSON with `--json`)"],
+    "fit-collision": [
+        "`OUT`: the collision model JSON (bodies, self-collision pairs kept and excluded with their statistics); "
+        "stdout: the pairs kept and excluded per arm, the always-touching pairs by name"
+    ],
     "configs": ["stdout: name, kind and file of every shipped config; `--copy DIR`: `DIR/<name>.yaml`"],
     "replay": ["the Rerun viewer, or (no display, `--summary`) a summary on stdout"],
 }

@@ -1,8 +1,8 @@
 """The robot's collision model: one capsule or box per link, and the self-collision pair set.
 
-The model lives in a project-owned JSON file, ``armar6_collision.json`` of the package data
-(``geodesic_transfer/resources/data``), written by
-``scripts/fit_capsules.py`` (see :mod:`geodesic_transfer.collision_fitting.fitting` and
+The model lives in a project-owned JSON file per robot, ``<robot>_collision.json`` of the
+package data (``geodesic_transfer/resources/data``; the robot entry names it), written by
+``geodesic-transfer fit-collision ROBOT --out FILE`` (see :mod:`geodesic_transfer.collision_fitting.fitting` and
 :mod:`geodesic_transfer.collision_fitting.pairs`). Format (lengths in metres, every shape
 in its link's frame)::
 
@@ -51,7 +51,7 @@ from geodesic_transfer.robot.urdf import load_urdf
 
 FORMAT = "geodesic_transfer.collision_model"
 VERSION = 1
-ARM_SIDES = ("right", "left")
+ARM_SIDES = ("right", "left", "arm")  # "arm": the one arm of a single-arm robot
 EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close", "mesh_never_close")
 
 

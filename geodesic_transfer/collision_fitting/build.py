@@ -1,5 +1,7 @@
-"""The whole robot's collision model: every link with collision meshes fitted
-(:mod:`.fitting`), then both arms' self-collision pair sets derived (:mod:`.pairs`)."""
+"""The whole robot's collision model: every link with collision geometry fitted
+(:mod:`.fitting`), then every arm's self-collision pair set derived (:mod:`.pairs`). The robot
+is a registry name or a robot entry file (:mod:`geodesic_transfer.robot.entry`); this is what
+``geodesic-transfer fit-collision ROBOT --out FILE`` runs."""
 
 from __future__ import annotations
 
@@ -10,11 +12,12 @@ from typing import Any
 from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, CollisionModel, CompoundShape, Shape
 from geodesic_transfer.collision_fitting import pairs as sc
 from geodesic_transfer.collision_fitting.fitting import BOX_FACTOR, ENCLOSURE_PAD, fit_links, fit_record
-from geodesic_transfer.robot.registry import ROBOTS, load_robot
+from geodesic_transfer.errors import CollisionModelError
+from geodesic_transfer.robot.registry import load_robot, robot_spec
 
 
 def build_collision_model(
-    robot: str = "armar6",
+    robot: str | Path = "armar6",
     *,
     seed: int = 0,
     samples: int | None = None,
@@ -23,21 +26,28 @@ def build_collision_model(
     box_factor: float = BOX_FACTOR,
     progress=None,
 ):
-    """Fit every link with collision meshes, then derive both arms' self-collision pairs.
+    """Fit every link with collision geometry (and the entry's ``collision_from_visual`` links),
+    then derive every arm's self-collision pairs.
 
     Returns a :class:`~geodesic_transfer.collision.robot_geometry.CollisionModel` ready for
     :func:`~geodesic_transfer.collision.robot_geometry.save_collision_model`.
     """
     say = progress or (lambda msg: None)
-    spec = ROBOTS[robot]
+    spec = robot_spec(robot)
     arms = {side: load_robot(robot, side) for side in spec.arms}
     urdf = next(iter(arms.values())).urdf
+    for link in spec.collision_from_visual:
+        if link not in urdf.links:
+            raise CollisionModelError(
+                f"{spec.source or spec.name}: collision_from_visual: '{link}' is not a link of {urdf.source}."
+            )
     moving = {n for a in arms.values() for n in a.moving_links()}
-    links = [n for n, link in urdf.links.items() if link.collisions]
+    visual = set(spec.collision_from_visual)
+    links = [n for n, link in urdf.links.items() if link.collisions or (n in visual and link.visuals)]
     skipped = [n for n in urdf.links if n not in links]
     static = [n for n in links if n not in moving]
     say(f"fitting {len(links)} links ({len(static)} static: {', '.join(static)})")
-    fits = fit_links(urdf, links, static, seed=seed, box_factor=box_factor)
+    fits = fit_links(urdf, links, static, seed=seed, box_factor=box_factor, visual_links=visual)
     bodies: dict[str, Shape] = {}
     for name, fit in fits.items():
         record = fit_record(fit)
@@ -59,9 +69,11 @@ def build_collision_model(
         except importlib.metadata.PackageNotFoundError:
             return None
 
+    package = spec.urdf.package
     provenance = {
-        "generated_by": "scripts/fit_capsules.py (geodesic_transfer.collision_fitting)",
-        "armar_version": version("armar") if robot == "armar6" else None,
+        "generated_by": "geodesic-transfer fit-collision (geodesic_transfer.collision_fitting)",
+        "urdf_package": package,
+        "urdf_package_version": version(package) if package else None,
         "urdf": Path(spec.urdf_path()).name,
         "trimesh_version": version("trimesh"),
         "scipy_version": version("scipy"),
@@ -74,14 +86,18 @@ def build_collision_model(
         "each split lowering the total volume by >= 15 %",
         "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume; "
         f"compound if volume <= {box_factor} x the better single shape",
+        "primitives": "a link whose only collision element is a sphere or a cylinder is the capsule of it "
+        "(a sphere: zero length; a cylinder: its axis segment and radius), a box on a static link the box itself; "
+        "other primitives enter fits as enclosing polyhedra",
+        "links_fitted_to_visual_meshes": [n for n in links if n in visual and not urdf.links[n].collisions],
         "links_without_collision_geometry": skipped,
     }
-    model = CollisionModel(robot, bodies, {}, {}, provenance, {})
+    model = CollisionModel(spec.name, bodies, {}, {}, provenance, {})
     kw: dict[str, Any] = {"mesh_margin": mesh_margin}
     if samples is not None:
         kw["samples"] = samples
     if margin is not None:
         kw["margin"] = margin
     say(f"sampling self-collision pairs ({kw.get('samples', sc.DEFAULT_SAMPLES)} samples)")
-    kept, excluded, record = sc.derive_pair_sets(arms, model, seed=seed, progress=say, **kw)
-    return CollisionModel(robot, bodies, kept, excluded, provenance, record)
+    kept, excluded, record = sc.derive_pair_sets(arms, model, seed=seed, progress=say, torso=spec.torso, **kw)
+    return CollisionModel(spec.name, bodies, kept, excluded, provenance, record)

@@ -1,9 +1,17 @@
-"""Fit capsules (or boxes) around the collision meshes of a robot's links (offline).
+"""Fit capsules (or boxes) around the collision geometry of a robot's links (offline).
 
-For each link, the vertices of all its ``<collision>`` meshes are loaded with trimesh
-(``process=False``: every vertex of the file is kept), scaled by the mesh ``scale`` and
-moved into the link frame by ``T_link_geom``. Their convex hull is the reference: a convex
-shape encloses the mesh iff it encloses the hull's vertices.
+For each link, the vertices of all its ``<collision>`` elements are loaded: meshes with
+trimesh (``process=False``: every vertex of the file is kept), scaled by the mesh ``scale``;
+primitives (spheres, cylinders, boxes) as polyhedra that enclose them
+(:func:`~geodesic_transfer.collision.link_meshes.primitive_triangles`); all moved into the
+link frame by ``T_link_geom``. A link of a robot entry's ``collision_from_visual`` without
+collision elements is loaded from its visual elements. Their convex hull is the reference: a
+convex shape encloses the geometry iff it encloses the hull's vertices.
+
+A link whose only element is a primitive is taken as it is (:func:`primitive_shape`): a
+sphere is a capsule of zero length, a cylinder the capsule on its axis segment with its
+radius (the one capsule that contains it and is tangent to its side), a box on a static link
+the box itself.
 
 Capsule (segment a-b swept by a ball of radius r), minimum volume
 ``V = pi r^2 |b - a| + 4/3 pi r^3`` subject to enclosing every vertex:
@@ -55,6 +63,7 @@ from typing import cast
 
 import numpy as np
 
+from geodesic_transfer.collision.link_meshes import geometry_triangles, link_geometries
 from geodesic_transfer.collision.robot_geometry import capsule_volume, segment_distances
 from geodesic_transfer.errors import CollisionModelError
 
@@ -127,34 +136,34 @@ class LinkFit:
 # --------------------------------------------------------------------------- meshes
 
 
-def load_link_mesh(urdf, link: str) -> LinkMesh:
-    """Vertices of every collision mesh of ``link`` (scale and ``T_link_geom`` applied)."""
+def load_link_mesh(urdf, link: str, visual: bool = False) -> LinkMesh:
+    """Vertices of every collision element of ``link`` (scale and ``T_link_geom`` applied;
+    primitives as enclosing polyhedra; ``visual``: the visual elements where the link has no
+    collision elements)."""
     import trimesh
 
     if link not in urdf.links:
         raise CollisionModelError(f"link '{link}' is not in {urdf.source}.")
     parts, files, watertight, edges = [], [], [], []
-    for geom in urdf.links[link].collisions:
-        if geom.kind != "mesh":
-            raise CollisionModelError(
-                f"link '{link}': collision geometry of kind '{geom.kind}' is not supported by the fitter (only meshes)."
-            )
-        path = Path(geom.filename)
-        if not path.is_file():
-            raise CollisionModelError(f"link '{link}': collision mesh '{path}' does not exist.")
-        mesh = cast("trimesh.Trimesh", trimesh.load(str(path), force="mesh", process=False))  # force="mesh"
-        v = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(geom.scale, dtype=np.float64)
-        T = np.asarray(geom.T_link_geom, dtype=np.float64)
-        v = v @ T[:3, :3].T + T[:3, 3]
+    for geom in link_geometries(urdf, link, visual):
+        if geom.kind == "mesh":
+            path = Path(geom.filename)
+            if not path.is_file():
+                raise CollisionModelError(f"link '{link}': collision mesh '{path}' does not exist.")
+        v, faces = geometry_triangles(geom, enclosing=True)
         parts.append(v)
-        faces = np.asarray(mesh.faces, dtype=np.int64)
         if len(faces):
             e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), 1)
             e = np.unique(e, axis=0)
             edges.append(v[e])
-        files.append(path.name)
-        # watertightness needs merged vertices (process=False keeps STL's per-face copies)
-        watertight.append(bool(trimesh.Trimesh(mesh.vertices, mesh.faces).is_watertight))
+        if geom.kind == "mesh":
+            files.append(Path(geom.filename).name)
+            # watertightness needs merged vertices (process=False keeps STL's per-face copies)
+            mesh = cast("trimesh.Trimesh", trimesh.load(str(geom.filename), force="mesh", process=False))
+            watertight.append(bool(trimesh.Trimesh(mesh.vertices, mesh.faces).is_watertight))
+        else:
+            files.append(f"<{geom.kind} {' '.join(f'{s:g}' for s in geom.size)}>")
+            watertight.append(True)
     if not parts:
         raise CollisionModelError(f"link '{link}' has no collision geometry.")
     vertices = np.concatenate(parts)
@@ -345,18 +354,60 @@ def choose_shape(
     return shape
 
 
+def primitive_shape(urdf, link: str, static: bool) -> tuple[str, CapsuleFit | BoxFit] | None:
+    """A link whose only collision element is a primitive, taken as it is (module docstring):
+    ("capsule", fit) for a sphere or a cylinder, ("box", fit) for a box on a static link;
+    None otherwise."""
+    elements = urdf.links[link].collisions
+    if len(elements) != 1 or elements[0].kind == "mesh":
+        return None
+    geom = elements[0]
+    T = np.asarray(geom.T_link_geom, dtype=np.float64)
+    R, p = T[:3, :3], T[:3, 3]
+    if geom.kind == "sphere":
+        return "capsule", CapsuleFit(p.copy(), p.copy(), float(geom.size[0]) + ENCLOSURE_PAD)
+    if geom.kind == "cylinder":
+        radius, length = float(geom.size[0]), float(geom.size[1])
+        half = R @ np.array([0.0, 0.0, 0.5 * length])
+        return "capsule", CapsuleFit(p - half, p + half, radius + ENCLOSURE_PAD)
+    if geom.kind == "box" and static:
+        return "box", BoxFit(p.copy(), R.copy(), 0.5 * np.asarray(geom.size, dtype=np.float64) + ENCLOSURE_PAD)
+    return None
+
+
 def fit_link(
-    urdf, link: str, *, static: bool, seed: int = 0, box_factor: float = BOX_FACTOR, max_boxes: int = 3
+    urdf,
+    link: str,
+    *,
+    static: bool,
+    seed: int = 0,
+    box_factor: float = BOX_FACTOR,
+    max_boxes: int = 3,
+    visual: bool = False,
 ) -> LinkFit:
     """Fit one link: a capsule always; when ``static`` (for both arms) also a box and a
-    compound of up to ``max_boxes`` boxes."""
-    mesh = load_link_mesh(urdf, link)
+    compound of up to ``max_boxes`` boxes; a single primitive is taken as it is
+    (:func:`primitive_shape`). ``visual``: fit the visual elements where the link has no
+    collision elements."""
+    mesh = load_link_mesh(urdf, link, visual)
+    primitive = primitive_shape(urdf, link, static)
+    if primitive is not None:
+        kind, fit = primitive
+        note = (f"{urdf.links[link].collisions[0].kind} taken as it is",)
+        if kind == "box":
+            assert isinstance(fit, BoxFit)
+            capsule = fit_capsule(mesh.hull_vertices, seed=seed)
+            return LinkFit(link, "box", capsule, fit, mesh, note)
+        assert isinstance(fit, CapsuleFit)
+        return LinkFit(link, "capsule", fit, None, mesh, note)
     capsule = fit_capsule(mesh.hull_vertices, seed=seed)
     box = fit_box(mesh.hull_vertices) if static else None
     compound = None
     if static and max_boxes > 1 and mesh.edges is not None and len(mesh.edges):
         compound = fit_split_boxes(mesh.edges, max_boxes=max_boxes)
     notes = []
+    if visual and not urdf.links[link].collisions:
+        notes.append("no collision geometry in the URDF: fitted to the visual meshes")
     if not all(mesh.watertight):
         notes.append("mesh not watertight (vertices and edges used; the fit is unaffected)")
     shape = choose_shape(capsule, box, box_factor, compound)
@@ -371,12 +422,22 @@ def fit_links(
     seed: int = 0,
     box_factor: float = BOX_FACTOR,
     max_boxes: int = 3,
+    visual_links: Iterable[str] = (),
 ) -> dict[str, LinkFit]:
     """Fit every link of ``links``, all with the same ``seed`` (identical meshes, e.g. the
-    two arms' links, get identical fits)."""
-    static = set(static_links)
+    two arms' links, get identical fits); ``visual_links`` are fitted to their visual
+    elements where they have no collision elements."""
+    static, visual = set(static_links), set(visual_links)
     return {
-        link: fit_link(urdf, link, static=link in static, seed=seed, box_factor=box_factor, max_boxes=max_boxes)
+        link: fit_link(
+            urdf,
+            link,
+            static=link in static,
+            seed=seed,
+            box_factor=box_factor,
+            max_boxes=max_boxes,
+            visual=link in visual,
+        )
         for link in links
     }
 

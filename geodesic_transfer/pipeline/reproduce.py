@@ -21,7 +21,7 @@ from geodesic_transfer.pipeline.ablation import ablation_markdown, run_ablation
 from geodesic_transfer.pipeline.experiment import report_uncertified, run_experiment
 from geodesic_transfer.pipeline.outputs import created_directories, prepare_output_dir, remove_created, write_run
 from geodesic_transfer.pipeline.timing_report import timing_section
-from geodesic_transfer.resources import shipped_config
+from geodesic_transfer.resources import CONFIG_DIR, CONFIG_SUFFIX, shipped_config
 
 EXPERIMENTS = (
     "reaching",
@@ -346,6 +346,20 @@ def _run_all(configs: dict, out: Path, log, record, title, progress, paper_only_
     return EXIT_SOLVER_FAILURE if solver_failed else code
 
 
+def robot_experiments(robot: str = "armar6") -> dict[str, str]:
+    """Experiment name -> shipped config name of ``robot``: ARMAR-6's are the top-level
+    configs, another robot's those of :data:`EXPERIMENTS` in its folder (``g1/table``)."""
+    if robot == "armar6":
+        return {n: n for n in EXPERIMENTS}
+    found = {n: f"{robot}/{n}" for n in EXPERIMENTS if (CONFIG_DIR / robot / f"{n}{CONFIG_SUFFIX}").is_file()}
+    if not found:
+        raise GeodesicTransferError(
+            f"--robot {robot}: no shipped experiment configs for this robot (a folder configs/{robot}/ with "
+            f"any of {', '.join(EXPERIMENTS)})."
+        )
+    return found
+
+
 def check_motion(config) -> None:
     """Refuse an experiment whose motion file is missing or not a readable MMM motion (a
     cheap check, so that every experiment's bad input is reported before the first solve)."""
@@ -365,21 +379,27 @@ def reproduce(
     progress: bool = False,
     ablation: bool = True,
     overrides: list[str] | tuple[str, ...] | None = None,
+    robot: str = "armar6",
 ) -> int:
     """Every experiment of :data:`EXPERIMENTS` (or ``only`` those) into ``out`` with the
     report; ``ablation`` adds the region-metric ablation on the motion experiments run;
-    ``overrides`` (``--set KEY=VALUE``) apply to every experiment."""
-    names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(EXPERIMENTS)
+    ``overrides`` (``--set KEY=VALUE``) apply to every experiment. ``robot``: ARMAR-6's configs
+    (the shipped ones), or those of another robot's folder (``configs/g1/``: the experiments
+    of :data:`EXPERIMENTS` it has)."""
+    known = robot_experiments(robot)
+    names = [n.strip() for n in only.split(",") if n.strip()] if only is not None else list(known)
     if not names:
         raise GeodesicTransferError(
-            f"--only: {only!r} names no experiment; give comma-separated names ({', '.join(EXPERIMENTS)}) "
+            f"--only: {only!r} names no experiment; give comma-separated names ({', '.join(known)}) "
             "or leave --only out for all."
         )
-    unknown = [n for n in names if n not in EXPERIMENTS]
+    unknown = [n for n in names if n not in known]
     if unknown:
-        raise GeodesicTransferError(f"--only: unknown experiment(s) {unknown}; known: {', '.join(EXPERIMENTS)}")
+        raise GeodesicTransferError(
+            f"--only: unknown experiment(s) {unknown} for robot '{robot}'; known: {', '.join(known)}"
+        )
     configs = {
-        n: load_experiment_file(shipped_config(n), overrides, data_dir=data_dir) for n in names
+        n: load_experiment_file(shipped_config(known[n]), overrides, data_dir=data_dir) for n in names
     }  # all checked first
     return run_many(
         configs,

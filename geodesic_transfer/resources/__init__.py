@@ -2,7 +2,8 @@
 installed wheel finds them as a source checkout does):
 
 - ``configs/``: the experiment configs (``table``, ``reaching``, ..., and ``transfer``, the
-  defaults of ``geodesic-transfer transfer``); ``geodesic-transfer configs`` lists them and
+  defaults of ``geodesic-transfer transfer``), and those of other robots in a folder per robot
+  (``g1/table``, ...); ``geodesic-transfer configs`` lists them and
   ``configs --copy DIR`` copies them for editing;
 - ``data/``: the synthetic MMM clip ``synthetic_reach.xml`` (``scripts/make_synthetic_motion.py``)
   and the collision models ``<robot>_collision.json`` (``geodesic-transfer fit-collision``);
@@ -64,12 +65,13 @@ def shipped_config(name: str) -> Path:
 
 def config_file(given: str | Path) -> Path:
     """A config argument as a file: the path as given when that file exists, else the shipped
-    config of that bare name (``table`` or ``table.yaml``, no directory part). A path that
+    config of that name (``table`` or ``table.yaml``; a robot's folder of configs:
+    ``g1/table``). A path that
     names no file is returned as given, for the YAML loader to refuse with its message."""
     path = Path(given)
-    if path.exists() or len(path.parts) != 1:
+    if path.exists() or path.is_absolute() or ".." in path.parts:
         return path
-    name = path.name.removesuffix(CONFIG_SUFFIX)
+    name = str(path.as_posix()).removesuffix(CONFIG_SUFFIX)
     shipped = CONFIG_DIR / f"{name}{CONFIG_SUFFIX}"
     return shipped if shipped.is_file() else path
 
@@ -78,7 +80,11 @@ def config_name(path: str | Path) -> str:
     """How to name the config file ``path`` on a command line: a shipped config by its bare
     name, any other by its path."""
     path = Path(path)
-    return path.stem if path.parent == CONFIG_DIR and path.suffix == CONFIG_SUFFIX else str(path)
+    if path.suffix == CONFIG_SUFFIX and path.parent == CONFIG_DIR:
+        return path.stem
+    if path.suffix == CONFIG_SUFFIX and path.parent.parent == CONFIG_DIR:
+        return f"{path.parent.name}/{path.stem}"
+    return str(path)
 
 
 def copy_configs(destination: str | Path, *, overwrite: bool = False) -> list[Path]:

@@ -3,7 +3,7 @@ import torch
 
 from geodesic_transfer.robot import load_robot
 
-ARMS = [("armar6", "right"), ("armar6", "left"), ("panda", "arm")]
+ARMS = [("armar6", "right"), ("armar6", "left"), ("panda", "arm"), ("g1", "right"), ("g1", "left")]
 
 
 @pytest.fixture(scope="session", params=ARMS, ids=lambda p: f"{p[0]}-{p[1]}")
