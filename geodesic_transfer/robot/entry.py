@@ -15,6 +15,7 @@ loads by its path)::
     torso: {joint: torso_joint, range: [-0.365, 0.0]}  # a prismatic torso height, if any
     collision: g1_collision.json  # the collision model (`geodesic-transfer fit-collision`), if any
     collision_from_visual: [right_rubber_hand]  # links fitted from their visual meshes
+    time_to_full_speed: 0.5     # s: default acceleration limits v_max / this (timing)
     arms:
       right:
         base_link: torso_link
@@ -53,6 +54,7 @@ ENTRY_KEYS = (
     "torso",
     "collision",
     "collision_from_visual",
+    "time_to_full_speed",
     "arms",
 )
 ARM_KEYS = ("base_link", "end_link", "shoulder_link", "limits", "held", "hand_alignment")
@@ -128,6 +130,7 @@ class RobotSpec:
     torso: TorsoSpec | None = None
     collision: str | None = None
     collision_from_visual: tuple[str, ...] = ()
+    time_to_full_speed: float | None = None  # s: default acceleration limit v_max / this
     source: Path | None = None  # the entry file
 
     def urdf_path(self) -> Path:
@@ -278,6 +281,11 @@ def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | No
         if "joint" not in t or "range" not in t:
             raise _fail(where, "torso", "needs joint and range")
         torso = TorsoSpec(_string(where, "torso.joint", t["joint"]), _pair(where, "torso.range", t["range"]))
+    full_speed = None
+    if entry.get("time_to_full_speed") is not None:
+        full_speed = _number(where, "time_to_full_speed", entry["time_to_full_speed"])
+        if full_speed <= 0:
+            raise _fail(where, "time_to_full_speed", f"must be > 0 (s), got {full_speed}")
     visual = entry.get("collision_from_visual") or []
     if not isinstance(visual, list):
         raise _fail(where, "collision_from_visual", f"must be a list of link names, got {visual!r}")
@@ -291,6 +299,7 @@ def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | No
         torso=torso,
         collision=None if entry.get("collision") is None else _string(where, "collision", entry["collision"]),
         collision_from_visual=tuple(_string(where, f"collision_from_visual[{i}]", v) for i, v in enumerate(visual)),
+        time_to_full_speed=full_speed,
         source=source,
     )
 

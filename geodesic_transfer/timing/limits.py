@@ -13,6 +13,8 @@
     joint accelerations. The default lets each joint reach its URDF velocity limit from rest
     in 0.5 s (1.7104 / 0.5 = 3.42 rad/s^2): a modelling choice, like the limits of the
     continuous joints; the torque limits bound the acceleration as well.
+  - any other robot: its entry's ``time_to_full_speed`` (s; :mod:`geodesic_transfer.robot.entry`),
+    the same rule (the G1: 0.5 s, its URDF and Unitree's documents give no joint accelerations).
 
 * gravity (m/s^2, URDF root frame): default (0, 0, -9.81).
 
@@ -31,6 +33,7 @@ import torch
 
 from geodesic_transfer.errors import TimingError
 from geodesic_transfer.robot.inverse_dynamics import STANDARD_GRAVITY
+from geodesic_transfer.robot.registry import ROBOTS
 
 ARMAR6_TIME_TO_FULL_SPEED = 0.5  # s: the default acceleration limit is v_max / this
 DEFAULT_ACCELERATION: dict[str, Sequence[float] | None] = {
@@ -95,10 +98,14 @@ def limits_for(
     how_a = "set robot.acceleration_limits (rad/s^2): one number, or one per joint."
     if acceleration is None:
         robot = getattr(arm, "robot", None)
-        if robot not in DEFAULT_ACCELERATION:
+        spec = ROBOTS.get(str(robot))
+        if robot in DEFAULT_ACCELERATION:
+            default = DEFAULT_ACCELERATION[robot]
+            acceleration = v / ARMAR6_TIME_TO_FULL_SPEED if default is None else default
+        elif spec is not None and spec.time_to_full_speed is not None:
+            acceleration = v / spec.time_to_full_speed
+        else:
             raise TimingError(f"robot '{robot}' has no default acceleration limits; {how_a}")
-        default = DEFAULT_ACCELERATION[robot]
-        acceleration = v / ARMAR6_TIME_TO_FULL_SPEED if default is None else default
     a = torch.as_tensor(acceleration, dtype=torch.float64).reshape(-1)
     a = _positive(a.expand(len(names)) if len(a) == 1 else a, names, "acceleration limit", how_a)
     how_e = "give them in the URDF (<limit effort=...>), or set robot.effort_limits: ignore to leave torques free."

@@ -98,6 +98,7 @@ def test_fit_collision_refuses_an_existing_file(entry, tmp_path, capsys):
         (lambda s: s.replace("[-pi, pi]", "[-pi, tau]"), r"arms.arm.limits.j3\[1\]: must be a finite number"),
         (lambda s: s.replace("urdf: {path: stick.urdf}", "urdf: {package: x}"), r"urdf: needs path"),
         (lambda s: s + "colour: red\n", r"colour: unknown key"),
+        (lambda s: s + "time_to_full_speed: 0\n", r"time_to_full_speed: must be > 0"),
         (lambda s: s.replace("  arm:\n", "  middle:\n"), r"arms.middle: an arm is named right, left or"),
     ],
 )
@@ -111,3 +112,12 @@ def test_a_missing_urdf_of_an_entry_is_named(entry, tmp_path):
     (tmp_path / "stick.urdf").unlink()
     with pytest.raises(RobotModelError, match="stick.urdf' does not exist"):
         load_robot(str(entry))
+
+
+def test_the_talos_entry_and_its_fitted_model_load():
+    """TALOS comes in by its entry and `fit-collision talos` only (no code of its own)."""
+    arms = {side: load_robot("talos", side) for side in ("right", "left")}
+    assert all(arm.dof == 7 for arm in arms.values())
+    model = load_collision_model(robot="talos", links=arms["right"].link_names)
+    assert model.robot == "talos" and all(model.self_pairs(side) for side in arms)
+    assert model.provenance["generated_by"].startswith("geodesic-transfer fit-collision")

@@ -135,7 +135,7 @@ def test_every_shipped_config_loads():
         # obstacles need a collision model: for the Panda they would be neither avoided nor scored
         (
             lambda c: c.update(robot={"name": "panda", "arm": "arm"}),
-            r"scene.obstacles: robot 'panda' has no collision model \(robots with one: armar6, g1\)",
+            r"scene.obstacles: robot 'panda' has no collision model \(robots with one: armar6, g1, talos\)",
         ),
         (lambda c: c["scene"].update(duration=float("inf")), r"scene.duration: must be a finite number > 0"),
         (

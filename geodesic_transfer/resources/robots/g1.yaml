@@ -15,6 +15,9 @@ frozen_joints: {waist_yaw_joint: 0.0, waist_roll_joint: 0.0, waist_pitch_joint: 
 collision: g1_collision.json
 # the rubber hands have no collision geometry in the file: their visual meshes are fitted
 collision_from_visual: [left_rubber_hand, right_rubber_hand]
+# neither the URDF nor Unitree's documents give joint accelerations: as for ARMAR-6, each joint
+# may reach its URDF velocity limit from rest in 0.5 s (a modelling choice; torques bound it too)
+time_to_full_speed: 0.5
 arms:
   right:
     base_link: torso_link
