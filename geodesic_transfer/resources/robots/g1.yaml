@@ -12,6 +12,8 @@ urdf:
   file: robots/g1_description/urdf/g1_29dof_rev_1_0.urdf
   extra: robots
 frozen_joints: {waist_yaw_joint: 0.0, waist_roll_joint: 0.0, waist_pitch_joint: 0.0}
+# fitted by `geodesic-transfer fit-collision g1 --out g1_collision.json --box-factor 0.9` (the torso
+# as a box: 0.88 x the capsule's volume, and it leaves the hanging upper arms 4 cm more room)
 collision: g1_collision.json
 # the rubber hands have no collision geometry in the file: their visual meshes are fitted
 collision_from_visual: [left_rubber_hand, right_rubber_hand]

@@ -8,6 +8,8 @@ urdf:
   package: example-robot-data
   file: robots/talos_data/robots/talos_reduced.urdf
   extra: robots
+# fitted by `geodesic-transfer fit-collision talos --out talos_collision.json --mesh-margin -1`
+# (the mesh stages skipped: the pair sets rest on the capsule model alone)
 collision: talos_collision.json
 # the URDF gives no joint accelerations: each joint may reach its velocity limit in 0.5 s
 time_to_full_speed: 0.5
