@@ -219,5 +219,11 @@ def test_obstacle_fields_accept_numpy_scalars():
 def test_obstacle_provider_refuses_a_model_of_another_robot():
     from geodesic_transfer.robot import load_robot
 
+    panda = load_robot("panda")
     with pytest.raises(CollisionModelError, match="collision model is for robot 'armar6', the arm is panda"):
-        ObstacleProvider(load_robot("panda"), obstacles=[{"type": "sphere", "center": [0.5, 0, 0.5], "radius": 0.1}])
+        ObstacleProvider(
+            panda, load_collision_model(), obstacles=[{"type": "sphere", "center": [0.5, 0, 0.5], "radius": 0.1}]
+        )
+    # without a model, the arm's robot's own is looked for: the Panda has none
+    with pytest.raises(CollisionModelError, match="panda_collision.json: collision model file does not exist"):
+        ObstacleProvider(panda, obstacles=[{"type": "sphere", "center": [0.5, 0, 0.5], "radius": 0.1}])
