@@ -151,7 +151,7 @@ def test_every_shipped_config_loads():
         # obstacles need a collision model: for the Panda they would be neither avoided nor scored
         (
             lambda c: c.update(robot={"name": "panda", "arm": "arm"}),
-            r"scene.obstacles: robot 'panda' has no collision model \(robots with one: armar6\)",
+            r"scene.obstacles: robot 'panda' has no collision model \(robots with one: armar6, g1, talos\)",
         ),
         (lambda c: c["scene"].update(duration=float("inf")), r"scene.duration: must be a finite number > 0"),
         (
@@ -164,7 +164,7 @@ def test_every_shipped_config_loads():
                 c.update(robot={"name": "panda", "arm": "arm", "torso_height": -0.2}),
                 c["scene"].pop("obstacles"),
             ),
-            r"robot.torso_height: applies to ARMAR-6 only",
+            r"robot.torso_height: applies to robots with a torso joint \(ARMAR-6\); robot 'panda' has none",
         ),
         (
             lambda c: c["variants"]["inv"].update(
