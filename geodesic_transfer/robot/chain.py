@@ -254,6 +254,12 @@ class KinematicChain:
         revolute = 1 - prismatic
         return z * revolute, torch.linalg.cross(z, o) * revolute - z * prismatic
 
+    def joint_mask(self, anchor: torch.Tensor) -> torch.Tensor:
+        """(P, d) bool: entry [p, k] says whether joint k moves a point anchored at joint frame
+        ``anchor[p]`` (-1: the base, moved by no joint). Serial: k <= anchor[p]."""
+        joints = torch.arange(self.dof, device=anchor.device)
+        return joints[None, :] <= anchor[:, None]
+
     def _jacobian_at(self, frames: JointFrames, x: torch.Tensor, anchor: torch.Tensor):
         """Columns z_k x (x - o_k) = z_k x x - z_k x o_k (revolute) or z_k (prismatic), see
         :meth:`jacobian_columns`; zero beyond the point's anchor joint."""
@@ -268,9 +274,7 @@ class KinematicChain:
             ],
             -2,
         )  # (B, P, 3, d)
-        joints = torch.arange(self.dof, device=x.device)
-        mask = (joints[None, :] <= anchor[:, None]).to(x.dtype)  # (P, d)
-        return J * mask[None, :, None, :]
+        return J * self.joint_mask(anchor).to(x)[None, :, None, :]
 
     def jacobian(self, q: torch.Tensor, link: str | None = None, point=None) -> torch.Tensor:
         """Geometric Jacobian (B, 6, d): rows 0-2 linear velocity of ``point`` (link frame,
@@ -281,7 +285,7 @@ class KinematicChain:
         frames = self.joint_frames(q2)
         _, Jv = self.point_jacobians(q2, [i], point[None], frames)
         revolute = torch.tensor(self._revolute, dtype=q2.dtype, device=q2.device)
-        mask = (torch.arange(self.dof) <= self.link_anchor[i]).to(q2.dtype)
+        mask = self.joint_mask(torch.tensor([self.link_anchor[i]]))[0].to(q2.dtype)
         Jw = (frames.axis * (revolute * mask)[None, :, None]).transpose(1, 2)
         J = torch.cat([Jv[:, 0], Jw], dim=1)
         return J if q.dim() == 2 else J[0]
