@@ -86,7 +86,7 @@ def all_pairs_model(model, side: str):
     kept = tuple(CollisionPair(p.link_a, p.link_b, {**p.stats, "role": "kept"}) for p in model.self_pairs(side))
     excluded = tuple(
         CollisionPair(p.link_a, p.link_b, {**p.stats, "role": p.reason})
-        for p in model.excluded.get(side, ())
+        for p in model.excluded_pairs(side)
         if p.reason != "adjacent"
     )
     return replace(model, pairs={**model.pairs, side: kept + excluded})

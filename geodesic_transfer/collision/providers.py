@@ -229,8 +229,12 @@ class SelfCollisionProvider(_PairProvider):
     of a compound body). ``pairs[r]``, ``region_parts[r]`` and ``region_names[r]`` describe
     region r.
 
+    For a :class:`~geodesic_transfer.robot.two_arms.TwoArmModel` the pairs are both arms' and a
+    pair between the arms has both bodies moving (``link_b`` the other arm's link), so its
+    region direction is pulled back through the Jacobians of both witness points.
+
     Args:
-        arm: RobotArm (e.g. ``load_robot("armar6", "right")``).
+        arm: RobotArm (e.g. ``load_robot("armar6", "right")``) or a TwoArmModel.
         model: CollisionModel (default: :func:`load_collision_model`).
         other_arm_q: (d,) configuration of the other arm, held fixed (default: the arm's
             frozen values of those joints, as in ``arm.link_transforms``).

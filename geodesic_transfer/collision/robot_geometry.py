@@ -192,6 +192,23 @@ class CollisionPair:
     stats: dict = field(default_factory=dict, compare=False)
 
 
+def both_arms(table: dict, of) -> tuple:
+    """The pairs ``of(side)`` of the right and the left arm of ``table``, a pair (a, b) that
+    both list (one link on each arm) once."""
+    if not all(side in table for side in ARM_SIDES):
+        raise CollisionModelError(
+            f"a two-arm model needs the pairs of both arms; the collision model has: {', '.join(table) or 'none'}"
+        )
+    out, seen = [], set()
+    for side in ARM_SIDES:
+        for p in of(side):
+            key = frozenset((p.link_a, p.link_b))
+            if key not in seen:
+                seen.add(key)
+                out.append(p)
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class ExcludedPair:
     link_a: str
@@ -220,12 +237,23 @@ class CollisionModel:
         return self.bodies[link]
 
     def self_pairs(self, side: str) -> tuple[CollisionPair, ...]:
+        """The kept pairs of arm ``side``; ``"both"`` (a two-arm model): both arms' pairs,
+        a pair between the two arms once (as the right arm lists it), unless the model gives
+        a ``both`` set of its own."""
+        if side == "both" and side not in self.pairs:
+            return both_arms(self.pairs, self.self_pairs)
         if side not in self.pairs:
             raise CollisionModelError(
                 f"the collision model has no self-collision pairs for arm '{side}'; "
                 f"arms are: {', '.join(self.pairs) or 'none'}"
             )
         return self.pairs[side]
+
+    def excluded_pairs(self, side: str) -> tuple[ExcludedPair, ...]:
+        """The excluded pairs of arm ``side`` (``"both"``: of both arms, each pair once)."""
+        if side == "both" and side not in self.excluded:
+            return both_arms(self.excluded, lambda s: self.excluded.get(s, ()))
+        return self.excluded.get(side, ())
 
     def to_json(self) -> dict:
         arms = {}

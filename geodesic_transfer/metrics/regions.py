@@ -125,7 +125,11 @@ class RegionAvoidingMetric(Metric):
         if self.form == "rank_one":
             u = safe_normalize(geometry.direction)
             if self.relative_to is not None:
-                b = b / self.relative_to.inverse_quadratic(q, u)  # effective inertia along u_r
+                # effective inertia along u_r; a region whose distance does not change to first
+                # order (w_r = 0: both witness points on the axes of the joints that move them)
+                # has u_r = 0 and a zero term, not 0 / 0
+                inertia = self.relative_to.inverse_quadratic(q, u)
+                b = torch.where(inertia > 0, b, 0.0) / inertia.clamp_min(1e-300)
             return torch.bmm((u * b[..., None]).transpose(1, 2), u)  # sum_r b_r u_r u_r^T
         if self.form == "isotropic":
             eye = torch.eye(self.dof, dtype=b.dtype, device=b.device)

@@ -115,6 +115,8 @@ def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tens
     anchors = arm._anchor.to(x_a.device)
     anchor_a = anchors[result.link_a]
     anchor_b = torch.where(result.link_b >= 0, anchors[result.link_b.clamp(min=0)], -1)
+    if getattr(arm, "branched", False):
+        return _branched_rows(arm, Z, C, anchor_a, anchor_b, x_a, x_b)
     lo, hi = torch.minimum(anchor_a, anchor_b), torch.maximum(anchor_a, anchor_b)
     robot_longer = anchor_a >= anchor_b
     joints = torch.arange(arm.dof, device=x_a.device)
@@ -132,6 +134,25 @@ def relative_jacobian_rows(arm, frames, result: RegionDistances, x_a: torch.Tens
         z[1] * V[2] - z[2] * V[1] - m_tail * c[0],
         z[2] * V[0] - z[0] * V[2] - m_tail * c[1],
         z[0] * V[1] - z[1] * V[0] - m_tail * c[2],
+    )
+
+
+def _branched_rows(arm, Z, C, anchor_a, anchor_b, x_a, x_b):
+    """The rows of J_r = J_a - J_b for a joint tree with branches (both arms of a robot):
+    column k is  m_a,k (z_k x x_a - C_k) - m_b,k (z_k x x_b - C_k)  with m_a,k = 1 where joint
+    k moves the robot point (``arm.joint_mask``), m_b,k where it moves the region point; for a
+    pair on the two arms the columns of each arm hold that arm's point only (both move)."""
+    m_a = arm.joint_mask(anchor_a).to(x_a.dtype)  # (R, d)
+    m_b = arm.joint_mask(anchor_b).to(x_a.dtype)
+    m_diff = m_a - m_b
+    xa, xb = x_a.unbind(-1), x_b.unbind(-1)
+    V = [xa[i][..., None] * m_a - xb[i][..., None] * m_b for i in range(3)]  # (B, R, d)
+    z = [v[:, None] for v in Z.unbind(-1)]  # (B, 1, d)
+    c = [v[:, None] for v in C.unbind(-1)]
+    return (
+        z[1] * V[2] - z[2] * V[1] - m_diff * c[0],
+        z[2] * V[0] - z[0] * V[2] - m_diff * c[1],
+        z[0] * V[1] - z[1] * V[0] - m_diff * c[2],
     )
 
 

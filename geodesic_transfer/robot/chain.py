@@ -34,6 +34,8 @@ class KinematicChain:
     joint (required for ``continuous`` joints, which have none in the file).
     """
 
+    branched = False  # serial: joint k moves every link anchored at k or beyond (see joint_mask)
+
     def __init__(
         self,
         urdf: UrdfModel,

@@ -62,6 +62,8 @@ class TwoArmModel(RobotArm):
     configuration, so metrics, collision providers and the solver take it as they take one arm.
     """
 
+    branched = True  # a joint moves the links of its own arm only (joint_mask)
+
     def __init__(self, right: RobotArm, left: RobotArm):
         if right.urdf is not left.urdf and right.urdf.source != left.urdf.source:
             raise RobotModelError(
