@@ -163,7 +163,9 @@ def build_arm(config: ExperimentConfig):
         raise ConfigFileError(f"robot{'.' + field if field else ''}: {error}") from None
 
 
-def _providers(arm, config: ExperimentConfig, obstacles: list[dict]):
+def build_providers(arm, config: ExperimentConfig, obstacles: list[dict]):
+    """The self-collision and obstacle providers (sharing one evaluation) and the mesh check
+    of ``arm`` in ``config`` (None each for a robot without a collision model)."""
     if arm.robot not in COLLISION_MODELS:  # the config refuses obstacles for such robots
         return None, None, None
 
@@ -353,7 +355,7 @@ def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = prin
     motion_path = config.existing_motion_path() if motion is not None else None  # before any work
     arm = build_arm(config)
     obstacles = [o.to_mapping() for o in config.scene.obstacles]
-    self_provider, obstacle_provider, mesh_checker = _providers(arm, config, obstacles)
+    self_provider, obstacle_provider, mesh_checker = build_providers(arm, config, obstacles)
     if motion is not None and motion_path is not None:
         log(f"[{config.name}] retargeting {motion.file} ({motion.arm} arm)")
         keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider))

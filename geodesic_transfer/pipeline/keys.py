@@ -113,6 +113,8 @@ def retarget_motion(
     mapping_options: dict | None = None,
     ik_settings: IKSettings | None = None,
     q_neutral: torch.Tensor | None = None,
+    boundaries: list[int] | None = None,
+    segmentation: Segmentation | None = None,
 ) -> MotionRetargeting:
     """Segment the ``side`` ('right' | 'left') arm of ``motion`` into geodesics under the
     subject's human metric, map the boundary hand poses to ``robot_arm`` (the robot arm of
@@ -122,22 +124,25 @@ def retarget_motion(
     ``tolerance``, ``distance``, ``method`` and ``segmentation_options`` (min/max segment
     frames, ...) go to the segmentation; ``mapping_options`` (``robot_shoulder_link`` /
     ``robot_arm_length``) to :func:`~geodesic_transfer.retarget.map_key_poses`; ``orientation``,
-    ``ik_settings`` and ``q_neutral`` to the IK."""
+    ``ik_settings`` and ``q_neutral`` to the IK. ``boundaries`` (frame indices, first and last
+    frame included) replace the segmentation's as the key frames (both arms of a two-arm
+    transfer at the union of their boundaries); ``segmentation``: that arm's segmentation of
+    ``motion`` when it is already at hand (not computed again)."""
     check_side(side)
     check_robot_side(robot_arm, side)
     human_arm = mmm_arm(side, motion.subject_height, motion.subject_mass)
-    segmentation = segment_motion(
-        motion,
-        side,
-        tolerance=tolerance,
-        method=method,
-        distance=distance,
-        human_arm=human_arm,
-        **(segmentation_options or {}),
-    )
-    key_poses = map_key_poses(
-        motion, side, robot_arm, segmentation.boundaries, human_arm=human_arm, **(mapping_options or {})
-    )
+    if segmentation is None:
+        segmentation = segment_motion(
+            motion,
+            side,
+            tolerance=tolerance,
+            method=method,
+            distance=distance,
+            human_arm=human_arm,
+            **(segmentation_options or {}),
+        )
+    key_frames = segmentation.boundaries if boundaries is None else boundaries
+    key_poses = map_key_poses(motion, side, robot_arm, key_frames, human_arm=human_arm, **(mapping_options or {}))
     keys = retarget_key_poses(
         robot_arm,
         key_poses,
@@ -169,14 +174,42 @@ def scene_motion(config: ExperimentConfig, motion_path: Path) -> Motion:
     return motion.slice_frames(mc.start_frame, end)
 
 
-def motion_keys(arm, config: ExperimentConfig, motion_path: Path, providers=()) -> KeyConfigurations:
+def motion_segmentation(config: ExperimentConfig, motion: Motion) -> Segmentation:
+    """The segmentation of ``config``'s arm of ``motion`` (the motion cut to the scene's
+    frames), as :func:`motion_keys` makes it."""
+    mc = config.scene.motion
+    assert mc is not None, "a scene without a motion has no segments"
+    human_arm = mmm_arm(mc.arm, motion.subject_height, motion.subject_mass)
+    return segment_motion(
+        motion, mc.arm, tolerance=mc.tolerance, method=mc.method, distance=mc.distance, human_arm=human_arm
+    )
+
+
+def motion_keys(
+    arm,
+    config: ExperimentConfig,
+    motion_path: Path,
+    providers=(),
+    boundaries: list[int] | None = None,
+    segmentation: Segmentation | None = None,
+) -> KeyConfigurations:
     """The key configurations of ``config``'s motion (read from ``motion_path``) on ``arm``,
-    moved out of the regions of ``providers``, with the scaled human hand path at every frame."""
+    moved out of the regions of ``providers``, with the scaled human hand path at every frame;
+    ``boundaries`` (frames of the cut motion): key frames instead of the segmentation's;
+    ``segmentation``: the arm's segmentation when already made (:func:`motion_segmentation`)."""
     mc = config.scene.motion
     assert mc is not None, "a scene without a motion has no motion keys"
     motion = scene_motion(config, motion_path)
     result = retarget_motion(
-        motion, mc.arm, arm, tolerance=mc.tolerance, distance=mc.distance, method=mc.method, providers=providers
+        motion,
+        mc.arm,
+        arm,
+        tolerance=mc.tolerance,
+        distance=mc.distance,
+        method=mc.method,
+        providers=providers,
+        boundaries=boundaries,
+        segmentation=segmentation,
     )
     every_frame = map_key_poses(motion, mc.arm, arm, list(range(motion.num_frames)), human_arm=result.human_arm)
     reference = torch.as_tensor(every_frame.positions_robot, dtype=torch.float64).clone()
