@@ -87,12 +87,15 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
 def _run_options(args):
     from geodesic_transfer.pipeline.transfer import TransferOptions
 
+    if getattr(args, "sequential", False) and args.arm != "both":
+        raise ConfigFileError("--sequential: applies to --arm both only (a one-arm run is one solve).")
     return TransferOptions(
         data_dir=args.data_dir,
         overwrite=args.overwrite,
         record=not args.no_record,
         log=_log(args),
         progress=not args.quiet,
+        sequential=getattr(args, "sequential", False),
     )
 
 
@@ -262,7 +265,7 @@ def _timing_option(p: argparse.ArgumentParser) -> None:
 def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
     """--arm, --variants, --config and --tolerance of ``transfer`` (and ``batch``)."""
     p.add_argument(
-        "--arm", choices=("right", "left", "both"), default="right", help="both: each arm, then a check of the two"
+        "--arm", choices=("right", "left", "both"), default="right", help="both: both arms as one geodesic per segment"
     )
     p.add_argument(
         "--variants",
@@ -324,6 +327,12 @@ def build_parser() -> argparse.ArgumentParser:
         "motion", help="MMM XML motion file: a path, relative to --data-dir, or the shipped synthetic_reach.xml"
     )
     _transfer_options_arguments(transfer)
+    transfer.add_argument(
+        "--sequential",
+        action="store_true",
+        help="with --arm both: solve each arm alone (the other at rest) and check the two afterwards, "
+        "instead of both arms as one geodesic",
+    )
     _common(transfer)
     _timing_option(transfer)
     _set_option(transfer)

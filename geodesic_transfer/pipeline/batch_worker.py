@@ -56,7 +56,10 @@ def transfer_motion(job: dict, out: str, settings: dict) -> dict:
         "uncertified": None,
         "warnings": [],
     }
-    options = TransferOptions(data_dir=settings.get("data_dir"), overwrite=True, record=settings.get("record", True))
+    # a batch keeps the one-arm solves of `--arm both` (each arm alone, then the two-arm check)
+    options = TransferOptions(
+        data_dir=settings.get("data_dir"), overwrite=True, record=settings.get("record", True), sequential=True
+    )
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -38,6 +38,7 @@ STAGING_PREFIX = ".staging-"  # hidden directory in DIR that a run writes into f
 TWO_ARMS_REPORT = "two_arms.json"  # `transfer --arm both`: DIR/right/, DIR/left/ and this
 ARM_DIRECTORIES = ("right", "left")
 TRAJECTORY_PREFIX = "trajectory_"  # DIR/trajectory_<variant>.npz and .csv
+JOINT_TRAJECTORY_PREFIX = "joint_trajectory_"  # `transfer --arm both`: DIR/joint_trajectory_<variant>.csv, .npz
 
 
 def prepare_output_dir(out_dir: Path, overwrite: bool, create: bool = True) -> Path:
@@ -155,17 +156,44 @@ def trajectory_files(run_dir: Path) -> list[Path]:
 
 def remove_two_arm_run(out_dir: Path) -> None:
     """Remove an earlier ``transfer --arm both`` run in ``out_dir``: its ``two_arms.json``
-    first (without it the arm directories are visibly not a pair), then the run files of
+    first, its joint trajectories (without it the arm directories are visibly not a pair), then the run files of
     ``right/`` and ``left/`` (each directory removed only if nothing else is in it). Without a
     ``two_arms.json`` there is no such run, and nothing is touched."""
     two_arms = out_dir / TWO_ARMS_REPORT
     if not two_arms.is_file():
         return
     two_arms.unlink()
+    for path in out_dir.glob(f"{JOINT_TRAJECTORY_PREFIX}*"):
+        if path.suffix in (".npz", ".csv"):
+            path.unlink()
     for side in ARM_DIRECTORIES:
         if (out_dir / side / "scores.json").is_file():
             remove_run_files(out_dir / side)
             _remove_if_empty(out_dir / side)
+
+
+def write_joint_trajectories(out_dir: Path, model, variants) -> None:
+    """The joint trajectory of each variant of a joint two-arm transfer (VariantResults of the
+    TwoArmModel ``model``): ``joint_trajectory_<variant>.csv`` (time_s and the 16 joints) and
+    ``.npz`` (times, q, qd, joint_names, lower, upper)."""
+    for name, v in variants.items():
+        buffer = io.BytesIO()
+        np.savez(
+            buffer,
+            times=v.times.numpy(),
+            q=v.q.numpy(),
+            qd=v.qd.numpy(),
+            joint_names=np.array(model.joint_names),
+            lower=model.lower.numpy(),
+            upper=model.upper.numpy(),
+        )
+        write_atomic(out_dir / f"{JOINT_TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
+        text = io.StringIO()
+        writer = csv.writer(text)
+        writer.writerow(["time_s", *model.joint_names])
+        for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
+            writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
+        write_atomic(out_dir / f"{JOINT_TRAJECTORY_PREFIX}{name}.csv", text.getvalue())
 
 
 def _remove_if_empty(directory: Path) -> None:

@@ -1,7 +1,9 @@
 """One motion transfer, the flow of ``geodesic-transfer transfer`` (and of each motion of
 ``geodesic-transfer batch``): given the transfer config of a motion (built by
 :func:`geodesic_transfer.config.transfer.transfer_mapping`), one run per arm into its run
-directory (``--arm both``: ``OUT/right``, ``OUT/left`` and ``OUT/two_arms.json``).
+directory (``--arm both``: ``OUT/right``, ``OUT/left``, the joint trajectories
+``OUT/joint_trajectory_<variant>.csv`` and ``OUT/two_arms.json``; ``sequential``: each arm on
+its own, then a check of the two).
 
 Nothing here prints: the caller reports the returned :class:`TransferOutcome`.
 """
@@ -17,7 +19,13 @@ from geodesic_transfer.config.transfer import arm_configs
 from geodesic_transfer.errors import EXIT_OK, EXIT_SOLVER_FAILURE
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline import experiment, outputs
-from geodesic_transfer.pipeline.outputs import TWO_ARMS_REPORT, prepare_output_dir, remove_run_files
+from geodesic_transfer.pipeline.joint_arms import run_two_arms
+from geodesic_transfer.pipeline.outputs import (
+    TWO_ARMS_REPORT,
+    prepare_output_dir,
+    remove_run_files,
+    write_joint_trajectories,
+)
 from geodesic_transfer.pipeline.two_arms import two_arm_report
 
 
@@ -31,6 +39,7 @@ class TransferOptions:
     record: bool = True
     log: Callable[[str], None] = field(default=lambda message: None)
     progress: bool = False
+    sequential: bool = False  # --arm both: each arm alone (the other at rest), not both at once
 
 
 @dataclass(frozen=True)
@@ -51,13 +60,17 @@ class TransferOutcome:
 def run_transfer(base: dict, arm: str, out: Path, options: TransferOptions) -> TransferOutcome:
     """Transfer the motion of ``base`` (:func:`transfer_mapping`) for ``arm`` into ``out``.
 
-    ``both``: each arm is transferred on its own (the other held at its rest configuration,
-    as in a single-arm run) into OUT/right and OUT/left; then the two executed trajectories
-    are checked together for arm-arm contact (OUT/two_arms.json). Every run is solved before
-    anything is written: a failure leaves no half a result."""
+    ``both``: both arms as one geodesic per common segment (:mod:`.joint_arms`): the views of
+    each arm into OUT/right and OUT/left, the joint trajectories and the joint certificate
+    (OUT/two_arms.json). ``both`` with ``options.sequential``: each arm is transferred on its
+    own (the other held at its rest configuration, as in a single-arm run); then the two
+    executed trajectories are checked together for arm-arm contact (OUT/two_arms.json).
+    Every run is solved before anything is written: a failure leaves no half a result."""
     out = Path(out)
     configs = arm_configs(base, arm, options.data_dir)
     prepare_output_dir(out, options.overwrite, create=False)  # refused before any work
+    if arm == "both" and not options.sequential:
+        return _run_joint(configs, out, options)
     results = {
         where: experiment.run_experiment(config, log=options.log, progress=options.progress)
         for where, config in configs.items()
@@ -76,3 +89,18 @@ def run_transfer(base: dict, arm: str, out: Path, options: TransferOptions) -> T
     report = two_arm_report(results["right"], results["left"])
     write_atomic(out / TWO_ARMS_REPORT, json.dumps(report, indent=2) + "\n")
     return TransferOutcome(scores, report, {r.config.name: r.uncertified() for r in results.values()})
+
+
+def _run_joint(configs: dict, out: Path, options: TransferOptions) -> TransferOutcome:
+    """Both arms solved together, written as one-arm views, joint trajectories and report."""
+    joint = run_two_arms(configs, log=options.log, progress=options.progress)
+    (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
+    scores = {
+        side: outputs.write_run(view, out / side, overwrite=options.overwrite, record=options.record)
+        for side, view in joint.views.items()
+    }
+    remove_run_files(out)
+    write_joint_trajectories(out, joint.model, joint.variants)
+    write_atomic(out / TWO_ARMS_REPORT, json.dumps(joint.report, indent=2) + "\n")
+    uncertified = {configs["right"].name.removesuffix("_right"): joint.uncertified()}
+    return TransferOutcome(scores, joint.report, uncertified)

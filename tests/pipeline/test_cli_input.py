@@ -129,7 +129,7 @@ def test_switching_to_both_arms_keeps_the_earlier_run_until_both_are_written(tmp
         raise KeyboardInterrupt
 
     monkeypatch.setattr(outputs, "write_run", interrupted)
-    args = ["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--out", str(out), "--overwrite"]
+    args = ["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--sequential", "--out", str(out), "--overwrite"]
     assert main(args) == EXIT_INTERRUPTED
     assert {p.name: p.read_text() for p in out.iterdir()} == earlier
     outputs.remove_run_files(out)  # what follows the two arms: the run's files, not the user's
@@ -186,11 +186,13 @@ def test_a_directory_holds_one_run_after_switching_between_one_and_both_arms(tmp
     single = ["--quiet", "transfer", SYNTHETIC, "--variants", "kinetic", "--no-record", "--out"]
     assert main([*single, str(out)]) == 0
     assert main([*single, str(out), "--arm", "both", "--overwrite"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["left", "right", "two_arms.json"]  # no single run's files
+    joint = ["joint_trajectory_kinetic.csv", "joint_trajectory_kinetic.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [*joint, "left", "right", "two_arms.json"]  # no single run's
     assert json.loads((out / "right" / "scores.json").read_text())["variants"]["kinetic"]
     assert main([*single, str(out), "--overwrite"]) == 0
     names = sorted(p.name for p in out.iterdir())
     assert "two_arms.json" not in names and "right" not in names and "left" not in names
+    assert not set(joint) & set(names)
     assert {"scores.json", "config.yaml", "trajectory_kinetic.npz"} <= set(names)
 
 

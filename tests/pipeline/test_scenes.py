@@ -218,9 +218,9 @@ def test_total_energy_counts_converged_geodesics_with_their_last_energy():
 
 
 @pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
-def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
+def test_transfer_both_arms_sequential_writes_each_arm_and_the_two_arm_check(tmp_path):
     out = tmp_path / "both"
-    code = main(["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--variants", "kinetic",
+    code = main(["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--sequential", "--variants", "kinetic",
                  "--out", str(out), "--no-record"])  # fmt: skip
     assert code == 0
     for side in ("right", "left"):
@@ -234,6 +234,28 @@ def test_transfer_both_arms_writes_each_arm_and_the_two_arm_check(tmp_path):
     assert check["arm_arm_min_distance_m"] > 0  # the synthetic reach keeps the arms apart
     assert check["arm_arm_collision_pct"] == 0.0
     assert "held at its rest configuration" in two["note"]
+
+
+@pytest.mark.filterwarnings("ignore::geodesic_transfer.retarget.ik.ReachabilityWarning")  # the idle left arm
+def test_transfer_both_arms_solves_them_jointly(tmp_path):
+    """`--arm both` (default: joint): one 16-joint geodesic per common segment; the views of
+    each arm, the joint trajectory and the joint certificate in two_arms.json."""
+    out = tmp_path / "joint"
+    code = main(["--quiet", "transfer", SYNTHETIC, "--arm", "both", "--variants", "kinetic,inv",
+                 "--out", str(out), "--no-record"])  # fmt: skip
+    assert code == 0
+    two = json.loads((out / "two_arms.json").read_text())
+    assert two["mode"] == "joint" and two["dof"] == 16 and two["arm_arm_regions"] == 77
+    inv = two["variants"]["inv"]
+    assert inv["certified"] is True
+    assert inv["joint_limit_violation_pct"] == inv["self_collision_pct"] == inv["arm_arm_collision_pct"] == 0.0
+    header = (out / "joint_trajectory_inv.csv").read_text().splitlines()[0].split(",")
+    assert len(header) == 17 and header[0] == "time_s"
+    for side in ("right", "left"):
+        scores = json.loads((out / side / "scores.json").read_text())["variants"]["inv"]
+        assert scores["solved_with"] == "both arms" and scores["certified"] is True
+        rows = (out / side / "trajectory_inv.csv").read_text().splitlines()
+        assert len(rows[0].split(",")) == 9 and len(rows) == inv["instants"] + 1
 
 
 @pytest.mark.slow
