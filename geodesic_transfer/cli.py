@@ -262,11 +262,10 @@ def _timing_option(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _transfer_options_arguments(p: argparse.ArgumentParser) -> None:
-    """--arm, --variants, --config and --tolerance of ``transfer`` (and ``batch``)."""
-    p.add_argument(
-        "--arm", choices=("right", "left", "both"), default="right", help="both: both arms as one geodesic per segment"
-    )
+def _transfer_options_arguments(p: argparse.ArgumentParser, both: str) -> None:
+    """--arm (``both``: the help of its value 'both'), --variants, --config and --tolerance of
+    ``transfer`` (and ``batch``)."""
+    p.add_argument("--arm", choices=("right", "left", "both"), default="right", help=f"both: {both}")
     p.add_argument(
         "--variants",
         help="comma-separated variant names of the config, or collision_ik (default: all of the config)",
@@ -326,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     transfer.add_argument(
         "motion", help="MMM XML motion file: a path, relative to --data-dir, or the shipped synthetic_reach.xml"
     )
-    _transfer_options_arguments(transfer)
+    _transfer_options_arguments(transfer, "both arms as one geodesic per segment (see --sequential)")
     transfer.add_argument(
         "--sequential",
         action="store_true",
@@ -345,7 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
         "batch", help="transfer many motions on Ray into DIR/<motion>/ (exit 4: some failed, see DIR/manifest.jsonl)"
     )
     batch.add_argument("inputs", nargs="+", metavar="INPUT", help="MMM .xml files, directories, or manifests")
-    _transfer_options_arguments(batch)
+    _transfer_options_arguments(batch, "each arm, then a check of the two")
     batch.add_argument("--workers", type=int, help="motions at a time (default: the CPUs of the machine or cluster)")
     batch.add_argument("--address", help="Ray cluster to use (e.g. 10.0.0.1:6379; default: a local Ray)")
     batch.add_argument("--retry-failed", action="store_true", help="rerun the motions that failed in DIR before")

@@ -45,11 +45,18 @@ OUTPUTS = {
         "`OUT/table/`, `OUT/arms_crossing/`, `OUT/transfer_<motion>/`: one run directory each (files as `experiment`)",
         "`OUT/report.md`, `OUT/scores.json`, `OUT/paths_vs_kinetic.png`: the report of the three",
     ],
-    "experiment": ["`OUT/`: a run directory:", *RUN_FILES],
+    "experiment": [
+        "`OUT/`: a run directory:",
+        *RUN_FILES,
+        "a config of both arms (`robot.arm: both`, e.g. `arms_crossing_both`): the files of `transfer --arm both`",
+    ],
     "transfer": [
         "`OUT/`: a run directory (files as `experiment`)",
-        "`--arm both`: `OUT/right/` and `OUT/left/` (one run directory each) and `OUT/two_arms.json` "
-        "(the two executed trajectories checked together for arm-arm contact)",
+        "`--arm both`: `OUT/right/` and `OUT/left/` (each arm's view of the joint trajectory, one run "
+        "directory each), `OUT/joint_trajectory_<variant>.csv` and `.npz` (the 16 joints) and "
+        "`OUT/two_arms.json` (the joint certificate and scores, arm-arm contact included)",
+        "`--arm both --sequential`: `OUT/right/` and `OUT/left/` (each arm solved alone) and "
+        "`OUT/two_arms.json` (the two executed trajectories checked together for arm-arm contact)",
     ],
     "retime": ["`RUN/trajectory_<variant>_executable.npz` and `.csv` rewritten; stdout: JSON report of the timing"],
     "batch": [

@@ -48,7 +48,8 @@ COLLISION_MODELS = ("armar6",)  # robots with a self-collision and obstacle mode
 @dataclass(frozen=True)
 class RobotConfig:
     name: str = "armar6"
-    arm: Literal["right", "left", "arm"] = "right"  # 'arm': a robot with a single arm
+    # 'arm': a robot with a single arm; 'both': ARMAR-6's two arms as one 16-joint geodesic
+    arm: Literal["right", "left", "arm", "both"] = "right"
     torso_height: float | None = None  # ARMAR-6's torso_joint (m); not given: 0
     limits: dict[str, list[float]] = field(default_factory=dict)
     other_arm: list[float] | None = None  # configuration of the arm that does not move (rad)
@@ -131,8 +132,29 @@ class ExperimentConfig:
     timing: Literal["human", "limits", "both"] = "both"  # which timed trajectories to write (timing/)
     paper: dict[str, dict[str, float | None]] = field(default_factory=dict)  # published numbers
 
+    def _validate_both(self) -> None:
+        """``robot.arm: both``: one geodesic of both ARMAR-6 arms between joint vectors of 16
+        values (the right arm's 8, then the left arm's; a motion of both arms is ``transfer
+        --arm both``)."""
+        require(
+            self.robot.name in COLLISION_MODELS, "robot.arm", "'both' is ARMAR-6's two arms; use robot.name armar6."
+        )
+        require(self.scene.motion is None, "scene.motion", "with robot.arm 'both' use `transfer MOTION --arm both`.")
+        require(self.robot.other_arm is None, "robot.other_arm", "with robot.arm 'both' both arms move; remove it.")
+        for end in ("start", "goal"):
+            point = getattr(self.scene, end)
+            require(
+                point is not None and point.joints is not None and len(point.joints) == 16,
+                f"scene.{end}.joints",
+                "with robot.arm 'both' give 16 joint values (rad): the right arm's 8, then the left arm's.",
+            )
+        for name, variant in self.variants.items():
+            require(variant.metric != "collision_ik", f"variants.{name}", "CollisionIK tracks one hand; remove it.")
+
     def validate(self, path: str) -> None:
         require(bool(self.variants), "variants", "give at least one variant.")
+        if self.robot.arm == "both":
+            self._validate_both()
         motion = self.scene.motion
         if motion is not None and self.robot.arm != "arm":
             require(

@@ -396,6 +396,11 @@ def run_experiment(
     """Run every variant of ``config`` (loaded by ``load_experiment``, which resolved its
     motion's data directory and records it, so the result's ``config.yaml`` reproduces the
     run); returns trajectories and scores (writes nothing)."""
+    if config.robot.arm == "both":
+        raise ConfigFileError(
+            "robot.arm: 'both' is solved by geodesic_transfer.pipeline.joint_arms.run_two_arms "
+            "(the `experiment` command does this); run_experiment solves one arm."
+        )
     started = time.perf_counter()
     scene = prepare_scene(config, log=log)
     arm, keys = scene.arm, scene.key_configurations

@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Literal
 
 import torch
 
@@ -75,6 +76,24 @@ class TwoArmResult:
 
     def uncertified(self) -> dict[str, str]:
         return self.views[ARM_ORDER[0]].uncertified()
+
+
+def split_config(config: ExperimentConfig) -> dict[str, ExperimentConfig]:
+    """The one-arm configs of an experiment of both arms (``robot.arm: both``, start and goal
+    of 16 joints each: the right arm's 8, then the left arm's)."""
+    start, goal = config.scene.start, config.scene.goal
+    assert start is not None and goal is not None and start.joints is not None and goal.joints is not None
+    out: dict[str, ExperimentConfig] = {}
+    for k in range(2):
+        side: Literal["right", "left"] = "right" if k == 0 else "left"
+        part = slice(8 * k, 8 * (k + 1))
+        scene = replace(
+            config.scene,
+            start=replace(start, joints=list(start.joints[part])),
+            goal=replace(goal, joints=list(goal.joints[part])),
+        )
+        out[side] = replace(config, name=f"{config.name}_{side}", robot=replace(config.robot, arm=side), scene=scene)
+    return out
 
 
 def _same_setup(configs: dict[str, ExperimentConfig]) -> None:

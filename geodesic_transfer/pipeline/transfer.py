@@ -19,7 +19,7 @@ from geodesic_transfer.config.transfer import arm_configs
 from geodesic_transfer.errors import EXIT_OK, EXIT_SOLVER_FAILURE
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline import experiment, outputs
-from geodesic_transfer.pipeline.joint_arms import run_two_arms
+from geodesic_transfer.pipeline.joint_arms import TwoArmResult, run_two_arms
 from geodesic_transfer.pipeline.outputs import (
     TWO_ARMS_REPORT,
     prepare_output_dir,
@@ -93,7 +93,12 @@ def run_transfer(base: dict, arm: str, out: Path, options: TransferOptions) -> T
 
 def _run_joint(configs: dict, out: Path, options: TransferOptions) -> TransferOutcome:
     """Both arms solved together, written as one-arm views, joint trajectories and report."""
-    joint = run_two_arms(configs, log=options.log, progress=options.progress)
+    return write_two_arm_run(run_two_arms(configs, log=options.log, progress=options.progress), out, options)
+
+
+def write_two_arm_run(joint: TwoArmResult, out: Path, options: TransferOptions) -> TransferOutcome:
+    """A joint two-arm run into ``out``: the views in ``right/`` and ``left/``, the joint
+    trajectories and ``two_arms.json``."""
     (out / TWO_ARMS_REPORT).unlink(missing_ok=True)
     scores = {
         side: outputs.write_run(view, out / side, overwrite=options.overwrite, record=options.record)
@@ -102,5 +107,5 @@ def _run_joint(configs: dict, out: Path, options: TransferOptions) -> TransferOu
     remove_run_files(out)
     write_joint_trajectories(out, joint.model, joint.variants)
     write_atomic(out / TWO_ARMS_REPORT, json.dumps(joint.report, indent=2) + "\n")
-    uncertified = {configs["right"].name.removesuffix("_right"): joint.uncertified()}
+    uncertified = {joint.views["right"].config.name.removesuffix("_right"): joint.uncertified()}
     return TransferOutcome(scores, joint.report, uncertified)

@@ -35,7 +35,9 @@ def test_every_shipped_config_loads():
     assert motion_configs == ["reaching", "waving_short", "waving_long", "hand_to_mouth", "waving_long_obstacle"]
     # the scenes beyond the paper load too (transfer.yaml is the template of `transfer`)
     others = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml") if p.stem not in EXPERIMENTS)
-    assert others == ["post", "transfer"]
+    assert others == ["arms_crossing_both", "post", "transfer"]
+    both = load_experiment(CONFIG_DIR / "arms_crossing_both.yaml")
+    assert both.robot.arm == "both" and len(both.scene.start.joints) == len(both.scene.goal.joints) == 16
     post = load_experiment(CONFIG_DIR / "post.yaml")
     assert (
         post.variants["compact_from_inv"].initial_guess == "inv" and post.variants["compact"].n == 1

@@ -52,3 +52,44 @@ def test_joint_solve_is_certified_without_violations(trial75):
     assert report["mode"] == "joint" and report["dof"] == 16 and report["arm_arm_regions"] == 77
     assert report["variants"]["inv"]["certified"] is True
     assert not result.uncertified()
+
+
+def test_arms_crossing_both_is_certified_where_m_runs_the_arms_into_each_other(tmp_path):
+    import json
+
+    from geodesic_transfer.cli import main
+
+    out = tmp_path / "acb"
+    assert main(["-q", "experiment", "arms_crossing_both", "--out", str(out), "--no-record"]) == 0
+    report = json.loads((out / "two_arms.json").read_text())
+    kinetic, inv = report["variants"]["kinetic"], report["variants"]["inv"]
+    assert kinetic["arm_arm_collision_pct"] > 10  # M's geodesic: the right hand through the left wrist
+    assert inv["certified"] is True
+    assert inv["joint_limit_violation_pct"] == inv["self_collision_pct"] == inv["arm_arm_collision_pct"] == 0.0
+    assert inv["arm_arm_min_distance_m"] > 0
+    assert (out / "right" / "scores.json").is_file() and (out / "left" / "scores.json").is_file()
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"goal": {"joints": [0.0] * 8}}, "scene.goal.joints: with robot.arm 'both' give 16 joint values"),
+        ({"other_arm": [0.0] * 8}, "robot.other_arm: with robot.arm 'both' both arms move"),
+        ({"variants": {"cik": {"metric": "collision_ik"}}}, "variants.cik: CollisionIK tracks one hand"),
+    ],
+)
+def test_a_two_arm_experiment_refuses_what_it_cannot_do(change, message):
+    import yaml
+
+    from geodesic_transfer.config.loading import load_experiment
+    from geodesic_transfer.errors import ConfigFileError
+
+    config = yaml.safe_load(shipped_config("arms_crossing_both").read_text())
+    if "goal" in change:
+        config["scene"]["goal"] = change["goal"]
+    if "other_arm" in change:
+        config["robot"]["other_arm"] = change["other_arm"]
+    if "variants" in change:
+        config["variants"] = change["variants"]
+    with pytest.raises(ConfigFileError, match=message.replace("(", r"\(")):
+        load_experiment(config)
