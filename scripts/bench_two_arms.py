@@ -2,6 +2,7 @@
 against the two sequential one-arm solves, per motion:
 
     python scripts/bench_two_arms.py --out docs/bench_two_arms.json [--motions Trial_75.xml,Trial_76.xml]
+        [--scenes arms_crossing_both]
 
 For each motion (from $GEODESIC_TRANSFER_DATA/kit) and variant: the joint solve's joint-limit,
 self-collision (arm-arm included) and arm-arm violation percentages, its certificate (dense
@@ -23,9 +24,10 @@ from pathlib import Path
 
 import torch
 
+from geodesic_transfer.config.loading import load_experiment_file
 from geodesic_transfer.config.transfer import arm_configs, transfer_mapping
 from geodesic_transfer.pipeline.experiment import run_experiment
-from geodesic_transfer.pipeline.joint_arms import run_two_arms
+from geodesic_transfer.pipeline.joint_arms import run_two_arms, split_config
 from geodesic_transfer.pipeline.two_arms import two_arm_report
 from geodesic_transfer.resources import TRANSFER_CONFIG, shipped_config
 
@@ -40,9 +42,13 @@ SEQUENTIAL_KEYS = (
 )
 
 
-def bench(motion: Path, variants: str) -> dict:
-    base = transfer_mapping(shipped_config(TRANSFER_CONFIG), motion, variants=variants)
-    configs = arm_configs(base, "both")
+def bench(motion: Path | None, variants: str, scene: str | None = None) -> dict:
+    """A motion (``transfer --arm both``) or a shipped scene of both arms (``scene``)."""
+    if scene is not None:
+        configs = split_config(load_experiment_file(scene))
+    else:
+        assert motion is not None
+        configs = arm_configs(transfer_mapping(shipped_config(TRANSFER_CONFIG), motion, variants=variants), "both")
     started = time.perf_counter()
     joint = run_two_arms(configs, log=print)
     joint_wall = time.perf_counter() - started
@@ -51,7 +57,7 @@ def bench(motion: Path, variants: str) -> dict:
     sequential_wall = time.perf_counter() - started
     contact = two_arm_report(sequential["right"], sequential["left"])["variants"]
     out: dict = {
-        "motion": motion.name,
+        "motion": scene if motion is None else motion.name,
         "common_key_frames": len(joint.scene.key_configurations.q),
         "segments_per_arm": {side: len(r.keys.q) - 1 for side, r in sequential.items()},
         "joint_wall_s": round(joint_wall, 2),
@@ -90,9 +96,11 @@ def main() -> None:
     parser.add_argument(
         "--motions", default="Trial_75.xml,Trial_76.xml", help="comma-separated files of the kit folder"
     )
+    parser.add_argument("--scenes", default="", help="comma-separated shipped configs of both arms (robot.arm: both)")
     parser.add_argument("--variants", default="kinetic,inv", help="comma-separated variants of the transfer config")
     args = parser.parse_args()
-    results = [bench(KIT / name.strip(), args.variants) for name in args.motions.split(",")]
+    results = [bench(KIT / name.strip(), args.variants) for name in args.motions.split(",") if name.strip()]
+    results += [bench(None, args.variants, name.strip()) for name in args.scenes.split(",") if name.strip()]
     report = {
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "torch_threads": torch.get_num_threads()},
         "motions": results,
