@@ -52,6 +52,7 @@ from geodesic_transfer.robot.urdf import load_urdf
 FORMAT = "geodesic_transfer.collision_model"
 VERSION = 1
 ARM_SIDES = ("right", "left", "arm")  # "arm": the one arm of a single-arm robot
+TWO_ARM_SIDES = ("right", "left")  # the arms of a two-arm model
 EXCLUSION_REASONS = ("adjacent", "always_touching", "never_close", "mesh_never_close")
 
 
@@ -199,12 +200,12 @@ class CollisionPair:
 def both_arms(table: dict, of) -> tuple:
     """The pairs ``of(side)`` of the right and the left arm of ``table``, a pair (a, b) that
     both list (one link on each arm) once."""
-    if not all(side in table for side in ARM_SIDES):
+    if not all(side in table for side in TWO_ARM_SIDES):
         raise CollisionModelError(
             f"a two-arm model needs the pairs of both arms; the collision model has: {', '.join(table) or 'none'}"
         )
     out, seen = [], set()
-    for side in ARM_SIDES:
+    for side in TWO_ARM_SIDES:
         for p in of(side):
             key = frozenset((p.link_a, p.link_b))
             if key not in seen:
