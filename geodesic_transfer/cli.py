@@ -7,6 +7,8 @@ unexpected error; ``batch`` also 4: some motions failed (pipeline/batch.py).
 
 The modules that import torch are imported inside the commands (the one exception to
 importing at the top): parsing, ``--help``, ``--version`` and ``configs`` stay fast.
+
+One concept, the command line: its length is one parser and one short function per command.
 """
 
 from __future__ import annotations

@@ -30,6 +30,9 @@ base and column) gives one region per part in the providers; its distance is the
 over its parts. ``rotation`` maps box coordinates to link coordinates (columns
 are the box axes). :func:`load_collision_model` validates every field and raises
 :class:`~geodesic_transfer.errors.CollisionModelError` naming it.
+
+One concept, the collision model file: its format, its shapes and pair sets, and the loader
+that checks every field of it.
 """
 
 from __future__ import annotations

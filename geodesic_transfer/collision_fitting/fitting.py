@@ -51,6 +51,8 @@ volume is at most ``box_factor`` (default 0.8, "clearly less") times the capsule
 and a compound of boxes when that is at most ``box_factor`` times the better single shape
 (ARMAR-6's platform: a wide base with a narrow column up to the torso; one box would fill
 the space in front of the robot's hips up to z = 0.77 m).
+
+One concept, the fit of one link's bodies; pairs and renders live beside it.
 """
 
 from __future__ import annotations

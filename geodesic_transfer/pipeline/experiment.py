@@ -6,6 +6,10 @@ Independent geodesics (all segments of a motion) are solved in ONE batched call 
 variant. The trajectory of a segment g is its geodesic traversed over the human segment's
 duration, sampled at the motion's rate; segments are concatenated without repeating the
 shared boundary samples.
+
+One concept, the run of one experiment: the scene, the variant runs (geodesic or CollisionIK),
+their concatenated trajectories and the comparison with M; the stages it composes live in
+their own modules.
 """
 
 from __future__ import annotations
