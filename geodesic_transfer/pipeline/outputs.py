@@ -177,23 +177,30 @@ def write_joint_trajectories(out_dir: Path, model, variants) -> None:
     TwoArmModel ``model``): ``joint_trajectory_<variant>.csv`` (time_s and the 16 joints) and
     ``.npz`` (times, q, qd, joint_names, lower, upper)."""
     for name, v in variants.items():
-        buffer = io.BytesIO()
-        np.savez(
-            buffer,
-            times=v.times.numpy(),
-            q=v.q.numpy(),
-            qd=v.qd.numpy(),
-            joint_names=np.array(model.joint_names),
-            lower=model.lower.numpy(),
-            upper=model.upper.numpy(),
-        )
-        write_atomic(out_dir / f"{JOINT_TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
-        text = io.StringIO()
-        writer = csv.writer(text)
-        writer.writerow(["time_s", *model.joint_names])
-        for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
-            writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
-        write_atomic(out_dir / f"{JOINT_TRAJECTORY_PREFIX}{name}.csv", text.getvalue())
+        _write_trajectory(out_dir, f"{JOINT_TRAJECTORY_PREFIX}{name}", v, model)
+
+
+def _write_trajectory(out_dir: Path, stem: str, v, arm, **extra) -> None:
+    """``<stem>.npz`` (times, q, qd, joint_names, lower, upper and ``extra``) and ``<stem>.csv``
+    (time_s and the joints) of the trajectory ``v`` of ``arm``'s joints."""
+    buffer = io.BytesIO()
+    np.savez(
+        buffer,
+        times=v.times.numpy(),
+        q=v.q.numpy(),
+        qd=v.qd.numpy(),
+        joint_names=np.array(arm.joint_names),
+        lower=arm.lower.numpy(),
+        upper=arm.upper.numpy(),
+        **extra,
+    )
+    write_atomic(out_dir / f"{stem}.npz", buffer.getvalue())
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(["time_s", *arm.joint_names])
+    for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
+        writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
+    write_atomic(out_dir / f"{stem}.csv", text.getvalue())
 
 
 def _remove_if_empty(directory: Path) -> None:
@@ -255,19 +262,15 @@ def write_outputs(result, out_dir: Path) -> dict:
             )
         if result.config.timing == "limits":
             continue
-        buffer = io.BytesIO()
         # at a boundary between geodesics the velocity jumps: qd holds the previous segment's
         # end velocity there, segment_start_qd the next one's start (what the scores use too)
         starts = v.segment_starts
         d = len(arm.joint_names)
-        np.savez(
-            buffer,
-            times=v.times.numpy(),
-            q=v.q.numpy(),
-            qd=v.qd.numpy(),
-            joint_names=np.array(arm.joint_names),
-            lower=arm.lower.numpy(),
-            upper=arm.upper.numpy(),
+        _write_trajectory(
+            out_dir,
+            f"{TRAJECTORY_PREFIX}{name}",
+            v,
+            arm,
             segment_start_index=np.zeros(0, np.int64) if starts is None else starts.index.numpy(),
             segment_start_qd=np.zeros((0, d)) if starts is None else starts.velocity.numpy(),
             # the path itself, to retime without solving again (pipeline/retime_run.py)
@@ -279,13 +282,6 @@ def write_outputs(result, out_dir: Path) -> dict:
             qdd=np.zeros((0, d)) if timings is None else timings.human_qdd.numpy(),
             torque=np.zeros((0, d)) if timings is None else timings.human_torque.numpy(),
         )
-        write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.npz", buffer.getvalue())
-        text = io.StringIO()
-        writer = csv.writer(text)
-        writer.writerow(["time_s", *arm.joint_names])
-        for t, row in zip(v.times.tolist(), v.q.tolist(), strict=True):
-            writer.writerow([f"{t:.4f}", *(f"{x:.8f}" for x in row)])
-        write_atomic(out_dir / f"{TRAJECTORY_PREFIX}{name}.csv", text.getvalue())
     title = f"{result.config.name} ({arm.name})"
     plot_joint_trajectories(
         out_dir / "joints.png",
