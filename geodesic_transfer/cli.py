@@ -173,7 +173,11 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
         if args.fuzz < 1:
             raise ConfigFileError(f"--fuzz {args.fuzz}: give the number of problems, >= 1.")
-        report = run_fuzz(args.fuzz, seed=args.seed, log=_log(args))
+        if args.workers is not None and args.workers < 1:
+            raise ConfigFileError(f"--workers: must be >= 1, got {args.workers}.")
+        report = run_fuzz(
+            args.fuzz, seed=args.seed, workers=args.workers or 1, records_file=args.records, log=_log(args)
+        )
     else:
         report = run_suite(data_dir=args.data_dir, log=_log(args), quick=args.quick)
     text = json.dumps(report, indent=2)
@@ -426,6 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--fuzz", type=int, metavar="N", help="instead: N random problems, every strict variant, continuous mesh check"
     )
     bench.add_argument("--seed", type=int, default=0, help="seed of the --fuzz problems (default 0)")
+    bench.add_argument(
+        "--workers", type=int, metavar="N", help="--fuzz: solve N problems at a time as Ray tasks (default 1, no Ray)"
+    )
+    bench.add_argument(
+        "--records",
+        metavar="FILE",
+        help="--fuzz: JSON-lines file of each problem's record; a stopped run resumes from it",
+    )
     bench.set_defaults(func=_cmd_benchmark)
     certify = command(
         "certify", help="prove a trajectory file collision-free and within limits, between samples too (exit 0 / 3)"

@@ -12,11 +12,19 @@ Problem i of seed s draws, from ``numpy.random.default_rng([s, i])``:
   shifted 0-12 cm in a random direction, pushed out along that direction while it comes
   within 3 cm of the start or goal configuration (dropped after 10 pushes, and another drawn).
 
-Each problem is solved as a one-geodesic experiment with every strict variant (log, inv,
-inv_pow, compact) and ``certify: {geometry: mesh}``: the solver's sample check, then the
-continuous certificate on the URDF meshes. A run SUCCEEDS when both pass. A VIOLATION is a
-path the sample check certified on which the continuous mesh check finds a configuration
-inside a region; UNPROVEN, one whose only findings are intervals it could not prove.
+Each problem is solved as a one-geodesic experiment with every strict variant
+(:data:`STRICT_VARIANTS`: the shipped default ``inv``, the paper's ``inv_paper``, ``inv_pow``,
+the absolute ``compact`` and ``log`` with its influence distance; those continued from M's
+geodesic get M's solve first, which is not scored) and ``certify: {geometry: mesh}``: the
+solver's sample check, then the continuous certificate on the URDF meshes. A run SUCCEEDS when
+both pass. A VIOLATION is a path the sample check certified on which the continuous mesh check
+finds a configuration inside a region; UNPROVEN, one whose only findings are intervals it
+could not prove.
+
+Problems run as Ray tasks (``workers`` at a time, one torch thread each) or, with one worker,
+in this process; each problem's record is appended to a JSON-lines file as it finishes, so a
+run that is stopped resumes where it stopped (records of another seed or variant set are
+refused, not mixed).
 """
 
 from __future__ import annotations
@@ -26,8 +34,11 @@ import math
 import re
 import time
 from collections import Counter
+from collections.abc import Callable, Iterable
+from pathlib import Path
 
 import numpy as np
+import ray
 import torch
 
 from geodesic_transfer.collision.obstacles import base_from_world
@@ -36,15 +47,33 @@ from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisio
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.loading import load_experiment
 from geodesic_transfer.errors import GeodesicTransferError, SolverError
+from geodesic_transfer.files import write_atomic
+from geodesic_transfer.pipeline.batch import start_ray
 from geodesic_transfer.pipeline.experiment import run_experiment
 from geodesic_transfer.robot.registry import load_robot
+from geodesic_transfer.runtime import configure_threads
 
+_REGIONS_D0 = {"self_collision": {"d0": 0.05}, "obstacles": {"d0": 0.05}}
 STRICT_VARIANTS = {
-    "log": {"metric": "barrier", "barrier": "log", "sigma": 1.0},
-    "inv": {"metric": "barrier", "barrier": "inv", "sigma": 1.0},
+    # the shipped default (configs/transfer.yaml): compact inverse barrier relative to M, from M
+    "inv": {
+        "metric": "barrier",
+        "barrier": "compact",
+        "sigma": 0.1,
+        "d0": 0.2,
+        "scale": "kinetic",
+        **_REGIONS_D0,
+        "initial_guess": "kinetic",
+    },
+    # the paper's setting: sigma / d per region pair, from M's geodesic
+    "inv_paper": {"metric": "barrier", "barrier": "inv", "sigma": 1.0, "initial_guess": "kinetic"},
     "inv_pow": {"metric": "barrier", "barrier": "inv_pow", "sigma": 1.0, "n": 2},
     "compact": {"metric": "barrier", "barrier": "compact", "sigma": 1.0, "d0": 0.2},
+    # the logarithmic barrier, zero from 1 rad / 1 m on (as-is it is negative there: no metric)
+    "log": {"metric": "barrier", "barrier": "log", "sigma": 1.0, "d0": 1.0},
 }
+_START = "kinetic"  # the M geodesic that continued variants start from (solved, not scored)
+OUTCOMES = ("success", "failure", "violation", "unproven")
 CLEAR = 0.03  # m: start, goal and obstacles keep this capsule distance
 NEAR_LINKS = ("arm_t67_r1", "arm_t8_r1", "hand_fixed_r1")
 
@@ -159,83 +188,76 @@ def _stats(values) -> dict:
     }
 
 
-def run_fuzz(problems: int, seed: int = 0, variants=tuple(STRICT_VARIANTS), log=lambda message: None) -> dict:
-    """Solve and certify ``problems`` random problems (see the module docstring); JSON-able summary."""
-    started = time.perf_counter()
-    arm, model = load_robot("armar6", "right"), load_collision_model()
-    outcome: dict[str, Counter] = {v: Counter() for v in variants}
+_MODELS: dict = {}  # the arm and collision model of this process, loaded once
+
+
+def solve_problem(index: int, seed: int, variants: Iterable[str]) -> dict:
+    """Solve and certify problem ``index`` with ``variants``; its record (JSON-able): per
+    variant the outcome (one of :data:`OUTCOMES`), its reasons, solve and certificate seconds,
+    and the proven clearances of a success."""
+    configure_threads()
+    if not _MODELS:
+        _MODELS.update(arm=load_robot("armar6", "right"), model=load_collision_model())
+    names = list(variants)
+    config = fuzz_problem(index, seed, _MODELS["arm"], _MODELS["model"])
+    wanted = {v: STRICT_VARIANTS[v] for v in names}
+    start = {_START: {"metric": "kinetic"}} if any(v.get("initial_guess") == _START for v in wanted.values()) else {}
+    config["variants"] = {**start, **wanted}
+    record: dict = {"problem": index, "seed": seed, "obstacles": len(config["scene"]["obstacles"]), "variants": {}}
+    try:
+        result = run_experiment(load_experiment(config), log=lambda message: None)
+    except SolverError as error:  # (a refused config is a fault of the fuzz: it propagates)
+        record["variants"] = {v: {"outcome": "failure", "reasons": [_reason(error)]} for v in names}
+        return record
+    for v in names:
+        res = result.variants[v]
+        cc = res.scores
+        run = {"solve_s": float(cc["solve_seconds"]), "certify_s": float(cc["continuous_seconds"])}
+        if not cc["sample_certified"]:
+            run["outcome"] = "failure"
+            run["reasons"] = [_reason(r) for r in dict.fromkeys(res.reasons)] or ["not certified by the sample check"]
+        elif cc["continuous_violations"]:
+            run["outcome"], run["findings"] = "violation", list(res.reasons)[-3:]
+        elif not cc["continuous_certified"]:
+            run["outcome"] = "unproven"
+            run["reasons"] = [f"unproven: {_reason(res.reasons[-1] if res.reasons else '')}"]
+        else:
+            run["outcome"] = "success"
+            run["clearance_m"] = float(cc["continuous_clearance_m"])
+            run["joint_margin_rad"] = float(cc["continuous_joint_margin_rad"])
+        record["variants"][v] = run
+    return record
+
+
+def summarize(records: list[dict], seed: int, variants: Iterable[str], seconds: float) -> dict:
+    """The fuzz report of ``records`` (see :func:`run_fuzz`)."""
+    names = list(variants)
+    outcome: dict[str, Counter] = {v: Counter() for v in names}
     reasons: Counter = Counter()
-    clearance, jl_clearance, ratio, solve_s, cert_s = [], [], [], [], []
-    violations = []
-    for i in range(problems):
-        config = fuzz_problem(i, seed, arm, model)
-        config["variants"] = {v: STRICT_VARIANTS[v] for v in variants}
-        try:
-            result = run_experiment(load_experiment(config), log=lambda message: None)
-        except SolverError as error:  # (a refused config is a fault of the fuzz: it propagates)
-            for v in variants:
-                outcome[v]["failure"] += 1
-                reasons[f"{v}: {_reason(error)}"] += 1
-            log(f"fuzz {i}: error {error}")
-            continue
-        line = []
-        for v, res in result.variants.items():
-            cc = res.scores
-            solve, cert = float(cc["solve_seconds"]), float(cc["continuous_seconds"])
-            solve_s.append(solve)
-            cert_s.append(cert)
-            ratio.append(cert / solve if solve > 0 else float("nan"))
-            if not cc["sample_certified"]:
-                outcome[v]["failure"] += 1
-                for r in dict.fromkeys(res.reasons) or ("not certified by the sample check",):
-                    reasons[f"{v}: {_reason(r)}"] += 1
-                line.append(f"{v} failed")
-            elif cc["continuous_violations"]:
-                outcome[v]["violation"] += 1
-                violations.append({"problem": i, "variant": v, "findings": list(res.reasons)[-3:]})
-                line.append(f"{v} VIOLATION")
-            elif not cc["continuous_certified"]:
-                outcome[v]["unproven"] += 1
-                reasons[f"{v}: unproven: {_reason(res.reasons[-1] if res.reasons else '')}"] += 1
-                line.append(f"{v} unproven")
-            else:
-                outcome[v]["success"] += 1
-                clearance.append(cc["continuous_clearance_m"])
-                jl_clearance.append(cc["continuous_joint_margin_rad"])
-                line.append(f"{v} ok")
-        log(f"fuzz {i}: {len(config['scene']['obstacles'])} obstacles; " + ", ".join(line))
-        if (i + 1) % 10 == 0 and i + 1 < problems:  # a long run's partial summary, in the log
-            partial = _summary(
-                i + 1,
-                seed,
-                variants,
-                outcome,
-                violations,
-                reasons,
-                clearance,
-                jl_clearance,
-                ratio,
-                solve_s,
-                cert_s,
-                started,
-            )
-            log(f"fuzz partial: {json.dumps(partial)}")
-    return _summary(
-        problems, seed, variants, outcome, violations, reasons, clearance, jl_clearance, ratio, solve_s, cert_s, started
-    )
-
-
-def _summary(
-    problems, seed, variants, outcome, violations, reasons, clearance, jl_clearance, ratio, solve_s, cert_s, started
-) -> dict:
-    runs = problems * len(variants)
+    clearance, jl_clearance, ratio, solve_s, cert_s, violations = [], [], [], [], [], []
+    for record in records:
+        for v in names:
+            run = record["variants"][v]
+            outcome[v][run["outcome"]] += 1
+            for r in run.get("reasons", []):
+                reasons[f"{v}: {r}"] += 1
+            if run["outcome"] == "violation":
+                violations.append({"problem": record["problem"], "variant": v, "findings": run["findings"]})
+            if "solve_s" in run:
+                solve_s.append(run["solve_s"])
+                cert_s.append(run["certify_s"])
+                ratio.append(run["certify_s"] / run["solve_s"] if run["solve_s"] > 0 else float("nan"))
+            if run["outcome"] == "success":
+                clearance.append(run["clearance_m"])
+                jl_clearance.append(run["joint_margin_rad"])
+    problems, runs = len(records), len(records) * len(names)
     total: Counter[str] = Counter()
     for c in outcome.values():
         total.update(c)
     return {
         "problems": problems,
         "seed": seed,
-        "variants": list(variants),
+        "variants": names,
         "runs": runs,
         "success_rate": total["success"] / runs if runs else float("nan"),
         "per_variant": {
@@ -253,5 +275,88 @@ def _summary(
             "certify_seconds": _stats(cert_s),
             "solve_seconds": _stats(solve_s),
         },
-        "seconds": time.perf_counter() - started,
+        "seconds": seconds,
     }
+
+
+def _earlier(records_file: Path | None, seed: int, names: list[str]) -> dict[int, dict]:
+    """The records an earlier run of the same seed and variants left in ``records_file``."""
+    if records_file is None or not records_file.exists():
+        return {}
+    done = {}
+    for number, line in enumerate(records_file.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:  # a line cut off by a killed run: solved again
+            continue
+        if record.get("seed") != seed or sorted(record.get("variants", {})) != sorted(names):
+            raise GeodesicTransferError(
+                f"{records_file}:{number}: a record of seed {record.get('seed')} with variants "
+                f"{sorted(record.get('variants', {}))}, not of this run (seed {seed}, variants "
+                f"{sorted(names)}); give another --records file or remove this one."
+            )
+        done[int(record["problem"])] = record
+    return done
+
+
+def run_fuzz(
+    problems: int,
+    seed: int = 0,
+    variants: Iterable[str] = tuple(STRICT_VARIANTS),
+    workers: int = 1,
+    records_file: str | Path | None = None,
+    log: Callable[[str], None] = lambda message: None,
+) -> dict:
+    """Solve and certify problems 0 .. ``problems`` - 1 (see the module docstring); returns the
+    JSON-able report: success rate (overall and per variant), violations, unproven runs,
+    clearance distributions, failure reasons grouped, the certificate's cost relative to the
+    solve. ``workers`` > 1 runs the problems as Ray tasks on a local Ray of that many CPUs;
+    ``records_file`` keeps each problem's record and lets a stopped run resume."""
+    names = list(variants)
+    unknown = [v for v in names if v not in STRICT_VARIANTS]
+    if unknown:
+        raise GeodesicTransferError(f"fuzz variants {unknown}: choose from {sorted(STRICT_VARIANTS)}.")
+    started = time.perf_counter()
+    path = None if records_file is None else Path(records_file)
+    records = _earlier(path, seed, names)
+    todo = [i for i in range(problems) if i not in records]
+    if records:
+        log(f"fuzz: {problems - len(todo)} of {problems} problems already solved in {path}")
+
+    def finished(record: dict) -> None:
+        records[record["problem"]] = record
+        if path is not None:
+            with path.open("a") as f:
+                f.write(json.dumps(record) + "\n")
+        runs = ", ".join(f"{v} {r['outcome']}" for v, r in record["variants"].items())
+        log(f"fuzz {record['problem']}: {record['obstacles']} obstacles; {runs}")
+        if len(records) % 10 == 0 and len(records) < problems:  # a long run's partial summary
+            log(f"fuzz partial: {json.dumps(summarize(list(records.values()), seed, names, 0.0))}")
+
+    if workers > 1 and todo:
+        _on_ray(todo, seed, names, workers, finished)
+    else:
+        for i in todo:
+            finished(solve_problem(i, seed, names))
+    ordered = [records[i] for i in range(problems)]
+    if path is not None:  # in problem order, once complete
+        write_atomic(path, "".join(json.dumps(r) + "\n" for r in ordered))
+    report = summarize(ordered, seed, names, time.perf_counter() - started)
+    report["workers"] = workers
+    return report
+
+
+def _on_ray(todo: list[int], seed: int, names: list[str], workers: int, finished) -> None:
+    running = start_ray(None, workers)
+    task = ray.remote(num_cpus=1, max_retries=0)(solve_problem)
+    queue, pending = list(reversed(todo)), []
+    try:
+        while queue or pending:
+            while queue and len(pending) < running:
+                pending.append(task.remote(queue.pop(), seed, names))
+            ready, pending = ray.wait(pending, num_returns=1)
+            finished(ray.get(ready[0]))
+    finally:
+        ray.shutdown()

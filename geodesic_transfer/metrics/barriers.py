@@ -30,6 +30,8 @@ a 1-D metric m + b(d) becomes zero at d = exp(m / sigma) and indefinite beyond i
 only usable on a bounded band around the region, and its value depends on the unit of d (metres
 versus millimetres shift b by a constant). The geodesic acceleration it produces blows up where
 m + b(d) = 0, which is what the paper notes after Eq. (10).
+An influence distance ``d0`` makes it a metric at every distance: sigma * (d/d0 - 1 - log(d/d0))
+on (0, d0), 0 beyond (``LogarithmicBarrier``'s docstring).
 
 The compact barrier
 -------------------
@@ -107,25 +109,51 @@ class ExponentialBarrier(Barrier):
 
 @dataclass(frozen=True)
 class LogarithmicBarrier(StrictBarrier):
-    """b(d) = -sigma * log(d). Strict, finite length to the boundary; NEGATIVE for d > 1."""
+    """b(d) = -sigma * log(d): strict, finite length to the boundary; NEGATIVE for d > 1.
+
+    With an influence distance ``d0`` it becomes b(d) = sigma * (d/d0 - 1 - log(d/d0)) on
+    (0, d0) and exactly 0 for d >= d0: the same -sigma * log(d) growth near the region (up to a
+    constant), positive everywhere, and C1 at d0 (b(d0) = b'(d0) = 0), so the metric stays
+    positive definite at every distance.
+    """
 
     sigma: float
+    d0: float | None = None
 
     name: ClassVar[str] = "log"
 
     def __post_init__(self) -> None:
         sigma = positive_float("LogarithmicBarrier", "sigma", self.sigma)
         object.__setattr__(self, "sigma", sigma)
+        if self.d0 is not None:
+            object.__setattr__(self, "d0", positive_float("LogarithmicBarrier", "d0", self.d0))
         super().__post_init__()
 
+    @property
+    def length_scale(self) -> float:
+        return 1.0 if self.d0 is None else self.d0
+
+    @property
+    def support(self) -> float | None:
+        return self.d0
+
+    def _inside(self, d, value):
+        # zero (with zero gradient) from the influence distance d0 on
+        return value if self.d0 is None else torch.where(d < self.d0, value, torch.zeros_like(value))
+
     def _b(self, d):
-        return -self.sigma * torch.log(d)
+        if self.d0 is None:
+            return -self.sigma * torch.log(d)
+        x = d / self.d0
+        return self._inside(d, self.sigma * (x - 1.0 - torch.log(x)))
 
     def _db(self, d):
-        return -self.sigma / d
+        if self.d0 is None:
+            return -self.sigma / d
+        return self._inside(d, self.sigma * (1.0 / self.d0 - 1.0 / d))
 
     def _ddb(self, d):
-        return self.sigma / d**2
+        return self._inside(d, self.sigma / d**2)
 
 
 @dataclass(frozen=True)
@@ -253,7 +281,7 @@ _ALIASES = {"lambda": "lam"}
 
 
 def make_barrier(kind: str, **params: object) -> Barrier:
-    """Build a barrier by kind: 'exp' (sigma, lam), 'log' (sigma), 'inv' (sigma),
+    """Build a barrier by kind: 'exp' (sigma, lam), 'log' (sigma, d0=None), 'inv' (sigma),
     'inv_pow' (sigma, n), 'compact' (sigma, d0, n=1); strict kinds also take ``floor``.
 
     ``lambda`` is accepted as an alias of ``lam`` (for configuration files).

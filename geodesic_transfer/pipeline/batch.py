@@ -163,23 +163,24 @@ def _node_names() -> dict[str, str]:
     return names
 
 
-def _start_ray(options: BatchOptions) -> int:
-    """Connect to ``options.address`` or start a local Ray; returns the tasks to keep running."""
+def start_ray(address: str | None, workers: int | None) -> int:
+    """Connect to the Ray cluster at ``address``, or start a local Ray of ``workers`` CPUs
+    (None: every core); returns the number of tasks to keep running at once."""
     quiet: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "WARNING"}
-    if options.address:
-        ray.init(address=options.address, **quiet)
+    if address:
+        ray.init(address=address, **quiet)
     else:
         # Ray runs its workers at niceness 15 (to keep a driver responsive); ours only waits,
         # and at 15 the motions lose to anything else on the machine
         config = {"worker_niceness": 0}
         # a Ray of its own, on this machine only: its services listen on the loopback address
         ray.init(
-            num_cpus=options.workers or os.cpu_count() or 1,
+            num_cpus=workers or os.cpu_count() or 1,
             _system_config=config,
             _node_ip_address="127.0.0.1",
             **quiet,
         )
-    return options.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    return workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
 def expected_work(job: Job) -> float:
@@ -271,7 +272,7 @@ class _CtrlC:
 def _run_on_ray(todo: list[Job], out: Path, options: BatchOptions) -> bool:
     """Run ``todo`` as Ray tasks, at most ``workers`` at a time; returns whether Ctrl-C
     stopped it (the running tasks are cancelled and what they left is removed)."""
-    workers = _start_ray(options)
+    workers = start_ray(options.address, options.workers)
     with _CtrlC() as ctrl_c:  # installed after ray.init, which sets handlers of its own
         return _run_tasks(todo, out, options, workers, ctrl_c)
 

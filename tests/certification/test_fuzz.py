@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
 
-from geodesic_transfer.benchmarks.fuzz import CLEAR, fuzz_problem, run_fuzz
+from geodesic_transfer.benchmarks.fuzz import CLEAR, OUTCOMES, fuzz_problem, run_fuzz
 from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.loading import load_experiment
+from geodesic_transfer.errors import GeodesicTransferError
 from geodesic_transfer.robot.registry import load_robot
 
 
@@ -40,19 +43,30 @@ def test_fuzz_problems_are_valid_and_near_the_straight_path():
     assert hit >= 2  # the obstacles lie near (or across) the straight joint path
 
 
-def test_seeded_fuzz_handful_inv_is_certified_on_the_meshes():
-    report = run_fuzz(2, seed=0, variants=("inv",))
+def test_seeded_fuzz_handful_is_certified_on_the_meshes_and_resumes(tmp_path):
+    records = tmp_path / "records.jsonl"
+    report = run_fuzz(1, seed=0, variants=("inv_paper", "log"), records_file=records)
     assert report["runs"] == 2 and report["violations_found"] == 0
-    per = report["per_variant"]["inv"]
-    assert sum(per.get(k, 0) for k in ("success", "failure", "violation", "unproven")) == 2
-    assert per.get("success", 0) == 2 and report["clearance_m"]["min"] > 0
+    for name in ("inv_paper", "log"):  # the log barrier with its influence distance is a metric
+        per = report["per_variant"][name]
+        assert sum(per.get(k, 0) for k in OUTCOMES) == 1
+        assert per.get("success", 0) == 1, report["failure_reasons"]
+    assert report["clearance_m"]["min"] > 0
     assert report["certification_cost"]["certify_seconds"]["count"] == 2
+    lines = records.read_text().splitlines()
+    assert [json.loads(line)["problem"] for line in lines] == [0]
+    again = run_fuzz(1, seed=0, variants=("inv_paper", "log"), records_file=records)  # nothing left to solve
+    assert again["per_variant"] == report["per_variant"] and again["seconds"] < report["seconds"]
+    with pytest.raises(GeodesicTransferError, match="not of this run"):
+        run_fuzz(1, seed=1, variants=("inv_paper", "log"), records_file=records)
+    with pytest.raises(GeodesicTransferError, match="choose from"):
+        run_fuzz(1, variants=("nope",))
 
 
 @pytest.mark.slow
 def test_seeded_fuzz_every_strict_variant():
-    report = run_fuzz(5, seed=3)
+    report = run_fuzz(5, seed=3, workers=2)  # on a local Ray
     assert report["violations_found"] == 0
-    for name in ("inv", "inv_pow", "compact"):
+    for name in ("inv", "inv_paper", "inv_pow", "compact", "log"):
         assert report["per_variant"][name].get("success", 0) >= 4, report["failure_reasons"]
     assert np.isfinite(report["certification_cost"]["total_ratio"])

@@ -36,6 +36,9 @@ def test_an_indefinite_metric_gives_no_successful_geodesic(arm):
     log = KineticEnergyMetric(arm) + JointLimitMetric(arm.lower, arm.upper, make_barrier("log", sigma=1.0), 1e-3)
     bad = solve_geodesic(log, start, goal)
     assert "the metric is not positive definite at 32 of the 32 energy samples" in bad.reasons[0]
+    # with an influence distance (zero from d0 = 1 rad on) the log barrier is positive: it succeeds
+    cut = JointLimitMetric(arm.lower, arm.upper, make_barrier("log", sigma=1.0, d0=1.0), 1e-3)
+    assert bool(solve_geodesic(KineticEnergyMetric(arm) + cut, start, goal).success[0])
 
 
 def test_integer_joint_values_are_refused_not_truncated(arm):

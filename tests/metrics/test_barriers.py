@@ -26,6 +26,7 @@ F64 = torch.float64
 BARRIERS = [
     ExponentialBarrier(sigma=2.0, lam=0.3),
     LogarithmicBarrier(sigma=0.7),
+    LogarithmicBarrier(sigma=0.7, d0=0.8),
     InverseBarrier(sigma=1.0),
     InversePowerBarrier(sigma=0.5, n=1),
     InversePowerBarrier(sigma=0.5, n=2),
@@ -339,6 +340,28 @@ def test_log_barrier_negative_beyond_one():
     assert float(barrier(torch.tensor(1.0, dtype=F64))) == 0.0
     assert float(barrier(torch.tensor(3.0, dtype=F64))) < 0.0
     assert not barrier.length_diverges_at_boundary
+
+
+def test_log_barrier_with_influence_distance_is_positive_c1_and_zero_beyond():
+    sigma, d0 = 2.0, 0.5
+    barrier = LogarithmicBarrier(sigma, d0=d0)
+    d = torch.linspace(1e-4, d0 - 1e-6, 400, dtype=F64)
+    x = d / d0
+    torch.testing.assert_close(barrier(d), sigma * (x - 1 - torch.log(x)), rtol=1e-14, atol=0)
+    assert (barrier(d) > 0).all() and (barrier.derivative(d) < 0).all() and (barrier.second_derivative(d) > 0).all()
+    # near the region it grows like the paper's -sigma log(d), up to a constant
+    tiny = torch.tensor([1e-6, 1e-9], dtype=F64)
+    torch.testing.assert_close(
+        barrier(tiny) + sigma * torch.log(tiny), sigma * (math.log(d0) - 1) + 0 * tiny, atol=1e-5, rtol=0
+    )
+    beyond = torch.tensor([d0, 0.7, 3.0, 100.0], dtype=F64)
+    assert (barrier(beyond) == 0).all() and (barrier.derivative(beyond) == 0).all()
+    assert barrier.support == d0 and barrier.length_scale == d0
+    for eps in (1e-3, 1e-4):  # C1 at d0: b and b' continuous (b'' jumps by sigma / d0^2)
+        left = torch.tensor([d0 - eps], dtype=F64)
+        assert 0 < float(barrier(left)) < sigma * eps**2 / d0**2
+        assert 0 < -float(barrier.derivative(left)) < 1.01 * sigma * eps / d0**2
+    assert make_barrier("log", sigma=1.0, d0=1.0) == LogarithmicBarrier(1.0, d0=1.0)
 
 
 # --------------------------------------------------------------------------------------------
