@@ -3,6 +3,8 @@ providers, the mesh check, the recordings and the run files place its links."""
 
 from __future__ import annotations
 
+import functools
+
 import torch
 
 from geodesic_transfer.errors import CollisionModelError
@@ -20,11 +22,18 @@ def other_arm(arm):
             f"{arm.name}: cannot tell the other arm (robot '{arm.robot}' has arms "
             f"{', '.join(spec.arms) if spec else 'unknown'})."
         )
-    kwargs = {}
     assert spec is not None  # len(sides) == 1
+    torso = None
     if spec.torso is not None and spec.torso.joint in arm.frozen_values:
-        kwargs["torso_height"] = arm.frozen_values[spec.torso.joint]
-    return load_robot(arm.robot, sides[0], **kwargs)
+        torso = arm.frozen_values[spec.torso.joint]
+    return _loaded(arm.robot, sides[0], torso)
+
+
+@functools.lru_cache(maxsize=16)
+def _loaded(robot: str, side: str, torso_height: float | None):
+    """One loaded arm per robot, side and torso height: the certificate and the recordings
+    place the held arm at every batch of samples, which must not parse its URDF each time."""
+    return load_robot(robot, side, **({} if torso_height is None else {"torso_height": torso_height}))
 
 
 def first_beyond_limits(arm, q) -> int | None:

@@ -43,7 +43,7 @@ def transfer_motion(job: dict, out: str, settings: dict) -> dict:
     it) with ``settings`` ({data_dir, record}); returns its manifest record."""
     configure_threads()  # one torch thread per worker (GEODESIC_TRANSFER_THREADS overrides)
     _MOTIONS_RUN[0] += 1
-    started = time.perf_counter()
+    started, started_unix = time.perf_counter(), time.time()
     record = {
         "motion": job["motion"],
         "file": job["base"]["scene"]["motion"]["file"],
@@ -85,6 +85,7 @@ def transfer_motion(job: dict, out: str, settings: dict) -> dict:
     record["worker_motions"] = _MOTIONS_RUN[0]
     record["worker_niceness"] = os.nice(0)  # Ray's default for workers is 15
     record["finished_at"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    record["started_unix"], record["finished_unix"] = round(started_unix, 3), round(time.time(), 3)
     return record
 
 
