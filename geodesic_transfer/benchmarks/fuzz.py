@@ -163,6 +163,7 @@ def fuzz_problem(index: int, seed: int = 0, arm=None, model=None) -> dict:
         },
         "variants": {},
         "evaluation": {"mesh_check": False},
+        "timing": "human",  # paths only: no retiming within the limits
         "certify": {"geometry": "mesh"},
     }
 
