@@ -104,9 +104,22 @@ def _batch(files: list[str], out: str, variants: str, workers: int, address: str
     }
 
 
-def _ray_cli(*args: str) -> None:
-    ray = Path(sys.executable).with_name("ray")
-    subprocess.run([str(ray), *args], env=_env(), check=True, capture_output=True)
+def _ray_head() -> subprocess.Popen:
+    """A local Ray head of 2 CPUs in the foreground (`ray start --block`): it ends with this
+    process, leaving any other Ray on the machine alone (`ray stop` would not)."""
+    ray = [sys.executable, "-m", "ray.scripts.scripts"]
+    options = ["--port", RAY_PORT, "--num-cpus", "2", "--include-dashboard", "false", "--disable-usage-stats"]
+    options += ["--node-ip-address", "127.0.0.1", "--system-config", '{"worker_niceness": 0}']
+    head = subprocess.Popen(
+        [*ray, "start", "--head", "--block", *options], env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    for _ in range(120):
+        shown = subprocess.run([*ray, "status", f"--address=127.0.0.1:{RAY_PORT}"], capture_output=True, text=True)
+        if "node_" in shown.stdout:
+            return head
+        time.sleep(0.5)
+    head.terminate()
+    raise SystemExit("the Ray head did not come up within 60 s")
 
 
 def _median(runs: list[dict]) -> dict:
@@ -120,6 +133,8 @@ def main() -> None:
     parser.add_argument("--variants", default="kinetic,exp,inv")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--all", action="store_true", help="the long Trial_* recordings too")
+    parser.add_argument("--copies", type=int, default=1, help="each motion K times (distinct outputs): a longer batch")
+    parser.add_argument("--skip", default="", help="comma-separated measurements to leave out, e.g. ray_1_workers")
     parser.add_argument("--limit", type=int, help="the first N motions only (a check of this script)")
     parser.add_argument("--one-process", nargs="+", help=argparse.SUPPRESS)
     parser.add_argument("--into", help=argparse.SUPPRESS)
@@ -127,7 +142,7 @@ def main() -> None:
     if args.one_process:
         return one_process(args.one_process, args.into, args.variants)
     files = [str(p) for p in motions(args.all)][: args.limit]
-    n = len(files)
+    skip = set(filter(None, args.skip.split(",")))
     report: dict = {
         "motions": [Path(f).stem for f in files],
         "variants": args.variants,
@@ -137,6 +152,15 @@ def main() -> None:
     }
     runs: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory() as tmp:
+        if args.copies > 1:  # copy k of a motion is the file itself, under the name <stem>_k
+            links = Path(tmp, "copies")
+            links.mkdir()
+            for f in list(files):
+                for k in range(1, args.copies):
+                    (links / f"{Path(f).stem}_{k}.xml").symlink_to(f)
+            files += [str(p) for p in sorted(links.glob("*.xml"))]
+        n = len(files)
+        report["motion_count"] = n
         for r in range(args.repeats):
             base = [sys.executable, __file__, "--variants", args.variants]
             seconds = _timed([*base, "--into", f"{tmp}/one{r}", "--one-process", *files])
@@ -148,25 +172,18 @@ def main() -> None:
             )
             runs.setdefault("two_processes", []).append({"seconds": both})
             for workers in (1, 2):
+                if f"ray_{workers}_workers" in skip:
+                    continue
                 measured = _batch(files, f"{tmp}/ray{workers}_{r}", args.variants, workers, None)
                 runs.setdefault(f"ray_{workers}_workers", []).append(measured)
-            _ray_cli(
-                "start",
-                "--head",
-                "--port",
-                RAY_PORT,
-                "--num-cpus",
-                "2",
-                "--include-dashboard",
-                "false",
-                "--system-config",
-                '{"worker_niceness": 0}',
-            )
-            try:
-                measured = _batch(files, f"{tmp}/cluster{r}", args.variants, 2, f"127.0.0.1:{RAY_PORT}")
-            finally:
-                _ray_cli("stop", "--force")
-            runs.setdefault("ray_2_workers_running_cluster", []).append(measured)
+            if "ray_2_workers_running_cluster" not in skip:
+                head = _ray_head()
+                try:
+                    measured = _batch(files, f"{tmp}/cluster{r}", args.variants, 2, f"127.0.0.1:{RAY_PORT}")
+                finally:
+                    head.terminate()
+                    head.wait()
+                runs.setdefault("ray_2_workers_running_cluster", []).append(measured)
     one, two = (statistics.median(r["seconds"] for r in runs[k]) for k in ("one_process", "two_processes"))
     for name, measured in runs.items():
         summary = _median(measured)

@@ -8,6 +8,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -30,23 +31,54 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _ray_node(args: list[str], env: dict) -> subprocess.Popen:
+    """A Ray node in the foreground (`ray start --block`): its raylet and services end with
+    this process, so stopping it touches no other Ray on the machine (`ray stop` would)."""
+    return subprocess.Popen(
+        [*RAY, "start", "--block", *args], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+
+
+def _wait_for_nodes(address: str, count: int, env: dict, nodes: list[subprocess.Popen]) -> None:
+    status = [*RAY, "status", f"--address={address}"]
+    for _ in range(120):
+        for node in nodes:
+            if node.poll() is not None:
+                raise RuntimeError(f"ray start exited with {node.returncode}: {node.stderr.read().decode()[-2000:]}")
+        shown = subprocess.run(status, env=env, capture_output=True, text=True)
+        if shown.returncode == 0 and shown.stdout.count("node_") >= count:
+            return
+        time.sleep(0.5)
+    raise RuntimeError(f"{count} Ray node(s) at {address} did not come up within 60 s")
+
+
 @pytest.fixture
 def two_node_cluster():
-    """The address of a head node (1 CPU, nodeA) joined by a second raylet (1 CPU, nodeB);
-    both stopped afterwards (`ray stop`), their session files in a short temporary directory."""
+    """The address of a head node (1 CPU, nodeA) joined by a second raylet (1 CPU, nodeB),
+    each a `ray start --block` process ended afterwards; their session files in a short
+    temporary directory."""
     port = _free_port()
+    address = f"127.0.0.1:{port}"
     temp = tempfile.mkdtemp(prefix="gt-ray-", dir="/tmp")  # Unix socket paths must stay short
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO_ROOT), os.environ.get("PYTHONPATH", "")]))
     common = ["--num-cpus=1", "--node-ip-address=127.0.0.1", "--disable-usage-stats"]
+    nodes: list[subprocess.Popen] = []
     try:
-        head = [*RAY, "start", "--head", f"--port={port}", "--resources", '{"nodeA": 1}', f"--temp-dir={temp}"]
+        head = ["--head", f"--port={port}", "--resources", '{"nodeA": 1}', f"--temp-dir={temp}"]
         head += ["--system-config", '{"worker_niceness": 0}']  # as the README's cluster command
-        subprocess.run([*head, "--include-dashboard=false", *common], env=env, check=True, capture_output=True)
-        second = [*RAY, "start", f"--address=127.0.0.1:{port}", "--resources", '{"nodeB": 1}', *common]
-        subprocess.run(second, env=env, check=True, capture_output=True)
-        yield f"127.0.0.1:{port}"
+        nodes.append(_ray_node([*head, "--include-dashboard=false", *common], env))
+        _wait_for_nodes(address, 1, env, nodes)
+        nodes.append(_ray_node([f"--address={address}", "--resources", '{"nodeB": 1}', *common], env))
+        _wait_for_nodes(address, 2, env, nodes)
+        yield address
     finally:
-        subprocess.run([*RAY, "stop"], env=env, capture_output=True)
+        for node in reversed(nodes):
+            node.terminate()
+            try:
+                node.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                node.kill()
+                node.wait()
         shutil.rmtree(temp, ignore_errors=True)
 
 
