@@ -17,11 +17,12 @@ from geodesic_transfer.evaluation.style import variant_style  # noqa: E402
 from geodesic_transfer.files import write_atomic  # noqa: E402
 
 
-def _save(fig, path: Path) -> None:
-    """The figure as a PNG at ``path``, written atomically."""
+def _save(fig, path: Path, tight: bool = True) -> None:
+    """The figure as a PNG at ``path``, written atomically (``tight``: cropped to its content,
+    at the cost of a second render)."""
     buffer = io.BytesIO()
     try:
-        fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+        fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight" if tight else None)
     finally:
         plt.close(fig)
     write_atomic(path, buffer.getvalue())
@@ -76,12 +77,20 @@ def plot_joint_trajectories(
     handles, labels = position_axes[0].get_legend_handles_labels()
     handles += list(limit_handles.values())
     labels += list(limit_handles)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    # fixed margins in inches (title and legend above, time labels below): one render only
+    height = fig.get_figheight()
+    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.5 / height, top=1 - 0.75 / height, hspace=0.3, wspace=0.22)
     fig.legend(
-        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=len(labels), fontsize=8, frameon=False
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 1 - 0.3 / height),
+        ncol=len(labels),
+        fontsize=8,
+        frameon=False,
     )
-    fig.suptitle(title, y=0.995)
-    _save(fig, path)
+    fig.suptitle(title, y=1 - 0.05 / height)
+    _save(fig, path, tight=False)
 
 
 def _velocity_panel(ax, j: int, velocities: dict, limits, unit: str, limit_handles: dict) -> None:
