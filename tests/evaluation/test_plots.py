@@ -25,7 +25,7 @@ def test_convex_hull_of_a_rotated_square():
 
 def test_rotated_box_is_drawn_rotated(tmp_path, monkeypatch):
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     yaw = math.pi / 4
     box = {"type": "box", "center": [0.7, -0.1, 0.8], "size": [0.4, 0.2, 0.04], "rpy": [0.0, 0.0, yaw]}
     path = np.array([[0.3, -0.3, 0.6], [0.6, 0.2, 1.0]])
@@ -59,7 +59,7 @@ def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch
     from geodesic_transfer.evaluation.style import OTHER_COLORS, STYLE, rgba, variant_style
 
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     names = ["kinetic", "inv", "compact", "compact_from_inv"]
     path = np.array([[0.3, -0.3, 0.6], [0.6, 0.2, 1.0]])
     plots.plot_hand_paths(tmp_path / "h.png", {n: path + i * 0.01 for i, n in enumerate(names)})
@@ -81,7 +81,7 @@ def test_other_variants_never_take_a_known_variants_colour(tmp_path, monkeypatch
 
 def test_capsules_are_drawn_to_scale_and_the_3d_panel_is_not_stretched(tmp_path, monkeypatch):
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     capsule = {"type": "capsule", "a": [0.5, -0.2, 0.9], "b": [0.9, -0.2, 0.9], "radius": 0.04}
     path = np.array([[0.3, -0.6, 0.6], [0.6, 0.3, 0.7]])  # spans 0.3 / 0.9 / 0.1 m in x / y / z
     arm = np.array([[0.0, 0.2, 1.3], [0.1, 0.3, 1.0], [0.4, 0.1, 0.95]])
@@ -109,7 +109,7 @@ def test_capsules_are_drawn_to_scale_and_the_3d_panel_is_not_stretched(tmp_path,
 
 def test_joint_figure_marks_assumed_limits_and_units(tmp_path, monkeypatch):
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     t = np.array([0.0, 1.0])
     plots.plot_joint_trajectories(
         tmp_path / "j.png",
@@ -134,7 +134,7 @@ def test_the_3d_scale_ignores_non_finite_points_and_far_obstacles(tmp_path, monk
     does not shrink the paths to a dot: the scale follows the paths, widened to obstacles
     by at most 0.5 m."""
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     path = np.array([[0.3, -0.3, 0.6], [np.nan, 0.0, 0.8], [0.6, 0.2, 1.0]])
     far = {"type": "sphere", "center": [50.0, 0.0, 1.0], "radius": 0.5}
     plots.plot_hand_paths(tmp_path / "h.png", {"inv": path, "exp": np.zeros((0, 3))}, obstacles=[far])
@@ -145,7 +145,7 @@ def test_the_3d_scale_ignores_non_finite_points_and_far_obstacles(tmp_path, monk
 
 def test_joint_figure_velocity_panels_show_both_timings_and_the_limits(tmp_path, monkeypatch):
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_save", lambda fig, path, **kw: figures.append(fig))
     t, slow = np.array([0.0, 1.0]), np.array([0.0, 1.0, 2.5])
     plots.plot_joint_trajectories(
         tmp_path / "j.png",
