@@ -173,8 +173,10 @@ def start_ray(address: str | None, workers: int | None) -> int:
         # Ray runs its workers at niceness 15 (to keep a driver responsive); ours only waits,
         # and at 15 the motions lose to anything else on the machine
         config = {"worker_niceness": 0}
-        # a Ray of its own, on this machine only: its services listen on the loopback address
+        # a Ray of its own, on this machine only: its services listen on the loopback address,
+        # and "local" starts it even where another Ray runs here (which ray.init would join)
         ray.init(
+            address="local",
             num_cpus=workers or os.cpu_count() or 1,
             _system_config=config,
             _node_ip_address="127.0.0.1",

@@ -109,3 +109,8 @@ def test_batch_on_a_two_node_cluster_uses_both_nodes(shared_data, tmp_path, two_
     assert sorted(r["node"].split()[-1] for r in records.values()) == ["nodeA", "nodeB"]
     assert len({r["node_id"] for r in records.values()}) == 2
     assert [r["worker_niceness"] for r in records.values()] == [0, 0]  # the head's system config, on both nodes
+    # without --address, batch starts a Ray of its own beside the running cluster (not joining it)
+    local = tmp_path / "local"
+    assert main(["--quiet", "batch", str(inputs), "--out", str(local), "--workers", "1", *FAST]) == EXIT_OK
+    nodes = {r["node"] for r in read_manifest(local).values()}
+    assert len(nodes) == 1 and not any(n.endswith(("nodeA", "nodeB")) for n in nodes), nodes
