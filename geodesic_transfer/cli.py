@@ -168,6 +168,10 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         from geodesic_transfer.benchmarks.retiming import run as run_retiming
 
         report = {"retiming": run_retiming(data_dir=args.data_dir)}
+    elif args.keys:
+        from geodesic_transfer.benchmarks.keys import run_keys
+
+        report = run_keys(data_dir=args.data_dir, log=_log(args))
     elif args.fuzz is not None:
         from geodesic_transfer.benchmarks.fuzz import run_fuzz
 
@@ -412,10 +416,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     bench.add_argument(
         "--data-dir",
-        help="directory the reaching motion resolves against (default $GEODESIC_TRANSFER_DATA)",
+        help="directory the motions resolve against (default $GEODESIC_TRANSFER_DATA)",
     )
     bench.add_argument(
         "--retiming", action="store_true", help="only the retiming cost per geodesic (waving_long, stop vs free)"
+    )
+    bench.add_argument(
+        "--keys",
+        action="store_true",
+        help="only the key configurations' smoothness (wrist travel, limit margin, key-pose errors, velocity "
+        "ratios) per motion, retarget settings swept",
     )
     bench.add_argument(
         "--quick",

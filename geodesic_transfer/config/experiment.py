@@ -124,7 +124,7 @@ class RetargetConfig:
     orientation: bool = False
     orientation_weight: float = 0.1
     joint_margin: float = 0.02
-    nearness_regularization: float = 0.0
+    nearness_regularization: float = 0.01  # chosen by `benchmark --keys` (docs/bench_keys.json)
 
     def validate(self, path: str) -> None:
         for key in ("orientation_weight", "joint_margin", "nearness_regularization"):

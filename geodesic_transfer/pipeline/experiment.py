@@ -365,10 +365,11 @@ def solver_settings(config: ExperimentConfig) -> SolverSettings:
     )
 
 
-def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = print) -> Scene:
+def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = print, segmentation=None) -> Scene:
     """The :class:`~geodesic_transfer.scene.Scene` of ``config``: a motion is retargeted (its
-    path resolved when the config loaded), a start and goal are checked against the joint
-    limits and the collision model (bad input, before any solve)."""
+    path resolved when the config loaded; ``segmentation``: its segmentation when already
+    made, :func:`~geodesic_transfer.pipeline.keys.motion_segmentation`), a start and goal are
+    checked against the joint limits and the collision model (bad input, before any solve)."""
     motion = config.scene.motion
     motion_path = config.existing_motion_path() if motion is not None else None  # before any work
     arm = build_arm(config)
@@ -376,7 +377,7 @@ def prepare_scene(config: ExperimentConfig, *, log: Callable[[str], None] = prin
     self_provider, obstacle_provider, mesh_checker = build_providers(arm, config, obstacles)
     if motion is not None and motion_path is not None:
         log(f"[{config.name}] retargeting {motion.file} ({motion.arm} arm)")
-        keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider))
+        keys = motion_keys(arm, config, motion_path, (self_provider, obstacle_provider), segmentation=segmentation)
     else:
         keys = single_scene_keys(arm, config)
         check_end_points(arm, keys, self_provider, obstacle_provider)
@@ -409,18 +410,19 @@ def _with_kinetic_comparison(results: dict[str, VariantResult]) -> dict[str, Var
 
 
 def run_experiment(
-    config: ExperimentConfig, *, log: Callable[[str], None] = print, progress: bool = False
+    config: ExperimentConfig, *, log: Callable[[str], None] = print, progress: bool = False, segmentation=None
 ) -> ExperimentResult:
     """Run every variant of ``config`` (loaded by ``load_experiment``, which resolved its
     motion's data directory and records it, so the result's ``config.yaml`` reproduces the
-    run); returns trajectories and scores (writes nothing)."""
+    run); returns trajectories and scores (writes nothing). ``segmentation``: the motion's,
+    when already made (:func:`prepare_scene`)."""
     if config.robot.arm == "both":
         raise ConfigFileError(
             "robot.arm: 'both' is solved by geodesic_transfer.pipeline.joint_arms.run_two_arms "
             "(the `experiment` command does this); run_experiment solves one arm."
         )
     started = time.perf_counter()
-    scene = prepare_scene(config, log=log)
+    scene = prepare_scene(config, log=log, segmentation=segmentation)
     arm, keys = scene.arm, scene.key_configurations
     log(f"[{config.name}] {scene.num_geodesics} geodesic(s), {len(config.variants)} variant(s)")
     solver = solver_settings(config)

@@ -17,8 +17,11 @@ that step, then the step is clipped. The margin (default 0.02 rad) keeps the con
 strictly inside the region that the joint-limit barrier metrics of the geodesic solver accept.
 
 Seeds: q_prev, the neutral pose, two perturbations of q_prev and a few uniform samples of the
-box (fixed generator: reproducible). The result is the seed with the smallest task residual;
-among seeds within ``equal_residual`` (1 mm) of it, the one nearest to q_prev in W. A target
+box (fixed generator: reproducible). With ``nearness_regularization`` eps > 0 every seed
+descends twice, once with W = M(q_prev) and once with W = M(q_prev) + eps I: the stronger pull
+towards q_prev must not trap a key short of a target that the plain descent reaches. The
+result is the seed with the smallest task residual; among seeds within ``equal_residual``
+(1 mm) of it, the one nearest to q_prev in M(q_prev) + eps I. A target
 that stays further than ``reach_tolerance`` (5 mm) away, or, with an orientation target,
 turned more than ``orientation_tolerance`` (5 deg), is out of reach: the closest reachable
 configuration is returned and a :class:`ReachabilityWarning` names the key pose and its frame.
@@ -243,9 +246,14 @@ def solve_ik(
     if R_target is not None:
         R_target = _checked(R_target, (3, 3), "R_target", "a rotation matrix, base frame")
     task = _Task(arm, x_target, R_target, settings.orientation_weight)
-    W = arm.mass_matrix(q_prev[None])[0]
-    W = W + settings.nearness_regularization * torch.eye(arm.dof, dtype=torch.float64)
+    M = arm.mass_matrix(q_prev[None])[0]
+    W_pick = M + settings.nearness_regularization * torch.eye(arm.dof, dtype=torch.float64)
     q = _seeds(arm, q_prev, q_neutral, lo, hi, settings)
+    W = W_pick
+    if settings.nearness_regularization > 0:  # every seed once under M, once under M + eps I
+        n = q.shape[0]
+        q = torch.cat([q, q])
+        W = torch.cat([M.expand(n, -1, -1), W_pick.expand(n, -1, -1)])
     S, d = q.shape
     eye = torch.eye(d, dtype=torch.float64)
     r, A, _, _ = task(q)
@@ -253,8 +261,7 @@ def solve_ik(
     lam = settings.nearness_weight
 
     def cost(q, r, lam):
-        dq = q - q_prev
-        return (r * r).sum(-1) + lam * torch.einsum("si,ij,sj->s", dq, W, dq)
+        return (r * r).sum(-1) + lam * _quadratic(q - q_prev, W)
 
     iterations = 0
     while iterations < settings.max_iterations:
@@ -262,7 +269,7 @@ def solve_ik(
         c = cost(q, r, lam)  # lambda changed
         dprev = q - q_prev
         H = A.transpose(1, 2) @ A + lam * W + mu[:, None, None] * eye
-        g = (A.transpose(1, 2) @ r[..., None])[..., 0] - lam * dprev @ W
+        g = (A.transpose(1, 2) @ r[..., None])[..., 0] - lam * _times(dprev, W)
         step = torch.linalg.solve(H, g)
         blocked = ((q <= lo + 1e-12) & (step < 0)) | ((q >= hi - 1e-12) & (step > 0))
         if bool(blocked.any()):
@@ -290,7 +297,7 @@ def solve_ik(
     res_rot = w.norm(dim=-1) if w is not None else torch.full_like(res_pos, torch.nan)
     res = r.norm(dim=-1)
     dprev = q - q_prev
-    dist = torch.einsum("si,ij,sj->s", dprev, W, dprev).clamp(min=0).sqrt()
+    dist = _quadratic(dprev, W_pick).clamp(min=0).sqrt()
     near_best = res <= res.min() + settings.equal_residual
     pick = int(torch.argmin(torch.where(near_best, dist, torch.full_like(dist, torch.inf))))
     return IKSolution(
@@ -302,6 +309,18 @@ def solve_ik(
         and (R_target is None or bool(res_rot[pick] <= settings.orientation_tolerance)),
         iterations=iterations,
     )
+
+
+def _quadratic(dq: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
+    """dq_s^T W_s dq_s (S,) for dq (S, d) and W (d, d) or one per row (S, d, d)."""
+    if W.dim() == 2:
+        return torch.einsum("si,ij,sj->s", dq, W, dq)
+    return torch.einsum("si,sij,sj->s", dq, W, dq)
+
+
+def _times(dq: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
+    """dq_s^T W_s (S, d) for dq (S, d) and W (d, d) or one per row (S, d, d)."""
+    return dq @ W if W.dim() == 2 else torch.einsum("si,sij->sj", dq, W)
 
 
 def _checked(value, shape: tuple[int, ...], name: str, what: str) -> torch.Tensor:

@@ -124,6 +124,26 @@ def test_nearby_target_stays_near_previous(robots):
     assert float((sol.q - q_prev).abs().max()) < 0.4
 
 
+def test_regularised_pick_is_nearest_in_the_regularised_metric(robots):
+    """With nearness_regularization eps every seed also descends under plain M: the pick
+    reaches the target as the unregularised IK does and is no further from q_prev in
+    M(q_prev) + eps I than the unregularised solution."""
+    arm = robots["right"]
+    g = torch.Generator().manual_seed(5)
+    lo, hi = arm.lower + MARGIN, arm.upper - MARGIN
+    eps = 0.03
+    for _ in range(3):
+        q_prev, q_goal = (lo + (hi - lo) * torch.rand(arm.dof, generator=g, dtype=torch.float64) for _ in range(2))
+        x = arm.link_pose(q_goal[None])[0, :3, 3]
+        plain = solve_ik(arm, x, q_prev)
+        regularised = solve_ik(arm, x, q_prev, settings=IKSettings(nearness_regularization=eps))
+        assert plain.reachable and regularised.reachable
+        W = arm.mass_matrix(q_prev[None])[0] + eps * torch.eye(arm.dof, dtype=torch.float64)
+        dq = plain.q - q_prev
+        assert regularised.distance_to_previous <= float(dq @ W @ dq) ** 0.5 + 1e-9
+        assert bool((regularised.q >= lo - 1e-12).all() and (regularised.q <= hi + 1e-12).all())
+
+
 @pytest.mark.realdata
 def test_unreachable_target_warns_and_returns_closest(shared_data, robots):
     arm = robots["right"]
