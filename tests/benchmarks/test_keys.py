@@ -69,9 +69,11 @@ def test_stored_figures_support_the_defaults():
 
 
 @pytest.mark.realdata
+@pytest.mark.filterwarnings("ignore:key configuration.*moved out of collision:UserWarning")
 def test_default_reaching_keys_travel_less_and_keep_the_margin(shared_data):
     """On the reaching keys the default's wrist travel is not above the old defaults' and its
-    key-pose error at most 5 mm above; every key lies inside the limits by the margin."""
+    key-pose error at most 5 mm above; every IK solution lies inside the limits by the margin
+    (the keys moved out of self-collision afterwards, by at least 1 mm)."""
     segmentation = bench.motion_segmentation("reaching", shared_data)
     default = {k: getattr(RetargetConfig(), k) for k in OLD_DEFAULTS}
     new = bench.measure("reaching", default, solve=False, data_dir=shared_data, segmentation=segmentation)
@@ -84,13 +86,16 @@ def test_default_reaching_keys_travel_less_and_keep_the_margin(shared_data):
 
     config = load_shipped_experiment("reaching", mesh_check=False, data_dir=shared_data)
     scene = prepare_scene(config, log=lambda m: None, segmentation=segmentation)
-    margin = config.retarget.joint_margin
+    arm, margin = scene.arm, config.retarget.joint_margin
+    ik = scene.keys.info["robot_keys"].q
+    assert bool((ik >= arm.lower + margin - 1e-9).all() and (ik <= arm.upper - margin + 1e-9).all())
     q = scene.keys.q
-    assert bool((q >= scene.arm.lower + margin - 1e-9).all() and (q <= scene.arm.upper - margin + 1e-9).all())
+    assert bool((q >= arm.lower + 1e-3 - 1e-9).all() and (q <= arm.upper - 1e-3 + 1e-9).all())
 
 
 @pytest.mark.slow
 @pytest.mark.realdata
+@pytest.mark.filterwarnings("ignore:key configuration.*moved out of collision:UserWarning")
 def test_keys_benchmark_command_on_one_motion(tmp_path, shared_data, monkeypatch):
     monkeypatch.setattr(bench, "MOTIONS", ("hand_to_mouth",))
     settings = {"off": OLD_DEFAULTS, "off+reg0.01": {**OLD_DEFAULTS, "nearness_regularization": 0.01}}
