@@ -69,7 +69,7 @@ class IKSettings:
     perturbation: float = 0.3
     nearness_weight: float = 1.0
     nearness_decay: float = 0.5
-    nearness_regularization: float = 0.0  # kg m^2 added to the diagonal of W = M(q_prev)
+    nearness_regularization: float = 0.0  # kg m^2 added to W = M(q_prev) (a config's retarget: 0.01)
     orientation_weight: float = 0.1  # m per rad
     damping: float = 1e-3
     seed: int = 0
