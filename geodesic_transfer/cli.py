@@ -218,6 +218,8 @@ def _cmd_fit_collision(args: argparse.Namespace) -> int:
         margin=args.margin,
         mesh_margin=None if args.mesh_margin < 0 else args.mesh_margin,
         box_factor=args.box_factor,
+        max_boxes=args.max_boxes,
+        split_gain=args.split_gain,
         progress=_log(args),
     )
     model.provenance["fit_seconds"] = round(time.perf_counter() - start, 1)
@@ -456,7 +458,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.02,
         help="mesh_never_close threshold, m (default 0.02; negative: skip the mesh stages)",
     )
-    fit.add_argument("--box-factor", type=float, default=0.8, help="box if volume <= this x capsule (default 0.8)")
+    fit.add_argument(
+        "--box-factor", type=float, default=None, help="box if volume <= this x capsule (default: the entry's fit, 0.8)"
+    )
+    fit.add_argument(
+        "--max-boxes", type=int, default=None, help="most boxes of a static link's compound (default: the entry's, 3)"
+    )
+    fit.add_argument(
+        "--split-gain",
+        type=float,
+        default=None,
+        help="a compound's split must lower its volume to <= this x (default: the entry's, 0.85)",
+    )
     fit.set_defaults(func=_cmd_fit_collision)
     configs = command("configs", help="list the shipped configs, or copy them for editing (--copy DIR)")
     configs.add_argument("--copy", metavar="DIR", help="copy every shipped config into DIR")

@@ -11,7 +11,7 @@ from typing import Any
 
 from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, CollisionModel, CompoundShape, Shape
 from geodesic_transfer.collision_fitting import pairs as sc
-from geodesic_transfer.collision_fitting.fitting import BOX_FACTOR, ENCLOSURE_PAD, fit_links, fit_record
+from geodesic_transfer.collision_fitting.fitting import ENCLOSURE_PAD, fit_links, fit_record
 from geodesic_transfer.errors import CollisionModelError
 from geodesic_transfer.robot.registry import load_robot, robot_spec
 
@@ -23,17 +23,29 @@ def build_collision_model(
     samples: int | None = None,
     margin: float | None = None,
     mesh_margin: float | None = 0.02,
-    box_factor: float = BOX_FACTOR,
+    box_factor: float | None = None,
+    max_boxes: int | None = None,
+    split_gain: float | None = None,
     progress=None,
 ):
     """Fit every link with collision geometry (and the entry's ``collision_from_visual`` links),
-    then derive every arm's self-collision pairs.
+    then derive every arm's self-collision pairs. ``box_factor``, ``max_boxes`` and
+    ``split_gain`` (None: the robot entry's ``fit``) are the shape rules of
+    :func:`~geodesic_transfer.collision_fitting.fitting.fit_link`.
 
     Returns a :class:`~geodesic_transfer.collision.robot_geometry.CollisionModel` ready for
     :func:`~geodesic_transfer.collision.robot_geometry.save_collision_model`.
     """
     say = progress or (lambda msg: None)
     spec = robot_spec(robot)
+    box_factor = spec.fit.box_factor if box_factor is None else box_factor
+    max_boxes = spec.fit.max_boxes if max_boxes is None else max_boxes
+    split_gain = spec.fit.split_gain if split_gain is None else split_gain
+    if max_boxes < 1 or not 0 < split_gain < 1 or box_factor <= 0:
+        raise CollisionModelError(
+            f"shape rules box_factor {box_factor}, max_boxes {max_boxes}, split_gain {split_gain}: "
+            "give box_factor > 0, max_boxes >= 1 and 0 < split_gain < 1."
+        )
     arms = {side: load_robot(robot, side) for side in spec.arms}
     urdf = next(iter(arms.values())).urdf
     for link in spec.collision_from_visual:
@@ -47,7 +59,16 @@ def build_collision_model(
     skipped = [n for n in urdf.links if n not in links]
     static = [n for n in links if n not in moving]
     say(f"fitting {len(links)} links ({len(static)} static: {', '.join(static)})")
-    fits = fit_links(urdf, links, static, seed=seed, box_factor=box_factor, visual_links=visual)
+    fits = fit_links(
+        urdf,
+        links,
+        static,
+        seed=seed,
+        box_factor=box_factor,
+        max_boxes=max_boxes,
+        split_gain=split_gain,
+        visual_links=visual,
+    )
     bodies: dict[str, Shape] = {}
     for name, fit in fits.items():
         record = fit_record(fit)
@@ -82,8 +103,8 @@ def build_collision_model(
         "axis offset and radius surplus; segment shrunk to enclosure; radius "
         f"+{ENCLOSURE_PAD:g} m",
         "box_fit": "link-frame AABB, or trimesh.bounds.oriented_bounds if >= 5 % smaller",
-        "compound_fit": "greedy axis-aligned splits of the clipped mesh edges, <= 3 boxes, "
-        "each split lowering the total volume by >= 15 %",
+        "compound_fit": f"greedy axis-aligned splits of the clipped mesh edges, <= {max_boxes} boxes, "
+        f"each split lowering the total volume by >= {100 * (1 - split_gain):.3g} %",
         "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume; "
         f"compound if volume <= {box_factor} x the better single shape",
         "primitives": "a link whose only collision element is a sphere or a cylinder is the capsule of it "

@@ -42,7 +42,11 @@ part's side of every plane: a box around the clipped edges encloses the clipped 
 surface (and, for a closed mesh, the solid: each part's solid is bounded by its clipped
 surface and the planar cut, whose vertices lie on clipped edges). Each step takes the split
 (part, axis, one of 48 positions) that lowers the total volume most, while the total drops
-by at least 15 %, up to ``max_boxes`` (default 3) boxes.
+to at most ``split_gain`` (default 0.85) times, up to ``max_boxes`` (default 3) boxes. The
+candidates of one part and axis are scored from the boxes of its 49 slabs between the
+positions: the box of the edges clipped to a run of slabs is the union of the slabs' boxes.
+A robot entry's ``fit`` sets both (the Unitree G1: 12 boxes, 0.99, so that its torso's
+compound follows the chest and the shoulder housings instead of one box around both).
 
 Choice (:func:`choose_shape`): arm links are always capsules (they move, and the distance
 primitives are capsule-vs-X: the robot side of every pair must be a capsule). A link that
@@ -71,6 +75,7 @@ from geodesic_transfer.errors import CollisionModelError
 
 ENCLOSURE_PAD = 1e-9  # m added to radii / half sizes after fitting
 BOX_FACTOR = 0.8
+SPLIT_GAIN = 0.85
 
 
 @dataclass(frozen=True)
@@ -311,32 +316,56 @@ def _edges_volume(edges: np.ndarray) -> float:
     return float(np.prod(pts.max(0) - pts.min(0)))
 
 
+def _slab_bounds(edges: np.ndarray, axis: int, cuts: np.ndarray) -> np.ndarray:
+    """(K, 2, 3): the lower and upper corners of the edges clipped to each slab
+    cuts[k] <= x <= cuts[k+1] along ``axis`` (+inf / -inf for an empty slab). The box of a run
+    of slabs is the union of theirs (an edge restricted to the run is the union of its
+    restrictions), so every cut position is scored from these K boxes."""
+    out = np.empty((len(cuts) - 1, 2, 3))
+    for k in range(len(cuts) - 1):
+        pts = _clip_edges(_clip_edges(edges, axis, cuts[k], False), axis, cuts[k + 1], True).reshape(-1, 3)
+        out[k] = (pts.min(0), pts.max(0)) if len(pts) else (np.full(3, np.inf), np.full(3, -np.inf))
+    return out
+
+
+def _split_volumes(bounds: np.ndarray) -> np.ndarray:
+    """(K - 1,): the two boxes' total volume when the K slabs are cut after slab k (inf where
+    one side is empty)."""
+
+    def runs(b):
+        lo, hi = np.minimum.accumulate(b[:, 0], 0), np.maximum.accumulate(b[:, 1], 0)
+        v = np.prod(np.maximum(hi - lo, 0.0), axis=1)
+        return np.where(np.isfinite(lo).all(1), v, np.inf)
+
+    return runs(bounds)[:-1] + runs(bounds[::-1])[::-1][1:]
+
+
 def fit_split_boxes(
-    edges: np.ndarray, max_boxes: int = 3, gain: float = 0.85, positions: int = 48
+    edges: np.ndarray, max_boxes: int = 3, gain: float = SPLIT_GAIN, positions: int = 48
 ) -> tuple[BoxFit, ...]:
     """Greedy axis-aligned binary splits of a mesh given by its edges (E, 2, 3) into at most
-    ``max_boxes`` boxes (see the module docstring); one box if no split pays off."""
+    ``max_boxes`` boxes, each split lowering the total volume to at most ``gain`` times (see
+    the module docstring); one box if no split pays off."""
     edges = np.asarray(edges, dtype=np.float64)
     parts = [edges]
     while len(parts) < max_boxes:
-        total = sum(_edges_volume(p) for p in parts)
-        best = None
+        volumes = [_edges_volume(p) for p in parts]
+        total = sum(volumes)
+        best = None  # (new total, part, axis, cut)
         for i, part in enumerate(parts):
             pts = part.reshape(-1, 3)
             lo, hi = pts.min(0), pts.max(0)
             for axis in range(3):
-                for c in np.linspace(lo[axis], hi[axis], positions + 2)[1:-1]:
-                    below = _clip_edges(part, axis, c, True)
-                    above = _clip_edges(part, axis, c, False)
-                    if len(below) == 0 or len(above) == 0:
-                        continue
-                    new = total - _edges_volume(part) + _edges_volume(below) + _edges_volume(above)
-                    if best is None or new < best[0]:
-                        best = (new, i, below, above)
+                cuts = np.linspace(lo[axis], hi[axis], positions + 2)
+                split = _split_volumes(_slab_bounds(part, axis, cuts))
+                k = int(np.argmin(split))
+                new = total - volumes[i] + float(split[k])
+                if np.isfinite(split[k]) and (best is None or new < best[0]):
+                    best = (new, i, axis, float(cuts[k + 1]))
         if best is None or best[0] > gain * total:
             break
-        _, i, below, above = best
-        parts[i : i + 1] = [below, above]
+        _, i, axis, c = best
+        parts[i : i + 1] = [_clip_edges(parts[i], axis, c, True), _clip_edges(parts[i], axis, c, False)]
     return tuple(_aabb(p.reshape(-1, 3)) for p in parts)
 
 
@@ -385,6 +414,7 @@ def fit_link(
     seed: int = 0,
     box_factor: float = BOX_FACTOR,
     max_boxes: int = 3,
+    split_gain: float = SPLIT_GAIN,
     visual: bool = False,
 ) -> LinkFit:
     """Fit one link: a capsule always; when ``static`` (for both arms) also a box and a
@@ -406,7 +436,7 @@ def fit_link(
     box = fit_box(mesh.hull_vertices) if static else None
     compound = None
     if static and max_boxes > 1 and mesh.edges is not None and len(mesh.edges):
-        compound = fit_split_boxes(mesh.edges, max_boxes=max_boxes)
+        compound = fit_split_boxes(mesh.edges, max_boxes=max_boxes, gain=split_gain)
     notes = []
     if visual and not urdf.links[link].collisions:
         notes.append("no collision geometry in the URDF: fitted to the visual meshes")
@@ -424,6 +454,7 @@ def fit_links(
     seed: int = 0,
     box_factor: float = BOX_FACTOR,
     max_boxes: int = 3,
+    split_gain: float = SPLIT_GAIN,
     visual_links: Iterable[str] = (),
 ) -> dict[str, LinkFit]:
     """Fit every link of ``links``, all with the same ``seed`` (identical meshes, e.g. the
@@ -438,6 +469,7 @@ def fit_links(
             seed=seed,
             box_factor=box_factor,
             max_boxes=max_boxes,
+            split_gain=split_gain,
             visual=link in visual,
         )
         for link in links

@@ -15,6 +15,7 @@ loads by its path)::
     torso: {joint: torso_joint, range: [-0.365, 0.0]}  # a prismatic torso height, if any
     collision: g1_collision.json  # the collision model (`geodesic-transfer fit-collision`), if any
     collision_from_visual: [right_rubber_hand]  # links fitted from their visual meshes
+    fit: {box_factor: 0.9, max_boxes: 12, split_gain: 0.99}  # fit-collision's shape rules
     time_to_full_speed: 0.5     # s: default acceleration limits v_max / this (timing)
     arms:
       right:
@@ -54,9 +55,11 @@ ENTRY_KEYS = (
     "torso",
     "collision",
     "collision_from_visual",
+    "fit",
     "time_to_full_speed",
     "arms",
 )
+FIT_KEYS = ("box_factor", "max_boxes", "split_gain")
 ARM_KEYS = ("base_link", "end_link", "shoulder_link", "limits", "held", "hand_alignment")
 _PI = re.compile(r"^\s*(-?)\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$")
 
@@ -118,6 +121,18 @@ class TorsoSpec:
 
 
 @dataclass(frozen=True)
+class FitSpec:
+    """How ``fit-collision`` shapes a static link (:mod:`geodesic_transfer.collision_fitting.fitting`):
+    a box where its volume is at most ``box_factor`` x the capsule's, a compound of at most
+    ``max_boxes`` boxes where that is at most ``box_factor`` x the better single shape, each
+    split of the compound lowering the total volume to at most ``split_gain`` x."""
+
+    box_factor: float = 0.8
+    max_boxes: int = 3
+    split_gain: float = 0.85
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """A robot entry (module docstring)."""
 
@@ -130,6 +145,7 @@ class RobotSpec:
     torso: TorsoSpec | None = None
     collision: str | None = None
     collision_from_visual: tuple[str, ...] = ()
+    fit: FitSpec = field(default_factory=FitSpec)
     time_to_full_speed: float | None = None  # s: default acceleration limit v_max / this
     source: Path | None = None  # the entry file
 
@@ -286,6 +302,19 @@ def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | No
         full_speed = _number(where, "time_to_full_speed", entry["time_to_full_speed"])
         if full_speed <= 0:
             raise _fail(where, "time_to_full_speed", f"must be > 0 (s), got {full_speed}")
+    fit = _mapping(where, "fit", entry.get("fit"), FIT_KEYS)
+    fit_spec = FitSpec()
+    if fit:
+        box_factor = _number(where, "fit.box_factor", fit.get("box_factor", fit_spec.box_factor))
+        gain = _number(where, "fit.split_gain", fit.get("split_gain", fit_spec.split_gain))
+        max_boxes = fit.get("max_boxes", fit_spec.max_boxes)
+        if not box_factor > 0:
+            raise _fail(where, "fit.box_factor", f"must be > 0 (a volume ratio), got {box_factor}")
+        if not 0 < gain < 1:
+            raise _fail(where, "fit.split_gain", f"must be in (0, 1) (a volume ratio per split), got {gain}")
+        if isinstance(max_boxes, bool) or not isinstance(max_boxes, int) or max_boxes < 1:
+            raise _fail(where, "fit.max_boxes", f"must be an integer >= 1, got {max_boxes!r}")
+        fit_spec = FitSpec(box_factor, max_boxes, gain)
     visual = entry.get("collision_from_visual") or []
     if not isinstance(visual, list):
         raise _fail(where, "collision_from_visual", f"must be a list of link names, got {visual!r}")
@@ -299,6 +328,7 @@ def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | No
         torso=torso,
         collision=None if entry.get("collision") is None else _string(where, "collision", entry["collision"]),
         collision_from_visual=tuple(_string(where, f"collision_from_visual[{i}]", v) for i, v in enumerate(visual)),
+        fit=fit_spec,
         time_to_full_speed=full_speed,
         source=source,
     )
@@ -318,4 +348,4 @@ def load_robot_entry(path: str | Path) -> RobotSpec:
     return parse_robot_entry(data, str(path), path)
 
 
-__all__ = ["ArmSpec", "RobotSpec", "TorsoSpec", "UrdfSource", "load_robot_entry", "parse_robot_entry"]
+__all__ = ["ArmSpec", "FitSpec", "RobotSpec", "TorsoSpec", "UrdfSource", "load_robot_entry", "parse_robot_entry"]

@@ -100,12 +100,25 @@ def test_fit_collision_refuses_an_existing_file(entry, tmp_path, capsys):
         (lambda s: s + "colour: red\n", r"colour: unknown key"),
         (lambda s: s + "time_to_full_speed: 0\n", r"time_to_full_speed: must be > 0"),
         (lambda s: s.replace("  arm:\n", "  middle:\n"), r"arms.middle: an arm is named right, left or"),
+        (lambda s: s + "fit: {split_gain: 1.2}\n", r"fit.split_gain: must be in \(0, 1\)"),
+        (lambda s: s + "fit: {max_boxes: 2.5}\n", r"fit.max_boxes: must be an integer >= 1"),
+        (lambda s: s + "fit: {boxes: 4}\n", r"fit.boxes: unknown key; allowed keys are: box_factor, max_boxes"),
     ],
 )
 def test_bad_robot_entries_name_the_field(entry, edit, message):
     entry.write_text(edit(ENTRY))
     with pytest.raises(RobotModelError, match=message):
         load_robot_entry(entry)
+
+
+def test_the_entry_sets_the_shape_rules_and_the_command_line_overrides_them(entry):
+    entry.write_text(ENTRY + "fit: {max_boxes: 8, split_gain: 0.95}\n")
+    spec = load_robot_entry(entry)
+    assert (spec.fit.box_factor, spec.fit.max_boxes, spec.fit.split_gain) == (0.8, 8, 0.95)
+    from geodesic_transfer.robot.registry import robot_spec
+
+    # no fit section: the defaults, ARMAR-6's shipped rules
+    assert (robot_spec("armar6").fit.max_boxes, robot_spec("armar6").fit.split_gain) == (3, 0.85)
 
 
 def test_a_missing_urdf_of_an_entry_is_named(entry, tmp_path):

@@ -145,6 +145,12 @@ def test_box_fits_enclose_points():
     pts = (edges[None, :, 0] + t * (edges[None, :, 1] - edges[None, :, 0])).reshape(-1, 3)
     outside = np.min([(np.abs(pts - b.center) - b.half_size).max(1) for b in boxes], axis=0)
     assert outside.max() <= 1e-12  # every point of every edge is in some box
+    # a split gain nearer 1 accepts smaller steps: more boxes, never more volume, still enclosing
+    finer = fit_split_boxes(edges, max_boxes=8, gain=0.99)
+    assert len(finer) >= len(boxes) and sum(b.volume for b in finer) <= sum(b.volume for b in boxes) + 1e-12
+    outside = np.min([(np.abs(pts - b.center) - b.half_size).max(1) for b in finer], axis=0)
+    assert outside.max() <= 1e-12
+    assert len(fit_split_boxes(edges, max_boxes=1)) == 1
 
 
 # --------------------------------------------------------------------------- pair set
