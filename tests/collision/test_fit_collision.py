@@ -134,3 +134,21 @@ def test_the_talos_entry_and_its_fitted_model_load():
     model = load_collision_model(robot="talos", links=arms["right"].link_names)
     assert model.robot == "talos" and all(model.self_pairs(side) for side in arms)
     assert model.provenance["generated_by"].startswith("geodesic-transfer fit-collision")
+
+
+@pytest.mark.slow
+def test_a_talos_arm_transfers_strictly_with_only_its_entry(shared_data, tmp_path):
+    """TALOS's right arm on the KIT reaching motion, from its entry and fitted model only: the
+    strict variant (compact inverse barrier relative to M) has no violation and is certified.
+    Some of its regions do not change to first order (u = 0) on the way, which once gave
+    0 / 0 relative to M (NaN energy at the first iteration)."""
+    out = tmp_path / "talos"
+    motion = str(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
+    args = ["--quiet", "transfer", motion, "--set", "robot.name=talos", "--variants", "kinetic,inv"]
+    assert main([*args, "--no-record", "--out", str(out)]) == 0
+    scores = json.loads((out / "scores.json").read_text())["variants"]
+    inv = scores["inv"]
+    assert inv["joint_limit_violation_pct"] == inv["self_collision_pct"] == inv["mesh_collision_pct"] == 0.0
+    assert inv["certified"] is True
+    assert scores["kinetic"]["length_kinetic"] == pytest.approx(4.51, abs=0.01)
+    assert 1.0 <= inv["length_kinetic"] / scores["kinetic"]["length_kinetic"] < 1.1

@@ -14,7 +14,7 @@ from geodesic_transfer.metrics import (
     make_barrier,
 )
 from geodesic_transfer.metrics.geodesic_1d import geodesic_acceleration_1d
-from geodesic_transfer.metrics.regions import ConfigurationSpaceHalfSpace, aggregate_softmin
+from geodesic_transfer.metrics.regions import ConfigurationSpaceHalfSpace, RegionGeometry, aggregate_softmin
 from geodesic_transfer.metrics.task_space import PointSphereProvider, signed_distances
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.kinematics_cache import shared_kinematics
@@ -155,8 +155,6 @@ def test_softmin_relative_metric_gradcheck(armar):
 
 
 def test_aggregate_softmin_keeps_one_region_per_block():
-    from geodesic_transfer.metrics.regions import RegionGeometry
-
     d = torch.tensor([[0.3, 0.1, 0.5, 0.2, 0.4]], dtype=DT)
     w = torch.randn(1, 5, 3, dtype=DT)
     out = aggregate_softmin(RegionGeometry(d, w), [3, 2], 1e-4)
@@ -218,3 +216,25 @@ def test_relative_barriers_strictly_avoid_task_space_spheres_on_a_planar_arm(kin
     assert int(m_crossing.sum()) >= 20
     assert float(clearance.min()) > 0
     assert all(bool(c) for c in solution.certified)
+
+
+def test_a_region_whose_distance_does_not_change_to_first_order_adds_nothing_relative_to_m(armar):
+    """u_r = 0 (both witness points on the axes of the joints that move them, e.g. a round
+    shoulder link against the torso; TALOS's strict transfers met it): the term relative to M
+    is zero, not 0 / 0, and the metric and its derivatives stay finite."""
+    M = KineticEnergyMetric(armar)
+    provider = _spheres(armar, [[0.6, -0.3, 0.9]])
+    term = TaskSpaceRegionMetric(armar, provider, make_barrier("compact", sigma=0.1, d0=0.2), relative_to=M)
+    q = _random_q(armar, 3, 5).requires_grad_(True)
+    distance = torch.full((3, 2), 0.01, dtype=DT)
+    direction = torch.zeros(3, 2, armar.dof, dtype=DT)
+    direction[:, 1, 0] = 1.0  # the second region moves with the first joint
+    G = term.metric_from_geometry(RegionGeometry(distance, direction), q)
+    assert bool(torch.isfinite(G).all())
+    u = direction[:, 1]
+    inertia = M.inverse_quadratic(q, u[:, None])[:, 0]
+    b = term.barrier.evaluate_clamped(distance[:, 1], term.floor)
+    expected = (b / inertia)[:, None, None] * u[:, :, None] * u[:, None, :]
+    assert torch.allclose(G, expected, rtol=1e-12, atol=0)  # only the second region's term
+    (grad,) = torch.autograd.grad(G.sum(), q)
+    assert bool(torch.isfinite(grad).all())
