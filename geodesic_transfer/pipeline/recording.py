@@ -1,10 +1,10 @@
 """Log an experiment's stages to ``DIR/recording.rrd`` through the one Rerun module.
 
 Human skeleton and hand path (motions), key poses and IK solutions, the robot's URDF visual
-meshes (:func:`robot_meshes`) moving along every variant's trajectory with their collision
-capsules and boxes, obstacles, hand
-paths, per-step distances, joint-limit margins and barrier values, solver energies per
-iteration and the scores table.
+meshes (:func:`~geodesic_transfer.visualization.meshes.robot_link_meshes`) moving along every
+variant's trajectory with their collision capsules and boxes, obstacles, hand paths, per-step
+distances, joint-limit margins and barrier values, solver energies per iteration and the
+scores table.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from geodesic_transfer.collision.other_arm import link_transforms_with_other_arm
 from geodesic_transfer.collision.robot_geometry import BoxShape, CapsuleShape, body_parts
 from geodesic_transfer.human import world_arm_points
 from geodesic_transfer.visualization.entities import EXECUTABLE_TIME
-from geodesic_transfer.visualization.meshes import load_link_meshes, robot_link_meshes, urdf_visual_entries
+from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.rerun_log import RunRecorder
 
 
@@ -38,7 +38,7 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             for i in range(len(keys.q)):
                 rec.log_ik(i, targets[i], reached[i])
         _log_obstacles(rec, result.obstacles)
-        meshes = robot_meshes(arm)
+        meshes = robot_link_meshes(arm)
         capsules, boxes = _collision_bodies(arm, result.collision_model)
         moving = set(arm.moving_links())
         for name, v in result.variants.items():
@@ -72,16 +72,6 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
                 rec.log_solver_energy(name, total_energy(v.energy_history).numpy())
         rec.log_scores({name: v.scores for name, v in result.variants.items()})
     return rec.path if enabled else None
-
-
-def robot_meshes(arm) -> dict:
-    """The drawn meshes of every link of the robot: its URDF visual geometry, or, for a link
-    without visual elements, its collision geometry (meshes and primitives alike)."""
-    meshes = robot_link_meshes(arm, kind="visual")
-    bare = [n for n, link in arm.urdf.links.items() if n not in meshes and link.collisions]
-    if bare:
-        meshes.update(load_link_meshes(urdf_visual_entries(arm.urdf, kind="collision", links=bare)))
-    return meshes
 
 
 def _log_executable(rec, result, name: str, timings, links) -> None:

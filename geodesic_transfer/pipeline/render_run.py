@@ -1,5 +1,5 @@
-"""Render a finished run (``experiment``/``demo`` output directory) to a PNG: ARMAR-6 at a
-few instants of one variant's trajectory, in the world frame, with the hand paths of every
+"""Render a finished run (``experiment``/``demo`` output directory) to a PNG: the robot (its
+URDF visual meshes) at a few instants of one variant's trajectory, in the world frame, with the hand paths of every
 variant and the obstacles."""
 
 from __future__ import annotations
@@ -19,8 +19,14 @@ from geodesic_transfer.pipeline.executable import EXECUTABLE_SUFFIX
 from geodesic_transfer.pipeline.experiment import build_arm
 from geodesic_transfer.pipeline.outputs import TRAJECTORY_PREFIX
 from geodesic_transfer.robot.frames import transform_points
+from geodesic_transfer.robot.registry import robot_spec
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.render import render_robot_png
+
+
+def robot_title(name: str) -> str:
+    """The robot as its entry describes it, without the parenthesis ("KIT ARMAR-6 humanoid")."""
+    return robot_spec(name).description.split(" (")[0].strip() or name
 
 
 def render_run(
@@ -70,6 +76,6 @@ def render_run(
         obstacles=obstacles,
         view=view,
         size=size,
-        title=f"{config.name}: ARMAR-6 along the {styles[variant]['label']} geodesic",
+        title=f"{config.name}: {robot_title(arm.robot)} along the {styles[variant]['label']} geodesic",
         panel_titles=[f"t = {t:.2f} s" for t in times],
     )

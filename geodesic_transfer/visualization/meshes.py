@@ -256,6 +256,13 @@ def urdf_visual_entries(urdf: Any, *, kind: str = "visual", links: Iterable[str]
 
 
 def robot_link_meshes(robot: Any, *, kind: str = "visual", max_faces_per_link: int = 5000):
-    """Link meshes of a ``RobotArm`` or ``UrdfModel`` (anything with ``.urdf`` or ``.links``)."""
+    """Link meshes of a ``RobotArm`` or ``UrdfModel`` (anything with ``.urdf`` or ``.links``):
+    every link's ``kind`` ("visual" or "collision") geometry; with "visual", a link without
+    visual elements is drawn from its collision geometry (meshes and primitives alike)."""
     urdf = getattr(robot, "urdf", robot)
-    return load_link_meshes(urdf_visual_entries(urdf, kind=kind), max_faces_per_link=max_faces_per_link)
+    entries = urdf_visual_entries(urdf, kind=kind)
+    if kind == "visual":
+        drawn = {e[0] for e in entries}
+        bare = [n for n, link in urdf.links.items() if n not in drawn and link.collisions]
+        entries += urdf_visual_entries(urdf, kind="collision", links=bare)
+    return load_link_meshes(entries, max_faces_per_link=max_faces_per_link)

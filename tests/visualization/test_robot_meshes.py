@@ -7,16 +7,15 @@ import pytest
 import yaml
 
 from geodesic_transfer.cli import main
-from geodesic_transfer.pipeline.recording import robot_meshes
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.visualization.meshes import robot_link_meshes
 from geodesic_transfer.visualization.replay import read_recording
 
 
-def test_armar6_draws_the_same_visual_meshes_as_before():
+def test_armar6_is_drawn_from_its_visual_meshes_alone():
     arm = load_robot("armar6", "right")
-    meshes, visual = robot_meshes(arm), robot_link_meshes(arm)
-    assert set(meshes) == set(visual) and len(meshes) == 25
+    meshes = robot_link_meshes(arm)
+    assert set(meshes) == {n for n, link in arm.urdf.links.items() if link.visuals} and len(meshes) == 25
 
 
 def test_a_g1_recording_holds_the_g1_meshes_on_every_link_it_poses(tmp_path):
@@ -46,3 +45,9 @@ def test_a_g1_recording_holds_the_g1_meshes_on_every_link_it_poses(tmp_path):
     assert drawn == {n for n, link in urdf.links.items() if link.visuals or link.collisions}
     hand = summary.entities["robot/kinetic/links/right_rubber_hand"]
     assert {"Mesh3D", "Transform3D"} <= set(hand.archetypes) and hand.frames["motion_time"] > 2
+
+
+def test_render_names_the_robot_of_the_run(tmp_path):
+    from geodesic_transfer.pipeline.render_run import robot_title
+
+    assert robot_title("armar6") == "KIT ARMAR-6 humanoid" and robot_title("g1") == "Unitree G1 humanoid"
