@@ -12,7 +12,7 @@ from geodesic_transfer.resources import config_file, config_name, shipped_config
 
 def test_g1_configs_are_found_by_reproduce():
     found = robot_experiments("g1")
-    assert {"reaching", "hand_to_mouth", "waving_short", "waving_long"} <= set(found)
+    assert {"reaching", "hand_to_mouth", "waving_short", "waving_long", "table", "arms_crossing"} <= set(found)
     assert set(found) <= set(EXPERIMENTS)
     assert robot_experiments("armar6") == {n: n for n in EXPERIMENTS}
     with pytest.raises(GeodesicTransferError, match="no shipped experiment configs"):
