@@ -68,6 +68,7 @@ def build_collision_model(
         max_boxes=max_boxes,
         split_gain=split_gain,
         visual_links=visual,
+        link_rules=spec.fit.links,
     )
     bodies: dict[str, Shape] = {}
     for name, fit in fits.items():
@@ -104,7 +105,8 @@ def build_collision_model(
         f"+{ENCLOSURE_PAD:g} m",
         "box_fit": "link-frame AABB, or trimesh.bounds.oriented_bounds if >= 5 % smaller",
         "compound_fit": f"greedy axis-aligned splits of the clipped mesh edges, <= {max_boxes} boxes, "
-        f"each split lowering the total volume by >= {100 * (1 - split_gain):.3g} %",
+        f"each split lowering the total volume by >= {100 * (1 - split_gain):.3g} %"
+        + "".join(f"; {link}: <= {n} boxes, >= {100 * (1 - g):.3g} %" for link, (n, g) in spec.fit.links.items()),
         "box_rule": f"static links only; box if volume <= {box_factor} x capsule volume; "
         f"compound if volume <= {box_factor} x the better single shape",
         "primitives": "a link whose only collision element is a sphere or a cylinder is the capsule of it "

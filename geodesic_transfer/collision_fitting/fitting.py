@@ -45,8 +45,9 @@ surface and the planar cut, whose vertices lie on clipped edges). Each step take
 to at most ``split_gain`` (default 0.85) times, up to ``max_boxes`` (default 3) boxes. The
 candidates of one part and axis are scored from the boxes of its 49 slabs between the
 positions: the box of the edges clipped to a run of slabs is the union of the slabs' boxes.
-A robot entry's ``fit`` sets both (the Unitree G1: 12 boxes, 0.99, so that its torso's
-compound follows the chest and the shoulder housings instead of one box around both).
+A robot entry's ``fit`` sets both, for the robot or for single links (the Unitree G1's torso:
+12 boxes, 0.99, so that its compound follows the chest and the shoulder housings instead of
+one box around both).
 
 Choice (:func:`choose_shape`): arm links are always capsules (they move, and the distance
 primitives are capsule-vs-X: the robot side of every pair must be a capsule). A link that
@@ -62,7 +63,7 @@ One concept, the fit of one link's bodies; pairs and renders live beside it.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
@@ -456,24 +457,27 @@ def fit_links(
     max_boxes: int = 3,
     split_gain: float = SPLIT_GAIN,
     visual_links: Iterable[str] = (),
+    link_rules: Mapping[str, tuple[int, float]] | None = None,
 ) -> dict[str, LinkFit]:
     """Fit every link of ``links``, all with the same ``seed`` (identical meshes, e.g. the
     two arms' links, get identical fits); ``visual_links`` are fitted to their visual
-    elements where they have no collision elements."""
-    static, visual = set(static_links), set(visual_links)
-    return {
-        link: fit_link(
+    elements where they have no collision elements; ``link_rules`` gives single links their
+    own (max_boxes, split_gain)."""
+    static, visual, rules = set(static_links), set(visual_links), dict(link_rules or {})
+    out = {}
+    for link in links:
+        boxes, gain = rules.get(link, (max_boxes, split_gain))
+        out[link] = fit_link(
             urdf,
             link,
             static=link in static,
             seed=seed,
             box_factor=box_factor,
-            max_boxes=max_boxes,
-            split_gain=split_gain,
+            max_boxes=boxes,
+            split_gain=gain,
             visual=link in visual,
         )
-        for link in links
-    }
+    return out
 
 
 def fit_record(fit: LinkFit) -> dict:

@@ -15,7 +15,7 @@ loads by its path)::
     torso: {joint: torso_joint, range: [-0.365, 0.0]}  # a prismatic torso height, if any
     collision: g1_collision.json  # the collision model (`geodesic-transfer fit-collision`), if any
     collision_from_visual: [right_rubber_hand]  # links fitted from their visual meshes
-    fit: {box_factor: 0.9, max_boxes: 12, split_gain: 0.99}  # fit-collision's shape rules
+    fit: {box_factor: 0.9, links: {torso_link: {max_boxes: 12, split_gain: 0.99}}}  # shape rules
     time_to_full_speed: 0.5     # s: default acceleration limits v_max / this (timing)
     arms:
       right:
@@ -59,7 +59,8 @@ ENTRY_KEYS = (
     "time_to_full_speed",
     "arms",
 )
-FIT_KEYS = ("box_factor", "max_boxes", "split_gain")
+FIT_KEYS = ("box_factor", "max_boxes", "split_gain", "links")
+FIT_LINK_KEYS = ("max_boxes", "split_gain")
 ARM_KEYS = ("base_link", "end_link", "shoulder_link", "limits", "held", "hand_alignment")
 _PI = re.compile(r"^\s*(-?)\s*pi\s*(?:/\s*(\d+(?:\.\d*)?))?\s*$")
 
@@ -130,6 +131,7 @@ class FitSpec:
     box_factor: float = 0.8
     max_boxes: int = 3
     split_gain: float = 0.85
+    links: Mapping[str, tuple[int, float]] = field(default_factory=dict)  # link -> (max_boxes, split_gain)
 
 
 @dataclass(frozen=True)
@@ -251,6 +253,17 @@ def _arm(where: str, key: str, value: Any) -> ArmSpec:
     )
 
 
+def _split_rules(where: str, key: str, rules: dict, default: tuple[int, float]) -> tuple[int, float]:
+    """(max_boxes, split_gain) of a ``fit`` mapping, ``default`` where not given."""
+    max_boxes = rules.get("max_boxes", default[0])
+    gain = _number(where, f"{key}.split_gain", rules.get("split_gain", default[1]))
+    if isinstance(max_boxes, bool) or not isinstance(max_boxes, int) or max_boxes < 1:
+        raise _fail(where, f"{key}.max_boxes", f"must be an integer >= 1, got {max_boxes!r}")
+    if not 0 < gain < 1:
+        raise _fail(where, f"{key}.split_gain", f"must be in (0, 1) (a volume ratio per split), got {gain}")
+    return max_boxes, gain
+
+
 def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | None = None) -> RobotSpec:
     """Validate a decoded robot entry (module docstring); ``source`` is its file, against which
     relative paths are resolved."""
@@ -306,15 +319,19 @@ def parse_robot_entry(data: Any, where: str = "<robot entry>", source: Path | No
     fit_spec = FitSpec()
     if fit:
         box_factor = _number(where, "fit.box_factor", fit.get("box_factor", fit_spec.box_factor))
-        gain = _number(where, "fit.split_gain", fit.get("split_gain", fit_spec.split_gain))
-        max_boxes = fit.get("max_boxes", fit_spec.max_boxes)
         if not box_factor > 0:
             raise _fail(where, "fit.box_factor", f"must be > 0 (a volume ratio), got {box_factor}")
-        if not 0 < gain < 1:
-            raise _fail(where, "fit.split_gain", f"must be in (0, 1) (a volume ratio per split), got {gain}")
-        if isinstance(max_boxes, bool) or not isinstance(max_boxes, int) or max_boxes < 1:
-            raise _fail(where, "fit.max_boxes", f"must be an integer >= 1, got {max_boxes!r}")
-        fit_spec = FitSpec(box_factor, max_boxes, gain)
+        max_boxes, gain = _split_rules(where, "fit", fit, (fit_spec.max_boxes, fit_spec.split_gain))
+        links = {
+            _string(where, "fit.links", link): _split_rules(
+                where,
+                f"fit.links.{link}",
+                _mapping(where, f"fit.links.{link}", rules, FIT_LINK_KEYS),
+                (max_boxes, gain),
+            )
+            for link, rules in _mapping(where, "fit.links", fit.get("links")).items()
+        }
+        fit_spec = FitSpec(box_factor, max_boxes, gain, links)
     visual = entry.get("collision_from_visual") or []
     if not isinstance(visual, list):
         raise _fail(where, "collision_from_visual", f"must be a list of link names, got {visual!r}")

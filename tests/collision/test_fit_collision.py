@@ -14,6 +14,7 @@ from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.errors import RobotModelError
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.entry import load_robot_entry
+from geodesic_transfer.robot.registry import robot_spec
 
 URDF = """<robot name="stick">
   <link name="base"><collision><origin xyz="0 0 -0.3"/><geometry><box size="0.2 0.3 0.2"/></geometry></collision>
@@ -103,6 +104,7 @@ def test_fit_collision_refuses_an_existing_file(entry, tmp_path, capsys):
         (lambda s: s + "fit: {split_gain: 1.2}\n", r"fit.split_gain: must be in \(0, 1\)"),
         (lambda s: s + "fit: {max_boxes: 2.5}\n", r"fit.max_boxes: must be an integer >= 1"),
         (lambda s: s + "fit: {boxes: 4}\n", r"fit.boxes: unknown key; allowed keys are: box_factor, max_boxes"),
+        (lambda s: s + "fit: {links: {base: {max_boxes: 0}}}\n", r"fit.links.base.max_boxes: must be an integer"),
     ],
 )
 def test_bad_robot_entries_name_the_field(entry, edit, message):
@@ -112,11 +114,11 @@ def test_bad_robot_entries_name_the_field(entry, edit, message):
 
 
 def test_the_entry_sets_the_shape_rules_and_the_command_line_overrides_them(entry):
-    entry.write_text(ENTRY + "fit: {max_boxes: 8, split_gain: 0.95}\n")
+    entry.write_text(ENTRY + "fit: {max_boxes: 8, split_gain: 0.95, links: {base: {max_boxes: 12}}}\n")
     spec = load_robot_entry(entry)
     assert (spec.fit.box_factor, spec.fit.max_boxes, spec.fit.split_gain) == (0.8, 8, 0.95)
-    from geodesic_transfer.robot.registry import robot_spec
-
+    assert spec.fit.links == {"base": (12, 0.95)}  # a link's own rules, the robot's where not given
+    assert robot_spec("g1").fit.links == {"torso_link": (12, 0.99)}
     # no fit section: the defaults, ARMAR-6's shipped rules
     assert (robot_spec("armar6").fit.max_boxes, robot_spec("armar6").fit.split_gain) == (3, 0.85)
 

@@ -25,3 +25,28 @@ def test_every_g1_config_loads(name, tmp_path):
     assert path == shipped_config(name) and config_name(path) == name
     config = load_experiment_file(path, data_dir=tmp_path)  # motion files are checked when run
     assert config.robot.name == "g1" and config.name == "g1_" + name.split("/")[1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "crossed"), [("table", "obstacle_collision_pct"), ("arms_crossing", "self_collision_pct")]
+)
+def test_the_g1_scenes_are_feasible_for_the_strict_variant(name, crossed, tmp_path):
+    """The G1's table and arms-crossing scenes: M's geodesic runs through the tabletop / the
+    other arm, the strict variant continued from it has no violation and is certified."""
+    import json
+
+    import yaml
+
+    from geodesic_transfer.cli import main
+
+    raw = yaml.safe_load(shipped_config(f"g1/{name}").read_text())
+    raw["variants"] = {k: raw["variants"][k] for k in ("kinetic", "inv")}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(raw))
+    assert main(["--quiet", "experiment", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o"), "--no-record"]) == 0
+    scores = json.loads((tmp_path / "o" / "scores.json").read_text())["variants"]
+    assert scores["kinetic"][crossed] > 30.0
+    inv = scores["inv"]
+    for key in ("joint_limit_violation_pct", "self_collision_pct", "obstacle_collision_pct", "mesh_collision_pct"):
+        assert inv[key] == 0.0, key
+    assert inv["certified"] is True and inv["length_ratio_to_kinetic"] < 1.4

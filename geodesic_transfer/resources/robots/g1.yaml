@@ -13,11 +13,12 @@ urdf:
   extra: robots
 frozen_joints: {waist_yaw_joint: 0.0, waist_roll_joint: 0.0, waist_pitch_joint: 0.0}
 # fitted by `geodesic-transfer fit-collision g1 --out g1_collision.json` with the shape rules of
-# `fit`: static links as compounds of up to 12 boxes, each split lowering the volume by >= 1 %
-# (one box around the torso covers the space in front of the shoulder housings, 3 cm beyond the
-# mesh, where the upper arm passes when the arms cross), a single box where <= 0.9 x the capsule
+# `fit`: a static link is a single box where that is <= 0.9 x the capsule's volume, else as for
+# any robot; the torso a union of up to 12 boxes, each split lowering the volume by >= 1 % (one
+# box around it covers the space in front of the shoulder housings, up to 3 cm beyond the mesh,
+# where the upper arm passes when the arms cross)
 collision: g1_collision.json
-fit: {box_factor: 0.9, max_boxes: 12, split_gain: 0.99}
+fit: {box_factor: 0.9, links: {torso_link: {max_boxes: 12, split_gain: 0.99}}}
 # the rubber hands have no collision geometry in the file: their visual meshes are fitted
 collision_from_visual: [left_rubber_hand, right_rubber_hand]
 # neither the URDF nor Unitree's documents give joint accelerations: as for ARMAR-6, each joint
