@@ -42,7 +42,7 @@ def test_the_g1_scenes_are_feasible_for_the_strict_variant(name, crossed, tmp_pa
 
     raw = yaml.safe_load(shipped_config(f"g1/{name}").read_text())
     raw["variants"] = {k: raw["variants"][k] for k in ("kinetic", "inv")}
-    (tmp_path / "c.yaml").write_text(yaml.safe_dump(raw))
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(raw, sort_keys=False))
     assert main(["--quiet", "experiment", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o"), "--no-record"]) == 0
     scores = json.loads((tmp_path / "o" / "scores.json").read_text())["variants"]
     assert scores["kinetic"][crossed] > 30.0
