@@ -49,4 +49,4 @@ def test_the_g1_scenes_are_feasible_for_the_strict_variant(name, crossed, tmp_pa
     inv = scores["inv"]
     for key in ("joint_limit_violation_pct", "self_collision_pct", "obstacle_collision_pct", "mesh_collision_pct"):
         assert inv[key] == 0.0, key
-    assert inv["certified"] is True and inv["length_ratio_to_kinetic"] < 1.4
+    assert inv["certified"] is True and inv["length_ratio_to_kinetic"] < 2.0

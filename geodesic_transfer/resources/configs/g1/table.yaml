@@ -2,10 +2,10 @@
 # hand starts below a tabletop in front of the robot and ends above it, one geodesic. The
 # pelvis frame (x forward, z up; the pelvis is about 0.79 m above the floor). ARMAR-6's
 # table and hand positions relative to its right shoulder, scaled by the arm lengths
-# (0.41 / 1.04 m), put the hand under a 12 x 32 cm top; the top is raised to z = 0.075-0.095 m
-# (0.86 m above the floor) so that the G1's forearm passes under its front edge. Joint vectors:
-# shoulder pitch/roll/yaw, elbow, wrist roll/pitch/yaw of the right arm (rad), found by IK for
-# the hand at (0.25, -0.16, -0.01) m and (0.22, -0.14, 0.19) m.
+# (0.41 / 1.04 m): a 12 x 36.5 cm top whose right edge lies 7.5 cm beyond the hand, raised to
+# z = 0.075-0.095 m (0.86 m above the floor) so that the G1's forearm passes under its front
+# edge. Joint vectors: shoulder pitch/roll/yaw, elbow, wrist roll/pitch/yaw of the right arm
+# (rad), found by IK for the hand at (0.25, -0.16, -0.01) m and (0.22, -0.14, 0.19) m.
 name: g1_table
 robot: {name: g1, arm: right}
 scene:
@@ -13,7 +13,7 @@ scene:
   goal: {joints: [-0.867, -1.294, 1.409, -0.398, 1.338, -0.296, 0.264]}
   duration: 2.0
   obstacles:
-    - {type: box, center: [0.25, -0.03, 0.085], size: [0.12, 0.32, 0.02]}
+    - {type: box, center: [0.25, -0.0525, 0.085], size: [0.12, 0.365, 0.02]}
 variants:
   kinetic: {metric: kinetic}
   exp: {metric: barrier, barrier: exp, sigma: 1.0, lam: 0.05}
