@@ -27,7 +27,6 @@ def test_every_g1_config_loads(name, tmp_path):
     assert config.robot.name == "g1" and config.name == "g1_" + name.split("/")[1]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "crossed"), [("table", "obstacle_collision_pct"), ("arms_crossing", "self_collision_pct")]
 )
