@@ -1,9 +1,10 @@
 """Log an experiment's stages to ``DIR/recording.rrd`` through the one Rerun module.
 
-Human skeleton and hand path (motions), key poses and IK solutions, ARMAR-6 visual meshes
-moving along every variant's trajectory with their collision capsules, obstacles, hand
-paths, per-step distances, joint-limit margins and barrier values, solver energies per
-iteration and the scores table.
+Human skeleton and hand path (motions), key poses and IK solutions, the robot's URDF visual
+meshes (:func:`~geodesic_transfer.visualization.meshes.robot_link_meshes`) moving along every
+variant's trajectory with their collision capsules and boxes, obstacles, hand paths, per-step
+distances, joint-limit margins and barrier values, solver energies per iteration and the
+scores table.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ def record_experiment(result, out_dir: Path, *, enabled: bool = True) -> Path | 
             for i in range(len(keys.q)):
                 rec.log_ik(i, targets[i], reached[i])
         _log_obstacles(rec, result.obstacles)
-        meshes = robot_link_meshes(arm) if arm.robot == "armar6" else {}
+        meshes = robot_link_meshes(arm)
         capsules, boxes = _collision_bodies(arm, result.collision_model)
         moving = set(arm.moving_links())
         for name, v in result.variants.items():

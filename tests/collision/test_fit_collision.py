@@ -14,6 +14,7 @@ from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.errors import RobotModelError
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.entry import load_robot_entry
+from geodesic_transfer.robot.registry import robot_spec
 
 URDF = """<robot name="stick">
   <link name="base"><collision><origin xyz="0 0 -0.3"/><geometry><box size="0.2 0.3 0.2"/></geometry></collision>
@@ -100,12 +101,26 @@ def test_fit_collision_refuses_an_existing_file(entry, tmp_path, capsys):
         (lambda s: s + "colour: red\n", r"colour: unknown key"),
         (lambda s: s + "time_to_full_speed: 0\n", r"time_to_full_speed: must be > 0"),
         (lambda s: s.replace("  arm:\n", "  middle:\n"), r"arms.middle: an arm is named right, left or"),
+        (lambda s: s + "fit: {split_gain: 1.2}\n", r"fit.split_gain: must be in \(0, 1\)"),
+        (lambda s: s + "fit: {max_boxes: 2.5}\n", r"fit.max_boxes: must be an integer >= 1"),
+        (lambda s: s + "fit: {boxes: 4}\n", r"fit.boxes: unknown key; allowed keys are: box_factor, max_boxes"),
+        (lambda s: s + "fit: {links: {base: {max_boxes: 0}}}\n", r"fit.links.base.max_boxes: must be an integer"),
     ],
 )
 def test_bad_robot_entries_name_the_field(entry, edit, message):
     entry.write_text(edit(ENTRY))
     with pytest.raises(RobotModelError, match=message):
         load_robot_entry(entry)
+
+
+def test_the_entry_sets_the_shape_rules_and_the_command_line_overrides_them(entry):
+    entry.write_text(ENTRY + "fit: {max_boxes: 8, split_gain: 0.95, links: {base: {max_boxes: 12}}}\n")
+    spec = load_robot_entry(entry)
+    assert (spec.fit.box_factor, spec.fit.max_boxes, spec.fit.split_gain) == (0.8, 8, 0.95)
+    assert spec.fit.links == {"base": (12, 0.95)}  # a link's own rules, the robot's where not given
+    assert robot_spec("g1").fit.links == {"torso_link": (12, 0.99)}
+    # no fit section: the defaults, ARMAR-6's shipped rules
+    assert (robot_spec("armar6").fit.max_boxes, robot_spec("armar6").fit.split_gain) == (3, 0.85)
 
 
 def test_a_missing_urdf_of_an_entry_is_named(entry, tmp_path):
@@ -121,3 +136,21 @@ def test_the_talos_entry_and_its_fitted_model_load():
     model = load_collision_model(robot="talos", links=arms["right"].link_names)
     assert model.robot == "talos" and all(model.self_pairs(side) for side in arms)
     assert model.provenance["generated_by"].startswith("geodesic-transfer fit-collision")
+
+
+@pytest.mark.slow
+def test_a_talos_arm_transfers_strictly_with_only_its_entry(shared_data, tmp_path):
+    """TALOS's right arm on the KIT reaching motion, from its entry and fitted model only: the
+    strict variant (compact inverse barrier relative to M) has no violation and is certified.
+    Some of its regions do not change to first order (u = 0) on the way, which once gave
+    0 / 0 relative to M (NaN energy at the first iteration)."""
+    out = tmp_path / "talos"
+    motion = str(shared_data / "kit" / "take_book_from_shelf_right_arm_01.xml")
+    args = ["--quiet", "transfer", motion, "--set", "robot.name=talos", "--variants", "kinetic,inv"]
+    assert main([*args, "--no-record", "--out", str(out)]) == 0
+    scores = json.loads((out / "scores.json").read_text())["variants"]
+    inv = scores["inv"]
+    assert inv["joint_limit_violation_pct"] == inv["self_collision_pct"] == inv["mesh_collision_pct"] == 0.0
+    assert inv["certified"] is True
+    assert scores["kinetic"]["length_kinetic"] == pytest.approx(4.51, abs=0.01)
+    assert 1.0 <= inv["length_kinetic"] / scores["kinetic"]["length_kinetic"] < 1.1
