@@ -213,7 +213,7 @@ def solve_problem(index: int, seed: int, variants: Iterable[str]) -> dict:
     for v in names:
         res = result.variants[v]
         cc = res.scores
-        run = {"solve_s": float(cc["solve_seconds"]), "certify_s": float(cc["continuous_seconds"])}
+        run: dict[str, object] = {"solve_s": float(cc["solve_seconds"]), "certify_s": float(cc["continuous_seconds"])}
         if not cc["sample_certified"]:
             run["outcome"] = "failure"
             run["reasons"] = [_reason(r) for r in dict.fromkeys(res.reasons)] or ["not certified by the sample check"]
@@ -352,7 +352,8 @@ def run_fuzz(
 def _on_ray(todo: list[int], seed: int, names: list[str], workers: int, finished) -> None:
     running = start_ray(None, workers)
     task = ray.remote(num_cpus=1, max_retries=0)(solve_problem)
-    queue, pending = list(reversed(todo)), []
+    queue: list[int] = list(reversed(todo))
+    pending: list[ray.ObjectRef] = []
     try:
         while queue or pending:
             while queue and len(pending) < running:

@@ -33,7 +33,7 @@ def other_arm(arm):
 def _loaded(robot: str, side: str, torso_height: float | None):
     """One loaded arm per robot, side and torso height: the certificate and the recordings
     place the held arm at every batch of samples, which must not parse its URDF each time."""
-    return load_robot(robot, side, **({} if torso_height is None else {"torso_height": torso_height}))
+    return load_robot(robot, side, torso_height=torso_height)
 
 
 def first_beyond_limits(arm, q) -> int | None:

@@ -38,12 +38,28 @@ from typing import Literal
 from geodesic_transfer.config.checks import require
 from geodesic_transfer.config.scene import SceneConfig
 from geodesic_transfer.config.variants import VariantConfig
-from geodesic_transfer.errors import ConfigFileError
+from geodesic_transfer.errors import ConfigFileError, RobotModelError
 from geodesic_transfer.evaluation.scores import SCORE_KEYS
-from geodesic_transfer.robot.registry import ROBOTS
+from geodesic_transfer.robot.registry import ROBOTS, has_collision_model, register_robot
 
 #: robots with a self-collision and obstacle model (their entry names a collision file)
-COLLISION_MODELS = tuple(name for name, spec in ROBOTS.items() if spec.collision is not None)
+ENTRY_SUFFIXES = (".yaml", ".yml")
+
+
+def robot_name(given: str) -> str:
+    """The registry name of a config's ``robot.name``: a known robot as it is, or the path of a
+    robot entry file (``.yaml``, absolute or relative to the working directory), which is
+    registered under its own name."""
+    if given in ROBOTS or Path(given).suffix.lower() not in ENTRY_SUFFIXES:
+        return given
+    try:
+        return register_robot(given)
+    except RobotModelError as error:
+        raise ConfigFileError(f"robot.name: {error}") from None
+
+
+def _with_collision() -> str:
+    return ", ".join(name for name in ROBOTS if has_collision_model(name))
 
 
 @dataclass(frozen=True)
@@ -74,7 +90,7 @@ class RobotConfig:
         )
         if self.torso_height is not None:
             require(math.isfinite(self.torso_height), f"{path}.torso_height", "must be a finite number (m).")
-            spec = ROBOTS.get(self.name)
+            spec = ROBOTS.get(robot_name(self.name))
             require(
                 spec is None or spec.torso is not None,
                 f"{path}.torso_height",
@@ -164,7 +180,9 @@ class ExperimentConfig:
         values (the right arm's 8, then the left arm's; a motion of both arms is ``transfer
         --arm both``)."""
         require(
-            self.robot.name in COLLISION_MODELS, "robot.arm", "'both' is ARMAR-6's two arms; use robot.name armar6."
+            has_collision_model(robot_name(self.robot.name)),
+            "robot.arm",
+            "'both' is ARMAR-6's two arms; use robot.name armar6.",
         )
         require(self.scene.motion is None, "scene.motion", "with robot.arm 'both' use `transfer MOTION --arm both`.")
         require(self.robot.other_arm is None, "robot.other_arm", "with robot.arm 'both' both arms move; remove it.")
@@ -218,25 +236,24 @@ class ExperimentConfig:
                 f"'{source}' is CollisionIK, which solves no geodesics; name a geodesic variant.",
             )
 
-        name = self.robot.name
+        name = robot_name(self.robot.name)
         require(
             name in ROBOTS,
             "robot.name",
-            f"unknown robot '{name}'; known robots are {', '.join(ROBOTS)} (another URDF arm loads from "
-            "Python: load_robot('robot.urdf', base_link=..., end_link=...)).",
+            f"unknown robot '{name}'; known robots are {', '.join(ROBOTS)}, or give the path of a robot entry "
+            "(.yaml; another URDF arm loads from Python: load_robot('robot.urdf', base_link=..., end_link=...)).",
         )
         require(
-            self.robot.other_arm is None or name in COLLISION_MODELS,
+            self.robot.other_arm is None or has_collision_model(name),
             "robot.other_arm",
-            f"robot '{name}' has no collision model (robots with one: {', '.join(COLLISION_MODELS)}), so "
+            f"robot '{name}' has no collision model (robots with one: {_with_collision()}), so "
             "a held other arm would be neither avoided nor scored; remove it.",
         )
         require(
-            not self.scene.obstacles or self.robot.name in COLLISION_MODELS,
+            not self.scene.obstacles or has_collision_model(name),
             "scene.obstacles",
-            f"robot '{self.robot.name}' has no collision model (robots with one: "
-            f"{', '.join(COLLISION_MODELS)}), so obstacles would be neither avoided nor scored; "
-            "remove them or use such a robot.",
+            f"robot '{name}' has no collision model (robots with one: {_with_collision()}), so obstacles would be "
+            "neither avoided nor scored; remove them or use such a robot.",
         )
 
         # (the variant names under a score are not checked: a config trimmed to fewer variants,

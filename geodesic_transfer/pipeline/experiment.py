@@ -29,7 +29,7 @@ from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.collision.other_arm import first_beyond_limits, other_arm
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
 from geodesic_transfer.collision.robot_geometry import load_collision_model
-from geodesic_transfer.config.experiment import COLLISION_MODELS, ExperimentConfig
+from geodesic_transfer.config.experiment import ExperimentConfig
 from geodesic_transfer.errors import (
     EXIT_OK,
     EXIT_SOLVER_FAILURE,
@@ -61,6 +61,7 @@ from geodesic_transfer.pipeline.variants import build_metric
 from geodesic_transfer.progress import GeodesicProgress
 from geodesic_transfer.robot import load_robot
 from geodesic_transfer.robot.frames import transform_points
+from geodesic_transfer.robot.registry import has_collision_model
 from geodesic_transfer.scene import KeyConfigurations, Scene
 
 
@@ -170,7 +171,7 @@ def build_arm(config: ExperimentConfig):
 def build_providers(arm, config: ExperimentConfig, obstacles: list[dict]):
     """The self-collision and obstacle providers (sharing one evaluation) and the mesh check
     of ``arm`` in ``config`` (None each for a robot without a collision model)."""
-    if arm.robot not in COLLISION_MODELS:  # the config refuses obstacles for such robots
+    if not has_collision_model(arm.robot):  # the config refuses obstacles for such robots
         return None, None, None
 
     model = load_collision_model(robot=arm.robot)

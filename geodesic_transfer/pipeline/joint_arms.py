@@ -28,7 +28,7 @@ import torch
 from geodesic_transfer.collision.obstacles import base_from_world
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider, share_evaluation
 from geodesic_transfer.collision.robot_geometry import load_collision_model
-from geodesic_transfer.config.experiment import COLLISION_MODELS, ExperimentConfig
+from geodesic_transfer.config.experiment import ExperimentConfig
 from geodesic_transfer.errors import ConfigFileError
 from geodesic_transfer.evaluation.scores import SegmentStarts, SolveInfo, Trajectory, score_trajectory
 from geodesic_transfer.geodesics.bvp import SolverSettings
@@ -45,6 +45,7 @@ from geodesic_transfer.pipeline.experiment import (
 )
 from geodesic_transfer.pipeline.keys import motion_keys, motion_segmentation, scene_motion
 from geodesic_transfer.progress import GeodesicProgress
+from geodesic_transfer.robot.registry import has_collision_model
 from geodesic_transfer.robot.two_arms import ARM_ORDER, TwoArmModel
 from geodesic_transfer.scene import KeyConfigurations, Scene
 
@@ -180,7 +181,7 @@ def joint_scene(scenes: dict[str, Scene]) -> Scene:
         )
     q = model.join(keys_r.q, keys_l.q)
     self_provider = obstacle_provider = None
-    if model.robot in COLLISION_MODELS:
+    if has_collision_model(model.robot):
         collision = right.self_provider.model if right.self_provider is not None else load_collision_model()
         self_provider = SelfCollisionProvider(model, collision)
         obstacle_provider = ObstacleProvider(model, collision, right.obstacles) if right.obstacles else None

@@ -44,6 +44,31 @@ def _shipped() -> dict[str, RobotSpec]:
 ROBOTS: dict[str, RobotSpec] = _shipped()
 
 
+def register_robot(entry: str | Path) -> str:
+    """Add the robot entry file ``entry`` (``.yaml``) to :data:`ROBOTS` under its ``name``, so
+    that configs, collision models and the held other arm find it by name like a shipped
+    robot; returns the name. The same file again is a no-op; another robot of a known name is
+    refused."""
+    path = Path(entry).resolve()
+    if not path.is_file():
+        raise RobotModelError(f"robot entry '{entry}' does not exist; give the path of a robot entry (.yaml).")
+    spec = load_robot_entry(path)
+    known = ROBOTS.get(spec.name)
+    if known is not None and known != spec:
+        raise RobotModelError(
+            f"{path}: name: '{spec.name}' is already a known robot (known: {', '.join(ROBOTS)}); give the entry a "
+            "name of its own."
+        )
+    ROBOTS[spec.name] = spec
+    return spec.name
+
+
+def has_collision_model(robot: str) -> bool:
+    """Whether the known robot ``robot`` has a collision model file in its entry."""
+    spec = ROBOTS.get(robot)
+    return spec is not None and spec.collision is not None
+
+
 def robot_spec(name: str | Path) -> RobotSpec:
     """The entry of a shipped robot by name, or of the entry file ``name`` (``.yaml``)."""
     if str(name) in ROBOTS:
