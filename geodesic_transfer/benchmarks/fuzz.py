@@ -351,7 +351,7 @@ def run_fuzz(
 
 def _on_ray(todo: list[int], seed: int, names: list[str], workers: int, finished) -> None:
     running = start_ray(None, workers)
-    task = ray.remote(num_cpus=1, max_retries=0)(solve_problem)
+    task = ray.remote(num_cpus=1, max_retries=2)(solve_problem)  # a problem is solved again where a worker died
     queue: list[int] = list(reversed(todo))
     pending: list[ray.ObjectRef] = []
     try:
