@@ -46,25 +46,19 @@ from geodesic_transfer.collision.other_arm import other_arm
 from geodesic_transfer.collision.providers import ObstacleProvider, SelfCollisionProvider
 from geodesic_transfer.collision.robot_geometry import load_collision_model
 from geodesic_transfer.config.loading import load_experiment
+from geodesic_transfer.config.strict import load_yaml
 from geodesic_transfer.errors import GeodesicTransferError, SolverError
 from geodesic_transfer.files import write_atomic
 from geodesic_transfer.pipeline.batch import start_ray
 from geodesic_transfer.pipeline.experiment import run_experiment
+from geodesic_transfer.resources import TRANSFER_CONFIG, shipped_config
 from geodesic_transfer.robot.registry import load_robot
 from geodesic_transfer.runtime import configure_threads
 
-_REGIONS_D0 = {"self_collision": {"d0": 0.05}, "obstacles": {"d0": 0.05}}
 STRICT_VARIANTS = {
-    # the shipped default (configs/transfer.yaml): compact inverse barrier relative to M, from M
-    "inv": {
-        "metric": "barrier",
-        "barrier": "compact",
-        "sigma": 0.1,
-        "d0": 0.2,
-        "scale": "kinetic",
-        **_REGIONS_D0,
-        "initial_guess": "kinetic",
-    },
+    # the shipped default, as configs/transfer.yaml defines it (compact inverse barrier
+    # relative to M, continued from M's geodesics)
+    "inv": load_yaml(shipped_config(TRANSFER_CONFIG))["variants"]["inv"],
     # the paper's setting: sigma / d per region pair, from M's geodesic
     "inv_paper": {"metric": "barrier", "barrier": "inv", "sigma": 1.0, "initial_guess": "kinetic"},
     "inv_pow": {"metric": "barrier", "barrier": "inv_pow", "sigma": 1.0, "n": 2},
